@@ -1,0 +1,56 @@
+# Shared defaults for every case. Case files (cases/<case>.yaml) override any
+# key; the `quick` and `full` sections override for that profile only.
+# Units: SI (m, s, kg, Pa) unless the key says otherwise. Keys and allowed
+# ranges: trussnb/params.py (SCHEMA).
+
+structure:               # as built / nominal, one factor per direction (SPEC §1)
+  as_built_longitudinal: 0.998
+  as_built_lateral: 0.96
+  as_built_vertical: 1.03
+
+material:                # the paper's values (effective parameters; G > E)
+  youngs_modulus: 18.5e9
+  shear_modulus: 79.3e9
+  density: 8000.0
+
+fe:
+  n_modes: 40
+
+excitation:              # ambient response (SPEC §2)
+  damping_min: 0.01
+  damping_max: 0.02
+  band_hz: 58.0
+  rms_vertical_m: 1.0e-3
+  lateral_ratio: 0.4
+  substeps: 8
+  max_mode_hz: 150.0
+
+video:                   # SPEC §3
+  fps: 120.0
+  codec: mjpg
+  jpeg_quality: 92
+  noise_sigma: 1.5
+
+camera:
+  roll_deg: 0.0
+  focal_ratio: 1.08
+  aim_dx_m: 0.0
+  aim_dz_m: 0.0
+  principal_dx_px: 0.0
+  principal_dy_px: 0.0
+  margin: 0.04
+
+picking:
+  click_sigma_px: 2.0
+
+quick:                   # for tests and nbval: small frames, 2 s
+  video:
+    width: 640
+    height: 360
+    duration_s: 2.0
+
+full:                    # the reproduction (the paper's settings)
+  video:
+    width: 1920
+    height: 1080
+    duration_s: 12.0

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# trussnb's two commands; each sets up (or reuses) .venv from requirements.txt.
+#   ./run.sh main [--profile quick|full]   the main job (see README)
+#   ./run.sh test [pytest args]            the test suite
+set -euo pipefail
+cd "$(dirname "$0")"
+venv="${TRUSSNB_VENV:-.venv}"
+python="${PYTHON:-$(command -v python3.11 || command -v python3)}"
+if [ ! -x "$venv/bin/python" ]; then
+  echo "run.sh: creating $venv with $("$python" --version)" >&2
+  "$python" -m venv "$venv"
+fi
+want="$(sha256sum requirements.txt | cut -d' ' -f1)"
+if [ "$(cat "$venv/.requirements.sha" 2>/dev/null)" != "$want" ]; then
+  echo "run.sh: installing requirements.txt into $venv" >&2
+  "$venv/bin/python" -m pip install -q --upgrade pip
+  "$venv/bin/python" -m pip install -q -r requirements.txt
+  echo "$want" > "$venv/.requirements.sha"
+fi
+cmd="${1:-}"; shift || true
+case "$cmd" in
+  main) exec "$venv/bin/python" -m trussnb main "$@" ;;
+  test) exec "$venv/bin/python" -m pytest "$@" ;;
+  *) echo "usage: ./run.sh main|test [args]" >&2; exit 2 ;;
+esac

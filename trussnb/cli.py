@@ -1,0 +1,79 @@
+"""The ``python -m trussnb`` commands."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .params import CASES, ParamsError, load_params
+
+__all__ = ["main"]
+
+
+def _modes(args: argparse.Namespace) -> int:
+    from .fe import case_model
+
+    p = load_params(args.case, "full")
+    cm = case_model(p, as_built=not args.nominal)
+    ds = cm.modes(args.n)
+    geometry = "nominal" if args.nominal else "as-built"
+    dmg = (f"member {p['damage.member']} with E reduced by {p['damage.reduction']:.3f}"
+           if p["damage.member"] else "no damage")
+    print(f"# {args.case}: {geometry} geometry, {dmg}")
+    print(f"{'mode':>4}  {'f [Hz]':>9}  vertical bending")
+    for m, f, order in zip(ds.mode.values, ds.frequency.values, ds.vertical_order.values):
+        tag = f"yes (V{order})" if order else "no"
+        print(f"{m:>4}  {f:9.3f}  {tag}")
+    return 0
+
+
+def _main(args: argparse.Namespace) -> int:
+    """The main job: every stage that exists, for every case, ending in figures."""
+    from .fe import case_model
+    from .paths import outputs_dir
+    from .plots import plot_truss, plot_vertical_modes
+
+    import matplotlib
+    matplotlib.use("Agg")
+
+    out = outputs_dir() / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"{'case':<10} {'member':>6} {'reduction':>9}  {'V1 [Hz]':>8} {'V2 [Hz]':>8} "
+          f"{'V3 [Hz]':>8}   (as-built FE model)")
+    for case in CASES:
+        p = load_params(case, args.profile)
+        cm = case_model(p)
+        ds = cm.modes(p["fe.n_modes"])
+        v = ds.frequency.values[ds.vertical_order.values > 0][:3]
+        print(f"{case:<10} {p['damage.member']:>6} {p['damage.reduction']:>9.3f}  "
+              + " ".join(f"{f:8.3f}" for f in v))
+        if case == "undamaged":
+            plot_truss(cm.model.truss).savefig(out / "truss.png", dpi=110, bbox_inches="tight")
+            plot_vertical_modes(cm.model.truss, ds).savefig(out / "vertical_modes.png",
+                                                            dpi=100, bbox_inches="tight")
+    print(f"figures: {out / 'truss.png'}, {out / 'vertical_modes.png'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m trussnb",
+                                 description="Truss-bridge displacement from video.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    m = sub.add_parser("modes", help="print the first N modes of a case's FE model")
+    m.add_argument("--case", default="undamaged", choices=CASES)
+    m.add_argument("--n", type=int, default=10, help="number of modes (default 10)")
+    m.add_argument("--nominal", action="store_true",
+                   help="nominal geometry instead of the PBGM's as-built one")
+    m.set_defaults(func=_modes)
+    mj = sub.add_parser("main", help="the main job: all stages that exist, all cases")
+    mj.add_argument("--profile", default="quick", choices=("quick", "full"))
+    mj.set_defaults(func=_main)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ParamsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,117 @@
+"""Figures of the structure and its modes (matplotlib; return the Figure)."""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+
+from .structure import Truss
+
+__all__ = ["plot_truss", "plot_vertical_modes"]
+
+_KIND_STYLE = {
+    "bottom_chord": ("tab:blue", 1.6), "top_chord": ("tab:blue", 1.6),
+    "vertical": ("tab:green", 1.2), "end_post": ("tab:blue", 1.6),
+    "diagonal": ("tab:olive", 1.2), "bottom_transverse": ("0.6", 0.8),
+    "top_transverse": ("0.6", 0.8), "bottom_bracing": ("0.75", 0.6),
+    "top_bracing": ("0.75", 0.6),
+}
+
+
+def _equal_axes(ax, xyz: np.ndarray, zoom: float = 1.0) -> None:
+    lo, hi = xyz.min(0), xyz.max(0)
+    ax.set_box_aspect(np.maximum(hi - lo, 0.15 * (hi - lo).max()), zoom=zoom)
+
+
+def plot_truss(truss: Truss, *, node_numbers: bool = True, member_indices: bool = True,
+               sensors: bool = True):
+    """The truss: a 3-D overview and the near plane's elevation, annotated.
+
+    The elevation (x–z, the camera's side) carries the node numbers of the
+    near plane, the captured-region member indices 1–29 and sensors S1–S16;
+    the 3-D view shows both planes, cross members and bracing, with the far
+    plane's node numbers. Returns the matplotlib Figure.
+    """
+    fig = plt.figure(figsize=(14, 7.5))
+    gs = fig.add_gridspec(2, 1, height_ratios=(1.25, 1.0))
+    ax3 = fig.add_subplot(gs[0], projection="3d")
+    ax2 = fig.add_subplot(gs[1])
+    xyz = truss.xyz
+    for m in truss.members:
+        a, b = xyz[m.i - 1], xyz[m.j - 1]
+        color, lw = _KIND_STYLE[m.kind]
+        if m.index:
+            color, lw = "tab:red", 2.2
+        ax3.plot(*np.c_[a, b], color=color, lw=lw)
+        if m.plane == "near":
+            ax2.plot([a[0], b[0]], [a[2], b[2]], color=color, lw=lw + 0.6, zorder=1)
+            if member_indices and m.index:
+                c = (a + b) / 2
+                ax2.text(c[0], c[2], str(m.index), color="darkred", fontsize=8, ha="center",
+                         va="center", zorder=4,
+                         bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="darkred", lw=0.5))
+    near = [k for k, lab in enumerate(truss.labels) if lab[1] == "N"]
+    if node_numbers:
+        for k in near:
+            p = xyz[k]
+            dz = 0.035 if truss.labels[k][0] == "T" else -0.05
+            ax2.text(p[0], p[2] + dz, str(k + 1), fontsize=7, color="0.2", ha="center",
+                     va="center")
+        for k, lab in enumerate(truss.labels):
+            if lab[1] == "F":
+                ax3.text(*(xyz[k] + [0, 0, 0.03]), str(k + 1), fontsize=6, color="0.35",
+                         ha="center")
+    if sensors:
+        s = truss.sensor_nodes - 1
+        ax3.scatter(*xyz[s].T, s=30, c="gold", edgecolors="k", depthshade=False, zorder=5)
+        ax2.scatter(xyz[s, 0], xyz[s, 2], s=60, c="gold", edgecolors="k", zorder=5,
+                    label="sensor nodes")
+        for k, n in enumerate(truss.sensor_nodes, start=1):
+            p = xyz[n - 1]
+            dz = 0.085 if k > 8 else -0.11
+            ax2.text(p[0], p[2] + dz, f"S{k}", fontsize=8, color="k", ha="center",
+                     va="center", weight="bold")
+    ax2.plot([], [], color="tab:red", lw=2.2, label="captured members 1-29")
+    ax2.set_aspect("equal")
+    ax2.set_xlabel("x (span) [m]")
+    ax2.set_ylabel("z (up) [m]")
+    ax2.set_ylim(xyz[:, 2].min() - 0.18, xyz[:, 2].max() + 0.18)
+    ax2.legend(loc="upper right", fontsize=8, ncol=2)
+    ax2.set_title("Near plane (y = 0, the camera's side): node numbers, member indices, "
+                  "sensors S1-S16")
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]")
+    ax3.set_yticks([0, float(xyz[:, 1].max())])
+    ax3.set_zticks([0, float(xyz[:, 2].max())])
+    _equal_axes(ax3, xyz, zoom=1.35)
+    ax3.view_init(elev=22, azim=-62)
+    ax3.set_title("3-D view: both planes, cross members and bracing (far-plane node numbers)")
+    fig.tight_layout()
+    return fig
+
+
+def plot_vertical_modes(truss: Truss, modes: xr.Dataset, *, n: int = 3, amplitude: float = 0.25):
+    """Deformed shapes of the first ``n`` vertical bending modes (3-D).
+
+    amplitude : float
+        Largest translation drawn, as a fraction of the bay height.
+    """
+    vert = modes.where(modes.vertical_order > 0, drop=True)
+    n = min(n, vert.sizes["mode"])
+    fig = plt.figure(figsize=(5.2 * n, 4.2))
+    for k in range(n):
+        ax = fig.add_subplot(1, n, k + 1, projection="3d")
+        u = vert.shape.isel(mode=k).sel(dof=["ux", "uy", "uz"]).values
+        scale = amplitude * 0.4 / np.abs(u).max()
+        d = truss.xyz + scale * u
+        for m in truss.members:
+            ax.plot(*truss.xyz[[m.i - 1, m.j - 1]].T, color="0.8", lw=0.6)
+            ax.plot(*d[[m.i - 1, m.j - 1]].T, color="tab:blue", lw=1.1)
+        f = float(vert.frequency.isel(mode=k))
+        ax.set_title(f"vertical mode {k + 1}: {f:.3f} Hz")
+        _equal_axes(ax, d)
+        ax.view_init(elev=12, azim=-75)
+        ax.set_axis_off()
+    fig.tight_layout()
+    return fig
