@@ -28,7 +28,6 @@ excitation:              # ambient response (SPEC §2)
 video:                   # SPEC §3
   fps: 120.0
   codec: mjpg
-  jpeg_quality: 92
   noise_sigma: 1.5
 
 camera:

@@ -133,7 +133,6 @@ SCHEMA: dict[str, Spec] = {
     "video.height": Spec("int", "image height [px]", 64, 4320),
     "video.duration_s": Spec("float", "record length [s]", 0.05, 3600.0),
     "video.codec": Spec("str", "video codec", choices=("mjpg", "ffv1", "mp4v")),
-    "video.jpeg_quality": Spec("int", "MJPEG quality", 1, 100),
     "video.noise_sigma": Spec("float", "sensor noise standard deviation [grey levels of 255]",
                               0.0, 50.0),
     # camera pose (SPEC §3); the look-at point is on the captured region

@@ -1,0 +1,348 @@
+"""Renderer of the PBGM: shaded, textured, bending tubes through a pinhole camera.
+
+SPEC §3. Every member is a circular tube of the section's outer radius
+around its deflected axis. For each pixel a ray from the optical centre is
+intersected analytically with the locally straight tube (the deflected axis
+at the ray's closest approach, its tangent from the beam shape functions):
+
+* **coverage** (anti-aliasing): α = clip(½ − (d − r)/p, 0, 1), with d the
+  ray-to-axis distance, r the radius and p the pixel footprint at that
+  depth — the area of a pixel covered by a straight edge, so that a
+  sub-pixel motion of the scene moves the rendered edge by the same amount;
+* **texture** fixed to the material: looked up at the surface point's
+  material coordinates (arc length along the member, angle around it less
+  the member's torsion), from a corner-rich speckle atlas low-pass filtered
+  to the member's pixel footprint (no aliasing), bilinearly;
+* **shading**: Lambert with ambient and a soft specular term;
+* **compositing**: all member fragments of a pixel are blended front to
+  back (``over``) onto a textured, blurred static background, in an order
+  fixed once from the nominal depth (the far plane and the cross members
+  sit behind the near plane).
+
+The pixels a member can touch are found once per video from the nominal
+geometry plus a motion margin, so a frame costs a few vectorised passes over
+those fragments. Sensor noise and 8-bit quantisation are applied by
+:meth:`Renderer.render` (``noise_sigma``); the codec by :mod:`trussnb.video`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .camera import Camera
+from .structure import Truss
+
+__all__ = ["Renderer", "speckle_texture", "background_image"]
+
+TEXEL = 1.5e-3        # texture sample spacing on the tube surface [m]
+SPECKLE = 4.0e-3      # speckle correlation length [m]
+N_AXIS_SAMPLES = 33   # axis samples per member for the deflected shape
+
+
+def speckle_texture(shape: tuple[int, int], rng: np.random.Generator, *,
+                    texel: float = TEXEL, speckle: float = SPECKLE) -> np.ndarray:
+    """Corner-rich albedo pattern in [0.12, 0.88]: blurred noise, hard-thresholded
+    into blobs, then softened (periodic in the second axis, the angle)."""
+    noise = rng.standard_normal(shape).astype(np.float32)
+    sig = speckle / texel / 2
+    k = int(4 * sig) | 1
+    pad = k
+    wrap = np.concatenate([noise[:, -pad:], noise, noise[:, :pad]], axis=1)
+    blobs = cv2.GaussianBlur(wrap, (k, k), sig)[:, pad:-pad]
+    tex = (blobs > 0).astype(np.float32)
+    # a second, finer level makes corners inside the blobs
+    fine = cv2.GaussianBlur(rng.standard_normal(shape).astype(np.float32), (0, 0), sig / 2)
+    tex = 0.65 * tex + 0.35 * (fine > 0.3)
+    return 0.12 + 0.76 * tex
+
+
+def background_image(width: int, height: int, rng: np.random.Generator) -> np.ndarray:
+    """A textured, blurred background (float32, grey levels 0–255).
+
+    Large soft shapes (out-of-focus scenery) plus a finer texture, blurred
+    by about 2 px of a 1920-wide image; a darker 'ground' toward the bottom.
+    """
+    k = width / 1920.0
+    out = np.zeros((height, width), np.float32)
+    for scale, amp in ((120, 40.0), (40, 22.0), (12, 12.0), (4, 6.0)):
+        s = max(scale * k, 0.8)
+        n = rng.standard_normal((height, width)).astype(np.float32)
+        n = cv2.GaussianBlur(n, (0, 0), s)
+        out += amp * n / (n.std() + 1e-9)
+    rows = np.linspace(0.0, 1.0, height, dtype=np.float32)[:, None]
+    out += 150.0 - 45.0 * rows
+    return cv2.GaussianBlur(out, (0, 0), max(2.0 * k, 0.6))
+
+
+@dataclass(eq=False)
+class _Fragments:
+    pix: np.ndarray      # flat pixel index, sorted by pixel then front-to-back
+    member: np.ndarray   # member of each fragment
+    ray: np.ndarray      # unit ray direction (n, 3)
+    s0: np.ndarray       # nominal axis parameter of closest approach [0, 1]
+    starts: np.ndarray   # first fragment of each covered pixel
+    pixels: np.ndarray   # the covered pixels (flat index), one per segment
+
+
+class Renderer:
+    """Renders frames of one truss seen by one camera.
+
+    Parameters
+    ----------
+    truss : Truss
+        The (as-built) structure, undeformed.
+    camera : Camera
+        The true camera.
+    seed : int
+        Seeds the textures and the background (the scene is fixed per seed).
+    max_motion : float
+        Largest displacement of any point of a member during the video [m];
+        it sizes the pixel lists (a bigger one is slower, never wrong).
+    background : bool
+        False renders on a uniform grey (for tests of the tubes alone).
+    """
+
+    def __init__(self, truss: Truss, camera: Camera, *, seed: int = 0,
+                 max_motion: float = 0.01, background: bool = True,
+                 light: tuple[float, float, float] = (-0.35, -0.6, 0.75)):
+        self.truss, self.camera = truss, camera
+        rng = np.random.default_rng(seed)
+        self.radius = truss.section.outer_radius
+        conn = truss.connectivity - 1
+        self.xi, self.xj = truss.xyz[conn[:, 0]], truss.xyz[conn[:, 1]]
+        self.conn = conn
+        axis = self.xj - self.xi
+        self.length = np.linalg.norm(axis, axis=1)
+        self.e1 = axis / self.length[:, None]
+        ref = np.where(np.abs(self.e1[:, 2:3]) > 0.99, [[1.0, 0, 0]], [[0, 0, 1.0]])
+        e2 = np.cross(ref, self.e1)
+        self.e2 = e2 / np.linalg.norm(e2, axis=1)[:, None]
+        self.e3 = np.cross(self.e1, self.e2)
+        self.light = np.asarray(light) / np.linalg.norm(light)
+        self.center = camera.center
+        self.optical_axis = camera.R[2]
+        W, H = camera.width, camera.height
+        self.background = (background_image(W, H, rng) if background
+                           else np.full((H, W), 128.0, np.float32))
+        self._build_textures(rng)
+        self._build_fragments(max_motion)
+
+    # ----- set-up ------------------------------------------------------------
+    def _build_textures(self, rng: np.random.Generator) -> None:
+        n_ang = int(np.ceil(2 * np.pi * self.radius / TEXEL))
+        rows = np.ceil(self.length / TEXEL).astype(int) + 3
+        mid = (self.xi + self.xj) / 2
+        depth = (mid - self.center) @ self.optical_axis
+        footprint = depth / self.camera.focal  # m per pixel at the member
+        parts = []
+        for r, fp in zip(rows, footprint):
+            tex = speckle_texture((r, n_ang), rng)
+            sigma = 0.5 * fp / TEXEL  # low-pass to the pixel footprint
+            if sigma > 0.3:
+                pad = int(3 * sigma) + 1
+                wrap = np.concatenate([tex[:, -pad:], tex, tex[:, :pad]], axis=1)
+                tex = cv2.GaussianBlur(wrap, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+                tex = tex[:, pad:-pad]
+            parts.append(np.concatenate([tex, tex[:, :1]], axis=1))  # wrap column
+        self.tex_rows = rows
+        self.tex_rows_f = (rows - 1.001).astype(np.float32)
+        self.tex_offset = np.concatenate([[0], np.cumsum(rows)[:-1]])
+        self.atlas = np.concatenate(parts, axis=0).astype(np.float32)
+        self.n_ang = n_ang
+
+    def _build_fragments(self, max_motion: float) -> None:
+        cam = self.camera
+        W, H = cam.width, cam.height
+        pix_list, mem_list, depth_list = [], [], []
+        for m in range(len(self.length)):
+            ends = np.stack([self.xi[m] - self.e1[m] * self.radius,
+                             self.xj[m] + self.e1[m] * self.radius])
+            uv, w = cam.project(ends)
+            if np.any(w <= 0):
+                continue
+            reach = self.radius + max_motion
+            half = reach * cam.focal / w.min() + 2.0
+            lo = np.floor(uv.min(0) - half).astype(int)
+            hi = np.ceil(uv.max(0) + half).astype(int)
+            lo = np.maximum(lo, 0)
+            hi = np.minimum(hi, [W - 1, H - 1])
+            if np.any(hi < lo):
+                continue
+            mask = np.zeros((hi[1] - lo[1] + 1, hi[0] - lo[0] + 1), np.uint8)
+            p = np.round((uv - lo) * 16).astype(int)
+            cv2.line(mask, tuple(p[0]), tuple(p[1]), 1, int(2 * np.ceil(half)) + 1,
+                     lineType=cv2.LINE_8, shift=4)
+            rr, cc = np.nonzero(mask)
+            pix_list.append((rr + lo[1]) * W + (cc + lo[0]))
+            mem_list.append(np.full(len(rr), m))
+        pix = np.concatenate(pix_list)
+        mem = np.concatenate(mem_list)
+        uv = np.stack([pix % W, pix // W], -1).astype(float)
+        ray = cam.rays(uv)
+        s0, lam, dist = self._closest(ray, mem, self.xi[mem], self.e1[mem], self.length[mem])
+        keep = dist < (self.radius + max_motion + 2.0 * lam / cam.focal)
+        pix, mem, ray, s0, lam = pix[keep], mem[keep], ray[keep], s0[keep], lam[keep]
+        order = np.lexsort((lam, pix))
+        pix, mem, ray, s0 = pix[order], mem[order], ray[order], s0[order]
+        starts = np.flatnonzero(np.r_[True, pix[1:] != pix[:-1]])
+        fr = _Fragments(pix, mem, ray, s0, starts, pix[starts])
+        n = N_AXIS_SAMPLES - 1
+        x = s0 * n
+        fr.k = np.minimum(x.astype(int), n - 1)
+        fr.f = (x - fr.k).astype(np.float32)
+        fr.rx, fr.ry, fr.rz = (ray[:, i].astype(np.float32) for i in range(3))
+        depth = np.linalg.norm(self.xi[mem] + s0[:, None] * (self.xj - self.xi)[mem]
+                               - self.center, axis=1)
+        fr.inv_footprint = (cam.focal / (depth * (ray @ self.optical_axis))).astype(np.float32)
+        fr.e2 = tuple(self.e2[mem, i].astype(np.float32) for i in range(3))
+        fr.e3 = tuple(self.e3[mem, i].astype(np.float32) for i in range(3))
+        fr.len_texels = (self.length[mem] / TEXEL).astype(np.float32)
+        fr.seg_id = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(mem)]))
+        fr.ends = np.r_[starts[1:], len(mem)] - 1
+        self.frags = fr
+
+    def _closest(self, ray, mem, a, t, length):
+        """Closest approach of rays (from the centre) to axis lines a + μ t."""
+        w0 = self.center - a
+        b = np.einsum("ij,ij->i", ray, t)
+        dd = np.einsum("ij,ij->i", ray, w0)
+        e = np.einsum("ij,ij->i", t, w0)
+        den = np.maximum(1.0 - b * b, 1e-12)
+        lam = (b * e - dd) / den
+        mu = (e - b * dd) / den
+        diff = w0 + lam[:, None] * ray - mu[:, None] * t
+        s = np.clip(mu / length, 0.0, 1.0)
+        return s, lam, np.linalg.norm(diff, axis=1)
+
+    # ----- per frame ---------------------------------------------------------
+    def _axis_samples(self, u: np.ndarray | None, rot: np.ndarray | None):
+        """Deflected axis at N_AXIS_SAMPLES points per member, and torsion.
+
+        Cubic Hermite (Euler–Bernoulli) shape functions for the transverse
+        displacement, linear for the axial displacement and the torsion angle.
+        """
+        s = np.linspace(0.0, 1.0, N_AXIS_SAMPLES)
+        base = self.xi[:, None, :] + s[None, :, None] * (self.xj - self.xi)[:, None, :]
+        if u is None:
+            return base, np.zeros((len(self.length), N_AXIS_SAMPLES))
+        ui, uj = u[self.conn[:, 0]], u[self.conn[:, 1]]
+        if rot is None:
+            rot = np.zeros_like(u)
+        ri, rj = rot[self.conn[:, 0]], rot[self.conn[:, 1]]
+        e1 = self.e1
+        L = self.length[:, None]
+
+        def trans(v):  # transverse part of a vector
+            return v - np.einsum("ij,ij->i", v, e1)[:, None] * e1
+
+        si, sj = np.cross(ri, e1), np.cross(rj, e1)  # slopes du_perp/dx from rotations
+        N1, N2 = 1 - 3 * s**2 + 2 * s**3, s - 2 * s**2 + s**3
+        N3, N4 = 3 * s**2 - 2 * s**3, -(s**2) + s**3
+        ax_i = np.einsum("ij,ij->i", ui, e1)[:, None, None] * e1[:, None, :]
+        ax_j = np.einsum("ij,ij->i", uj, e1)[:, None, None] * e1[:, None, :]
+        axial = (1 - s)[None, :, None] * ax_i + s[None, :, None] * ax_j
+        tr = (N1[None, :, None] * trans(ui)[:, None, :] + N3[None, :, None] * trans(uj)[:, None, :]
+              + (N2[None, :, None] * L[:, :, None]) * si[:, None, :]
+              + (N4[None, :, None] * L[:, :, None]) * sj[:, None, :])
+        twist_i = np.einsum("ij,ij->i", ri, e1)[:, None]
+        twist_j = np.einsum("ij,ij->i", rj, e1)[:, None]
+        return base + axial + tr, (1 - s) * twist_i + s * twist_j
+
+    def render_float(self, u: np.ndarray | None = None, rot: np.ndarray | None = None
+                     ) -> np.ndarray:
+        """Noise-free frame, float32 grey levels (H, W).
+
+        u, rot : ndarrays of shape (n_nodes, 3), optional
+            Node translations [m] and rotations [rad] (None: undeformed).
+
+        Per fragment, in float32 (positions relative to the optical centre,
+        so 1 µm resolution at 5 m, far below a pixel's 2 mm).
+        """
+        fr = self.frags
+        P, twist = self._axis_samples(u, rot)
+        P = (P - self.center).astype(np.float32)   # relative to the optical centre
+        n = N_AXIS_SAMPLES - 1
+        m, k, f = fr.member, fr.k, fr.f
+        flat = m * N_AXIS_SAMPLES + k
+        Pf = P.reshape(-1, 3)
+        rx, ry, rz = fr.rx, fr.ry, fr.rz
+        # axis point a and unit tangent t at the fragment's axis parameter
+        p0x, p0y, p0z = Pf[flat, 0], Pf[flat, 1], Pf[flat, 2]
+        tx, ty, tz = Pf[flat + 1, 0] - p0x, Pf[flat + 1, 1] - p0y, Pf[flat + 1, 2] - p0z
+        seg_len = np.sqrt(tx * tx + ty * ty + tz * tz)
+        ax, ay, az = p0x + f * tx, p0y + f * ty, p0z + f * tz
+        inv = 1.0 / seg_len
+        tx *= inv; ty *= inv; tz *= inv
+        # closest approach of the ray (origin 0, direction r) to the line a + μ t
+        b = rx * tx + ry * ty + rz * tz
+        dd = -(rx * ax + ry * ay + rz * az)          # r · (0 − a)
+        e = -(tx * ax + ty * ay + tz * az)           # t · (0 − a)
+        den = np.maximum(1.0 - b * b, np.float32(1e-7))
+        lam = (b * e - dd) / den
+        mu = (e - b * dd) / den
+        cx = lam * rx - ax - mu * tx                 # ray point − axis point
+        cy = lam * ry - ay - mu * ty
+        cz = lam * rz - az - mu * tz
+        dist = np.sqrt(cx * cx + cy * cy + cz * cz)
+        r = np.float32(self.radius)
+        alpha = np.clip(0.5 - (dist - r) * fr.inv_footprint, 0.0, 1.0)
+        # front surface point: step back along the ray from the closest point
+        inside = np.sqrt(np.maximum(r * r - dist * dist, 0.0) / den)
+        hx, hy, hz = cx - inside * rx, cy - inside * ry, cz - inside * rz
+        ht = hx * tx + hy * ty + hz * tz
+        hx -= ht * tx; hy -= ht * ty; hz -= ht * tz
+        hinv = 1.0 / np.maximum(np.sqrt(hx * hx + hy * hy + hz * hz), np.float32(1e-9))
+        nx, ny, nz = hx * hinv, hy * hinv, hz * hinv
+        # material coordinates: arc length (texels) and angle less the torsion
+        s_mat = fr.s0 + (mu - inside * b) * (inv / n)
+        tw = twist[m, k] + f * (twist[m, k + 1] - twist[m, k])
+        e2, e3 = fr.e2, fr.e3
+        ang = np.arctan2(nx * e3[0] + ny * e3[1] + nz * e3[2],
+                         nx * e2[0] + ny * e2[1] + nz * e2[2]) - tw.astype(np.float32)
+        albedo = self._texture(m, s_mat * fr.len_texels + 1.0,
+                               (ang * np.float32(1 / (2 * np.pi))) % 1.0 * self.n_ang)
+        lx, ly, lz = (np.float32(v) for v in self.light)
+        lam_dot = nx * lx + ny * ly + nz * lz
+        hx2, hy2, hz2 = lx - rx, ly - ry, lz - rz
+        hn = 1.0 / np.sqrt(hx2 * hx2 + hy2 * hy2 + hz2 * hz2)
+        spec = np.maximum((nx * hx2 + ny * hy2 + nz * hz2) * hn, 0.0) ** 24
+        view = np.clip(-(nx * rx + ny * ry + nz * rz), 0.0, 1.0)
+        shade = (0.30 + 0.75 * np.maximum(lam_dot, 0.0)) * (0.75 + 0.25 * view)
+        colour = 255.0 * (albedo * shade + 0.18 * spec)
+        # front-to-back "over" compositing per pixel
+        log_t = np.log1p(-np.minimum(alpha, 0.9999)).astype(np.float64)
+        csum = np.cumsum(log_t)
+        excl = csum - log_t
+        base = excl[fr.starts]
+        trans_before = np.exp(excl - base[fr.seg_id])
+        contrib = np.add.reduceat(colour * alpha * trans_before, fr.starts)
+        t_total = np.exp(csum[fr.ends] - base)
+        img = self.background.copy().ravel()
+        img[fr.pixels] = contrib + t_total * img[fr.pixels]
+        return img.reshape(self.background.shape)
+
+    def _texture(self, m, row, col):
+        """Bilinear lookup of the atlas at (axial texel, angle texel) of member m."""
+        row = np.clip(row, 0.0, self.tex_rows_f[m])
+        r0 = row.astype(np.int32)
+        c0 = col.astype(np.int32)
+        fr, fc = row - r0, col - c0
+        idx = (r0 + self.tex_offset[m]) * (self.n_ang + 1) + c0
+        A = self.atlas.ravel()
+        a00, a01 = A[idx], A[idx + 1]
+        a10, a11 = A[idx + self.n_ang + 1], A[idx + self.n_ang + 2]
+        top = a00 + fc * (a01 - a00)
+        bot = a10 + fc * (a11 - a10)
+        return top + fr * (bot - top)
+
+    def render(self, u: np.ndarray | None = None, rot: np.ndarray | None = None, *,
+               noise_sigma: float = 0.0, rng: np.random.Generator | None = None
+               ) -> np.ndarray:
+        """A frame as uint8 (H, W): the float frame plus Gaussian sensor noise."""
+        img = self.render_float(u, rot)
+        if noise_sigma > 0:
+            rng = rng if rng is not None else np.random.default_rng()
+            img += rng.standard_normal(img.shape, dtype=np.float32) * np.float32(noise_sigma)
+        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
