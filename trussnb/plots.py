@@ -115,3 +115,77 @@ def plot_vertical_modes(truss: Truss, modes: xr.Dataset, *, n: int = 3, amplitud
         ax.set_axis_off()
     fig.tight_layout()
     return fig
+
+
+def plot_frame_with_points(frame: np.ndarray, *, sensors=None, picked=None, title: str = ""):
+    """A video frame with the sensor points and the picked calibration points.
+
+    sensors, picked : (labels, uv) pairs, uv of shape (n, 2) as (u, v) px.
+    """
+    h, w = frame.shape[:2]
+    fig, ax = plt.subplots(figsize=(12, 12 * h / w + 0.6))
+    ax.imshow(frame, cmap="gray", vmin=0, vmax=255)
+    if picked is not None:
+        labels, uv = picked
+        ax.scatter(uv[:, 0], uv[:, 1], s=70, facecolors="none", edgecolors="cyan", lw=1.5,
+                   label="picked calibration points")
+        for lab, p in zip(labels, uv):
+            ax.annotate(lab, p, xytext=(5, -7), textcoords="offset points", color="cyan",
+                        fontsize=7)
+    if sensors is not None:
+        labels, uv = sensors
+        ax.scatter(uv[:, 0], uv[:, 1], s=25, c="gold", marker="x", label="sensor points")
+        for lab, p in zip(labels, uv):
+            ax.annotate(lab, p, xytext=(4, 8), textcoords="offset points", color="gold",
+                        fontsize=7)
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_truth_midspan(truth: xr.Dataset, node: int, *, fe_frequencies=None,
+                       nperseg: int = 512):
+    """Time history and PSD of one node's true displacement, FE frequencies marked."""
+    from scipy.signal import welch
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 3.8))
+    d = truth.displacement.sel(node=node)
+    t = truth.time.values
+    for comp, color in (("z", "tab:blue"), ("y", "tab:orange"), ("x", "tab:green")):
+        a1.plot(t, 1e3 * d.sel(component=comp).values, lw=0.7, color=color, label=comp)
+    a1.set_xlabel("time [s]")
+    a1.set_ylabel("displacement [mm]")
+    a1.set_title(f"true displacement of node {node}")
+    a1.legend(ncol=3, fontsize=8)
+    fs = 1.0 / float(t[1] - t[0])
+    for comp, color in (("z", "tab:blue"), ("y", "tab:orange")):
+        f, p = welch(d.sel(component=comp).values, fs=fs, nperseg=min(nperseg, len(t)))
+        a2.semilogy(f, p, color=color, label=comp)
+    if fe_frequencies is not None:
+        for k, fr in enumerate(fe_frequencies, start=1):
+            a2.axvline(fr, color="k", ls="--", lw=0.8)
+            a2.text(fr, a2.get_ylim()[1], f" V{k}", va="top", fontsize=8)
+    a2.set_xlabel("frequency [Hz]")
+    a2.set_ylabel("PSD [m²/Hz]")
+    a2.set_title("spectrum (Welch); dashed: FE vertical modes")
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def contact_sheet(frames: dict[str, np.ndarray], *, cols: int = 4):
+    """First frames of several cases on one sheet (the paper's Fig. 4)."""
+    n = len(frames)
+    rows = int(np.ceil(n / cols))
+    h, w = next(iter(frames.values())).shape[:2]
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4 * rows * h / w + 0.4 * rows))
+    for ax in np.ravel(axes):
+        ax.set_axis_off()
+    for ax, (name, fr) in zip(np.ravel(axes), frames.items()):
+        ax.imshow(fr, cmap="gray", vmin=0, vmax=255)
+        ax.set_title(name, fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -5,10 +5,11 @@ around its deflected axis. For each pixel a ray from the optical centre is
 intersected analytically with the locally straight tube (the deflected axis
 at the ray's closest approach, its tangent from the beam shape functions):
 
-* **coverage** (anti-aliasing): α = clip(½ − (d − r)/p, 0, 1), with d the
-  ray-to-axis distance, r the radius and p the pixel footprint at that
-  depth — the area of a pixel covered by a straight edge, so that a
-  sub-pixel motion of the scene moves the rendered edge by the same amount;
+* **coverage** (anti-aliasing): α = ½ erfc((d − r) / (√2 σ p)), with d the
+  ray-to-axis distance, r the radius, p the pixel footprint at that depth
+  and σ = 0.6 px the optics' Gaussian point-spread function — a straight
+  edge seen through that PSF, band-limited so that a sub-pixel motion of the
+  scene moves the rendered edge by the same amount (no aliasing);
 * **texture** fixed to the material: looked up at the surface point's
   material coordinates (arc length along the member, angle around it less
   the member's torsion), from a corner-rich speckle atlas low-pass filtered
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.special import erfc
 
 from .camera import Camera
 from .structure import Truss
@@ -39,6 +41,7 @@ __all__ = ["Renderer", "speckle_texture", "background_image"]
 TEXEL = 1.5e-3        # texture sample spacing on the tube surface [m]
 SPECKLE = 4.0e-3      # speckle correlation length [m]
 N_AXIS_SAMPLES = 33   # axis samples per member for the deflected shape
+PSF_SIGMA = 0.6       # optical blur (Gaussian point-spread function) [px]
 
 
 def speckle_texture(shape: tuple[int, int], rng: np.random.Generator, *,
@@ -100,12 +103,13 @@ class Renderer:
     max_motion : float
         Largest displacement of any point of a member during the video [m];
         it sizes the pixel lists (a bigger one is slower, never wrong).
-    background : bool
-        False renders on a uniform grey (for tests of the tubes alone).
+    background : bool or float
+        True: the textured background; False: uniform grey 128; a number:
+        uniform at that grey level (tests of the tubes alone).
     """
 
     def __init__(self, truss: Truss, camera: Camera, *, seed: int = 0,
-                 max_motion: float = 0.01, background: bool = True,
+                 max_motion: float = 0.01, background: bool | float = True,
                  light: tuple[float, float, float] = (-0.35, -0.6, 0.75)):
         self.truss, self.camera = truss, camera
         rng = np.random.default_rng(seed)
@@ -124,22 +128,26 @@ class Renderer:
         self.center = camera.center
         self.optical_axis = camera.R[2]
         W, H = camera.width, camera.height
-        self.background = (background_image(W, H, rng) if background
-                           else np.full((H, W), 128.0, np.float32))
+        if background is True:
+            self.background = background_image(W, H, rng)
+        else:
+            level = 128.0 if background is False else float(background)
+            self.background = np.full((H, W), level, np.float32)
         self._build_textures(rng)
         self._build_fragments(max_motion)
 
     # ----- set-up ------------------------------------------------------------
     def _build_textures(self, rng: np.random.Generator) -> None:
         n_ang = int(np.ceil(2 * np.pi * self.radius / TEXEL))
-        rows = np.ceil(self.length / TEXEL).astype(int) + 3
+        self.tex_pad = int(np.ceil(self.radius / TEXEL)) + 3  # rows beyond each end
+        rows = np.ceil(self.length / TEXEL).astype(int) + 2 * self.tex_pad + 1
         mid = (self.xi + self.xj) / 2
         depth = (mid - self.center) @ self.optical_axis
         footprint = depth / self.camera.focal  # m per pixel at the member
         parts = []
         for r, fp in zip(rows, footprint):
             tex = speckle_texture((r, n_ang), rng)
-            sigma = 0.5 * fp / TEXEL  # low-pass to the pixel footprint
+            sigma = PSF_SIGMA * fp / TEXEL  # the optics' blur, in texels
             if sigma > 0.3:
                 pad = int(3 * sigma) + 1
                 wrap = np.concatenate([tex[:, -pad:], tex, tex[:, :pad]], axis=1)
@@ -199,6 +207,7 @@ class Renderer:
         fr.e2 = tuple(self.e2[mem, i].astype(np.float32) for i in range(3))
         fr.e3 = tuple(self.e3[mem, i].astype(np.float32) for i in range(3))
         fr.len_texels = (self.length[mem] / TEXEL).astype(np.float32)
+        fr.len_m = self.length[mem].astype(np.float32)
         fr.seg_id = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(mem)]))
         fr.ends = np.r_[starts[1:], len(mem)] - 1
         self.frags = fr
@@ -287,7 +296,13 @@ class Renderer:
         cz = lam * rz - az - mu * tz
         dist = np.sqrt(cx * cx + cy * cy + cz * cz)
         r = np.float32(self.radius)
-        alpha = np.clip(0.5 - (dist - r) * fr.inv_footprint, 0.0, 1.0)
+        k_edge = fr.inv_footprint * np.float32(1.0 / (np.sqrt(2.0) * PSF_SIGMA))
+        alpha = np.float32(0.5) * erfc((dist - r) * k_edge)
+        # material parameter along the member (beyond [0, 1] inside the joints)
+        s_mat = fr.s0 + mu * (inv / n)
+        # the tube ends one radius past each node, a flat cut hidden in the joint
+        over = np.maximum(np.maximum(-s_mat, s_mat - 1.0), 0.0) * fr.len_m
+        alpha *= np.float32(0.5) * erfc((over - r) * k_edge)
         # front surface point: step back along the ray from the closest point
         inside = np.sqrt(np.maximum(r * r - dist * dist, 0.0) / den)
         hx, hy, hz = cx - inside * rx, cy - inside * ry, cz - inside * rz
@@ -296,12 +311,12 @@ class Renderer:
         hinv = 1.0 / np.maximum(np.sqrt(hx * hx + hy * hy + hz * hz), np.float32(1e-9))
         nx, ny, nz = hx * hinv, hy * hinv, hz * hinv
         # material coordinates: arc length (texels) and angle less the torsion
-        s_mat = fr.s0 + (mu - inside * b) * (inv / n)
+        s_mat -= inside * b * (inv / n)  # at the surface point, not the closest point
         tw = twist[m, k] + f * (twist[m, k + 1] - twist[m, k])
         e2, e3 = fr.e2, fr.e3
         ang = np.arctan2(nx * e3[0] + ny * e3[1] + nz * e3[2],
                          nx * e2[0] + ny * e2[1] + nz * e2[2]) - tw.astype(np.float32)
-        albedo = self._texture(m, s_mat * fr.len_texels + 1.0,
+        albedo = self._texture(m, s_mat * fr.len_texels + self.tex_pad,
                                (ang * np.float32(1 / (2 * np.pi))) % 1.0 * self.n_ang)
         lx, ly, lz = (np.float32(v) for v in self.light)
         lam_dot = nx * lx + ny * ly + nz * lz
