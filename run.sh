@@ -10,11 +10,12 @@ if [ ! -x "$venv/bin/python" ]; then
   echo "run.sh: creating $venv with $("$python" --version)" >&2
   "$python" -m venv "$venv"
 fi
-want="$(sha256sum requirements.txt | cut -d' ' -f1)"
+want="$(cat requirements.txt pyproject.toml | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$venv/.requirements.sha" 2>/dev/null)" != "$want" ]; then
   echo "run.sh: installing requirements.txt into $venv" >&2
   "$venv/bin/python" -m pip install -q --upgrade pip
   "$venv/bin/python" -m pip install -q -r requirements.txt
+  "$venv/bin/python" -m pip install -q --no-deps -e .
   echo "$want" > "$venv/.requirements.sha"
 fi
 cmd="${1:-}"; shift || true
