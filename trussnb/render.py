@@ -21,8 +21,8 @@ at the ray's closest approach, its tangent from the beam shape functions):
   sit behind the near plane).
 
 The pixels a member can touch are found once per video from the nominal
-geometry plus a motion margin, so a frame costs a few vectorised passes over
-those fragments. Sensor noise and 8-bit quantisation are applied by
+geometry plus a motion margin, so a frame costs one compiled pass over those
+fragments (:mod:`trussnb._render_kernels`). Sensor noise and 8-bit quantisation are applied by
 :meth:`Renderer.render` (``noise_sigma``); the codec by :mod:`trussnb.video`.
 """
 from __future__ import annotations
@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 from scipy.special import erfc
 
+from ._render_kernels import add_noise_quantise, composite_frame
 from .camera import Camera
 from .structure import Truss
 
@@ -42,6 +43,7 @@ TEXEL = 1.5e-3        # texture sample spacing on the tube surface [m]
 SPECKLE = 4.0e-3      # speckle correlation length [m]
 N_AXIS_SAMPLES = 33   # axis samples per member for the deflected shape
 PSF_SIGMA = 0.6       # optical blur (Gaussian point-spread function) [px]
+N_NOISE_FRAMES = 4    # frames of standard-normal sensor noise drawn once
 
 
 def speckle_texture(shape: tuple[int, int], rng: np.random.Generator, *,
@@ -111,7 +113,8 @@ class Renderer:
     def __init__(self, truss: Truss, camera: Camera, *, seed: int = 0,
                  max_motion: float = 0.01, background: bool | float = True,
                  light: tuple[float, float, float] = (-0.35, -0.6, 0.75)):
-        self.truss, self.camera = truss, camera
+        self.truss, self.camera, self.seed = truss, camera, seed
+        self._noise_bank = None
         rng = np.random.default_rng(seed)
         self.radius = truss.section.outer_radius
         conn = truss.connectivity - 1
@@ -124,7 +127,7 @@ class Renderer:
         e2 = np.cross(ref, self.e1)
         self.e2 = e2 / np.linalg.norm(e2, axis=1)[:, None]
         self.e3 = np.cross(self.e1, self.e2)
-        self.light = np.asarray(light) / np.linalg.norm(light)
+        self.light = np.asarray(light, float) / np.linalg.norm(light)
         self.center = camera.center
         self.optical_axis = camera.R[2]
         W, H = camera.width, camera.height
@@ -198,18 +201,17 @@ class Renderer:
         fr = _Fragments(pix, mem, ray, s0, starts, pix[starts])
         n = N_AXIS_SAMPLES - 1
         x = s0 * n
-        fr.k = np.minimum(x.astype(int), n - 1)
+        fr.k = np.minimum(x.astype(np.int32), n - 1)
         fr.f = (x - fr.k).astype(np.float32)
+        fr.member = fr.member.astype(np.int32)
         fr.rx, fr.ry, fr.rz = (ray[:, i].astype(np.float32) for i in range(3))
         depth = np.linalg.norm(self.xi[mem] + s0[:, None] * (self.xj - self.xi)[mem]
                                - self.center, axis=1)
         fr.inv_footprint = (cam.focal / (depth * (ray @ self.optical_axis))).astype(np.float32)
-        fr.e2 = tuple(self.e2[mem, i].astype(np.float32) for i in range(3))
-        fr.e3 = tuple(self.e3[mem, i].astype(np.float32) for i in range(3))
+        fr.e2 = self.e2[mem].astype(np.float32)
+        fr.e3 = self.e3[mem].astype(np.float32)
         fr.len_texels = (self.length[mem] / TEXEL).astype(np.float32)
         fr.len_m = self.length[mem].astype(np.float32)
-        fr.seg_id = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(mem)]))
-        fr.ends = np.r_[starts[1:], len(mem)] - 1
         self.frags = fr
 
     def _closest(self, ray, mem, a, t, length):
@@ -265,99 +267,44 @@ class Renderer:
 
         u, rot : ndarrays of shape (n_nodes, 3), optional
             Node translations [m] and rotations [rad] (None: undeformed).
-
-        Per fragment, in float32 (positions relative to the optical centre,
-        so 1 µm resolution at 5 m, far below a pixel's 2 mm).
         """
         fr = self.frags
         P, twist = self._axis_samples(u, rot)
-        P = (P - self.center).astype(np.float32)   # relative to the optical centre
-        n = N_AXIS_SAMPLES - 1
-        m, k, f = fr.member, fr.k, fr.f
-        flat = m * N_AXIS_SAMPLES + k
-        Pf = P.reshape(-1, 3)
-        rx, ry, rz = fr.rx, fr.ry, fr.rz
-        # axis point a and unit tangent t at the fragment's axis parameter
-        p0x, p0y, p0z = Pf[flat, 0], Pf[flat, 1], Pf[flat, 2]
-        tx, ty, tz = Pf[flat + 1, 0] - p0x, Pf[flat + 1, 1] - p0y, Pf[flat + 1, 2] - p0z
-        seg_len = np.sqrt(tx * tx + ty * ty + tz * tz)
-        ax, ay, az = p0x + f * tx, p0y + f * ty, p0z + f * tz
-        inv = 1.0 / seg_len
-        tx *= inv; ty *= inv; tz *= inv
-        # closest approach of the ray (origin 0, direction r) to the line a + μ t
-        b = rx * tx + ry * ty + rz * tz
-        dd = -(rx * ax + ry * ay + rz * az)          # r · (0 − a)
-        e = -(tx * ax + ty * ay + tz * az)           # t · (0 − a)
-        den = np.maximum(1.0 - b * b, np.float32(1e-7))
-        lam = (b * e - dd) / den
-        mu = (e - b * dd) / den
-        cx = lam * rx - ax - mu * tx                 # ray point − axis point
-        cy = lam * ry - ay - mu * ty
-        cz = lam * rz - az - mu * tz
-        dist = np.sqrt(cx * cx + cy * cy + cz * cz)
-        r = np.float32(self.radius)
-        k_edge = fr.inv_footprint * np.float32(1.0 / (np.sqrt(2.0) * PSF_SIGMA))
-        alpha = np.float32(0.5) * erfc((dist - r) * k_edge)
-        # material parameter along the member (beyond [0, 1] inside the joints)
-        s_mat = fr.s0 + mu * (inv / n)
-        # the tube ends one radius past each node, a flat cut hidden in the joint
-        over = np.maximum(np.maximum(-s_mat, s_mat - 1.0), 0.0) * fr.len_m
-        alpha *= np.float32(0.5) * erfc((over - r) * k_edge)
-        # front surface point: step back along the ray from the closest point
-        inside = np.sqrt(np.maximum(r * r - dist * dist, 0.0) / den)
-        hx, hy, hz = cx - inside * rx, cy - inside * ry, cz - inside * rz
-        ht = hx * tx + hy * ty + hz * tz
-        hx -= ht * tx; hy -= ht * ty; hz -= ht * tz
-        hinv = 1.0 / np.maximum(np.sqrt(hx * hx + hy * hy + hz * hz), np.float32(1e-9))
-        nx, ny, nz = hx * hinv, hy * hinv, hz * hinv
-        # material coordinates: arc length (texels) and angle less the torsion
-        s_mat -= inside * b * (inv / n)  # at the surface point, not the closest point
-        tw = twist[m, k] + f * (twist[m, k + 1] - twist[m, k])
-        e2, e3 = fr.e2, fr.e3
-        ang = np.arctan2(nx * e3[0] + ny * e3[1] + nz * e3[2],
-                         nx * e2[0] + ny * e2[1] + nz * e2[2]) - tw.astype(np.float32)
-        albedo = self._texture(m, s_mat * fr.len_texels + self.tex_pad,
-                               (ang * np.float32(1 / (2 * np.pi))) % 1.0 * self.n_ang)
-        lx, ly, lz = (np.float32(v) for v in self.light)
-        lam_dot = nx * lx + ny * ly + nz * lz
-        hx2, hy2, hz2 = lx - rx, ly - ry, lz - rz
-        hn = 1.0 / np.sqrt(hx2 * hx2 + hy2 * hy2 + hz2 * hz2)
-        spec = np.maximum((nx * hx2 + ny * hy2 + nz * hz2) * hn, 0.0) ** 24
-        view = np.clip(-(nx * rx + ny * ry + nz * rz), 0.0, 1.0)
-        shade = (0.30 + 0.75 * np.maximum(lam_dot, 0.0)) * (0.75 + 0.25 * view)
-        colour = 255.0 * (albedo * shade + 0.18 * spec)
-        # front-to-back "over" compositing per pixel
-        log_t = np.log1p(-np.minimum(alpha, 0.9999)).astype(np.float64)
-        csum = np.cumsum(log_t)
-        excl = csum - log_t
-        base = excl[fr.starts]
-        trans_before = np.exp(excl - base[fr.seg_id])
-        contrib = np.add.reduceat(colour * alpha * trans_before, fr.starts)
-        t_total = np.exp(csum[fr.ends] - base)
+        P = np.ascontiguousarray(P - self.center, dtype=np.float32)  # relative to the centre
         img = self.background.copy().ravel()
-        img[fr.pixels] = contrib + t_total * img[fr.pixels]
+        composite_frame(img, fr.pixels, fr.starts, fr.member, fr.k, fr.f, fr.s0, fr.rx,
+                        fr.ry, fr.rz, fr.inv_footprint, fr.e2, fr.e3, fr.len_texels, fr.len_m,
+                        P, np.ascontiguousarray(twist, dtype=np.float32), self.atlas.ravel(),
+                        self.tex_offset, self.tex_rows_f, self.n_ang, self.tex_pad,
+                        self.radius, self.light, PSF_SIGMA)
         return img.reshape(self.background.shape)
-
-    def _texture(self, m, row, col):
-        """Bilinear lookup of the atlas at (axial texel, angle texel) of member m."""
-        row = np.clip(row, 0.0, self.tex_rows_f[m])
-        r0 = row.astype(np.int32)
-        c0 = col.astype(np.int32)
-        fr, fc = row - r0, col - c0
-        idx = (r0 + self.tex_offset[m]) * (self.n_ang + 1) + c0
-        A = self.atlas.ravel()
-        a00, a01 = A[idx], A[idx + 1]
-        a10, a11 = A[idx + self.n_ang + 1], A[idx + self.n_ang + 2]
-        top = a00 + fc * (a01 - a00)
-        bot = a10 + fc * (a11 - a10)
-        return top + fr * (bot - top)
 
     def render(self, u: np.ndarray | None = None, rot: np.ndarray | None = None, *,
                noise_sigma: float = 0.0, rng: np.random.Generator | None = None
                ) -> np.ndarray:
-        """A frame as uint8 (H, W): the float frame plus Gaussian sensor noise."""
+        """A frame as uint8 (H, W): the float frame plus Gaussian sensor noise.
+
+        The noise is drawn from a bank of standard-normal frames made once
+        (seeded by the renderer's seed), picked and rolled by ``rng`` for
+        every frame: spatially white, independent from frame to frame in
+        every statistic that matters here, and cheap.
+        """
         img = self.render_float(u, rot)
+        out = np.empty(img.shape, np.uint8)
         if noise_sigma > 0:
             rng = rng if rng is not None else np.random.default_rng()
-            img += rng.standard_normal(img.shape, dtype=np.float32) * np.float32(noise_sigma)
-        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+            H, W = img.shape
+            b, dy, dx = int(rng.integers(len(self.noise_bank))), int(rng.integers(H)), \
+                int(rng.integers(W))
+            add_noise_quantise(img, self.noise_bank, b, dy, dx, float(noise_sigma), out)
+        else:
+            add_noise_quantise(img, self.noise_bank[:1, :1, :1], 0, 0, 0, 0.0, out)
+        return out
+
+    @property
+    def noise_bank(self) -> np.ndarray:
+        if self._noise_bank is None:
+            H, W = self.background.shape
+            self._noise_bank = np.random.default_rng([self.seed, 11]).standard_normal(
+                (N_NOISE_FRAMES, H, W), dtype=np.float32)
+        return self._noise_bank
