@@ -42,11 +42,20 @@ camera:
 picking:
   click_sigma_px: 2.0
 
-quick:                   # for tests and nbval: small frames, 2 s
+calibration:             # GA refinement of the picked points (Eq. 5)
+  ga_pop_size: 200
+  ga_generations: 150
+  ga_crossover: 0.8
+  ga_bound_px: 10.0
+
+quick:                   # for tests and nbval: small frames, 2 s, a small GA
   video:
     width: 640
     height: 360
     duration_s: 2.0
+  calibration:
+    ga_pop_size: 40
+    ga_generations: 25
 
 full:                    # the reproduction (the paper's settings)
   video:

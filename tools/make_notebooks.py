@@ -67,10 +67,62 @@ NB00 = [
 ]
 
 
+NB01 = [
+    ("md", "# 01 — DLT calibration\n\n"
+           "The paper's §2.1 (Eq. 2–4): from the picked points and their *nominal* 3-D "
+           "coordinates on two depth levels (y = 0 and y = 0.3937), the direct linear "
+           "transformation gives the 3×4 projection matrix; padded with [0 0 0 1] it becomes "
+           "the square S whose inverse maps (w u, w v, w, 1) back to (X, Y, Z, 1). The "
+           "projective depth w of every point is listed explicitly."),
+    ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
+    ("code", "import numpy as np\nfrom trussnb import pipeline\nfrom trussnb.params import load_params\n\n"
+             "params = load_params(case, profile)\ncal = pipeline.calibrate_case(params)\n"
+             "table = cal[['projective_depth', 'reprojection_error', 'backprojection_error']]"
+             ".to_dataframe().drop(columns=['node', 'role'], errors='ignore')\n"
+             "table['backprojection_error'] *= 1e3\ntable.rename(columns={'projective_depth': "
+             "'w [m]', 'reprojection_error': 'reprojection [px]', 'backprojection_error': "
+             "'back-projection [mm]'}).round(3)"),
+    ("code", "print('projection matrix (rows scaled so that w is the depth in metres):')\n"
+             "print(np.array2string(cal.projection_matrix.values, precision=4, suppress_small=True))\n"
+             "print(f\"RMS reprojection {np.sqrt(np.mean(cal.reprojection_error.values**2)):.3f} px, "
+             "RMS back-projection {1e3 * np.sqrt(np.mean(cal.backprojection_error.values**2)):.3f} "
+             "mm (Eq. 5 of the picked points)\")"),
+]
+
+NB02 = [
+    ("md", "# 02 — GA refinement of the picked points\n\n"
+           "The paper's Eq. 5: every picked coordinate may move within ±10 px (of a 1920-wide "
+           "image); a GA (pymoo; population 200 and crossover rate 0.8 in the full profile) "
+           "minimises the RMS physical error of the inverse projection. Because the data are "
+           "synthetic we can also ask the question the GA cannot: are the refined points "
+           "closer to the *true* projections? (Evaluation only, from `trussnb.evaluation`.)"),
+    ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
+    ("code", "import numpy as np\nfrom trussnb import evaluation, pipeline, plots\n"
+             "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
+             "from trussnb.video import VideoReader\n\n"
+             "params = load_params(case, profile)\nref = pipeline.refine_case(params)\n"
+             "print(f\"Eq. 5: picked {1e3 * ref.attrs['eq5_initial_m']:.4f} mm -> refined "
+             "{1e3 * ref.attrs['eq5_final_m']:.4f} mm after {ref.sizes['generation']} generations\")"),
+    ("code", "plots.plot_convergence(ref.eq5_best.values);"),
+    ("md", "## Against the truth (evaluation only)"),
+    ("code", "err = evaluation.point_errors(case_dir(case, profile), params, ref)\n"
+             "closer = err.attrs['refined_rms_px'] < err.attrs['picked_rms_px']\n"
+             "print(f\"RMS distance to the true projection: picked {err.attrs['picked_rms_px']:.3f} px, "
+             "refined {err.attrs['refined_rms_px']:.3f} px -> refinement brings the points "
+             "{'closer to' if closer else 'farther from'} the truth\")\n"
+             "err[['picked_error', 'refined_error']].to_dataframe().round(3).T"),
+    ("code", "with VideoReader(sorted(case_dir(case, profile).glob('video.*'))[0]) as v:\n"
+             "    frame0 = v.read(0)\n"
+             "plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, "
+             "ref.refined_uv.values, err.true_uv.values, zoom=('S1', 'S5', 'S13', 'TF10'));"),
+]
+
+
 def main():
     out = ROOT / "notebooks"
     out.mkdir(exist_ok=True)
-    for name, cells in {"00_pbgm.ipynb": NB00}.items():
+    for name, cells in {"00_pbgm.ipynb": NB00, "01_calibration.ipynb": NB01,
+                        "02_ga_refinement.ipynb": NB02}.items():
         nbf.write(notebook(cells), out / name)
         print("wrote", out / name)
 

@@ -153,6 +153,12 @@ SCHEMA: dict[str, Spec] = {
                                    -50.0, 50.0),
     "camera.margin": Spec("float", "required margin around the captured region, fraction of "
                           "the image size", 0.0, 0.3),
+    # GA refinement of the picked points (Eq. 5, §3.2)
+    "calibration.ga_pop_size": Spec("int", "GA population (the paper: 200)", 4, 5000),
+    "calibration.ga_generations": Spec("int", "GA generations", 1, 10000),
+    "calibration.ga_crossover": Spec("float", "GA crossover rate (the paper: 0.8)", 0.0, 1.0),
+    "calibration.ga_bound_px": Spec("float", "how far each picked coordinate may move [px of "
+                                    "a 1920-wide image] (the paper: 10)", 0.0, 100.0),
     # manual picking (SPEC §3)
     "picking.click_sigma_px": Spec("float", "click error standard deviation [px of a "
                                    "1920-wide image]", 0.0, 10.0),

@@ -189,3 +189,54 @@ def contact_sheet(frames: dict[str, np.ndarray], *, cols: int = 4):
         ax.set_title(name, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def plot_refined_points(frame: np.ndarray, labels, picked: np.ndarray, refined: np.ndarray,
+                        true: np.ndarray | None = None, *, zoom: tuple[str, ...] = (),
+                        half: float = 12.0):
+    """The paper's Fig. 5(a): picked (cyan), GA-refined (red stars) and, for
+    synthetic data, true (green +) points over the first frame, with zoomed
+    panels around the points named in ``zoom``."""
+    labels = list(labels)
+    nz = len(zoom)
+    fig = plt.figure(figsize=(13, 5.2 + (3.2 if nz else 0)))
+    gs = fig.add_gridspec(2 if nz else 1, max(nz, 1), height_ratios=(1.7, 1) if nz else None)
+    ax = fig.add_subplot(gs[0, :])
+    panels = [ax] + [fig.add_subplot(gs[1, k]) for k in range(nz)]
+    for a in panels:
+        a.imshow(frame, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
+        a.scatter(picked[:, 0], picked[:, 1], s=60, facecolors="none", edgecolors="cyan",
+                  lw=1.3, label="picked")
+        a.scatter(refined[:, 0], refined[:, 1], s=70, marker="*", c="red", label="GA-refined")
+        if true is not None:
+            a.scatter(true[:, 0], true[:, 1], s=60, marker="+", c="lime", label="true")
+    for a, name in zip(panels[1:], zoom):
+        k = labels.index(name)
+        c = true[k] if true is not None else picked[k]
+        a.set_xlim(c[0] - half, c[0] + half)
+        a.set_ylim(c[1] + half, c[1] - half)
+        a.set_title(name, fontsize=9)
+        a.set_xticks([])
+        a.set_yticks([])
+    for lab, p in zip(labels, picked):
+        ax.annotate(lab, p, xytext=(4, -6), textcoords="offset points", color="cyan",
+                    fontsize=7)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title("picked, GA-refined and true points (first frame)")
+    fig.tight_layout()
+    return fig
+
+
+def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
+                     unit_scale: float = 1e3, unit: str = "mm"):
+    """GA convergence: the best objective per generation."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(np.arange(1, len(history) + 1), unit_scale * np.asarray(history), marker=".",
+            label=label)
+    ax.set_xlabel("generation")
+    ax.set_ylabel(f"RMS back-projection error [{unit}]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.figure.tight_layout()
+    return ax.figure

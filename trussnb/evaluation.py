@@ -1,0 +1,60 @@
+"""Evaluation against the synthetic truth — never called by the pipeline.
+
+Everything that opens ``truth.nc`` or ``truth_camera.json`` lives here, so a
+reader can check at a glance that the measurement stages do not. These
+functions compare a stage's result with the exact answer after the fact, as
+the paper compares with the exact displacements.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import conventions as cv
+from .camera import Camera
+from .pbgm import case_files
+from .structure import build_truss
+
+__all__ = ["true_camera", "true_point_pixels", "point_errors"]
+
+
+def true_camera(case_folder: str | Path) -> Camera:
+    """The camera the case was rendered with."""
+    return Camera.from_json(case_files(Path(case_folder))["camera"].read_text())
+
+
+def _as_built(params):
+    return build_truss((params["structure.as_built_longitudinal"],
+                        params["structure.as_built_lateral"],
+                        params["structure.as_built_vertical"]))
+
+
+def true_point_pixels(case_folder: str | Path, params, nodes: np.ndarray,
+                      frame: int = 0) -> np.ndarray:
+    """Exact pixel positions (n, 2) of ``nodes`` (numbers) in ``frame``."""
+    folder = Path(case_folder)
+    truth = cv.read_dataset(case_files(folder)["truth"])
+    built = _as_built(params)
+    idx = np.asarray(nodes) - 1
+    X = built.xyz[idx] + truth.displacement.values[frame, idx]
+    uv, _ = true_camera(folder).project(X)
+    return uv
+
+
+def point_errors(case_folder: str | Path, params, refinement: xr.Dataset) -> xr.Dataset:
+    """Distance of the picked and the refined points to their true projections [px]."""
+    nodes = refinement.node.values
+    true_uv = true_point_pixels(case_folder, params, nodes)
+    picked = refinement.picked_uv.values
+    refined = refinement.refined_uv.values
+    e_p = np.linalg.norm(picked - true_uv, axis=1)
+    e_r = np.linalg.norm(refined - true_uv, axis=1)
+    return xr.Dataset(
+        {"true_uv": (("point", "axis"), true_uv, cv.attrs("px", "true pixel position")),
+         "picked_error": ("point", e_p, cv.attrs("px", "picked point to its truth")),
+         "refined_error": ("point", e_r, cv.attrs("px", "refined point to its truth"))},
+        coords={"point": refinement.point.values, "axis": ["u", "v"]},
+        attrs={"picked_rms_px": float(np.sqrt(np.mean(e_p**2))),
+               "refined_rms_px": float(np.sqrt(np.mean(e_r**2)))})

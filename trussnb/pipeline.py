@@ -1,0 +1,140 @@
+"""The measurement stages as functions: what each notebook calls.
+
+Each stage reads what a user would have (the video, the picked points with
+their nominal coordinates, the previous stage's dataset) and writes its own
+dataset to the case folder. None of them opens the truth.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import conventions as cv
+from .calibration import Calibration, backprojection_error, dlt
+from .paths import case_dir
+from .pbgm import case_files, read_points
+from .refine import refine_points
+from .video import VideoReader
+
+__all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of"]
+
+
+def picked_point_set(folder: str | Path) -> dict:
+    """All clicked points with nominal coordinates: the sensors S1–S16 and
+    the calibration nodes that are not sensors (the far plane).
+
+    A node clicked twice (as a sensor and as a calibration node) is used once,
+    with its sensor click. Returns labels, node numbers, roles, uv (n, 2) and
+    xyz (n, 3).
+    """
+    files = case_files(Path(folder))
+    s_lab, s_uv, s_xyz = read_points(files["sensors"])
+    c_lab, c_uv, c_xyz = read_points(files["picked"])
+    s_nodes = _nodes(files["sensors"])
+    c_nodes = _nodes(files["picked"])
+    keep = [k for k, n in enumerate(c_nodes) if n not in set(s_nodes)]
+    return {"labels": s_lab + [c_lab[k] for k in keep],
+            "nodes": np.r_[s_nodes, np.asarray(c_nodes)[keep]].astype(int),
+            "role": ["sensor"] * len(s_lab) + ["calibration"] * len(keep),
+            "uv": np.r_[s_uv, c_uv[keep]], "xyz": np.r_[s_xyz, c_xyz[keep]]}
+
+
+def _nodes(path: Path) -> list[int]:
+    import csv
+
+    with open(path, newline="") as fh:
+        return [int(r["node"]) for r in csv.DictReader(fh)]
+
+
+def _video(folder: Path) -> Path:
+    vids = sorted(folder.glob("video.*"))
+    if not vids:
+        raise FileNotFoundError(f"no video in {folder}")
+    return vids[0]
+
+
+def _calibration_dataset(cal: Calibration, pts: dict, uv: np.ndarray, prefix: str
+                         ) -> dict:
+    w = cal.projective_depth(pts["xyz"])
+    return {
+        f"{prefix}projection_matrix": (("row", "col"), cal.projection_matrix,
+                                       cv.attrs("px or 1", "projection matrix Proj (Eq. 3)")),
+        f"{prefix}S_inv": (("row4", "col"), cal.S_inv,
+                           cv.attrs("m or 1/px", "inverse projection matrix S^-1 (Eq. 4)")),
+        f"{prefix}projective_depth": ("point", w, cv.attrs("m", "projective depth w")),
+        f"{prefix}reprojection_error": ("point", cal.reprojection_error(uv, pts["xyz"]),
+                                        cv.attrs("px", "reprojection error")),
+        f"{prefix}backprojection_error": ("point", backprojection_error(uv, pts["xyz"], cal),
+                                          cv.attrs("m", "inverse-projection error (Eq. 5)")),
+    }
+
+
+def _coords(pts: dict) -> dict:
+    return {"point": ("point", pts["labels"], cv.attrs("1", "picked point")),
+            "node": ("point", pts["nodes"], cv.attrs("1", "node number")),
+            "role": ("point", pts["role"], cv.attrs("1", "sensor or calibration point")),
+            "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)")),
+            "component": ("component", ["X", "Y", "Z"], cv.attrs("1", "physical axis"))}
+
+
+def calibrate_case(params, folder: str | Path | None = None) -> xr.Dataset:
+    """Stage 01: DLT calibration from the picked points (Eq. 2–4).
+
+    Writes ``calibration.nc``: picked uv, nominal xyz, the projection matrix,
+    S⁻¹, each point's projective depth and its residuals in px and m.
+    """
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    pts = picked_point_set(folder)
+    with VideoReader(_video(folder)) as v:
+        size = (v.width, v.height)
+    cal = dlt(pts["uv"], pts["xyz"], labels=pts["labels"], image_size=size)
+    ds = xr.Dataset(
+        {"picked_uv": (("point", "axis"), pts["uv"], cv.attrs("px", "picked pixel position")),
+         "nominal_xyz": (("point", "component"), pts["xyz"],
+                         cv.attrs("m", "nominal physical coordinates")),
+         **_calibration_dataset(cal, pts, pts["uv"], "")},
+        coords=_coords(pts), attrs={"case": params.case, "image_width": size[0],
+                                    "image_height": size[1]})
+    cv.write_dataset(ds, folder / "calibration.nc", settings=params.to_dict())
+    return ds
+
+
+def calibration_of(ds: xr.Dataset, prefix: str = "") -> Calibration:
+    """The :class:`Calibration` stored in a stage dataset."""
+    return Calibration(ds[f"{prefix}projection_matrix"].values)
+
+
+def refine_case(params, folder: str | Path | None = None, *, progress: bool = True
+                ) -> xr.Dataset:
+    """Stage 02: GA refinement of the picked points (Eq. 5), then the DLT again.
+
+    Reads ``calibration.nc``; writes ``ga_refinement.nc`` with the refined
+    points, the GA's best Eq. 5 value per generation, and the refined
+    calibration (variables prefixed ``refined_``).
+    """
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    c = cv.read_dataset(folder / "calibration.nc")
+    pts = {"labels": list(c.point.values), "nodes": c.node.values, "role": list(c.role.values),
+           "uv": c.picked_uv.values, "xyz": c.nominal_xyz.values}
+    g = params.section("calibration")
+    scale = int(c.attrs["image_width"]) / 1920.0
+    res = refine_points(pts["uv"], pts["xyz"], pop_size=g["ga_pop_size"],
+                        n_gen=g["ga_generations"], crossover_prob=g["ga_crossover"],
+                        bound_px=g["ga_bound_px"] * scale, seed=params["case.seed"],
+                        labels=pts["labels"], progress=progress)
+    cal = dlt(res.uv, pts["xyz"], check=False)
+    ds = xr.Dataset(
+        {"picked_uv": c.picked_uv, "nominal_xyz": c.nominal_xyz,
+         "refined_uv": (("point", "axis"), res.uv, cv.attrs("px", "GA-refined pixel position")),
+         "eq5_best": ("generation", res.history,
+                      cv.attrs("m", "best Eq. 5 objective of the generation")),
+         **_calibration_dataset(cal, pts, res.uv, "refined_")},
+        coords={**_coords(pts), "generation": ("generation", np.arange(1, len(res.history) + 1),
+                                               cv.attrs("1", "GA generation"))},
+        attrs={"case": params.case, "eq5_initial_m": res.initial, "eq5_final_m": res.final,
+               "image_width": c.attrs["image_width"], "image_height": c.attrs["image_height"]})
+    cv.write_dataset(ds, folder / "ga_refinement.nc",
+                     settings={**params.to_dict(), "ga": res.settings})
+    return ds
