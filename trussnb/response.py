@@ -1,8 +1,8 @@
 """Ambient response of the PBGM by modal superposition (SPEC §2): the ground truth.
 
-Seeded, zero-mean random nodal forces act on every node: vertical (z)
-dominant with a small longitudinal (x) share, plus an independent lateral (y)
-set. Each is white noise through a Butterworth low-pass at
+Seeded, zero-mean random nodal forces act on every node in two independent
+sets: a vertical one (z forces, near and far planes correlated, with a small
+longitudinal x share) and a lateral one (y forces). Each is white noise through a Butterworth low-pass at
 ``excitation.band_hz`` (below the video's 60 Hz Nyquist frequency), sampled at
 the integration rate ``video.fps · excitation.substeps``. All modes up to
 ``excitation.max_mode_hz`` are superposed; each mass-normalised modal
@@ -23,6 +23,7 @@ chord at mid-span is ``excitation.lateral_ratio`` times that.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 import scipy.signal as sg
 import xarray as xr
 
@@ -36,6 +37,7 @@ __all__ = ["modal_damping", "modal_filters", "integrate_modal", "ambient_respons
 MIDSPAN_NODE = node_number("bottom", "near", 7)    #: vertical RMS target node
 TOP_MIDSPAN_NODE = node_number("top", "near", 7)   #: lateral RMS target node
 LONGITUDINAL_SHARE = 0.2   #: x force std / z force std, within the vertical set
+PLANE_CORRELATION = 0.8    #: near–far correlation of the vertical nodal forces
 FILTER_ORDER = 8           #: Butterworth order of the force band limit
 _STREAM = 2                #: spawn key of this module's random streams (SPEC §2)
 _CHUNK = 1 << 14           #: integration steps per block (bounds the memory)
@@ -63,6 +65,12 @@ def modal_damping(n_modes: int, params, rng: np.random.Generator) -> np.ndarray:
 def modal_filters(omega, zeta, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact first-order-hold discretisation of q̈ + 2ζωq̇ + ω²q = p, per mode.
 
+    The state [q, q̇ dt] is advanced over one step by the matrix exponential
+    of the system augmented with a linear input (time in steps, so every
+    block is of order one and the small input terms keep full precision):
+    x_{k+1} = Φ x_k + Γ₀ p_k + Γ₁ p_{k+1}. Its transfer function from p to q
+    is b(z⁻¹) / a(z⁻¹).
+
     Parameters
     ----------
     omega, zeta : array_like of shape (n,)
@@ -73,19 +81,25 @@ def modal_filters(omega, zeta, dt: float) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     b, a : ndarrays of shape (n, 3)
-        Transfer-function coefficients for :func:`scipy.signal.lfilter`: with
-        zero initial state, q_k is exact for p(t) linear between the samples
-        p_k = p(k dt) and p(t) = 0 up to t = −dt.
+        Coefficients for :func:`scipy.signal.lfilter`: from a zero filter
+        state, q_k is exact for p(t) linear between the samples p_k = p(k dt)
+        and zero up to t = −dt.
     """
-    omega, zeta = np.broadcast_arrays(np.atleast_1d(np.asarray(omega, float)),
-                                      np.atleast_1d(np.asarray(zeta, float)))
-    b, a = np.empty((len(omega), 3)), np.empty((len(omega), 3))
-    C, D, B = np.array([[1.0, 0.0]]), np.zeros((1, 1)), np.array([[0.0], [1.0]])
-    for r, (w, z) in enumerate(zip(omega, zeta)):
-        A = np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]])
-        sys = sg.cont2discrete((A, B, C, D), dt, method="foh")[:4]
-        num, a[r] = sg.ss2tf(*sys)
-        b[r] = num[0]
+    w, z = np.broadcast_arrays(np.atleast_1d(np.asarray(omega, float)) * dt,
+                               np.atleast_1d(np.asarray(zeta, float)))
+    M = np.zeros((len(w), 4, 4))
+    M[:, 0, 1] = 1.0
+    M[:, 1, 0], M[:, 1, 1] = -w * w, -2.0 * z * w
+    M[:, 1, 2] = M[:, 2, 3] = 1.0
+    E = scipy.linalg.expm(M)
+    P12, P22 = E[:, 0, 1], E[:, 1, 1]
+    g1 = E[:, :2, 3]                       # Γ₁ (weight of p_{k+1})
+    g0 = E[:, :2, 2] - g1                  # Γ₀ (weight of p_k)
+    b = np.stack([g1[:, 0], g0[:, 0] - P22 * g1[:, 0] + P12 * g1[:, 1],
+                  P12 * g0[:, 1] - P22 * g0[:, 0]], axis=1) * dt**2
+    decay = np.exp(-z * w)
+    a = np.stack([np.ones_like(w), -2.0 * decay * np.cos(w * np.sqrt(1.0 - z * z)),
+                  decay**2], axis=1)
     return b, a
 
 
@@ -114,31 +128,57 @@ def _modes_in_band(case_model: CaseModel, max_hz: float, n_start: int) -> xr.Dat
         n = min(2 * n, n_free)
 
 
-def _simulate(shapes, omega, zeta, sos, fs, n_steps, keep, rng):
+def _force_projections(shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Maps from unit nodal white noise to the modal forces of the two force sets.
+
+    Vertical set: z forces whose near and far values at the same chord and
+    station are correlated by :data:`PLANE_CORRELATION` (a deck load; fully
+    independent planes would drive the torsion modes so hard that the
+    lateral target could hardly be met), plus independent x forces of std
+    :data:`LONGITUDINAL_SHARE`. Lateral set: independent y forces.
+
+    Returns
+    -------
+    proj_v : ndarray of shape (2 n_nodes, n_modes)
+        From the x then z noise of every node.
+    proj_l : ndarray of shape (n_nodes, n_modes)
+        From the y noise.
+    """
+    n_nodes = shapes.shape[1]
+    c = PLANE_CORRELATION
+    mix = np.eye(n_nodes) * (np.sqrt(1 + c) + np.sqrt(1 - c)) / 2
+    for chord, stations in (("bottom", range(15)), ("top", range(1, 14))):
+        for s in stations:
+            i, j = node_number(chord, "near", s) - 1, node_number(chord, "far", s) - 1
+            mix[i, j] = mix[j, i] = (np.sqrt(1 + c) - np.sqrt(1 - c)) / 2
+    proj_v = np.concatenate([LONGITUDINAL_SHARE * shapes[:, :, 0].T, mix.T @ shapes[:, :, 2].T])
+    return proj_v, shapes[:, :, 1].T.copy()
+
+
+def _simulate(proj_v, proj_l, omega, zeta, sos, fs, n_steps, keep, rng):
     """Modal responses (len(keep), 2, n_modes) to the unit vertical and lateral sets.
 
-    Nodal white noise of unit std per step (components x, y, z at every node)
-    is drawn in fixed blocks and band-limited; filter states carry across
-    blocks, so the result does not depend on the block length.
+    Nodal white noise of unit std per step (x, z, y of every node, one row a
+    step) is drawn in fixed blocks, mapped to modal forces and band-limited;
+    filter states carry across blocks, so the memory is bounded and the result
+    does not depend on the block length.
     """
-    n_modes, n_nodes = shapes.shape[:2]
-    proj_v = np.concatenate([LONGITUDINAL_SHARE * shapes[:, :, 0].T, shapes[:, :, 2].T])
-    proj_l = shapes[:, :, 1].T                                     # (node, mode)
+    n_v, n_modes = proj_v.shape
     b, a = modal_filters(np.tile(omega, 2), np.tile(zeta, 2), 1.0 / fs)
-    zi_f = np.zeros((len(sos), 2, 2 * n_modes))
+    zi_f = np.zeros((len(sos), 2 * n_modes, 2))
     zi_q = np.zeros((2 * n_modes, 2))
-    out = np.empty((len(keep), 2 * n_modes))
+    out = np.empty((2 * n_modes, len(keep)))
     for start in range(0, n_steps, _CHUNK):
         m = min(_CHUNK, n_steps - start)
-        w = rng.standard_normal((m, 3, n_nodes))
-        p = np.concatenate([w[:, 0::2].reshape(m, -1) @ proj_v, w[:, 1] @ proj_l], axis=1)
-        p, zi_f = sg.sosfilt(sos, p, axis=0, zi=zi_f)
+        w = rng.standard_normal((m, n_v + proj_l.shape[0]))
+        p = np.concatenate([proj_v.T @ w[:, :n_v].T, proj_l.T @ w[:, n_v:].T])  # (set·mode, m)
+        p, zi_f = sg.sosfilt(sos, p, axis=-1, zi=zi_f)
         sel = (keep >= start) & (keep < start + m)
         rows = keep[sel] - start
         for r in range(2 * n_modes):
-            q, zi_q[r] = sg.lfilter(b[r], a[r], p[:, r], zi=zi_q[r])
-            out[sel, r] = q[rows]
-    return out.reshape(len(keep), 2, n_modes)
+            q, zi_q[r] = sg.lfilter(b[r], a[r], p[r], zi=zi_q[r])
+            out[r, sel] = q[rows]
+    return out.T.reshape(len(keep), 2, n_modes)
 
 
 def _amplitudes(z_v, z_l, y_v, y_l, target_z: float, ratio: float) -> tuple[float, float]:
@@ -159,7 +199,9 @@ def _amplitudes(z_v, z_l, y_v, y_l, target_z: float, ratio: float) -> tuple[floa
         roots = np.sort(roots[np.isreal(roots)].real)
         roots = roots[roots > 0]
         if not len(roots):
-            raise ValueError(f"no lateral force scale reaches lateral_ratio = {ratio}")
+            floor = np.sqrt(ms(y_v, y_v) / ms(z_v, z_v))
+            raise ValueError(f"no lateral force scale reaches lateral_ratio = {ratio}: the "
+                             f"vertical forces alone give {floor:.3f} (torsion modes)")
         rho = float(roots[0])
     a = target_z / np.sqrt(ms(z_v, z_v) + 2 * rho * ms(z_v, z_l) + rho**2 * ms(z_l, z_l))
     return float(a), float(rho * a)
@@ -221,7 +263,8 @@ def ambient_response(case_model: CaseModel, params, *, duration_s: float | None 
     n_warm = int(np.ceil(warmup_s * fs))
     keep = n_warm + substeps * np.arange(n_frames)
     sos = sg.butter(FILTER_ORDER, ex["band_hz"], fs=fs, output="sos")
-    q = _simulate(shapes, omega, zeta, sos, fs, int(keep[-1]) + 1, keep, rng_force)
+    q = _simulate(*_force_projections(shapes), omega, zeta, sos, fs, int(keep[-1]) + 1,
+                  keep, rng_force)
 
     zn, yn = MIDSPAN_NODE - 1, TOP_MIDSPAN_NODE - 1
     resp = lambda k, node, dof: q[:, k] @ shapes[:, node, dof]  # noqa: E731
@@ -259,6 +302,7 @@ def ambient_response(case_model: CaseModel, params, *, duration_s: float | None 
         attrs={"seed": seed, "fps": fps, "substeps": substeps, "integration_rate_hz": fs,
                "warmup_s": n_warm / fs, "band_hz": float(ex["band_hz"]),
                "filter_order": FILTER_ORDER, "longitudinal_share": LONGITUDINAL_SHARE,
+               "vertical_plane_correlation": PLANE_CORRELATION,
                "midspan_node": MIDSPAN_NODE, "top_midspan_node": TOP_MIDSPAN_NODE,
                "method": "modal superposition, exact first-order-hold modal integration"},
     )

@@ -1,0 +1,153 @@
+"""KLT tracking and its filters on image sequences made here (not by the renderer)."""
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from trussnb import conventions as cv
+from trussnb.tracking import (TrackingError, TrackingSettings, rmse_band_filter,
+                              svd_similarity, track_points_file, track_video)
+from trussnb.video import VideoError, VideoWriter
+
+
+def _texture(shape, seed, sigma=1.6):
+    rng = np.random.default_rng(seed)
+    t = ndimage.gaussian_filter(rng.standard_normal(shape), sigma)
+    return 128 + 60 * t / t.std()
+
+
+def _fourier_shift(img, du, dv):
+    """Exact sub-pixel shift of a (periodic, band-limited) image."""
+    F = np.fft.fft2(img)
+    ky = np.fft.fftfreq(img.shape[0])[:, None]
+    kx = np.fft.fftfreq(img.shape[1])[None, :]
+    return np.real(np.fft.ifft2(F * np.exp(-2j * np.pi * (kx * du + ky * dv))))
+
+
+def _write(path, frames):
+    h, w = frames[0].shape
+    with VideoWriter(path, 120.0, (w, h), codec="ffv1") as vw:
+        for f in frames:
+            vw.write(np.clip(np.rint(f), 0, 255).astype(np.uint8))
+    return path
+
+
+def test_known_subpixel_motion_recovered(tmp_path):
+    base = _texture((160, 200), 0)
+    t = np.arange(40) / 120
+    du = 0.8 * np.sin(2 * np.pi * 3 * t)
+    dv = 0.5 * np.sin(2 * np.pi * 7 * t + 0.4)
+    frames = [_fourier_shift(base, a, b) for a, b in zip(du, dv)]
+    video = _write(tmp_path / "v.avi", frames)
+    ds = track_video(video, np.array([[100.0, 80.0]]), ["P"], progress=False,
+                     settings=TrackingSettings(roi_size=61, rmse_filter=False, svd_filter=False))
+    d = ds.displacement_px.sel(point="P").values
+    err = d - (np.c_[du, dv] - [du[0], dv[0]])
+    # 8-bit quantisation (σ ≈ 0.29 grey levels) limits each track; their mean is better
+    assert np.sqrt(np.mean(err**2)) < 0.02
+    assert ds.sizes["time"] == 40 and ds.time.values[1] == pytest.approx(1 / 120)
+
+
+def test_filters_drop_background_and_second_layer(tmp_path):
+    """One ROI: the middle band, most of the ROI, moves (the member); a thin top
+    band is static background, a thin bottom band a second layer (the far
+    plane) moving differently."""
+    H, W = 120, 120
+    t = np.arange(60) / 120
+    main = np.c_[0.0 * t, 1.2 * np.sin(2 * np.pi * 4 * t)]
+    other = np.c_[0.9 * np.sin(2 * np.pi * 11 * t), 0.3 * np.cos(2 * np.pi * 9 * t)]
+    a, b, c = _texture((H, W), 1), _texture((H, W), 2), _texture((H, W), 3)
+    rows = np.arange(H)[:, None]
+    frames = []
+    for k in range(len(t)):
+        img = np.where(rows < 34, a, _fourier_shift(b, *main[k]))          # static on top
+        img = np.where(rows >= 88, _fourier_shift(c, *other[k]), img)      # other layer below
+        frames.append(img)
+    video = _write(tmp_path / "layers.avi", frames)
+    center = np.array([[60.0, 56.0]])
+    s = dict(roi_size=77, max_features=80, min_distance=3.0)
+    raw = track_video(video, center, ["N"], progress=False,
+                      settings=TrackingSettings(rmse_filter=False, svd_filter=False, **s))
+    filt = track_video(video, center, ["N"], progress=False, settings=TrackingSettings(**s))
+    v0 = raw.track.values[0, :, 1]
+    in_main = (v0 > 38) & (v0 < 84)              # away from the band edges
+    outside = (v0 < 30) | (v0 > 92)
+    assert in_main.sum() >= 5 and outside.sum() >= 5
+    kept = filt.kept.values.astype(bool)
+    assert not kept[outside].any()                # background and second layer removed
+    assert kept[in_main].mean() > 0.3             # the member's features survive
+    err = lambda ds: np.sqrt(np.mean((ds.displacement_px.values[:, 0] - main) ** 2))  # noqa
+    assert err(filt) < 0.3 * err(raw)
+    assert err(filt) < 0.1    # features straddling a band edge see both motions
+
+
+def test_lost_track_does_not_change_the_mean_of_the_others(tmp_path):
+    base = _texture((140, 140), 4)
+    t = np.arange(30) / 120
+    dv = 0.6 * np.sin(2 * np.pi * 5 * t)
+    frames = [_fourier_shift(base, 0.0, v) for v in dv]
+    # a patch that vanishes at frame 15 (occlusion): its features get lost
+    for k in range(15, 30):
+        frames[k][20:50, 20:50] = 128.0
+    video = _write(tmp_path / "lost.avi", frames)
+    s = TrackingSettings(roi_size=111, rmse_filter=False, svd_filter=False, max_features=80)
+    ds = track_video(video, np.array([[70.0, 70.0]]), ["P"], progress=False, settings=s)
+    lost = ds.dropped_by.values == "lost"
+    assert lost.any()
+    T = ds.track.values
+    ok = ~lost
+    expected = np.mean(T[:, ok] - T[0, ok], axis=1)
+    np.testing.assert_allclose(ds.displacement_px.values[:, 0], expected, atol=1e-6)
+    assert np.sqrt(np.mean((expected[:, 1] - dv) ** 2)) < 0.03
+
+
+def test_eq7_and_eq9_by_hand():
+    t = np.linspace(0, 1, 50)
+    base = np.sin(2 * np.pi * 3 * t)
+    d = np.zeros((50, 5, 2))
+    for i, a in enumerate([1.0, 1.02, 0.98, 1.0, 3.0]):
+        d[:, i, 1] = a * base
+    d[:, 3, 1] += 0.3 * np.cos(2 * np.pi * 13 * t)   # shape differs
+    g = svd_similarity(d)
+    assert np.all(np.abs(g[[0, 1, 2, 4]]) > 0.99) and abs(g[3]) < 0.98
+    R = np.sqrt(np.mean(np.sum((d - d.mean(1, keepdims=True)) ** 2, 2), 0))
+    band = (R > R.mean() - R.std(ddof=1)) & (R < R.mean() + R.std(ddof=1))
+    np.testing.assert_array_equal(rmse_band_filter(d, two_sided=True), band)
+    np.testing.assert_array_equal(rmse_band_filter(d), R < R.mean() + R.std(ddof=1))
+    assert not band[4] and rmse_band_filter(d)[[0, 1, 2, 3]].all()
+
+
+def test_bad_inputs(tmp_path):
+    with pytest.raises(VideoError, match="not found"):
+        track_video(tmp_path / "none.avi", np.array([[5.0, 5.0]]), ["A"], progress=False)
+    one = _write(tmp_path / "one.avi", [_texture((60, 60), 5)])
+    with pytest.raises(VideoError, match="one frame"):
+        track_video(one, np.array([[30.0, 30.0]]), ["A"], progress=False)
+    frames = [_texture((60, 80), 6)] * 3
+    frames[0] = frames[0].copy()
+    frames[0][:, :30] = 128.0                      # flat: no feature on the left
+    vid = _write(tmp_path / "three.avi", frames)
+    with pytest.raises(TrackingError, match="point B .*outside"):
+        track_video(vid, np.array([[30.0, 30.0], [95.0, 10.0]]), ["A", "B"], progress=False)
+    with pytest.raises(TrackingError, match="ROI of point C is partly outside"):
+        track_video(vid, np.array([[5.0, 30.0]]), ["C"], progress=False)
+    with pytest.warns(UserWarning, match="no feature found in the ROI of point D"):
+        ds = track_video(vid, np.array([[14.0, 30.0], [55.0, 30.0]]), ["D", "E"],
+                         settings=TrackingSettings(roi_size=21), progress=False)
+    assert np.isnan(ds.displacement_px.sel(point="D")).all()
+    assert np.isfinite(ds.displacement_px.sel(point="E")).all()
+
+
+def test_user_video_in_one_call_writes_the_documented_dataset(tmp_path):
+    base = _texture((100, 120), 7)
+    frames = [_fourier_shift(base, 0.3 * k, 0.0) for k in range(5)]
+    vid = _write(tmp_path / "mine.avi", frames)
+    pts = tmp_path / "points.csv"
+    pts.write_text("label,u,v,comment\nleft,40,50,first\nright,80,50,second\n")
+    ds = track_points_file(vid, pts, tmp_path / "out.nc", progress=False)
+    back = cv.read_dataset(tmp_path / "out.nc")
+    assert back.displacement_px.dims == ("time", "point", "axis")
+    assert list(back.axis.values) == ["u", "v"] and list(back.point.values) == ["left", "right"]
+    np.testing.assert_allclose(back.displacement_px.values[:, :, 0],
+                               np.c_[0.3 * np.arange(5), 0.3 * np.arange(5)], atol=0.03)
+    np.testing.assert_allclose(back.displacement_px.values[0], 0.0)
+    assert back.time.values[-1] == pytest.approx(4 / 120)
