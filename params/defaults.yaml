@@ -48,6 +48,20 @@ calibration:             # GA refinement of the picked points (Eq. 5)
   ga_crossover: 0.8
   ga_bound_px: 10.0
 
+tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to the video)
+  roi_size_px: 41.0
+  detector: ME
+  max_features: 60
+  quality_level: 0.01
+  min_distance_px: 3.0
+  win_size_px: 21.0
+  levels: 2
+  fb_max_px: 0.3
+  rmse_filter: true
+  rmse_two_sided: false
+  svd_filter: true
+  svd_min: 0.95
+
 quick:                   # for tests and nbval: small frames, 2 s, a small GA
   video:
     width: 640

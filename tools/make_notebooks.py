@@ -118,11 +118,50 @@ NB02 = [
 ]
 
 
+NB03 = [
+    ("md", "# 03 — Tracking: the improved KLT and its two outlier filters\n\n"
+           "The paper's §2.2 and Fig. 5(b, c): a fixed-size ROI around every GA-refined sensor "
+           "point, minimum-eigenvalue (ME) or Harris (HA) features, pyramidal Lucas–Kanade "
+           "against the first frame, lost tracks (OpenCV status or forward–backward error) left "
+           "out, then the RMSE-band (Eq. 6–7) and SVD-similarity (Eq. 8–9) filters. The "
+           "node's displacement is the mean of the kept tracks."),
+    ("code", 'case = "undamaged"\nprofile = "quick"\ndetector = "ME"\nrmse_filter = True\n'
+             'svd_filter = True', "parameters"),
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import evaluation, pipeline, plots\n"
+             "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
+             "from trussnb.video import VideoReader\n\n"
+             "params = load_params(case, profile)\nfolder = case_dir(case, profile)\n"
+             "ds = pipeline.track_case(params, detector=detector, rmse_filter=rmse_filter, "
+             "svd_filter=svd_filter)\n"
+             "print(ds.dropped_by.to_series().replace('', 'kept').value_counts().to_string())"),
+    ("md", "## Features of one ROI (Fig. 5b)"),
+    ("code", "with VideoReader(sorted(folder.glob('video.*'))[0]) as v:\n    frame0 = v.read(0)\n"
+             "plots.plot_roi_features(frame0, ds, 'S5');"),
+    ("md", "## Three settings against the truth (Fig. 5c; evaluation only)\n"
+           "(1) the raw clicks with every feature, (2) the GA-refined points with every "
+           "feature, (3) the refined points with the filtered features."),
+    ("code", "runs = {\n"
+             "    'picked, all features': pipeline.track_case(params, points='picked', "
+             "rmse_filter=False, svd_filter=False, name='tracking_picked_all.nc', progress=False),\n"
+             "    'refined, all features': pipeline.track_case(params, rmse_filter=False, "
+             "svd_filter=False, name='tracking_refined_all.nc', progress=False),\n"
+             "    'refined, filtered': ds,\n}\n"
+             "errs = {k: evaluation.tracking_errors(folder, params, r) for k, r in runs.items()}\n"
+             "table = pd.DataFrame({k: e.error_std.sel(axis='v').to_series() for k, e in errs.items()})\n"
+             "table.loc['mean'] = table.mean()\n"
+             "print('std over time of the vertical (v) pixel error per sensor [px]')\n"
+             "table.round(4).T"),
+    ("code", "k = 'S5'\ntruth_v = errs['refined, filtered'].true_displacement.sel(point=k, axis='v').values\n"
+             "plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel("
+             "point=k, axis='v').values for name, r in runs.items()}, t_max=1.0);"),
+]
+
+
 def main():
     out = ROOT / "notebooks"
     out.mkdir(exist_ok=True)
     for name, cells in {"00_pbgm.ipynb": NB00, "01_calibration.ipynb": NB01,
-                        "02_ga_refinement.ipynb": NB02}.items():
+                        "02_ga_refinement.ipynb": NB02, "03_tracking.ipynb": NB03}.items():
         nbf.write(notebook(cells), out / name)
         print("wrote", out / name)
 

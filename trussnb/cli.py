@@ -54,6 +54,31 @@ def _main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _track(args: argparse.Namespace) -> int:
+    from .tracking import TrackingError, TrackingSettings, track_points_file
+    from .video import VideoError
+
+    try:
+        s = TrackingSettings(roi_size=args.roi, detector=args.detector,
+                             max_features=args.max_features, win_size=args.win,
+                             rmse_filter=not args.no_rmse, svd_filter=not args.no_svd,
+                             fb_max_px=args.fb_max)
+        ds = track_points_file(args.video, args.points, args.out, settings=s,
+                               progress=not args.quiet)
+    except (TrackingError, VideoError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    kept = ds.kept.values.astype(bool)
+    print(f"tracked {ds.sizes['point']} points over {ds.sizes['time']} frames "
+          f"({ds.attrs['fps']:g} fps): {int(kept.sum())} of {ds.sizes['feature']} features "
+          f"kept; wrote {args.out}")
+    for p in ds.point.values:
+        d = ds.displacement_px.sel(point=p)
+        print(f"  {p}: std u {float(d.sel(axis='u').std()):.3f} px, "
+              f"v {float(d.sel(axis='v').std()):.3f} px")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m trussnb",
                                  description="Truss-bridge displacement from video.")
@@ -64,6 +89,21 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--nominal", action="store_true",
                    help="nominal geometry instead of the PBGM's as-built one")
     m.set_defaults(func=_modes)
+    t = sub.add_parser("track", help="track points through your own video (KLT, §2.2)")
+    t.add_argument("video")
+    t.add_argument("points", help="CSV with a header and columns label,u,v (pixels)")
+    t.add_argument("--out", required=True, help="output netCDF file")
+    t.add_argument("--roi", type=int, default=41, help="ROI size [px] (default 41)")
+    t.add_argument("--detector", choices=("ME", "HA"), default="ME",
+                   help="minimum eigenvalue (Shi-Tomasi) or Harris")
+    t.add_argument("--max-features", type=int, default=60, help="features per ROI")
+    t.add_argument("--win", type=int, default=21, help="Lucas-Kanade window [px]")
+    t.add_argument("--fb-max", type=float, default=0.3,
+                   help="largest forward-backward error of a kept track [px]")
+    t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")
+    t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_track)
     mj = sub.add_parser("main", help="the main job: all stages that exist, all cases")
     mj.add_argument("--profile", default="quick", choices=("quick", "full"))
     mj.set_defaults(func=_main)

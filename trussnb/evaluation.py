@@ -58,3 +58,28 @@ def point_errors(case_folder: str | Path, params, refinement: xr.Dataset) -> xr.
         coords={"point": refinement.point.values, "axis": ["u", "v"]},
         attrs={"picked_rms_px": float(np.sqrt(np.mean(e_p**2))),
                "refined_rms_px": float(np.sqrt(np.mean(e_r**2)))})
+
+
+def true_pixel_displacement(case_folder: str | Path, params, nodes: np.ndarray) -> np.ndarray:
+    """Exact image displacement (time, n, 2) [px] of ``nodes`` relative to frame 0."""
+    folder = Path(case_folder)
+    truth = cv.read_dataset(case_files(folder)["truth"])
+    idx = np.asarray(nodes) - 1
+    X = _as_built(params).xyz[idx][None] + truth.displacement.values[:, idx]
+    uv, _ = true_camera(folder).project(X)
+    return uv - uv[:1]
+
+
+def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr.Dataset:
+    """Per point: std over time of (tracked − true) pixel displacement, per axis."""
+    true = true_pixel_displacement(case_folder, params, tracking.node.values)
+    err = tracking.displacement_px.values - true
+    return xr.Dataset(
+        {"error_std": (("point", "axis"), np.nanstd(err, axis=0),
+                       cv.attrs("px", "std over time of tracked minus true displacement")),
+         "true_std": (("point", "axis"), true.std(axis=0),
+                      cv.attrs("px", "std over time of the true displacement")),
+         "true_displacement": (("time", "point", "axis"), true,
+                               cv.attrs("px", "true image displacement"))},
+        coords={"point": tracking.point.values, "axis": ["u", "v"],
+                "time": tracking.time.values})

@@ -159,6 +159,21 @@ SCHEMA: dict[str, Spec] = {
     "calibration.ga_crossover": Spec("float", "GA crossover rate (the paper: 0.8)", 0.0, 1.0),
     "calibration.ga_bound_px": Spec("float", "how far each picked coordinate may move [px of "
                                     "a 1920-wide image] (the paper: 10)", 0.0, 100.0),
+    # tracking (§2.2, Eq. 1, 6-9); sizes in px of a 1920-wide image, scaled to the video
+    "tracking.roi_size_px": Spec("float", "ROI width and height", 5.0, 400.0),
+    "tracking.detector": Spec("str", "feature detector: minimum eigenvalue or Harris",
+                              choices=("ME", "HA")),
+    "tracking.max_features": Spec("int", "features per ROI at most", 1, 1000),
+    "tracking.quality_level": Spec("float", "detector quality level (relative)", 1e-4, 1.0),
+    "tracking.min_distance_px": Spec("float", "least distance between features", 0.5, 50.0),
+    "tracking.win_size_px": Spec("float", "Lucas-Kanade window", 5.0, 101.0),
+    "tracking.levels": Spec("int", "pyramid levels", 0, 6),
+    "tracking.fb_max_px": Spec("float", "largest forward-backward error of a kept track "
+                               "[px of the video]", 0.01, 10.0),
+    "tracking.rmse_filter": Spec("bool", "RMSE-band filter (Eq. 6-7)"),
+    "tracking.rmse_two_sided": Spec("bool", "Eq. 7 with its lower bound"),
+    "tracking.svd_filter": Spec("bool", "SVD similarity filter (Eq. 8-9)"),
+    "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
     # manual picking (SPEC §3)
     "picking.click_sigma_px": Spec("float", "click error standard deviation [px of a "
                                    "1920-wide image]", 0.0, 10.0),

@@ -18,7 +18,8 @@ from .pbgm import case_files, read_points
 from .refine import refine_points
 from .video import VideoReader
 
-__all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of"]
+__all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of",
+           "tracking_settings", "track_case"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -137,4 +138,50 @@ def refine_case(params, folder: str | Path | None = None, *, progress: bool = Tr
                "image_width": c.attrs["image_width"], "image_height": c.attrs["image_height"]})
     cv.write_dataset(ds, folder / "ga_refinement.nc",
                      settings={**params.to_dict(), "ga": res.settings})
+    return ds
+
+
+def tracking_settings(params, width: int, **overrides) -> "TrackingSettings":
+    """Tracking settings of ``params`` scaled to a video ``width`` px wide."""
+    from .tracking import TrackingSettings
+
+    t = params.section("tracking")
+    k = width / 1920.0
+    odd = lambda x: max(5, int(round(x * k)) | 1)  # noqa: E731
+    kw = dict(roi_size=odd(t["roi_size_px"]), detector=t["detector"],
+              max_features=t["max_features"], quality_level=t["quality_level"],
+              min_distance=max(1.0, t["min_distance_px"] * k), win_size=odd(t["win_size_px"]),
+              levels=t["levels"], fb_max_px=t["fb_max_px"], rmse_filter=t["rmse_filter"],
+              rmse_two_sided=t["rmse_two_sided"], svd_filter=t["svd_filter"],
+              svd_min=t["svd_min"])
+    kw.update(overrides)
+    return TrackingSettings(**kw)
+
+
+def track_case(params, folder: str | Path | None = None, *, progress: bool = True,
+               points: str = "refined", name: str = "tracking.nc", **overrides) -> xr.Dataset:
+    """Stage 03: track the sensors' ROIs through the case's video.
+
+    points : "refined" (GA-refined sensor points, the paper's method) or
+        "picked" (the raw clicks, for comparison).
+    overrides : TrackingSettings fields (e.g. ``rmse_filter=False``).
+    Writes ``name`` in the case folder.
+    """
+    from dataclasses import asdict
+
+    from .tracking import track_video
+
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    ref = cv.read_dataset(folder / "ga_refinement.nc")
+    sensor = ref.role.values == "sensor"
+    uv = ref[f"{points}_uv"].values[sensor]
+    labels = [str(x) for x in ref.point.values[sensor]]
+    settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
+    ds = track_video(_video(folder), uv, labels, settings=settings, progress=progress)
+    ds = ds.assign_coords(node=("point", ref.node.values[sensor],
+                                cv.attrs("1", "node number")))
+    ds.attrs["points"] = points
+    cv.write_dataset(ds, folder / name, settings={**params.to_dict(),
+                                                  "tracking_effective": asdict(settings),
+                                                  "points": points})
     return ds

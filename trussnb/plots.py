@@ -240,3 +240,51 @@ def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
     ax.legend()
     ax.figure.tight_layout()
     return ax.figure
+
+
+def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
+    """The paper's Fig. 5(b): features of one ROI, kept and dropped (by which filter)."""
+    settings = __import__("json").loads(tracking.attrs["tracking_settings"])
+    half = settings["roi_size"] / 2
+    c = tracking.reference_uv.sel(point=point).values
+    sel = tracking.feature_point.values == point
+    xy = tracking.track.values[0][sel]
+    why = tracking.dropped_by.values[sel]
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    ax.imshow(frame, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
+    styles = {"": ("red", "o", "kept"), "lost": ("tab:orange", "x", "lost"),
+              "rmse": ("cyan", "s", "dropped: RMSE band"), "svd": ("yellow", "^",
+                                                                   "dropped: SVD similarity")}
+    for key, (color, marker, label) in styles.items():
+        m = why == key
+        if m.any():
+            ax.scatter(xy[m, 0], xy[m, 1], c=color, marker=marker, s=28, label=label,
+                       edgecolors="k", linewidths=0.4)
+    ax.add_patch(plt.Rectangle((c[0] - half, c[1] - half), 2 * half, 2 * half, fill=False,
+                               ec="lime", lw=1.2))
+    ax.set_xlim(c[0] - 1.3 * half, c[0] + 1.3 * half)
+    ax.set_ylim(c[1] + 1.3 * half, c[1] - 1.3 * half)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"ROI of {point}: {int((why == '').sum())} of {len(why)} features kept")
+    fig.tight_layout()
+    return fig
+
+
+def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
+                          axis_name: str = "v", t_max: float | None = None):
+    """The paper's Fig. 5(c): one node's pixel displacement under several
+    settings against the truth, with each setting's error std in the legend."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    m = slice(None) if t_max is None else time <= t_max
+    a1.plot(time[m], truth[m], color="k", lw=1.6, label="truth")
+    for name, y in series.items():
+        e = np.nanstd(y - truth)
+        a1.plot(time[m], y[m], lw=0.9, label=f"{name} (error std {e:.3f} px)")
+        a2.plot(time[m], (y - truth)[m], lw=0.8, label=name)
+    a1.set_ylabel(f"{axis_name} displacement [px]")
+    a2.set_ylabel("error [px]")
+    a2.set_xlabel("time [s]")
+    a1.legend(fontsize=8)
+    a2.axhline(0, color="k", lw=0.5)
+    fig.tight_layout()
+    return fig
