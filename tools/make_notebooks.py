@@ -17,8 +17,9 @@ def notebook(cells):
     nb = nbf.v4.new_notebook()
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
-    for kind, src, *tags in cells:
+    for i, (kind, src, *tags) in enumerate(cells):
         c = nbf.v4.new_markdown_cell(src) if kind == "md" else nbf.v4.new_code_cell(src)
+        c["id"] = f"cell-{i:02d}"  # stable ids: regenerating changes nothing
         if tags:
             c.metadata["tags"] = list(tags)
         nb.cells.append(c)
