@@ -102,6 +102,26 @@ def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str
     return pts.reshape(-1, 2)
 
 
+def _prefetch(frames, depth: int = 4):
+    """Decode ahead in a thread (OpenCV releases the GIL) while KLT runs."""
+    import queue
+    import threading
+
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    done = object()
+
+    def worker():
+        try:
+            for f in frames:
+                q.put(f)
+        finally:
+            q.put(done)
+
+    threading.Thread(target=worker, daemon=True).start()
+    while (item := q.get()) is not done:
+        yield item
+
+
 def rmse_band_filter(d: np.ndarray, *, two_sided: bool = False) -> np.ndarray:
     """Eq. 6–7 keep mask for tracks d (t, N, 2) of one ROI.
 
@@ -190,7 +210,7 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
     alive = np.ones(len(p0), bool)
     bar = tqdm(total=n_total, initial=1, desc=f"track {Path(video).name}", unit="frame",
                disable=not progress)
-    for i, frame in enumerate(frames, start=1):
+    for i, frame in enumerate(_prefetch(frames), start=1):
         if max_frames is not None and i >= max_frames:
             break
         if len(p0):
