@@ -62,6 +62,11 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   svd_filter: true
   svd_min: 0.95
 
+conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
+  ga_pop_size: 40
+  ga_generations: 60
+  n_int_max: 30000
+
 quick:                   # for tests and nbval: small frames, 2 s, a small GA
   video:
     width: 640
@@ -70,6 +75,9 @@ quick:                   # for tests and nbval: small frames, 2 s, a small GA
   calibration:
     ga_pop_size: 40
     ga_generations: 25
+  conversion:
+    ga_pop_size: 8
+    ga_generations: 4
 
 full:                    # the reproduction (the paper's settings)
   video:

@@ -158,11 +158,51 @@ NB03 = [
 ]
 
 
+NB04 = [
+    ("md", "# 04 — Pixels to metres and the geometry / depth-interpolation optimisation\n\n"
+           "The paper's §2.2 (Eq. 10–11), Table 2, Fig. 6 and Table 3. Methods: **TR** "
+           "(homography to a fronto-parallel view of the near plane, then one pixel-to-metre "
+           "factor from the captured span), **OPTTR** (that factor times a correction fitted on "
+           "the undamaged case), **INV** (Eq. 4, each node with its own projective depth) and "
+           "the **proposed** optimised INV (scale factors l_long, l_lat, l_ver and N_int "
+           "depth-interpolation points found by a mixed-integer GA on Eq. 10 for the undamaged "
+           "case, then frozen).\n\n"
+           "**Error measure.** Per sensor node, the standard deviation over time of (estimated − "
+           "true) displacement, for the longitudinal (x) and the vertical (z) component; a "
+           "case's figure is the mean of these 2 × 16 values."),
+    ("code", 'case = "undamaged"\nprofile = "quick"\nreoptimise = False', "parameters"),
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
+             "evaluation, pipeline, plots\nfrom trussnb.params import load_params\n"
+             "from trussnb.paths import case_dir\n\n"
+             "params = load_params(case, profile)\nund = case_dir('undamaged', profile)\n"
+             "if case == 'undamaged' or reoptimise or not (und / 'geometry_optimisation.nc').exists():\n"
+             "    opt = pipeline.geometry_optimisation(load_params('undamaged', profile), und)\n"
+             "else:\n    opt = cv.read_dataset(und / 'geometry_optimisation.nc')"),
+    ("md", "## Table 2: initial and optimised parameters (undamaged case)"),
+    ("code", "t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],\n"
+             "                   'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), "
+             "float(opt.error_optimised)]},\n"
+             "                  index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', "
+             "'depth interpolation points', 'error std [m]'])\n"
+             "print(f\"error cut by {100 * (1 - float(opt.error_optimised) / float(opt.error_initial)):.1f} %"
+             "\")\nt2"),
+    ("code", "plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10');"),
+    ("code", "plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, "
+             "opt.point.values);"),
+    ("md", "## This case in metres, every method; Table 3 (evaluation against the truth)"),
+    ("code", "disp = pipeline.convert_case(params, opt)\n"
+             "t3 = evaluation.table3_all(profile)\n"
+             "table = (1e4 * t3.error_std).to_pandas()\ntable.loc['mean'] = table.mean()\n"
+             "print('error std [1e-4 m]')\ntable.round(3)"),
+]
+
+
 def main():
     out = ROOT / "notebooks"
     out.mkdir(exist_ok=True)
     for name, cells in {"00_pbgm.ipynb": NB00, "01_calibration.ipynb": NB01,
-                        "02_ga_refinement.ipynb": NB02, "03_tracking.ipynb": NB03}.items():
+                        "02_ga_refinement.ipynb": NB02, "03_tracking.ipynb": NB03,
+                        "04_geometry_optimisation.ipynb": NB04}.items():
         nbf.write(notebook(cells), out / name)
         print("wrote", out / name)
 

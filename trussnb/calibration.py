@@ -175,7 +175,7 @@ def dlt(uv: np.ndarray, xyz: np.ndarray, *, labels: Sequence[str] | None = None,
     A[0::2, 8:12] = -un[:, :1] * Xn
     A[1::2, 4:8] = Xn
     A[1::2, 8:12] = -un[:, 1:2] * Xn
-    _, s, vt = np.linalg.svd(A)
+    _, s, vt = np.linalg.svd(A, full_matrices=False)
     if check and s[-2] < 1e-9 * s[0]:
         raise CalibrationError("degenerate point configuration: the DLT has no unique "
                                "solution")

@@ -91,6 +91,9 @@ def write_dataset(ds: xr.Dataset, path: str | os.PathLike, *,
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine=ENGINE, invalid_netcdf=False)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -83,3 +83,47 @@ def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr
                                cv.attrs("px", "true image displacement"))},
         coords={"point": tracking.point.values, "axis": ["u", "v"],
                 "time": tracking.time.values})
+
+
+def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
+    """Error std (the measure of :func:`trussnb.conversion.error_std`) of every
+    method of a case's ``displacement.nc`` against the truth [m]."""
+    from .conversion import error_std
+
+    truth = cv.read_dataset(case_files(Path(case_folder))["truth"])
+    true = truth.displacement.sel(node=displacement.node.values).values
+    err, per = zip(*(error_std(displacement.displacement.sel(conversion=m).values, true)
+                     for m in displacement.conversion.values))
+    return xr.Dataset(
+        {"error_std": ("conversion", np.array(err), cv.attrs("m", "mean error std (x and z)")),
+         "node_error_std": (("conversion", "point", "component"), np.array(per),
+                            cv.attrs("m", "per-node error std"))},
+        coords={"conversion": displacement.conversion.values,
+                "point": displacement.point.values, "component": ["x", "z"]})
+
+
+def table3_all(profile: str = "full", cases=None) -> xr.Dataset:
+    """Table 3 across the cases that have a ``displacement.nc``, along ``case``.
+
+    Damage member and reduction are coordinates on ``case``.
+    """
+    from .params import CASES, load_params
+    from .paths import case_dir
+
+    rows, names, members, reductions = [], [], [], []
+    for case in cases or CASES:
+        folder = case_dir(case, profile)
+        if not (folder / "displacement.nc").exists():
+            continue
+        p = load_params(case, profile)
+        rows.append(table3(cv.read_dataset(folder / "displacement.nc"), folder))
+        names.append(case)
+        members.append(p["damage.member"])
+        reductions.append(p["damage.reduction"])
+    if not rows:
+        raise FileNotFoundError(f"no case of profile {profile!r} has a displacement.nc yet")
+    out = xr.concat(rows, dim="case")
+    return out.assign_coords(
+        case=("case", names, cv.attrs("1", "case")),
+        damage_member=("case", members, cv.attrs("1", "damaged member index")),
+        damage_reduction=("case", reductions, cv.attrs("1", "stiffness reduction")))

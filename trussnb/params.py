@@ -174,6 +174,11 @@ SCHEMA: dict[str, Spec] = {
     "tracking.rmse_two_sided": Spec("bool", "Eq. 7 with its lower bound"),
     "tracking.svd_filter": Spec("bool", "SVD similarity filter (Eq. 8-9)"),
     "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
+    # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA
+    "conversion.ga_pop_size": Spec("int", "GA population", 4, 2000),
+    "conversion.ga_generations": Spec("int", "GA generations", 1, 5000),
+    "conversion.n_int_max": Spec("int", "largest number of depth-interpolation points "
+                                 "(the paper: 30000)", 2, 100000),
     # manual picking (SPEC §3)
     "picking.click_sigma_px": Spec("float", "click error standard deviation [px of a "
                                    "1920-wide image]", 0.0, 10.0),

@@ -19,7 +19,8 @@ from .refine import refine_points
 from .video import VideoReader
 
 __all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of",
-           "tracking_settings", "track_case"]
+           "tracking_settings", "track_case", "geometry_optimisation", "convert_case",
+           "METHODS"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -184,4 +185,145 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     cv.write_dataset(ds, folder / name, settings={**params.to_dict(),
                                                   "tracking_effective": asdict(settings),
                                                   "points": points})
+    return ds
+
+
+# ----- stage 04: pixels to metres ---------------------------------------------
+def _stage_inputs(folder: Path, tracking_name: str = "tracking.nc") -> dict:
+    g = cv.read_dataset(folder / "ga_refinement.nc")
+    tr = cv.read_dataset(folder / tracking_name)
+    sensor = g.role.values == "sensor"
+    return {"cal_uv": g.refined_uv.values, "cal_xyz": g.nominal_xyz.values,
+            "cal_nodes": g.node.values, "near": g.nominal_xyz.values[:, 1] == 0.0,
+            "xyz0": g.nominal_xyz.values[sensor], "uv0": tr.reference_uv.values,
+            "d_px": tr.displacement_px.values, "time": tr.time.values,
+            "nodes": tr.node.values, "points": tr.point.values,
+            "picked_uv": g.picked_uv.values}
+
+
+def _reference(folder: Path) -> np.ndarray:
+    """The undamaged case's measured sensor displacements (time, node, 3) [m]."""
+    ref = cv.read_dataset(case_files(folder)["reference"])
+    return ref.displacement.values
+
+
+def _tr(inp: dict, uv_key: str = "cal_uv"):
+    from .conversion import homography_tr
+    from .structure import BAY_LENGTH, CAPTURED_STATIONS
+
+    near = inp["near"]
+    span = (CAPTURED_STATIONS[-1] - CAPTURED_STATIONS[0]) * BAY_LENGTH
+    return homography_tr(inp[uv_key][near], inp["cal_xyz"][near][:, [0, 2]], span)
+
+
+def geometry_optimisation(params, folder: str | Path | None = None, *,
+                          progress: bool = True) -> xr.Dataset:
+    """Stage 04a, on the undamaged case: Eq. 10's GA and OPTTR's correction.
+
+    Uses only what the paper had: the video's measurements and the
+    undamaged case's measured sensor displacements. Writes
+    ``geometry_optimisation.nc`` (Table 2, Fig. 6b, Fig. 6c).
+    """
+    from .conversion import (depth_interpolated_calibration, error_std, inv_displacement,
+                             optimise_inverse_projection, opttr_factor, tr_displacement)
+
+    if params["damage.member"] != 0:
+        raise ValueError("the geometry optimisation runs on the undamaged case (the one "
+                         "with measured displacements)")
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    inp = _stage_inputs(folder)
+    ref = _reference(folder)
+    g = params.section("conversion")
+    opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                      inp["uv0"], inp["xyz0"], inp["d_px"], ref,
+                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
+                                      n_int_max=g["n_int_max"], seed=params["case.seed"],
+                                      progress=progress)
+    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
+    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
+    cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                         scale=opt.scale, n_int=opt.n_int)
+    after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
+    e0, per0 = error_std(before, ref)
+    e1, per1 = error_std(after, ref)
+    H, factor = _tr(inp)
+    c_me = opttr_factor(tr_displacement(H, factor, inp["uv0"], inp["d_px"]), ref)
+    ha = _stage_inputs(folder, "tracking_ha_picked.nc") if (
+        folder / "tracking_ha_picked.nc").exists() else None
+    if ha is not None:
+        Hh, fh = _tr(ha, "picked_uv")
+        c_ha = opttr_factor(tr_displacement(Hh, fh, ha["uv0"], ha["d_px"]), ref)
+    else:
+        c_ha = np.nan
+    from .structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH
+    nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
+    ds = xr.Dataset(
+        {"scale_factor": ("direction", np.asarray(opt.scale),
+                          cv.attrs("1", "optimised scale factor l (Eq. 10)")),
+         "bay_initial": ("direction", nominal, cv.attrs("m", "nominal bay dimension")),
+         "bay_optimised": ("direction", nominal * np.asarray(opt.scale),
+                           cv.attrs("m", "optimised bay dimension")),
+         "n_int": ((), opt.n_int, cv.attrs("1", "depth-interpolation points (Eq. 11)")),
+         "eq10_best": ("generation", opt.history, cv.attrs("m", "best Eq. 10 per generation")),
+         "error_initial": ((), e0, cv.attrs("m", "error std, INV before optimisation")),
+         "error_optimised": ((), e1, cv.attrs("m", "error std, optimised INV")),
+         "node_error_initial": (("point", "component"), per0,
+                                cv.attrs("m", "per-node error std before (Fig. 6c)")),
+         "node_error_optimised": (("point", "component"), per1,
+                                  cv.attrs("m", "per-node error std after (Fig. 6c)")),
+         "opttr_correction_me": ((), c_me, cv.attrs("1", "OPTTR correction, ME tracks")),
+         "opttr_correction_ha": ((), c_ha, cv.attrs("1", "OPTTR correction, HA tracks"))},
+        coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
+                              cv.attrs("1", "bay direction")),
+                "generation": ("generation", np.arange(1, len(opt.history) + 1),
+                               cv.attrs("1", "GA generation")),
+                "point": ("point", inp["points"], cv.attrs("1", "sensor")),
+                "component": ("component", ["x", "z"], cv.attrs("1", "component"))},
+        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final})
+    cv.write_dataset(ds, folder / "geometry_optimisation.nc",
+                     settings={**params.to_dict(), "ga": opt.settings})
+    return ds
+
+
+METHODS = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR", "proposed")
+
+
+def convert_case(params, optimum: xr.Dataset, folder: str | Path | None = None
+                 ) -> xr.Dataset:
+    """Stage 04b: the sensors' displacements in metres by every Table 3 method.
+
+    ``optimum`` is the undamaged case's ``geometry_optimisation.nc``, applied
+    unchanged. Writes ``displacement.nc``: ``displacement`` (method, time,
+    point, component) [m].
+    """
+    from .conversion import depth_interpolated_calibration, inv_displacement, tr_displacement
+
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    me = _stage_inputs(folder)
+    ha = _stage_inputs(folder, "tracking_ha_picked.nc")
+    H, f = _tr(me)
+    Hh, fh = _tr(ha, "picked_uv")
+    scale = optimum.scale_factor.values
+    cal = depth_interpolated_calibration(me["cal_uv"], me["cal_xyz"], me["cal_nodes"],
+                                         scale=scale, n_int=int(optimum.n_int))
+    plain = dlt(me["cal_uv"], me["cal_xyz"], check=False)
+    tr_me = tr_displacement(H, f, me["uv0"], me["d_px"])
+    tr_ha = tr_displacement(Hh, fh, ha["uv0"], ha["d_px"])
+    est = {"tutorial_HA_TR": tr_ha, "OPTME_TR": tr_me,
+           "OPTME_INV": inv_displacement(plain, me["uv0"], me["xyz0"], me["d_px"]),
+           "HA_OPTTR": float(optimum.opttr_correction_ha) * tr_ha,
+           "OPTME_OPTTR": float(optimum.opttr_correction_me) * tr_me,
+           "proposed": inv_displacement(cal, me["uv0"], me["xyz0"] * scale, me["d_px"])}
+    ds = xr.Dataset(
+        {"displacement": (("conversion", "time", "point", "component"),
+                          np.stack([est[m] for m in METHODS]),
+                          cv.attrs("m", "sensor displacement from the video"))},
+        coords={"conversion": ("conversion", list(METHODS),
+                               cv.attrs("1", "Table 3 method (pixels to metres)")),
+                "time": ("time", me["time"], cv.attrs("s", "time")),
+                "point": ("point", me["points"], cv.attrs("1", "sensor")),
+                "node": ("point", me["nodes"], cv.attrs("1", "node number")),
+                "component": ("component", ["x", "y", "z"], cv.attrs("1", "component"))},
+        attrs={"case": params.case})
+    cv.write_dataset(ds, folder / "displacement.nc", settings=params.to_dict())
     return ds

@@ -288,3 +288,21 @@ def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
     a2.axhline(0, color="k", lw=0.5)
     fig.tight_layout()
     return fig
+
+
+def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
+                     names=("INV, nominal geometry", "optimised INV (proposed)")):
+    """The paper's Fig. 6(c): per-node error std before and after [mm].
+
+    before, after : (node, 2) error std of x and z [m]; bars show their mean.
+    """
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(11, 3.6))
+    ax.bar(x - 0.2, 1e3 * np.nanmean(before, axis=1), 0.4, label=names[0])
+    ax.bar(x + 0.2, 1e3 * np.nanmean(after, axis=1), 0.4, label=names[1])
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("error std [mm]")
+    ax.set_title("undamaged case: error per sensor (mean of x and z)")
+    ax.legend()
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,128 @@
+"""Pixels to metres: INV, depth interpolation, the Eq. 10 GA, TR."""
+import numpy as np
+import pytest
+
+from trussnb.calibration import dlt
+from trussnb.camera import look_at
+from trussnb.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
+                                homography_tr, inv_displacement, optimise_inverse_projection,
+                                opttr_factor, tr_displacement)
+from trussnb.structure import build_truss, node_number
+
+
+def _cam(yaw=0.0, pitch=0.0, dist=4.0):
+    target = np.array([2.56, 0.0, 0.2])
+    d = np.array([np.sin(yaw) * np.cos(pitch), -np.cos(yaw) * np.cos(pitch), np.sin(pitch)])
+    R, T = look_at(target + dist * d, target)
+    K = np.array([[2000.0, 0, 959.5], [0, 2000.0, 539.5], [0, 0, 1]])
+    return K @ np.c_[R, T]
+
+
+def _proj(P, X):
+    h = X @ P[:, :3].T + P[:, 3]
+    return h[..., :2] / h[..., 2:]
+
+
+def _point_set(truss):
+    nodes = [truss.node(c, p, s) for c in ("bottom", "top") for p in ("near", "far")
+             for s in (3, 6, 10)]
+    return np.array(nodes), truss.xyz[np.array(nodes) - 1]
+
+
+def test_inv_returns_true_in_plane_motion_for_a_fronto_parallel_view():
+    truss = build_truss()
+    P = _cam()
+    nodes, X = _point_set(truss)
+    cal = dlt(_proj(P, X), X)
+    X0 = truss.xyz[truss.node("bottom", "near", 6) - 1][None]
+    t = np.linspace(0, 1, 50)
+    motion = np.zeros((50, 1, 3))
+    motion[:, 0, 0] = 1e-3 * np.sin(2 * np.pi * 2 * t)
+    motion[:, 0, 2] = 2e-3 * np.cos(2 * np.pi * 3 * t)
+    uv = _proj(P, X0[None] + motion)
+    d_px = uv - uv[:1]
+    est = inv_displacement(cal, uv[0], X0, d_px)
+    np.testing.assert_allclose(est, motion - motion[:1], atol=1e-9)
+
+
+def test_n_int_2_equals_plain_dlt_and_more_points_change_it():
+    truss = build_truss()
+    P = _cam(0.3, 0.1)
+    nodes, X = _point_set(truss)
+    uv = _proj(P, X) + np.random.default_rng(0).normal(0, 0.5, (len(X), 2))
+    plain = dlt(uv, X).projection_matrix
+    two = depth_interpolated_calibration(uv, X, nodes, n_int=2).projection_matrix
+    np.testing.assert_allclose(two, plain, atol=1e-12 * np.abs(plain).max())
+    many = depth_interpolated_calibration(uv, X, nodes, n_int=500).projection_matrix
+    assert np.abs(many - plain).max() > 1e-6 * np.abs(plain).max()
+    # scaling the nominal coordinates by the true factors of a scaled scene
+    s = (0.97, 1.05, 1.02)
+    uv_s = _proj(P, X * s)
+    cal = depth_interpolated_calibration(uv_s, X, nodes, scale=s, n_int=2)
+    np.testing.assert_allclose(cal.project(X * s)[0], uv_s, atol=1e-8)
+
+
+def _scaled_scene(seed=0):
+    """As built = nominal × s; sensors move; the camera sees the as-built truss."""
+    s = np.array([0.99, 0.93, 1.05])
+    nominal = build_truss()
+    P = _cam(0.35, 0.12)
+    nodes, X = _point_set(nominal)
+    rng = np.random.default_rng(seed)
+    cal_uv = _proj(P, X * s) + rng.normal(0, 0.3, (len(X), 2))
+    sens = np.array([nominal.node("bottom", "near", k) for k in (3, 5, 7, 9)]
+                    + [nominal.node("top", "near", k) for k in (3, 5, 7, 9)])
+    X0 = nominal.xyz[sens - 1]
+    t = np.arange(200) / 120
+    ref = np.zeros((200, len(sens), 3))
+    ref[:, :, 2] = 1e-3 * np.sin(2 * np.pi * 8 * t)[:, None] * np.sin(np.pi * X0[:, 0] / 5.5)
+    ref[:, :, 0] = 2e-4 * np.cos(2 * np.pi * 8 * t)[:, None]
+    uv = _proj(P, (X0 * s)[None] + ref)
+    return dict(cal_uv=cal_uv, X=X, nodes=nodes, uv0=uv[0], X0=X0, d_px=uv - uv[:1], ref=ref,
+                s=s)
+
+
+def test_ga_lowers_eq10_within_bounds_and_integer():
+    sc = _scaled_scene()
+    opt = optimise_inverse_projection(sc["cal_uv"], sc["X"], sc["nodes"], sc["uv0"], sc["X0"],
+                                      sc["d_px"], sc["ref"], pop_size=16, n_gen=12, seed=3,
+                                      n_int_max=400, progress=False)
+    assert opt.final < 0.8 * opt.initial
+    assert all(0.5 <= v <= 1.5 for v in opt.scale)
+    assert isinstance(opt.n_int, int) and 2 <= opt.n_int <= 400
+    assert np.all(np.diff(opt.history) <= 1e-18)
+    cal = depth_interpolated_calibration(sc["cal_uv"], sc["X"], sc["nodes"], scale=opt.scale,
+                                         n_int=opt.n_int)
+    assert eq10_objective(cal, sc["uv0"], sc["X0"], sc["d_px"], sc["ref"], opt.scale) == \
+        pytest.approx(opt.final, rel=1e-9)
+
+
+def test_tr_on_a_fronto_parallel_view_returns_the_known_scale():
+    truss = build_truss()
+    P = _cam(dist=4.0)
+    near = [truss.node(c, "near", s) for c in ("bottom", "top") for s in range(3, 11)]
+    X = truss.xyz[np.array(near) - 1]
+    uv = _proj(P, X)
+    H, factor = homography_tr(uv, X[:, [0, 2]], 7 * 0.3937)
+    # metres per pixel of the original image at the truss plane: depth / f
+    # (the rectified view keeps that scale for a fronto-parallel camera)
+    assert factor * np.linalg.norm(H[:2, :2] @ [1.0, 0.0]) / H[2, 2] == pytest.approx(
+        4.0 / 2000.0, rel=1e-6)
+    motion = np.zeros((20, 1, 3))
+    motion[:, 0, 2] = np.linspace(0, 2e-3, 20)
+    X0 = truss.xyz[truss.node("bottom", "near", 7) - 1][None]
+    uvm = _proj(P, X0[None] + motion)
+    est = tr_displacement(H, factor, uvm[0], uvm - uvm[:1])
+    np.testing.assert_allclose(est, motion, atol=1e-9)
+    assert opttr_factor(0.5 * est, motion) == pytest.approx(2.0)
+
+
+def test_error_measure_is_mean_std_of_x_and_z():
+    rng = np.random.default_rng(1)
+    true = rng.normal(size=(100, 4, 3))
+    est = true.copy()
+    est[:, :, 0] += 0.1 * rng.normal(size=(100, 4)) + 5.0   # offsets do not count
+    est[:, :, 1] += 9.0 * rng.normal(size=(100, 4))         # y is not evaluated
+    e, per = error_std(est, true)
+    np.testing.assert_allclose(per[:, 1], 0.0, atol=1e-12)
+    assert e == pytest.approx(np.mean(np.std(est[:, :, 0] - true[:, :, 0], axis=0)) / 2)
