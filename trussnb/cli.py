@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from .params import CASES, ParamsError, load_params
 
 __all__ = ["main"]
@@ -27,31 +29,84 @@ def _modes(args: argparse.Namespace) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
-    """The main job: every stage that exists, for every case, ending in figures."""
-    from .fe import case_model
-    from .paths import outputs_dir
-    from .plots import plot_truss, plot_vertical_modes
+    """The main job: every stage that exists (00-04), for every case.
+
+    A failing case is reported and the others go on; the exit code says
+    whether all passed. Ends with Table 3 and the figures in
+    ``outputs/[quick/]figures``.
+    """
+    import traceback
 
     import matplotlib
-    matplotlib.use("Agg")
 
-    out = outputs_dir() / "figures"
+    matplotlib.use("Agg")
+    from . import evaluation, pbgm, pipeline
+    from .fe import case_model
+    from .paths import case_dir, outputs_dir
+    from .plots import contact_sheet, plot_truss, plot_vertical_modes
+
+    profile = args.profile
+    out = (outputs_dir() if profile == "full" else outputs_dir() / profile) / "figures"
     out.mkdir(parents=True, exist_ok=True)
+    cases = args.cases or list(CASES)
+    failed: dict[str, str] = {}
+
+    def stage(case, what, fn):
+        if case in failed:
+            return None
+        try:
+            return fn()
+        except Exception as exc:  # one case failing must not stop the others
+            failed[case] = f"{what}: {type(exc).__name__}: {exc}"
+            traceback.print_exc(file=sys.stderr)
+            return None
+
     print(f"{'case':<10} {'member':>6} {'reduction':>9}  {'V1 [Hz]':>8} {'V2 [Hz]':>8} "
           f"{'V3 [Hz]':>8}   (as-built FE model)")
-    for case in CASES:
-        p = load_params(case, args.profile)
-        cm = case_model(p)
-        ds = cm.modes(p["fe.n_modes"])
+    for case in cases:
+        p = load_params(case, profile)
+        ds = case_model(p).modes(p["fe.n_modes"])
         v = ds.frequency.values[ds.vertical_order.values > 0][:3]
         print(f"{case:<10} {p['damage.member']:>6} {p['damage.reduction']:>9.3f}  "
-              + " ".join(f"{f:8.3f}" for f in v))
+              + " ".join(f"{f:8.3f}" for f in v), flush=True)
+        stage(case, "00 PBGM data", lambda: pbgm.ensure_case(p, progress=not args.quiet))
+        stage(case, "01 calibration", lambda: pipeline.calibrate_case(p))
+        stage(case, "02 GA refinement", lambda: pipeline.refine_case(p, progress=False))
+        stage(case, "03 tracking", lambda: pipeline.track_case(p, progress=False))
+        stage(case, "03 tracking (HA, picked)", lambda: pipeline.track_case(
+            p, progress=False, points="picked", detector="HA", rmse_filter=False,
+            svd_filter=False, name="tracking_ha_picked.nc"))
         if case == "undamaged":
+            cm = case_model(p)
             plot_truss(cm.model.truss).savefig(out / "truss.png", dpi=110, bbox_inches="tight")
             plot_vertical_modes(cm.model.truss, ds).savefig(out / "vertical_modes.png",
                                                             dpi=100, bbox_inches="tight")
-    print(f"figures: {out / 'truss.png'}, {out / 'vertical_modes.png'}")
-    return 0
+    if "undamaged" in failed:
+        print("the undamaged case failed: no geometry optimisation, no Table 3", file=sys.stderr)
+    else:
+        p0 = load_params("undamaged", profile)
+        opt = stage("undamaged", "04 geometry optimisation",
+                    lambda: pipeline.geometry_optimisation(p0, progress=False))
+        for case in cases:
+            if opt is not None:
+                stage(case, "04 conversion",
+                      lambda: pipeline.convert_case(load_params(case, profile), opt))
+        if opt is not None:
+            print(f"\nTable 2 (undamaged): scale factors {np.round(opt.scale_factor.values, 4)}, "
+                  f"N_int {int(opt.n_int)}, error {float(opt.error_initial):.3e} m -> "
+                  f"{float(opt.error_optimised):.3e} m")
+            t3 = evaluation.table3_all(profile, cases)
+            table = (1e4 * t3.error_std).to_pandas()
+            table.loc["mean"] = table.mean()
+            print("\nTable 3: error std [1e-4 m] (mean over 16 sensors of the std of x and z)")
+            print(table.round(3).to_string())
+    contact_sheet(pbgm.first_frames(profile, cases)).savefig(out / "first_frames.png", dpi=90,
+                                                            bbox_inches="tight")
+    print(f"\nfigures: {out}")
+    print(f"\n{len(cases) - len(failed)} of {len(cases)} cases passed")
+    for case, why in failed.items():
+        print(f"  FAILED {case}: {why}")
+    return 1 if failed else 0
 
 
 def _track(args: argparse.Namespace) -> int:
@@ -106,6 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=_track)
     mj = sub.add_parser("main", help="the main job: all stages that exist, all cases")
     mj.add_argument("--profile", default="quick", choices=("quick", "full"))
+    mj.add_argument("--cases", nargs="*", choices=CASES, help="default: all 11")
+    mj.add_argument("--quiet", action="store_true", help="no progress bars")
     mj.set_defaults(func=_main)
     return ap
 

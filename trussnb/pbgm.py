@@ -219,14 +219,26 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
     return files
 
 
+#: The parameter sections the generated data depend on (others: later stages).
+DATA_SECTIONS = ("case", "damage", "structure", "material", "fe", "excitation", "video",
+                 "camera", "picking", "profile")
+
+
+def _data_settings(settings: dict) -> dict:
+    return {k: v for k, v in settings.items() if k in DATA_SECTIONS}
+
+
 def ensure_case(params, *, force: bool = False, jobs: int = 2, progress: bool = True
                 ) -> dict[str, Path]:
-    """Generate the case unless a complete one with the same settings exists."""
+    """Generate the case unless a complete one exists with the same data settings
+    (those of :data:`DATA_SECTIONS`; changing, say, the tracking parameters
+    does not re-render the video)."""
     out = case_dir(params.case, params.profile)
     files = case_files(out)
     if not force and files["manifest"].exists():
         manifest = json.loads(files["manifest"].read_text())
-        if manifest.get("settings") == json.loads(json.dumps(params.to_dict())):
+        if _data_settings(manifest.get("settings", {})) == _data_settings(
+                json.loads(json.dumps(params.to_dict()))):
             return {k: out / v for k, v in manifest["files"].items()}
     return generate_case(params, out, jobs=jobs, progress=progress)
 
