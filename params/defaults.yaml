@@ -54,7 +54,7 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   max_features: 60
   quality_level: 0.01
   min_distance_px: 3.0
-  win_size_px: 21.0
+  win_size_px: 11.0     # small windows see less of the background (measured: 0.022 vs 0.030 px at 21)
   levels: 2
   fb_max_px: 0.3
   rmse_filter: true

@@ -64,7 +64,7 @@ def test_filters_drop_background_and_second_layer(tmp_path):
         frames.append(img)
     video = _write(tmp_path / "layers.avi", frames)
     center = np.array([[60.0, 56.0]])
-    s = dict(roi_size=77, max_features=80, min_distance=3.0)
+    s = dict(roi_size=77, max_features=80, min_distance=3.0, win_size=15)
     raw = track_video(video, center, ["N"], progress=False,
                       settings=TrackingSettings(rmse_filter=False, svd_filter=False, **s))
     filt = track_video(video, center, ["N"], progress=False, settings=TrackingSettings(**s))

@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--detector", choices=("ME", "HA"), default="ME",
                    help="minimum eigenvalue (Shi-Tomasi) or Harris")
     t.add_argument("--max-features", type=int, default=60, help="features per ROI")
-    t.add_argument("--win", type=int, default=21, help="Lucas-Kanade window [px]")
+    t.add_argument("--win", type=int, default=11, help="Lucas-Kanade window [px] (default 11)")
     t.add_argument("--fb-max", type=float, default=0.3,
                    help="largest forward-backward error of a kept track [px]")
     t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")

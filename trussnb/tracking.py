@@ -62,7 +62,7 @@ class TrackingSettings:
     max_features: int = 60
     quality_level: float = 0.01
     min_distance: float = 2.0
-    win_size: int = 15
+    win_size: int = 11
     levels: int = 2
     fb_max_px: float = 0.3
     rmse_filter: bool = True
@@ -102,24 +102,57 @@ def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str
     return pts.reshape(-1, 2)
 
 
-def _prefetch(frames, depth: int = 4):
-    """Decode ahead in a thread (OpenCV releases the GIL) while KLT runs."""
-    import queue
-    import threading
+class _Prefetch:
+    """Decode ahead in a thread (OpenCV releases the GIL) while KLT runs.
 
-    q: queue.Queue = queue.Queue(maxsize=depth)
-    done = object()
+    A context manager: on exit the thread is stopped and joined *before*
+    the caller releases the video, even when the loop ends early.
+    """
 
-    def worker():
+    def __init__(self, frames, depth: int = 4):
+        import queue
+        import threading
+
+        self._q: queue.Queue = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self._done = object()
+        self._frames = frames
+        self._t = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        import queue
+
         try:
-            for f in frames:
-                q.put(f)
+            for f in self._frames:
+                while not self._stop.is_set():
+                    try:
+                        self._q.put(f, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if self._stop.is_set():
+                    return
         finally:
-            q.put(done)
+            self._q.put(self._done)
 
-    threading.Thread(target=worker, daemon=True).start()
-    while (item := q.get()) is not done:
-        yield item
+    def __enter__(self):
+        self._t.start()
+        return self
+
+    def __iter__(self):
+        while (item := self._q.get()) is not self._done:
+            yield item
+
+    def __exit__(self, *exc):
+        import queue
+
+        self._stop.set()
+        while self._t.is_alive():
+            try:
+                self._q.get(timeout=0.1)
+            except queue.Empty:
+                pass
+        self._t.join()
 
 
 def rmse_band_filter(d: np.ndarray, *, two_sided: bool = False) -> np.ndarray:
@@ -210,18 +243,19 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
     alive = np.ones(len(p0), bool)
     bar = tqdm(total=n_total, initial=1, desc=f"track {Path(video).name}", unit="frame",
                disable=not progress)
-    for i, frame in enumerate(_prefetch(frames), start=1):
-        if max_frames is not None and i >= max_frames:
-            break
-        if len(p0):
-            p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
-            pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
-            fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-            alive &= (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
-            tracks.append(p1.reshape(-1, 2).copy())
-        else:
-            tracks.append(np.zeros((0, 2), np.float32))
-        bar.update(1)
+    with _Prefetch(frames) as ahead:
+        for i, frame in enumerate(ahead, start=1):
+            if max_frames is not None and i >= max_frames:
+                break
+            if len(p0):
+                p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
+                pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
+                fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
+                alive &= (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
+                tracks.append(p1.reshape(-1, 2).copy())
+            else:
+                tracks.append(np.zeros((0, 2), np.float32))
+            bar.update(1)
     bar.close()
     reader.close()
     if len(tracks) < 2:
