@@ -127,3 +127,49 @@ def table3_all(profile: str = "full", cases=None) -> xr.Dataset:
         case=("case", names, cv.attrs("1", "case")),
         damage_member=("case", members, cv.attrs("1", "damaged member index")),
         damage_reduction=("case", reductions, cv.attrs("1", "stiffness reduction")))
+
+
+def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int | None = None
+           ) -> xr.Dataset:
+    """Table 4 of one case: camera vs truth with the same estimator on the same
+    samples, MAC between their shapes, and the FE model's exact frequencies
+    (as built, with the case's damage); plus Eq. 12 per sensor (whole record)."""
+    from .fe import case_model
+    from .modal_id import correlation_coefficient, identify_modes, mac
+    from .pipeline import fe_prior
+
+    folder = Path(case_folder)
+    truth = cv.read_dataset(case_files(folder)["truth"])
+    disp = cv.read_dataset(folder / "displacement.nc")
+    nodes = disp.node.values
+    y_true = truth.displacement.sel(node=nodes, component="z").values
+    fs = float(modal.attrs["fs"])
+    nper = int(nperseg or modal.attrs["nperseg"])
+    _, bands, shapes = fe_prior()
+    f_fdd, f_efdd, z_efdd, macs = [], [], [], []
+    for rec in modal.record.values:
+        n = 1200 if rec == "first_1200" else None
+        y = y_true[:n]
+        est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes)
+        f_fdd.append([e.frequency_fdd for e in est])
+        f_efdd.append([e.frequency_efdd for e in est])
+        z_efdd.append([e.damping_efdd for e in est])
+        macs.append([mac(e.shape, modal.shape.sel(record=rec).values[k])
+                     for k, e in enumerate(est)])
+    fe = case_model(params).modes(20)
+    fe_v = fe.frequency.values[fe.vertical_order.values > 0][:3]
+    est_z = disp.displacement.sel(conversion=modal.attrs["conversion"], component="z").values
+    rho = [correlation_coefficient(y_true[:, k], est_z[:, k]) for k in range(len(nodes))]
+    dims = ("record", "mode")
+    return xr.Dataset(
+        {"truth_frequency_fdd": (dims, f_fdd, cv.attrs("Hz", "FDD of the truth")),
+         "truth_frequency_efdd": (dims, f_efdd, cv.attrs("Hz", "EFDD of the truth")),
+         "truth_damping_efdd": (dims, z_efdd, cv.attrs("1", "EFDD damping of the truth")),
+         "camera_frequency_fdd": modal.frequency_fdd,
+         "camera_frequency_efdd": modal.frequency_efdd,
+         "camera_damping_efdd": modal.damping_efdd,
+         "mac": (dims, macs, cv.attrs("1", "MAC camera vs truth shapes")),
+         "fe_frequency": ("mode", fe_v, cv.attrs("Hz", "FE exact (as built, damaged)")),
+         "correlation": ("point", rho, cv.attrs("1", "Eq. 12, truth vs camera (z)"))},
+        coords={"record": modal.record.values, "mode": modal.mode.values,
+                "point": disp.point.values})

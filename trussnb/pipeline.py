@@ -20,7 +20,7 @@ from .video import VideoReader
 
 __all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of",
            "tracking_settings", "track_case", "geometry_optimisation", "convert_case",
-           "METHODS"]
+           "METHODS", "fe_prior", "identify_case"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -326,4 +326,62 @@ def convert_case(params, optimum: xr.Dataset, folder: str | Path | None = None
                 "component": ("component", ["x", "y", "z"], cv.attrs("1", "component"))},
         attrs={"case": params.case})
     cv.write_dataset(ds, folder / "displacement.nc", settings=params.to_dict())
+    return ds
+
+
+# ----- stage 05: modal identification ----------------------------------------
+def fe_prior(n_modes: int = 3):
+    """Bands and shapes of the first vertical modes from the *nominal* FE model
+    (what a user knows before measuring): ±15 % bands (capped below Nyquist)
+    and the vertical shapes at the 16 sensors."""
+    from .fe import FEModel, modal_analysis
+    from .structure import build_truss
+
+    truss = build_truss()
+    modes = modal_analysis(FEModel.from_truss(truss), n_modes=20)
+    vert = modes.where(modes.vertical_order > 0, drop=True)
+    fe = vert.frequency.values[:n_modes]
+    shapes = [vert.shape.isel(mode=k).sel(node=truss.sensor_nodes, dof="uz").values
+              for k in range(n_modes)]
+    shapes = [s / np.linalg.norm(s) for s in shapes]
+    bands = [(0.85 * f, min(1.15 * f, 59.9)) for f in fe]
+    return fe, bands, shapes
+
+
+def identify_case(params, folder: str | Path | None = None, *, conversion: str = "proposed",
+                  n_samples=(1200, None), nperseg: int = 512) -> xr.Dataset:
+    """Stage 05: FDD + EFDD of the sensors' vertical displacement (one method's).
+
+    Runs on the first 1200 samples (the paper's Table 4) and on the whole
+    record. Writes ``modal_id.nc``.
+    """
+    from .modal_id import identify_modes
+
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    disp = cv.read_dataset(folder / "displacement.nc")
+    y_all = disp.displacement.sel(conversion=conversion, component="z").values
+    fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
+    _, bands, shapes = fe_prior()
+    rec = []
+    for n in n_samples:
+        y = y_all[:n]
+        y = y[:, np.isfinite(y).all(0)] if not np.isfinite(y).all() else y
+        est = identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
+                             reference_shapes=shapes)
+        rec.append(est)
+    labels = ["first_1200" if n == 1200 else "whole" for n in n_samples]
+    ds = xr.Dataset(
+        {"frequency_fdd": (("record", "mode"), [[e.frequency_fdd for e in r] for r in rec],
+                           cv.attrs("Hz", "FDD peak frequency")),
+         "frequency_efdd": (("record", "mode"), [[e.frequency_efdd for e in r] for r in rec],
+                            cv.attrs("Hz", "EFDD natural frequency")),
+         "damping_efdd": (("record", "mode"), [[e.damping_efdd for e in r] for r in rec],
+                          cv.attrs("1", "EFDD damping ratio")),
+         "shape": (("record", "mode", "point"), [[e.shape for e in r] for r in rec],
+                   cv.attrs("1", "mode shape at the sensors (unit norm)"))},
+        coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
+                "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
+                "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
+        attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs})
+    cv.write_dataset(ds, folder / "modal_id.nc", settings=params.to_dict())
     return ds
