@@ -197,12 +197,54 @@ NB04 = [
 ]
 
 
+NB05 = [
+    ("md", "# 05 — Modal identification\n\n"
+           "The paper's §3.4–3.5, Table 4, Figs. 7–9: frequency-domain decomposition (Welch CSD "
+           "of the 16 sensors' vertical displacement, Hann, 512-sample segments; SVD at every "
+           "line) with peaks picked in ±15 % bands around the *nominal* FE model's vertical "
+           "modes and required to resemble its shapes (MAC), then EFDD below the bin. The "
+           "truth is analysed by the same estimator on the same samples (evaluation only)."),
+    ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
+             "evaluation, pipeline, plots\nfrom trussnb.params import load_params\n"
+             "from trussnb.paths import case_dir\n\nparams = load_params(case, profile)\n"
+             "folder = case_dir(case, profile)\nn_seg = 512 if profile == 'full' else 128\n"
+             "records = (1200, None) if profile == 'full' else (None,)\n"
+             "modal = pipeline.identify_case(params, n_samples=records, nperseg=n_seg)\n"
+             "t4 = evaluation.table4(params, folder, modal)\n"
+             "table = pd.DataFrame({\n"
+             "    'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),\n"
+             "    'truth FDD': t4.truth_frequency_fdd.values.ravel(),\n"
+             "    'camera FDD': t4.camera_frequency_fdd.values.ravel(),\n"
+             "    'truth EFDD': t4.truth_frequency_efdd.values.ravel(),\n"
+             "    'camera EFDD': t4.camera_frequency_efdd.values.ravel(),\n"
+             "    'MAC': t4.mac.values.ravel()},\n"
+             "    index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], "
+             "names=['record', 'mode']))\ntable.round(4)"),
+    ("code", "print('Eq. 12 correlation per sensor:', np.round(t4.correlation.values, 4))"),
+    ("code", "truth = cv.read_dataset(folder / 'truth.nc')\ndisp = cv.read_dataset(folder / "
+             "'displacement.nc')\nnode = int(disp.node.values[1])\n"
+             "plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, "
+             "component='z').values, disp.displacement.sel(conversion='proposed', point='S2', "
+             "component='z').values, label='of sensor S2', nperseg=n_seg, "
+             "fe_frequencies=t4.fe_frequency.values);"),
+    ("code", "rec = modal.record.values[-1]\nfrom trussnb.modal_id import identify_modes\n"
+             "_, bands, ref = pipeline.fe_prior()\n"
+             "y = truth.displacement.sel(node=disp.node.values, component='z').values\n"
+             "ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, "
+             "nperseg=n_seg, reference_shapes=ref)])\n"
+             "plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, "
+             "title=f'{case}: truth vs camera', macs=t4.mac.sel(record=rec).values);"),
+]
+
+
 def main():
     out = ROOT / "notebooks"
     out.mkdir(exist_ok=True)
     for name, cells in {"00_pbgm.ipynb": NB00, "01_calibration.ipynb": NB01,
                         "02_ga_refinement.ipynb": NB02, "03_tracking.ipynb": NB03,
-                        "04_geometry_optimisation.ipynb": NB04}.items():
+                        "04_geometry_optimisation.ipynb": NB04,
+                        "05_modal_id.ipynb": NB05}.items():
         nbf.write(notebook(cells), out / name)
         print("wrote", out / name)
 

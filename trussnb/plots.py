@@ -306,3 +306,64 @@ def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
     ax.legend()
     fig.tight_layout()
     return fig
+
+
+def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, label: str = "",
+                     nperseg: int = 512, fe_frequencies=None):
+    """The paper's Fig. 8(a): PSD of one node, truth against the camera estimate."""
+    from scipy.signal import welch
+
+    fs = 1.0 / float(time[1] - time[0])
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    for y, name, c in ((truth, "truth", "k"), (est, "camera (proposed)", "tab:blue")):
+        f, p = welch(y, fs=fs, nperseg=min(nperseg, len(y)))
+        ax.semilogy(f, p, color=c, lw=1.0, label=name)
+    for fr in fe_frequencies if fe_frequencies is not None else []:
+        ax.axvline(fr, color="0.5", ls="--", lw=0.7)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("PSD [m²/Hz]")
+    ax.set_title(f"power spectral density {label}")
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def plot_mode_shapes(shapes_truth: np.ndarray, shapes_cam: np.ndarray, labels, *,
+                     title: str = "", macs=None):
+    """The paper's Fig. 7: mode shapes at the sensors, truth (red) vs camera (blue).
+
+    shapes : (mode, point); sensors 1-8 bottom, 9-16 top (drawn as two lines).
+    """
+    n = shapes_truth.shape[0]
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.2), squeeze=False)
+    for k, ax in enumerate(axes[0]):
+        a, b = shapes_truth[k], shapes_cam[k]
+        b = b * np.sign(a @ b)
+        for sl, ls in ((slice(0, 8), "-"), (slice(8, 16), "--")):
+            ax.plot(np.arange(1, 9), a[sl], "r" + ls, marker="o", ms=3)
+            ax.plot(np.arange(1, 9), b[sl], "b" + ls, marker="x", ms=4)
+        t = f"mode {k + 1}" + (f", MAC {macs[k]:.3f}" if macs is not None else "")
+        ax.set_title(t, fontsize=9)
+        ax.set_xlabel("station (3..10)")
+    axes[0, 0].plot([], [], "r", label="truth")
+    axes[0, 0].plot([], [], "b", label="camera")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_correlation_heatmap(rho: xr.DataArray):
+    """The paper's Fig. 9: Eq. 12 for every sensor and case (shown as 1 − ρ)."""
+    fig, ax = plt.subplots(figsize=(10, 0.45 * rho.sizes["case"] + 1.5))
+    im = ax.imshow(1 - rho.values, cmap="viridis", aspect="auto")
+    ax.set_xticks(range(rho.sizes["point"]), rho.point.values, fontsize=8)
+    ax.set_yticks(range(rho.sizes["case"]), rho.case.values, fontsize=8)
+    for i in range(rho.sizes["case"]):
+        for j in range(rho.sizes["point"]):
+            ax.text(j, i, f"{rho.values[i, j]:.3f}", ha="center", va="center", fontsize=6,
+                    color="w")
+    fig.colorbar(im, ax=ax, label="1 − ρ")
+    ax.set_title("correlation coefficient (Eq. 12) of the vertical displacement, truth vs camera")
+    fig.tight_layout()
+    return fig
