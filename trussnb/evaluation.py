@@ -98,8 +98,10 @@ def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
         {"error_std": ("conversion", np.array(err), cv.attrs("m", "mean error std (x and z)")),
          "node_error_std": (("conversion", "point", "component"), np.array(per),
                             cv.attrs("m", "per-node error std"))},
-        coords={"conversion": displacement.conversion.values,
-                "point": displacement.point.values, "component": ["x", "z"]})
+        coords={"conversion": ("conversion", displacement.conversion.values,
+                               cv.attrs("1", "Table 3 method")),
+                "point": ("point", displacement.point.values, cv.attrs("1", "sensor")),
+                "component": ("component", ["x", "z"], cv.attrs("1", "component"))})
 
 
 def table3_all(profile: str = "full", cases=None) -> xr.Dataset:
@@ -171,5 +173,6 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
          "mac": (dims, macs, cv.attrs("1", "MAC camera vs truth shapes")),
          "fe_frequency": ("mode", fe_v, cv.attrs("Hz", "FE exact (as built, damaged)")),
          "correlation": ("point", rho, cv.attrs("1", "Eq. 12, truth vs camera (z)"))},
-        coords={"record": modal.record.values, "mode": modal.mode.values,
-                "point": disp.point.values})
+        coords={"record": ("record", modal.record.values, cv.attrs("1", "samples analysed")),
+                "mode": ("mode", modal.mode.values, cv.attrs("1", "vertical mode")),
+                "point": ("point", disp.point.values, cv.attrs("1", "sensor"))})
