@@ -61,6 +61,7 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   rmse_two_sided: false
   svd_filter: true
   svd_min: 0.95
+  rotation_correction: false   # Eq. 1; see the issue notes for its measured effect
 
 conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
   ga_pop_size: 40

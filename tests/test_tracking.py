@@ -4,7 +4,8 @@ import pytest
 from scipy import ndimage
 
 from trussnb import conventions as cv
-from trussnb.tracking import (TrackingError, TrackingSettings, rmse_band_filter,
+from trussnb.tracking import (TrackingError, TrackingSettings, apply_rotation_factor,
+                              rmse_band_filter,
                               svd_similarity, track_points_file, track_video)
 from trussnb.video import VideoError, VideoWriter
 
@@ -151,3 +152,19 @@ def test_user_video_in_one_call_writes_the_documented_dataset(tmp_path):
                                np.c_[0.3 * np.arange(5), 0.3 * np.arange(5)], atol=0.03)
     np.testing.assert_allclose(back.displacement_px.values[0], 0.0)
     assert back.time.values[-1] == pytest.approx(4 / 120)
+
+
+def test_eq1_rotation_factor_divides_the_response():
+    import xarray as xr
+
+    t = np.arange(50)
+    r = 1 + 0.01 * np.sin(t / 5)                       # y'/y of the station
+    bottom = np.c_[100 + 0 * t, 200 + 0.0 * t]
+    top = np.c_[100 + 0 * t, 200 - 80 * r]             # the member's image height scales
+    disp = np.stack([bottom - bottom[0], top - top[0]], axis=1).astype(float)
+    ds = xr.Dataset({"displacement_px": (("time", "point", "axis"), disp),
+                     "reference_uv": (("point", "axis"), np.array([bottom[0], top[0]], float))},
+                    coords={"point": ["S1", "S9"], "axis": ["u", "v"]})
+    out = apply_rotation_factor(ds, [("S1", "S9")])
+    np.testing.assert_allclose(out.rotation_factor.sel(point="S9").values, r / r[0])
+    np.testing.assert_allclose(out.displacement_px.values, disp / (r / r[0])[:, None, None])

@@ -174,6 +174,8 @@ SCHEMA: dict[str, Spec] = {
     "tracking.rmse_two_sided": Spec("bool", "Eq. 7 with its lower bound"),
     "tracking.svd_filter": Spec("bool", "SVD similarity filter (Eq. 8-9)"),
     "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
+    "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
+                                         "factor (bottom/top sensor pairs)"),
     # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA
     "conversion.ga_pop_size": Spec("int", "GA population", 4, 2000),
     "conversion.ga_generations": Spec("int", "GA generations", 1, 5000),

@@ -181,6 +181,10 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     ds = track_video(_video(folder), uv, labels, settings=settings, progress=progress)
     ds = ds.assign_coords(node=("point", ref.node.values[sensor],
                                 cv.attrs("1", "node number")))
+    if params["tracking.rotation_correction"]:
+        from .tracking import apply_rotation_factor
+
+        ds = apply_rotation_factor(ds, [(f"S{k}", f"S{k + 8}") for k in range(1, 9)])
     ds.attrs["points"] = points
     cv.write_dataset(ds, folder / name, settings={**params.to_dict(),
                                                   "tracking_effective": asdict(settings),

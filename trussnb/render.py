@@ -35,6 +35,7 @@ from scipy.special import erfc
 
 from ._render_kernels import add_noise_quantise, composite_frame
 from .camera import Camera
+from .response import member_deflection
 from .structure import Truss
 
 __all__ = ["Renderer", "speckle_texture", "background_image"]
@@ -231,35 +232,17 @@ class Renderer:
     def _axis_samples(self, u: np.ndarray | None, rot: np.ndarray | None):
         """Deflected axis at N_AXIS_SAMPLES points per member, and torsion.
 
-        Cubic Hermite (Euler–Bernoulli) shape functions for the transverse
-        displacement, linear for the axial displacement and the torsion angle.
+        The FE's beam shape functions (:func:`trussnb.response.member_deflection`):
+        cubic Hermite for the transverse displacement, linear for the axial
+        displacement and the torsion angle.
         """
         s = np.linspace(0.0, 1.0, N_AXIS_SAMPLES)
-        base = self.xi[:, None, :] + s[None, :, None] * (self.xj - self.xi)[:, None, :]
         if u is None:
+            base = self.xi[:, None, :] + s[None, :, None] * (self.xj - self.xi)[:, None, :]
             return base, np.zeros((len(self.length), N_AXIS_SAMPLES))
-        ui, uj = u[self.conn[:, 0]], u[self.conn[:, 1]]
-        if rot is None:
-            rot = np.zeros_like(u)
-        ri, rj = rot[self.conn[:, 0]], rot[self.conn[:, 1]]
-        e1 = self.e1
-        L = self.length[:, None]
-
-        def trans(v):  # transverse part of a vector
-            return v - np.einsum("ij,ij->i", v, e1)[:, None] * e1
-
-        si, sj = np.cross(ri, e1), np.cross(rj, e1)  # slopes du_perp/dx from rotations
-        N1, N2 = 1 - 3 * s**2 + 2 * s**3, s - 2 * s**2 + s**3
-        N3, N4 = 3 * s**2 - 2 * s**3, -(s**2) + s**3
-        ax_i = np.einsum("ij,ij->i", ui, e1)[:, None, None] * e1[:, None, :]
-        ax_j = np.einsum("ij,ij->i", uj, e1)[:, None, None] * e1[:, None, :]
-        axial = (1 - s)[None, :, None] * ax_i + s[None, :, None] * ax_j
-        tr = (N1[None, :, None] * trans(ui)[:, None, :] + N3[None, :, None] * trans(uj)[:, None, :]
-              + (N2[None, :, None] * L[:, :, None]) * si[:, None, :]
-              + (N4[None, :, None] * L[:, :, None]) * sj[:, None, :])
-        twist_i = np.einsum("ij,ij->i", ri, e1)[:, None]
-        twist_j = np.einsum("ij,ij->i", rj, e1)[:, None]
-        return base + axial + tr, (1 - s) * twist_i + s * twist_j
+        rot = np.zeros_like(u) if rot is None else rot
+        i, j = self.conn[:, 0], self.conn[:, 1]
+        return member_deflection(self.xi, self.xj, u[i], rot[i], u[j], rot[j], s)
 
     def render_float(self, u: np.ndarray | None = None, rot: np.ndarray | None = None
                      ) -> np.ndarray:

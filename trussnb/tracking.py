@@ -38,7 +38,8 @@ from . import conventions as cv
 from .video import VideoError, VideoReader
 
 __all__ = ["TrackingSettings", "TrackingError", "track_video", "track_points_file",
-           "rmse_band_filter", "svd_similarity", "rotation_factor", "read_track_points"]
+           "rmse_band_filter", "svd_similarity", "rotation_factor", "apply_rotation_factor",
+           "read_track_points"]
 
 
 class TrackingError(ValueError):
@@ -336,4 +337,30 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     if out is not None:
         cv.write_dataset(ds, out, settings={"tracking": asdict(settings),
                                             "video": str(video), "points": str(points_csv)})
+    return ds
+
+
+def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Dataset:
+    """Eq. 1: divide each point's pixel response by its station's y′/y factor.
+
+    pairs : (bottom, top) point labels of one station each (e.g. S1 and S9);
+    the factor is :func:`rotation_factor` of their tracked positions and
+    applies to both. The measured response is kept as
+    ``displacement_px_measured``; ``rotation_factor`` (time, point) is added.
+    """
+    ds = ds.copy()
+    pos = ds.reference_uv.values[None] + ds.displacement_px.values
+    labels = [str(p) for p in ds.point.values]
+    factor = np.ones(ds.displacement_px.shape[:2])
+    for b, t in pairs:
+        i, j = labels.index(b), labels.index(t)
+        f = rotation_factor(pos[:, i], pos[:, j])
+        factor[:, i] = factor[:, j] = f
+    ds["displacement_px_measured"] = ds.displacement_px.copy()
+    ds["displacement_px_measured"].attrs = cv.attrs("px", "mean displacement of the kept "
+                                                    "tracks, before Eq. 1")
+    ds["rotation_factor"] = (("time", "point"), factor,
+                             cv.attrs("1", "out-of-plane rotation factor y'/y (Eq. 1)"))
+    ds["displacement_px"] = ds.displacement_px / ds.rotation_factor
+    ds["displacement_px"].attrs = cv.attrs("px", "displacement divided by the Eq. 1 factor")
     return ds
