@@ -238,13 +238,59 @@ NB05 = [
 ]
 
 
+NB06 = [
+    ("md", "# 06 — Digital twin tuning\n\n"
+           "The paper's §4 (Eq. 13, Table 5, Figs. 10–11). The twin is the *nominal* FE model; "
+           "the factors of E, G and ρ range over [0.95, 1.2] with step 1e-3 — all 251³ ≈ 15.8 "
+           "million points — and Eq. 13 (equal weights: squared relative frequency error plus "
+           "1 − MAC, first three vertical modes at the 16 sensors) is evaluated at every one, "
+           "exactly, through the scaling λ(aE, cG, bρ) = (a/b) λ(E, (c/a) G, ρ) and a sweep over "
+           "c/a. Only E/ρ and G/E are identifiable, so the result is a set of tied points."),
+    ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
+             "pipeline, plots\nfrom trussnb.params import CASES, load_params\n"
+             "from trussnb.paths import case_dir\n\nparams = load_params(case, profile)\n"
+             "und = case_dir('undamaged', profile)\n"
+             "if case == 'undamaged' or not (und / 'twin.nc').exists():\n"
+             "    twin = pipeline.tune_twin(load_params('undamaged', profile), und)\n"
+             "else:\n    twin = cv.read_dataset(und / 'twin.nc')\n"
+             "a = twin.attrs\nprint(f\"optimum J = {a['J_optimum']:.4g}: E/rho factor "
+             "{a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}, "
+             "{a['n_ties']} tied grid points; G factors within {100 * a['tolerance']:.0f} % of "
+             "the optimum: {a['G_range_within_tolerance']}\")"),
+    ("md", "## Table 5: initial and tuned twin"),
+    ("code", "t5 = pd.DataFrame({'experiment [Hz]': twin.experiment_frequency.values,\n"
+             "                   'initial [Hz]': twin.initial_frequency.values,\n"
+             "                   'tuned [Hz]': twin.tuned_frequency.values,\n"
+             "                   'initial MAC': twin.initial_mac.values, 'tuned MAC': "
+             "twin.tuned_mac.values}, index=['mode 1', 'mode 2', 'mode 3'])\n"
+             "print(f\"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = "
+             "{a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 "
+             "(initial 18.5 GPa, 79.3 GPa, 8000 kg/m3)\")\nt5.round(4)"),
+    ("md", "## Damaged twins against the truth and the camera (Fig. 11; evaluation)"),
+    ("code", "rows = []\nfor c in CASES[1:]:\n    f = case_dir(c, profile)\n"
+             "    if not (f / 'table4.nc').exists() and (f / 'modal_id.nc').exists():\n"
+             "        from trussnb import evaluation\n"
+             "        cv.write_dataset(evaluation.table4(load_params(c, profile), f, "
+             "cv.read_dataset(f / 'modal_id.nc')), f / 'table4.nc')\n"
+             "    if (f / 'table4.nc').exists():\n"
+             "        t4 = cv.read_dataset(f / 'table4.nc').isel(record=-1)\n"
+             "        dt = pipeline.damaged_twin(load_params(c, profile), twin)\n"
+             "        rows.append((c, t4.truth_frequency_efdd.values, "
+             "t4.camera_frequency_efdd.values, dt.frequency.values))\n"
+             "if rows:\n    names, tr, cam, tw = zip(*rows)\n"
+             "    plots.plot_twin_comparison(names, np.array(tr), np.array(cam), np.array(tw))\n"
+             "else:\n    print('no damaged case has modal_id.nc yet (run notebook 05 for them)')"),
+]
+
+
 def main():
     out = ROOT / "notebooks"
     out.mkdir(exist_ok=True)
     for name, cells in {"00_pbgm.ipynb": NB00, "01_calibration.ipynb": NB01,
                         "02_ga_refinement.ipynb": NB02, "03_tracking.ipynb": NB03,
                         "04_geometry_optimisation.ipynb": NB04,
-                        "05_modal_id.ipynb": NB05}.items():
+                        "05_modal_id.ipynb": NB05, "06_twin_tuning.ipynb": NB06}.items():
         nbf.write(notebook(cells), out / name)
         print("wrote", out / name)
 

@@ -20,7 +20,7 @@ from .video import VideoReader
 
 __all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of",
            "tracking_settings", "track_case", "geometry_optimisation", "convert_case",
-           "METHODS", "fe_prior", "identify_case"]
+           "METHODS", "fe_prior", "identify_case", "tune_twin", "damaged_twin"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -389,3 +389,71 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str =
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs})
     cv.write_dataset(ds, folder / "modal_id.nc", settings=params.to_dict())
     return ds
+
+
+# ----- stage 06: digital twin -------------------------------------------------
+def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole",
+              tolerance: float = 0.01) -> xr.Dataset:
+    """Stage 06 on the undamaged case: the 251³ search of Eq. 13 (Table 5).
+
+    The twin is the nominal FE model; the 'experiment' is the camera's
+    identified frequencies (EFDD) and sensor shapes of ``record``. Reports
+    the tie set of the optimum and, for J within ``tolerance`` (relative) of
+    it, the range of the G factor. Writes ``twin.nc``.
+    """
+    from .fe import FEModel
+    from .structure import build_truss
+    from .twin import GRID, exhaustive_search, sweep_shear_ratio
+
+    folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    m = cv.read_dataset(folder / "modal_id.nc").sel(record=record)
+    f_exp, phi = m.frequency_efdd.values, m.shape.values
+    truss = build_truss()
+    model = FEModel.from_truss(truss)
+    sweep = sweep_shear_ratio(model, truss.sensor_nodes)
+    res = exhaustive_search(sweep, f_exp, phi)
+    f0, s0 = sweep.frequencies(1.0), sweep.mode_shapes(1.0)
+    from .modal_id import mac
+
+    near = res.J_grid_min_per_c <= res.J * (1 + tolerance)
+    a, b, c = res.ties[0]
+    ds = xr.Dataset(
+        {"experiment_frequency": ("mode", f_exp, cv.attrs("Hz", "identified (camera, EFDD)")),
+         "initial_frequency": ("mode", f0, cv.attrs("Hz", "untuned twin")),
+         "tuned_frequency": ("mode", res.frequencies, cv.attrs("Hz", "tuned twin")),
+         "initial_mac": ("mode", [mac(s0[k], phi[k]) for k in range(3)],
+                         cv.attrs("1", "MAC untuned twin vs experiment")),
+         "tuned_mac": ("mode", [mac(res.shapes[k], phi[k]) for k in range(3)],
+                       cv.attrs("1", "MAC tuned twin vs experiment")),
+         "ties": (("tie", "factor"), res.ties, cv.attrs("1", "grid points sharing the optimum")),
+         "J_min_per_G": ("G_factor", res.J_grid_min_per_c,
+                         cv.attrs("1", "min over E, rho of Eq. 13 at each G factor"))},
+        coords={"mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
+                "factor": ("factor", ["E", "rho", "G"], cv.attrs("1", "scaled property")),
+                "G_factor": ("G_factor", GRID, cv.attrs("1", "G factor on the grid"))},
+        attrs={"J_optimum": res.J, "E_over_rho_factor": res.ratio_E_rho,
+               "G_over_E_factor": res.ratio_G_E, "n_ties": len(res.ties),
+               "G_range_within_tolerance": [float(GRID[near].min()), float(GRID[near].max())],
+               "tolerance": tolerance, "record": record,
+               "tuned_E_Pa": float(a * 18.5e9), "tuned_G_Pa": float(c * 79.3e9),
+               "tuned_rho": float(b * 8000.0)})
+    cv.write_dataset(ds, folder / "twin.nc", settings=params.to_dict())
+    return ds
+
+
+def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
+    """The tuned twin (one point of the tie set) with the case's Table 1 damage."""
+    from .fe import FEModel
+    from .structure import build_truss
+    from .twin import vertical_modes_at
+
+    truss = build_truss()
+    model = FEModel.from_truss(truss)
+    a, b, c = twin.ties.values[0]
+    f, s = vertical_modes_at(model, truss.sensor_nodes, E=a * 18.5e9, G=c * 79.3e9,
+                             density=b * 8000.0,
+                             e_factors=model.damage_factors(params["damage.member"],
+                                                            params["damage.reduction"]))
+    return xr.Dataset({"frequency": ("mode", f, cv.attrs("Hz", "damaged twin")),
+                       "shape": (("mode", "point"), s, cv.attrs("1", "sensor vertical shape"))},
+                      coords={"mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode"))})

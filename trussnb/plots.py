@@ -367,3 +367,22 @@ def plot_correlation_heatmap(rho: xr.DataArray):
     ax.set_title("correlation coefficient (Eq. 12) of the vertical displacement, truth vs camera")
     fig.tight_layout()
     return fig
+
+
+def plot_twin_comparison(cases, truth, camera, twin):
+    """The paper's Fig. 11 (frequencies): truth, camera and damaged twin per case.
+
+    truth, camera, twin : (n_cases, 3) frequencies [Hz] of the vertical modes.
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    x = np.arange(len(cases))
+    for k, ax in enumerate(axes):
+        ax.plot(x, truth[:, k], "o", color="tab:red", label="truth (same estimator)")
+        ax.plot(x, camera[:, k], "x", color="tab:blue", ms=8, label="camera")
+        ax.plot(x, twin[:, k], "s", mfc="none", color="tab:cyan", label="tuned twin, damaged")
+        ax.set_xticks(x, cases, rotation=60, fontsize=7)
+        ax.set_title(f"vertical mode {k + 1}")
+        ax.set_ylabel("frequency [Hz]")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
