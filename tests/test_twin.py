@@ -58,3 +58,20 @@ def test_points_with_the_same_ratios_tie(setup):
     assert J[0] == pytest.approx(J[1], rel=1e-9)
     assert J[2] != pytest.approx(J[0], rel=1e-9)
     assert J[2] == pytest.approx(J[0], rel=0.2)
+
+
+def test_same_optimum_as_brute_force_on_a_coarse_subgrid(setup):
+    """Brute force (a direct eigen solve at every point) on a 6³ sub-grid finds
+    the optimum the scaled search finds on the same sub-grid."""
+    model, sens, mats, sw = setup
+    f_exp, phi = vertical_modes_at(model, sens, E=1.07 * YOUNGS_MODULUS,
+                                   G=1.0 * SHEAR_MODULUS, density=1.02 * DENSITY, matrices=mats)
+    f_exp = f_exp * np.array([1.004, 0.996, 1.002])   # an imperfect "measurement"
+    sub = GRID[::50]                                   # 0.95, 1.00, …, 1.20
+    fast = exhaustive_search(sw, f_exp, phi, grid=sub)
+    J = np.array([[[brute_force_objective(model, sens, f_exp, phi, a, b, c, matrices=mats,
+                                          reference_shapes=sw.mode_shapes(c / a))[0]
+                    for c in sub] for b in sub] for a in sub])
+    i = np.unravel_index(np.argmin(J), J.shape)
+    assert J.min() == pytest.approx(fast.J, rel=1e-6)
+    assert any(np.allclose(t, [sub[i[0]], sub[i[1]], sub[i[2]]]) for t in fast.ties)
