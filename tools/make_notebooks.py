@@ -268,8 +268,8 @@ NB06 = [
              "{a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 "
              "(initial 18.5 GPa, 79.3 GPa, 8000 kg/m3)\")\nt5.round(4)"),
     ("code", "plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, "
-             "twin.point.values, title='Fig. 10(b): identified (red) vs tuned twin (blue)', "
-             "macs=twin.tuned_mac.values);"),
+             "twin.point.values, title='Fig. 10(b): identified vs tuned twin', "
+             "macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'));"),
     ("md", "## Damaged twins against the truth and the camera (Fig. 11; evaluation)"),
     ("code", "rows = []\nfor c in CASES[1:]:\n    f = case_dir(c, profile)\n"
              "    if not (f / 'table4.nc').exists() and (f / 'modal_id.nc').exists():\n"

@@ -329,7 +329,7 @@ def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, la
 
 
 def plot_mode_shapes(shapes_truth: np.ndarray, shapes_cam: np.ndarray, labels, *,
-                     title: str = "", macs=None):
+                     title: str = "", macs=None, names=("truth", "camera")):
     """The paper's Fig. 7: mode shapes at the sensors, truth (red) vs camera (blue).
 
     shapes : (mode, point); sensors 1-8 bottom, 9-16 top (drawn as two lines).
@@ -345,8 +345,9 @@ def plot_mode_shapes(shapes_truth: np.ndarray, shapes_cam: np.ndarray, labels, *
         t = f"mode {k + 1}" + (f", MAC {macs[k]:.3f}" if macs is not None else "")
         ax.set_title(t, fontsize=9)
         ax.set_xlabel("station (3..10)")
-    axes[0, 0].plot([], [], "r", label="truth")
-    axes[0, 0].plot([], [], "b", label="camera")
+    axes[0, 0].plot([], [], "r", label=names[0])
+    axes[0, 0].plot([], [], "b", label=names[1])
+    axes[0, 0].plot([], [], "k--", label="top chord (S9-S16)")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
