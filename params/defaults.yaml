@@ -79,6 +79,10 @@ quick:                   # for tests and nbval: small frames, 2 s, a small GA
   conversion:
     ga_pop_size: 8
     ga_generations: 4
+  tracking:              # 3x smaller images: motion ~0.15 px, so wider LK windows, a
+    win_size_px: 31.0    # looser forward-backward check and SVD threshold keep every
+    fb_max_px: 0.5       # sensor measured (measured: 0-1 of 16 sensors lost, against
+    svd_min: 0.7         # up to 11 with the full-profile settings)
 
 full:                    # the reproduction (the paper's settings)
   video:

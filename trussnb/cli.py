@@ -29,7 +29,7 @@ def _modes(args: argparse.Namespace) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
-    """The main job: every stage that exists (00-04), for every case.
+    """The main job: every stage that exists (00-06), for every case.
 
     A failing case is reported and the others go on; the exit code says
     whether all passed. Ends with Table 3 and the figures in
@@ -40,6 +40,7 @@ def _main(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
+    from . import conventions as cv
     from . import evaluation, pbgm, pipeline
     from .fe import case_model
     from .paths import case_dir, outputs_dir
@@ -100,6 +101,33 @@ def _main(args: argparse.Namespace) -> int:
             table.loc["mean"] = table.mean()
             print("\nTable 3: error std [1e-4 m] (mean over 16 sensors of the std of x and z)")
             print(table.round(3).to_string())
+        # stage 05: modal identification; stage 06: the twin
+        nper = 512 if profile == "full" else 128
+        recs = (1200, None) if profile == "full" else (None,)
+        print("\nTable 4 (whole record, EFDD): camera / truth [Hz], MAC; FE exact")
+        for case in cases:
+            pc = load_params(case, profile)
+            m = stage(case, "05 modal identification",
+                      lambda: pipeline.identify_case(pc, n_samples=recs, nperseg=nper))
+            if m is None:
+                continue
+            t4 = stage(case, "05 Table 4", lambda: evaluation.table4(pc, case_dir(case, profile),
+                                                                      m))
+            if t4 is not None:
+                cv.write_dataset(t4, case_dir(case, profile) / "table4.nc")
+                w = t4.isel(record=-1)
+                print(f"  {case:<10} " + "  ".join(
+                    f"{c:7.3f}/{t:7.3f} {q:.3f}" for c, t, q in zip(
+                        w.camera_frequency_efdd.values, w.truth_frequency_efdd.values,
+                        w.mac.values)) + "   FE " + " ".join(
+                    f"{f:.3f}" for f in w.fe_frequency.values))
+        tw = stage("undamaged", "06 twin tuning", lambda: pipeline.tune_twin(p0))
+        if tw is not None:
+            print(f"\nTable 5: tuned twin E/rho factor {tw.attrs['E_over_rho_factor']:.4f}, "
+                  f"G/E factor {tw.attrs['G_over_E_factor']:.4f} ({tw.attrs['n_ties']} tied "
+                  f"points); frequencies initial {np.round(tw.initial_frequency.values, 3)} -> "
+                  f"tuned {np.round(tw.tuned_frequency.values, 3)} Hz, experiment "
+                  f"{np.round(tw.experiment_frequency.values, 3)} Hz")
     contact_sheet(pbgm.first_frames(profile, cases)).savefig(out / "first_frames.png", dpi=90,
                                                             bbox_inches="tight")
     print(f"\nfigures: {out}")

@@ -149,19 +149,22 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
     nper = int(nperseg or modal.attrs["nperseg"])
     _, bands, shapes = fe_prior()
     f_fdd, f_efdd, z_efdd, macs = [], [], [], []
+    keep = np.isfinite(modal.shape.values[0, 0])   # the sensors the camera measured
+    shapes = [s[keep] / np.linalg.norm(s[keep]) for s in shapes]
     for rec in modal.record.values:
         n = 1200 if rec == "first_1200" else None
-        y = y_true[:n]
+        y = y_true[:n][:, keep]
         est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes)
         f_fdd.append([e.frequency_fdd for e in est])
         f_efdd.append([e.frequency_efdd for e in est])
         z_efdd.append([e.damping_efdd for e in est])
-        macs.append([mac(e.shape, modal.shape.sel(record=rec).values[k])
+        macs.append([mac(e.shape, modal.shape.sel(record=rec).values[k][keep])
                      for k, e in enumerate(est)])
     fe = case_model(params).modes(20)
     fe_v = fe.frequency.values[fe.vertical_order.values > 0][:3]
     est_z = disp.displacement.sel(conversion=modal.attrs["conversion"], component="z").values
-    rho = [correlation_coefficient(y_true[:, k], est_z[:, k]) for k in range(len(nodes))]
+    rho = [correlation_coefficient(y_true[:, k], est_z[:, k]) if keep[k] else np.nan
+           for k in range(len(nodes))]
     dims = ("record", "mode")
     return xr.Dataset(
         {"truth_frequency_fdd": (dims, f_fdd, cv.attrs("Hz", "FDD of the truth")),

@@ -366,13 +366,20 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str =
     y_all = disp.displacement.sel(conversion=conversion, component="z").values
     fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
     _, bands, shapes = fe_prior()
+    keep = np.isfinite(y_all).all(0)          # a sensor without a measurement is left out
+    if keep.sum() < 3:
+        raise ValueError(f"{params.case}: only {int(keep.sum())} sensors have a measurement")
+    refs = [s[keep] / np.linalg.norm(s[keep]) for s in shapes]
     rec = []
     for n in n_samples:
-        y = y_all[:n]
-        y = y[:, np.isfinite(y).all(0)] if not np.isfinite(y).all() else y
-        est = identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
-                             reference_shapes=shapes)
+        y = y_all[:n][:, keep]
+        est = identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)), reference_shapes=refs)
         rec.append(est)
+
+    def full(shape):
+        out = np.full(len(keep), np.nan)
+        out[keep] = shape
+        return out
     labels = ["first_1200" if n == 1200 else "whole" for n in n_samples]
     ds = xr.Dataset(
         {"frequency_fdd": (("record", "mode"), [[e.frequency_fdd for e in r] for r in rec],
@@ -381,7 +388,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str =
                             cv.attrs("Hz", "EFDD natural frequency")),
          "damping_efdd": (("record", "mode"), [[e.damping_efdd for e in r] for r in rec],
                           cv.attrs("1", "EFDD damping ratio")),
-         "shape": (("record", "mode", "point"), [[e.shape for e in r] for r in rec],
+         "shape": (("record", "mode", "point"), [[full(e.shape) for e in r] for r in rec],
                    cv.attrs("1", "mode shape at the sensors (unit norm)"))},
         coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
                 "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
@@ -408,6 +415,9 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
     folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
     m = cv.read_dataset(folder / "modal_id.nc").sel(record=record)
     f_exp, phi = m.frequency_efdd.values, m.shape.values
+    if not np.isfinite(phi).all():
+        raise ValueError("the undamaged case has sensors without a measurement; the twin "
+                         "needs all 16 identified shape entries")
     truss = build_truss()
     model = FEModel.from_truss(truss)
     sweep = sweep_shear_ratio(model, truss.sensor_nodes)
