@@ -152,6 +152,13 @@ NB03 = [
              "table.loc['mean'] = table.mean()\n"
              "print('std over time of the vertical (v) pixel error per sensor [px]')\n"
              "table.round(4).T"),
+    ("md", "## Harris features on the raw clicks (for Table 3's HA columns)\n"
+           "The paper's tutorial baseline tracks Harris corners around the clicked points, "
+           "without the filters; stage 04 needs it."),
+    ("code", "ha = pipeline.track_case(params, points='picked', detector='HA', rmse_filter=False, "
+             "svd_filter=False, name='tracking_ha_picked.nc', progress=False)\n"
+             "print(f\"HA on the picked points: {int(ha.kept.sum())} of {ha.sizes['feature']} "
+             "features kept\")"),
     ("code", "k = 'S5'\ntruth_v = errs['refined, filtered'].true_displacement.sel(point=k, axis='v').values\n"
              "plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel("
              "point=k, axis='v').values for name, r in runs.items()}, t_max=1.0);"),

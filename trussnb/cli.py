@@ -82,7 +82,10 @@ def _main(args: argparse.Namespace) -> int:
             plot_truss(cm.model.truss).savefig(out / "truss.png", dpi=110, bbox_inches="tight")
             plot_vertical_modes(cm.model.truss, ds).savefig(out / "vertical_modes.png",
                                                             dpi=100, bbox_inches="tight")
-    if "undamaged" in failed:
+    if "undamaged" not in cases:
+        print("the undamaged case is not in --cases: stages 04-06 need it (its geometry "
+              "optimum and twin are reused); stopping after stage 03", file=sys.stderr)
+    elif "undamaged" in failed:
         print("the undamaged case failed: no geometry optimisation, no Table 3", file=sys.stderr)
     else:
         p0 = load_params("undamaged", profile)
@@ -92,11 +95,14 @@ def _main(args: argparse.Namespace) -> int:
             if opt is not None:
                 stage(case, "04 conversion",
                       lambda: pipeline.convert_case(load_params(case, profile), opt))
-        if opt is not None:
+            else:
+                failed.setdefault(case, "04 conversion: no geometry optimum (undamaged failed)")
+        ok = [c for c in cases if c not in failed]
+        if opt is not None and ok:
             print(f"\nTable 2 (undamaged): scale factors {np.round(opt.scale_factor.values, 4)}, "
                   f"N_int {int(opt.n_int)}, error {float(opt.error_initial):.3e} m -> "
                   f"{float(opt.error_optimised):.3e} m")
-            t3 = evaluation.table3_all(profile, cases)
+            t3 = evaluation.table3_all(profile, ok)
             table = (1e4 * t3.error_std).to_pandas()
             table.loc["mean"] = table.mean()
             print("\nTable 3: error std [1e-4 m] (mean over 16 sensors of the std of x and z)")
@@ -105,7 +111,7 @@ def _main(args: argparse.Namespace) -> int:
         nper = 512 if profile == "full" else 128
         recs = (1200, None) if profile == "full" else (None,)
         print("\nTable 4 (whole record, EFDD): camera / truth [Hz], MAC; FE exact")
-        for case in cases:
+        for case in [c for c in cases if c not in failed]:
             pc = load_params(case, profile)
             m = stage(case, "05 modal identification",
                       lambda: pipeline.identify_case(pc, n_samples=recs, nperseg=nper))
@@ -121,7 +127,8 @@ def _main(args: argparse.Namespace) -> int:
                         w.camera_frequency_efdd.values, w.truth_frequency_efdd.values,
                         w.mac.values)) + "   FE " + " ".join(
                     f"{f:.3f}" for f in w.fe_frequency.values))
-        tw = stage("undamaged", "06 twin tuning", lambda: pipeline.tune_twin(p0))
+        tw = (stage("undamaged", "06 twin tuning", lambda: pipeline.tune_twin(p0))
+              if "undamaged" not in failed else None)
         if tw is not None:
             print(f"\nTable 5: tuned twin E/rho factor {tw.attrs['E_over_rho_factor']:.4f}, "
                   f"G/E factor {tw.attrs['G_over_E_factor']:.4f} ({tw.attrs['n_ties']} tied "
@@ -131,7 +138,8 @@ def _main(args: argparse.Namespace) -> int:
     contact_sheet(pbgm.first_frames(profile, cases)).savefig(out / "first_frames.png", dpi=90,
                                                             bbox_inches="tight")
     print(f"\nfigures: {out}")
-    print(f"\n{len(cases) - len(failed)} of {len(cases)} cases passed")
+    n_failed = len([c for c in cases if c in failed])
+    print(f"\n{len(cases) - n_failed} of {len(cases)} cases passed")
     for case, why in failed.items():
         print(f"  FAILED {case}: {why}")
     return 1 if failed else 0

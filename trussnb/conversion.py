@@ -81,11 +81,14 @@ def homography_tr(uv: np.ndarray, xz: np.ndarray, span_m: float) -> tuple[np.nda
     spread = np.ptp(uv, axis=0).max() / np.ptp(xz, axis=0).max()  # px per m, roughly
     target = (xz - xz.mean(0)) * spread * [1.0, -1.0]               # z up → rows down
     H, _ = cv2.findHomography(uv.astype(np.float64), target.astype(np.float64), 0)
-    ends = np.array([[xz[:, 0].min(), 0.0], [xz[:, 0].max(), 0.0]])
-    # the span measured in the rectified image, between the extreme stations
+    # the span measured in the rectified image, between the extreme stations, which
+    # must be ``span_m`` apart on the drawing
     lo, hi = np.argmin(xz[:, 0]), np.argmax(xz[:, 0])
+    if not np.isclose(xz[hi, 0] - xz[lo, 0], span_m, rtol=1e-6):
+        raise ValueError(f"the extreme near-plane points are {xz[hi, 0] - xz[lo, 0]:.4f} m "
+                         f"apart, not the span {span_m:.4f} m")
     r = _apply_h(H, uv[[lo, hi]])
-    factor = (ends[1, 0] - ends[0, 0]) / np.linalg.norm(r[1] - r[0])
+    factor = span_m / np.linalg.norm(r[1] - r[0])
     return H, float(factor)
 
 

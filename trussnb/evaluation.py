@@ -1,7 +1,8 @@
 """Evaluation against the synthetic truth — never called by the pipeline.
 
-Everything that opens ``truth.nc`` or ``truth_camera.json`` lives here, so a
-reader can check at a glance that the measurement stages do not. These
+The package's code that opens ``truth.nc`` or ``truth_camera.json`` lives
+here (the notebooks' evaluation cells read them too), so a reader can check
+at a glance that the measurement stages do not. These
 functions compare a stage's result with the exact answer after the fact, as
 the paper compares with the exact displacements.
 """
@@ -147,13 +148,12 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
     y_true = truth.displacement.sel(node=nodes, component="z").values
     fs = float(modal.attrs["fs"])
     nper = int(nperseg or modal.attrs["nperseg"])
-    _, bands, shapes = fe_prior()
+    _, bands, shapes = fe_prior(fs)
     f_fdd, f_efdd, z_efdd, macs = [], [], [], []
     keep = np.isfinite(modal.shape.values[0, 0])   # the sensors the camera measured
     shapes = [s[keep] / np.linalg.norm(s[keep]) for s in shapes]
-    for rec in modal.record.values:
-        n = 1200 if rec == "first_1200" else None
-        y = y_true[:n][:, keep]
+    for rec, n in zip(modal.record.values, modal.n_samples.values):
+        y = y_true[:int(n)][:, keep]
         est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes)
         f_fdd.append([e.frequency_fdd for e in est])
         f_efdd.append([e.frequency_efdd for e in est])

@@ -108,6 +108,11 @@ def pick_peak(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, band: tuple[float, 
         good = [k for k in cands if mac(_real_shape(u1[k]), reference_shape) >= min_mac]
         if good:
             cands = good
+        else:
+            import warnings
+
+            warnings.warn(f"no peak in {band[0]:.2f}-{band[1]:.2f} Hz resembles the expected "
+                          f"shape (MAC >= {min_mac}); taking the highest peak", stacklevel=2)
     return int(max(cands, key=lambda k: s1[k]))
 
 

@@ -20,8 +20,9 @@ for the quick profile):
 ==========================  ===================================================
 
 Only ``truth_*`` / ``truth.nc`` hold what a user would not have; the
-measurement stages never open them (they are read through
-:func:`trussnb.evaluation`-style code only, after the fact).
+measurement stages (:mod:`trussnb.pipeline`) never open them; evaluation
+code (:mod:`trussnb.evaluation`, the notebooks' evaluation cells) does,
+after the fact.
 """
 from __future__ import annotations
 

@@ -205,10 +205,14 @@ def _stage_inputs(folder: Path, tracking_name: str = "tracking.nc") -> dict:
             "picked_uv": g.picked_uv.values}
 
 
-def _reference(folder: Path) -> np.ndarray:
-    """The undamaged case's measured sensor displacements (time, node, 3) [m]."""
+def _reference(folder: Path, nodes: np.ndarray, n_time: int) -> np.ndarray:
+    """The undamaged case's measured displacements (time, node, 3) [m] of ``nodes``,
+    in that order (matched by node number, not by position)."""
     ref = cv.read_dataset(case_files(folder)["reference"])
-    return ref.displacement.values
+    if ref.sizes["time"] != n_time:
+        raise ValueError(f"the reference has {ref.sizes['time']} samples but the video "
+                         f"{n_time} frames")
+    return ref.displacement.sel(sensor_node=np.asarray(nodes)).values
 
 
 def _tr(inp: dict, uv_key: str = "cal_uv"):
@@ -236,7 +240,7 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                          "with measured displacements)")
     folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
     inp = _stage_inputs(folder)
-    ref = _reference(folder)
+    ref = _reference(folder, inp["nodes"], len(inp["time"]))
     g = params.section("conversion")
     opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                       inp["uv0"], inp["xyz0"], inp["d_px"], ref,
@@ -252,13 +256,12 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     e1, per1 = error_std(after, ref)
     H, factor = _tr(inp)
     c_me = opttr_factor(tr_displacement(H, factor, inp["uv0"], inp["d_px"]), ref)
-    ha = _stage_inputs(folder, "tracking_ha_picked.nc") if (
-        folder / "tracking_ha_picked.nc").exists() else None
-    if ha is not None:
-        Hh, fh = _tr(ha, "picked_uv")
-        c_ha = opttr_factor(tr_displacement(Hh, fh, ha["uv0"], ha["d_px"]), ref)
-    else:
-        c_ha = np.nan
+    if not (folder / "tracking_ha_picked.nc").exists():
+        raise FileNotFoundError(f"{folder / 'tracking_ha_picked.nc'} is missing: run stage 03's "
+                                f"Harris tracking of the picked points (notebook 03 does)")
+    ha = _stage_inputs(folder, "tracking_ha_picked.nc")
+    Hh, fh = _tr(ha, "picked_uv")
+    c_ha = opttr_factor(tr_displacement(Hh, fh, ha["uv0"], ha["d_px"]), ref)
     from .structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH
     nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
     ds = xr.Dataset(
@@ -334,10 +337,11 @@ def convert_case(params, optimum: xr.Dataset, folder: str | Path | None = None
 
 
 # ----- stage 05: modal identification ----------------------------------------
-def fe_prior(n_modes: int = 3):
+def fe_prior(fs: float = 120.0, n_modes: int = 3):
     """Bands and shapes of the first vertical modes from the *nominal* FE model
-    (what a user knows before measuring): ±15 % bands (capped below Nyquist)
-    and the vertical shapes at the 16 sensors."""
+    (what a user knows before measuring): ±15 % bands (capped below 0.499 fs,
+    the Nyquist frequency of a record sampled at ``fs``) and the vertical
+    shapes at the 16 sensors."""
     from .fe import FEModel, modal_analysis
     from .structure import build_truss
 
@@ -348,7 +352,7 @@ def fe_prior(n_modes: int = 3):
     shapes = [vert.shape.isel(mode=k).sel(node=truss.sensor_nodes, dof="uz").values
               for k in range(n_modes)]
     shapes = [s / np.linalg.norm(s) for s in shapes]
-    bands = [(0.85 * f, min(1.15 * f, 59.9)) for f in fe]
+    bands = [(0.85 * f, min(1.15 * f, 0.499 * fs)) for f in fe]
     return fe, bands, shapes
 
 
@@ -365,7 +369,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str =
     disp = cv.read_dataset(folder / "displacement.nc")
     y_all = disp.displacement.sel(conversion=conversion, component="z").values
     fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
-    _, bands, shapes = fe_prior()
+    _, bands, shapes = fe_prior(fs)
     keep = np.isfinite(y_all).all(0)          # a sensor without a measurement is left out
     if keep.sum() < 3:
         raise ValueError(f"{params.case}: only {int(keep.sum())} sensors have a measurement")
@@ -380,7 +384,10 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str =
         out = np.full(len(keep), np.nan)
         out[keep] = shape
         return out
-    labels = ["first_1200" if n == 1200 else "whole" for n in n_samples]
+    labels = ["whole" if n is None or n >= len(y_all) else f"first_{n}" for n in n_samples]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"records {n_samples} are not distinct for {len(y_all)} samples")
+    lengths = [len(y_all) if n is None else min(n, len(y_all)) for n in n_samples]
     ds = xr.Dataset(
         {"frequency_fdd": (("record", "mode"), [[e.frequency_fdd for e in r] for r in rec],
                            cv.attrs("Hz", "FDD peak frequency")),
@@ -391,6 +398,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str =
          "shape": (("record", "mode", "point"), [[full(e.shape) for e in r] for r in rec],
                    cv.attrs("1", "mode shape at the sensors (unit norm)"))},
         coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
+                "n_samples": ("record", lengths, cv.attrs("1", "samples in the record")),
                 "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs})
@@ -427,6 +435,7 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
 
     near = res.J_grid_min_per_c <= res.J * (1 + tolerance)
     a, b, c = res.ties[0]
+    from .structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
     ds = xr.Dataset(
         {"experiment_frequency": ("mode", f_exp, cv.attrs("Hz", "identified (camera, EFDD)")),
          "initial_frequency": ("mode", f0, cv.attrs("Hz", "untuned twin")),
@@ -450,8 +459,8 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
                "G_over_E_factor": res.ratio_G_E, "n_ties": len(res.ties),
                "G_range_within_tolerance": [float(GRID[near].min()), float(GRID[near].max())],
                "tolerance": tolerance, "record": record,
-               "tuned_E_Pa": float(a * 18.5e9), "tuned_G_Pa": float(c * 79.3e9),
-               "tuned_rho": float(b * 8000.0)})
+               "tuned_E_Pa": float(a * YOUNGS_MODULUS), "tuned_G_Pa": float(c * SHEAR_MODULUS),
+               "tuned_rho": float(b * DENSITY)})
     cv.write_dataset(ds, folder / "twin.nc", settings=params.to_dict())
     return ds
 
@@ -459,14 +468,14 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
 def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
     """The tuned twin (one point of the tie set) with the case's Table 1 damage."""
     from .fe import FEModel
-    from .structure import build_truss
+    from .structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
     from .twin import vertical_modes_at
 
     truss = build_truss()
     model = FEModel.from_truss(truss)
     a, b, c = twin.ties.values[0]
-    f, s = vertical_modes_at(model, truss.sensor_nodes, E=a * 18.5e9, G=c * 79.3e9,
-                             density=b * 8000.0,
+    f, s = vertical_modes_at(model, truss.sensor_nodes, E=a * YOUNGS_MODULUS,
+                             G=c * SHEAR_MODULUS, density=b * DENSITY,
                              e_factors=model.damage_factors(params["damage.member"],
                                                             params["damage.reduction"]))
     return xr.Dataset({"frequency": ("mode", f, cv.attrs("Hz", "damaged twin")),

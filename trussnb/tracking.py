@@ -354,6 +354,10 @@ def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Da
     factor = np.ones(ds.displacement_px.shape[:2])
     for b, t in pairs:
         i, j = labels.index(b), labels.index(t)
+        if not (np.isfinite(pos[:, i]).all() and np.isfinite(pos[:, j]).all()):
+            warnings.warn(f"Eq. 1 factor of {b}/{t} not computed: one of them has no "
+                          f"measurement; {b} and {t} are left uncorrected", stacklevel=2)
+            continue
         f = rotation_factor(pos[:, i], pos[:, j])
         factor[:, i] = factor[:, j] = f
     ds["displacement_px_measured"] = ds.displacement_px.copy()
