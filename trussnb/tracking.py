@@ -91,14 +91,20 @@ def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str
     if u0 < 0 or v0 < 0 or u1 > W or v1 > H:
         raise TrackingError(f"the {s.roi_size}×{s.roi_size} px ROI of point {label} is "
                             f"partly outside the {W}×{H} frame")
-    mask = np.zeros_like(ref)
-    mask[v0:v1, u0:u1] = 255
-    pts = cv2.goodFeaturesToTrack(ref, s.max_features, s.quality_level, s.min_distance,
+    # detect on the ROI with a 3 px border of context (the corner measure's
+    # 5 × 5 block), keep the features inside the ROI, then refine on the frame
+    pad = 3
+    cu0, cv0 = max(u0 - pad, 0), max(v0 - pad, 0)
+    crop = np.ascontiguousarray(ref[cv0:min(v1 + pad, H), cu0:min(u1 + pad, W)])
+    mask = np.zeros_like(crop)
+    mask[v0 - cv0:v1 - cv0, u0 - cu0:u1 - cu0] = 255
+    pts = cv2.goodFeaturesToTrack(crop, s.max_features, s.quality_level, s.min_distance,
                                   mask=mask, blockSize=5, useHarrisDetector=s.detector == "HA",
                                   k=0.04)
     if pts is None:
         return np.zeros((0, 2), np.float32)
-    pts = cv2.cornerSubPix(ref, pts.astype(np.float32), (3, 3), (-1, -1),
+    pts = pts.reshape(-1, 2) + np.float32([cu0, cv0])
+    pts = cv2.cornerSubPix(ref, pts.reshape(-1, 1, 2).astype(np.float32), (3, 3), (-1, -1),
                            (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 0.001))
     return pts.reshape(-1, 2)
 
