@@ -44,6 +44,13 @@ def main() -> None:
     labels = [str(x) for x in g.point.values[sel]]
     true = evaluation.true_pixel_displacement(folder, p, nodes)[: a.frames]
     s = tracking_settings(p, 1920)
+    # warm the file cache and OpenCV's decoder first, untimed, so that neither
+    # method pays the first read of the file (pyidi runs second)
+    from trussnb.video import VideoReader
+    with VideoReader(video) as vr:
+        for k, _ in enumerate(vr):
+            if k >= a.frames:
+                break
 
     t0 = time.perf_counter()
     ds = track_video(video, uv, labels, settings=s, progress=False, max_frames=a.frames)
