@@ -15,6 +15,7 @@ import time
 
 from trussnb import evaluation, pipeline
 from trussnb.params import load_params
+from trussnb.pbgm import case_video
 from trussnb.paths import case_dir
 from trussnb.video import VideoReader
 
@@ -26,7 +27,7 @@ def main() -> None:
     a = ap.parse_args()
     p = load_params(a.case, a.profile)
     folder = case_dir(a.case, a.profile)
-    video = sorted(folder.glob("video.*"))[0]
+    video = case_video(folder)
     t0 = time.perf_counter()
     with VideoReader(video) as v:
         n = sum(1 for _ in v)

@@ -23,6 +23,7 @@ import numpy as np
 
 from trussnb import conventions as cv, evaluation
 from trussnb.params import load_params
+from trussnb.pbgm import case_video
 from trussnb.paths import case_dir
 from trussnb.pipeline import tracking_settings
 from trussnb.tracking import track_video
@@ -36,7 +37,7 @@ def main() -> None:
     a = ap.parse_args()
     p = load_params("undamaged", "full")
     folder = case_dir("undamaged", "full")
-    video = str(sorted(folder.glob("video.*"))[0])
+    video = str(case_video(folder))
     g = cv.read_dataset(folder / "ga_refinement.nc")
     sel = g.role.values == "sensor"
     uv = g.refined_uv.values[sel]

@@ -98,7 +98,7 @@ NB02 = [
            "synthetic we can also ask the question the GA cannot: are the refined points "
            "closer to the *true* projections? (Evaluation only, from `trussnb.evaluation`.)"),
     ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
-    ("code", "import numpy as np\nfrom trussnb import evaluation, pipeline, plots\n"
+    ("code", "import numpy as np\nfrom trussnb import evaluation, pbgm, pipeline, plots\n"
              "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
              "from trussnb.video import VideoReader\n\n"
              "params = load_params(case, profile)\nref = pipeline.refine_case(params)\n"
@@ -112,7 +112,7 @@ NB02 = [
              "refined {err.attrs['refined_rms_px']:.3f} px -> refinement brings the points "
              "{'closer to' if closer else 'farther from'} the truth\")\n"
              "err[['picked_error', 'refined_error']].to_dataframe().round(3).T"),
-    ("code", "with VideoReader(sorted(case_dir(case, profile).glob('video.*'))[0]) as v:\n"
+    ("code", "with VideoReader(pbgm.case_video(case_dir(case, profile))) as v:\n"
              "    frame0 = v.read(0)\n"
              "plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, "
              "ref.refined_uv.values, err.true_uv.values, zoom=('S1', 'S5', 'S13', 'TF10'));"),
@@ -128,7 +128,7 @@ NB03 = [
            "node's displacement is the mean of the kept tracks."),
     ("code", 'case = "undamaged"\nprofile = "quick"\ndetector = "ME"\nrmse_filter = True\n'
              'svd_filter = True', "parameters"),
-    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import evaluation, pipeline, plots\n"
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import evaluation, pbgm, pipeline, plots\n"
              "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
              "from trussnb.video import VideoReader\n\n"
              "params = load_params(case, profile)\nfolder = case_dir(case, profile)\n"
@@ -136,7 +136,7 @@ NB03 = [
              "svd_filter=svd_filter)\n"
              "print(ds.dropped_by.to_series().replace('', 'kept').value_counts().to_string())"),
     ("md", "## Features of one ROI (Fig. 5b)"),
-    ("code", "with VideoReader(sorted(folder.glob('video.*'))[0]) as v:\n    frame0 = v.read(0)\n"
+    ("code", "with VideoReader(pbgm.case_video(folder)) as v:\n    frame0 = v.read(0)\n"
              "plots.plot_roi_features(frame0, ds, 'S5');"),
     ("md", "## Three settings against the truth (Fig. 5c; evaluation only)\n"
            "(1) the raw clicks with every feature, (2) the GA-refined points with every "

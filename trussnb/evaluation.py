@@ -27,9 +27,9 @@ def true_camera(case_folder: str | Path) -> Camera:
 
 
 def _as_built(params):
-    return build_truss((params["structure.as_built_longitudinal"],
-                        params["structure.as_built_lateral"],
-                        params["structure.as_built_vertical"]))
+    from .fe import as_built_scale
+
+    return build_truss(as_built_scale(params))
 
 
 def true_point_pixels(case_folder: str | Path, params, nodes: np.ndarray,

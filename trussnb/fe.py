@@ -319,6 +319,12 @@ class CaseModel:
                               density=self.density, e_factors=self.e_factors)
 
 
+def as_built_scale(params) -> tuple[float, float, float]:
+    """The PBGM's (longitudinal, lateral, vertical) as-built / nominal factors."""
+    return (params["structure.as_built_longitudinal"], params["structure.as_built_lateral"],
+            params["structure.as_built_vertical"])
+
+
 def case_model(params, *, as_built: bool = True) -> CaseModel:
     """FE model of a case from its parameters.
 
@@ -328,8 +334,7 @@ def case_model(params, *, as_built: bool = True) -> CaseModel:
     """
     from .structure import build_truss
 
-    scale = ((params["structure.as_built_longitudinal"], params["structure.as_built_lateral"],
-              params["structure.as_built_vertical"]) if as_built else (1.0, 1.0, 1.0))
+    scale = as_built_scale(params) if as_built else (1.0, 1.0, 1.0)
     model = FEModel.from_truss(build_truss(scale))
     f = model.damage_factors(params["damage.member"], params["damage.reduction"])
     return CaseModel(model, f, params["material.youngs_modulus"],

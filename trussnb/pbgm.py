@@ -46,7 +46,7 @@ from .response import ambient_response
 from .structure import build_truss
 from .video import VideoWriter, video_suffix
 
-__all__ = ["CALIBRATION_NODES", "generate_case", "read_points", "case_files"]
+__all__ = ["CALIBRATION_NODES", "generate_case", "read_points", "case_files", "case_video"]
 
 #: Calibration nodes a user would pick: (chord, plane, station). Two depth
 #: levels, y = 0 (near) and y = 0.3937 (far), both chords: not coplanar.
@@ -76,6 +76,14 @@ def _write_points(path: Path, labels, uv, xyz, extra: dict[str, list] | None = N
             row += [str(v[k]) for v in (extra or {}).values()]
             w.writerow(row)
     os.replace(tmp, path)
+
+
+def case_video(folder: str | os.PathLike) -> Path:
+    """The video of a case folder (``video.<codec suffix>``)."""
+    vids = sorted(Path(folder).glob("video.*"))
+    if not vids:
+        raise FileNotFoundError(f"no video in {folder}")
+    return vids[0]
 
 
 def read_points(path: str | os.PathLike) -> tuple[list[str], np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ import xarray as xr
 from . import conventions as cv
 from .calibration import Calibration, backprojection_error, dlt
 from .paths import case_dir
-from .pbgm import case_files, read_points
+from .pbgm import case_files, case_video as _video, read_points
 from .refine import refine_points
 from .video import VideoReader
 
@@ -48,13 +48,6 @@ def _nodes(path: Path) -> list[int]:
 
     with open(path, newline="") as fh:
         return [int(r["node"]) for r in csv.DictReader(fh)]
-
-
-def _video(folder: Path) -> Path:
-    vids = sorted(folder.glob("video.*"))
-    if not vids:
-        raise FileNotFoundError(f"no video in {folder}")
-    return vids[0]
 
 
 def _calibration_dataset(cal: Calibration, pts: dict, uv: np.ndarray, prefix: str
