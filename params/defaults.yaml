@@ -28,6 +28,7 @@ excitation:              # ambient response (SPEC §2)
 video:                   # SPEC §3
   fps: 120.0
   codec: mjpg
+  file: ""              # "" = the rendered PBGM video; or your own video of the scene
   noise_sigma: 1.5
 
 camera:

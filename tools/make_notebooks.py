@@ -1,16 +1,27 @@
 """Write the stage notebooks (sources, no outputs) from the cell lists below.
 
-    .venv/bin/python tools/make_notebooks.py
+    .venv/bin/python tools/make_notebooks.py              # sources
+    .venv/bin/python tools/make_notebooks.py --reference  # + nbval's expected outputs
 
 The .ipynb files under notebooks/ are the sources papermill executes; this
-script keeps them tidy (tagged parameters cell, no outputs). Edit here or in
-JupyterLab, then clear outputs before committing.
+script keeps them tidy (tagged parameters cell, stable cell ids, no outputs).
+
+The one exception is the few cells marked ``# NBVAL_CHECK_OUTPUT``: their
+printed key numbers are the expectations ``pytest --nbval-lax`` compares
+with (issue 9), so they keep their output. ``--reference`` executes every
+notebook with its default parameters (undamaged, quick) in a temporary
+output folder and stores those cells' outputs; without it, a checked cell
+keeps its stored output as long as its source is unchanged.
 """
+import os
+import sys
+import tempfile
 from pathlib import Path
 
 import nbformat as nbf
 
 ROOT = Path(__file__).resolve().parents[1]
+CHECK = "# NBVAL_CHECK_OUTPUT"
 
 
 def notebook(cells):
@@ -55,16 +66,16 @@ NB00 = [
     ("code", "truth = cv.read_dataset(files['truth'])\nmodes = case_model(params).modes(20)\n"
              "fv = modes.frequency.values[modes.vertical_order.values > 0][:3]\n"
              "d = truth.displacement\nmid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)\n"
+             "plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, "
+             "nperseg=min(512, truth.sizes['time']));"),
+    ("md", "The forces are scaled so that the mid-span RMS is 1 mm and the top chord's "
+           "lateral/vertical ratio 0.4 (SPEC §2), whatever the record length."),
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
              "rms_z = float(d.sel(node=mid_bottom, component='z').std())\n"
              "rms_y = float(d.sel(node=mid_top, component='y').std())\n"
              "print(f'RMS vertical at mid-span {1e3 * rms_z:.3f} mm, RMS lateral of the top chord "
              "{1e3 * rms_y:.3f} mm (ratio {rms_y / rms_z:.2f})')\n"
-             "print('FE vertical modes [Hz]:', np.round(fv, 3))\n"
-             "plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, "
-             "nperseg=min(512, truth.sizes['time']));"),
-    ("md", "## All eleven capture angles (the paper's Fig. 4)\n"
-           "Frame 0 of every case's camera, rendered directly (undeformed)."),
-    ("code", "plots.contact_sheet(pbgm.first_frames(profile));"),
+             "print('FE vertical modes [Hz]:', np.round(fv, 3))"),
 ]
 
 
@@ -83,7 +94,8 @@ NB01 = [
              "table['backprojection_error'] *= 1e3\ntable.rename(columns={'projective_depth': "
              "'w [m]', 'reprojection_error': 'reprojection [px]', 'backprojection_error': "
              "'back-projection [mm]'}).round(3)"),
-    ("code", "print('projection matrix (rows scaled so that w is the depth in metres):')\n"
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
+             "print('projection matrix (rows scaled so that w is the depth in metres):')\n"
              "print(np.array2string(cal.projection_matrix.values, precision=4, suppress_small=True))\n"
              "print(f\"RMS reprojection {np.sqrt(np.mean(cal.reprojection_error.values**2)):.3f} px, "
              "RMS back-projection {1e3 * np.sqrt(np.mean(cal.backprojection_error.values**2)):.3f} "
@@ -101,7 +113,8 @@ NB02 = [
     ("code", "import numpy as np\nfrom trussnb import evaluation, pbgm, pipeline, plots\n"
              "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
              "from trussnb.video import VideoReader\n\n"
-             "params = load_params(case, profile)\nref = pipeline.refine_case(params)\n"
+             "params = load_params(case, profile)\nref = pipeline.refine_case(params)"),
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
              "print(f\"Eq. 5: picked {1e3 * ref.attrs['eq5_initial_m']:.4f} mm -> refined "
              "{1e3 * ref.attrs['eq5_final_m']:.4f} mm after {ref.sizes['generation']} generations\")"),
     ("code", "plots.plot_convergence(ref.eq5_best.values);"),
@@ -191,16 +204,26 @@ NB04 = [
              "float(opt.error_optimised)]},\n"
              "                  index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', "
              "'depth interpolation points', 'error std [m]'])\n"
-             "print(f\"error cut by {100 * (1 - float(opt.error_optimised) / float(opt.error_initial)):.1f} %"
-             "\")\nt2"),
+             "t2"),
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
+             "print(f\"Eq. 10 optimum: l = {np.round(opt.scale_factor.values, 3)}, N_int = "
+             "{int(opt.n_int)}; error std {1e4 * float(opt.error_initial):.3f}e-4 m -> "
+             "{1e4 * float(opt.error_optimised):.3f}e-4 m (cut by "
+             "{100 * (1 - float(opt.error_optimised) / float(opt.error_initial)):.1f} %)\")"),
     ("code", "plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10');"),
     ("code", "plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, "
              "opt.point.values);"),
-    ("md", "## This case in metres, every method; Table 3 (evaluation against the truth)"),
+    ("md", "## This case in metres, every method; its row of Table 3 (evaluation)\n"
+           "The displacements are saved in `displacement.nc`; the errors against the truth "
+           "(read only here, by `trussnb.evaluation`) in `table3.nc`, which notebook 07 "
+           "gathers for all cases."),
     ("code", "disp = pipeline.convert_case(params, opt)\n"
-             "t3 = evaluation.table3_all(profile)\n"
-             "table = (1e4 * t3.error_std).to_pandas()\ntable.loc['mean'] = table.mean()\n"
-             "print('error std [1e-4 m]')\ntable.round(3)"),
+             "t3 = evaluation.table3(disp, case_dir(case, profile))\n"
+             "cv.write_dataset(t3, case_dir(case, profile) / 'table3.nc')"),
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
+             "print(f'{case}: error std [1e-4 m] per method')\n"
+             "for m, e in zip(t3.conversion.values, t3.error_std.values):\n"
+             "    print(f'  {m:<15} {1e4 * e:6.3f}')"),
 ]
 
 
@@ -219,6 +242,7 @@ NB05 = [
              "records = (1200, None) if profile == 'full' else (None,)\n"
              "modal = pipeline.identify_case(params, n_samples=records, nperseg=n_seg)\n"
              "t4 = evaluation.table4(params, folder, modal)\n"
+             "cv.write_dataset(t4, folder / 'table4.nc')  # evaluation: camera vs truth vs FE\n"
              "table = pd.DataFrame({\n"
              "    'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),\n"
              "    'truth FDD': t4.truth_frequency_fdd.values.ravel(),\n"
@@ -228,7 +252,13 @@ NB05 = [
              "    'MAC': t4.mac.values.ravel()},\n"
              "    index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], "
              "names=['record', 'mode']))\ntable.round(4)"),
-    ("code", "print('Eq. 12 correlation per sensor:', np.round(t4.correlation.values, 4))"),
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
+             "w = t4.isel(record=-1)\n"
+             "for k, m in enumerate(w.mode.values):\n"
+             "    print(f'V{m}: FE {w.fe_frequency.values[k]:7.3f} Hz, camera FDD '\n"
+             "          f'{w.camera_frequency_fdd.values[k]:7.3f} Hz (truth '\n"
+             "          f'{w.truth_frequency_fdd.values[k]:7.3f}), MAC {w.mac.values[k]:.2f}')\n"
+             "print(f'Eq. 12: smallest correlation {np.nanmin(t4.correlation.values):.2f}')"),
     ("code", "truth = cv.read_dataset(folder / 'truth.nc')\ndisp = cv.read_dataset(folder / "
              "'displacement.nc')\nnode = int(disp.node.values[1])\n"
              "plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, "
@@ -255,13 +285,15 @@ NB06 = [
            "c/a. Only E/ρ and G/E are identifiable, so the result is a set of tied points."),
     ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
     ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
-             "pipeline, plots\nfrom trussnb.params import CASES, load_params\n"
+             "pipeline, plots\nfrom trussnb.params import load_params\n"
              "from trussnb.paths import case_dir\n\nparams = load_params(case, profile)\n"
              "und = case_dir('undamaged', profile)\n"
              "if case == 'undamaged' or not (und / 'twin.nc').exists():\n"
              "    twin = pipeline.tune_twin(load_params('undamaged', profile), und)\n"
              "else:\n    twin = cv.read_dataset(und / 'twin.nc')\n"
-             "a = twin.attrs\nprint(f\"optimum J = {a['J_optimum']:.4g}: E/rho factor "
+             "a = twin.attrs"),
+    ("code", "# NBVAL_CHECK_OUTPUT\n"
+             "print(f\"optimum J = {a['J_optimum']:.4g}: E/rho factor "
              "{a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}, "
              "{a['n_ties']} tied grid points; G factors within {100 * a['tolerance']:.0f} % of "
              "the optimum: {a['G_range_within_tolerance']}\")"),
@@ -277,32 +309,136 @@ NB06 = [
     ("code", "plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, "
              "twin.point.values, title='Fig. 10(b): identified vs tuned twin', "
              "macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'));"),
-    ("md", "## Damaged twins against the truth and the camera (Fig. 11; evaluation)"),
-    ("code", "rows = []\nfor c in CASES[1:]:\n    f = case_dir(c, profile)\n"
-             "    if not (f / 'table4.nc').exists() and (f / 'modal_id.nc').exists():\n"
-             "        from trussnb import evaluation\n"
-             "        cv.write_dataset(evaluation.table4(load_params(c, profile), f, "
-             "cv.read_dataset(f / 'modal_id.nc')), f / 'table4.nc')\n"
-             "    if (f / 'table4.nc').exists():\n"
-             "        t4 = cv.read_dataset(f / 'table4.nc').isel(record=-1)\n"
-             "        dt = pipeline.damaged_twin(load_params(c, profile), twin)\n"
-             "        rows.append((c, t4.truth_frequency_efdd.values, "
-             "t4.camera_frequency_efdd.values, dt.frequency.values))\n"
-             "if rows:\n    names, tr, cam, tw = zip(*rows)\n"
-             "    plots.plot_twin_comparison(names, np.array(tr), np.array(cam), np.array(tw))\n"
-             "else:\n    print('no damaged case has modal_id.nc yet (run notebook 05 for them)')"),
+    ("md", "## This case's damaged twin against the truth and the camera (Fig. 11; evaluation)\n"
+           "The tuned twin with this case's Table 1 damage, saved as `twin_damaged.nc`; "
+           "notebook 07 shows all cases together."),
+    ("code", "folder = case_dir(case, profile)\n"
+             "if case == 'undamaged':\n"
+             "    print('the undamaged case: the tuned twin above is its twin')\n"
+             "else:\n"
+             "    dt = pipeline.damaged_twin(params, twin)\n"
+             "    cv.write_dataset(dt, folder / 'twin_damaged.nc', settings=params.to_dict())\n"
+             "    t4 = cv.read_dataset(folder / 'table4.nc').isel(record=-1)\n"
+             "    display(pd.DataFrame({'FE exact [Hz]': t4.fe_frequency.values,\n"
+             "                          'truth EFDD [Hz]': t4.truth_frequency_efdd.values,\n"
+             "                          'camera EFDD [Hz]': t4.camera_frequency_efdd.values,\n"
+             "                          'damaged twin [Hz]': dt.frequency.values},\n"
+             "                         index=['mode 1', 'mode 2', 'mode 3']).round(3))"),
 ]
+
+
+NB07 = [
+    ("md", "# 07 — Report: every case together\n\n"
+           "Reads what notebooks 00–06 saved for each case (nothing is recomputed), combined "
+           "along a `case` dimension with the damaged member and its stiffness reduction as "
+           "coordinates (`trussnb.report`), and puts the paper's numbers beside ours where the "
+           "paper prints them (its Tables 3 and 4 list the undamaged case and damage cases 1–5 "
+           "only). Run by the batch (`python -m trussnb batch`) after the cases."),
+    ("code", 'profile = "quick"\ncases = None', "parameters"),
+    ("code", "import json\nimport numpy as np\nimport pandas as pd\n"
+             "from trussnb import paper, pbgm, plots, report\nfrom trussnb.paths import profile_dir\n\n"
+             "found = report.available_cases(profile, 'table4.nc', cases)\n"
+             "summary = profile_dir(profile) / 'batch_summary.json'\n"
+             "if summary.exists():\n"
+             "    display(pd.DataFrame(json.loads(summary.read_text())).set_index('case')"
+             "[['status', 'notebooks_run', 'seconds']])"),
+    ("code", "# NBVAL_CHECK_OUTPUT\nprint(f\"{len(found)} case(s) with results ({profile} "
+             "profile): {', '.join(found) or 'none'}\")"),
+    ("md", "## Fig. 4: the eleven capture angles\n"
+           "Frame 0 of every case's camera, rendered directly (undeformed)."),
+    ("code", "plots.contact_sheet(pbgm.first_frames(profile));"),
+    ("md", "## Table 2: geometry and depth-interpolation optimisation (undamaged case)"),
+    ("code", "report.table2(profile)"),
+    ("md", "## Table 3: displacement error std by method [1e-4 m]\n"
+           "Per sensor node, the standard deviation over time of (estimated − true) "
+           "displacement, x and z; a case's figure is the mean of the 32 values."),
+    ("code", "t3 = report.table3_table(profile, found)\nt3.round(3)"),
+    ("code", "m = t3.loc['mean']\n"
+             "print(f\"proposed, mean over {len(t3) - 1} case(s): {m[('proposed', 'ours')]:.3f}e-4 m "
+             "(paper, all 11 cases: {1e4 * paper.TABLE3_MEAN_PROPOSED:.3f}e-4 m); un-optimised "
+             "INV {m[('OPTME/INV', 'ours')]:.3f}e-4 m, cut by "
+             "{100 * (1 - m[('proposed', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % (paper: "
+             "{100 * (1 - m[('proposed', 'paper')] / m[('OPTME/INV', 'paper')]):.0f} %)\")\n"
+             "plots.plot_table3(t3);"),
+    ("md", "## Table 4: modal properties, camera vs truth vs the FE model\n"
+           "Same estimator on the same samples for camera and truth; the FE exact frequency is "
+           "that of the case's as-built, damaged model. Paper's columns: its exact, identified "
+           "and MAC."),
+    ("code", "t4 = report.table4_table(profile, found)\nprint('record:', t4.attrs['record'])\n"
+             "t4.round(3)"),
+    ("md", "## Fig. 9: correlation coefficients (Eq. 12) of every sensor in every case"),
+    ("code", "rho = report.correlation(profile, found)\n"
+             "print(f'smallest {float(rho.min()):.4f}, mean {float(rho.mean()):.4f} (paper: all '\n"
+             "      'above 0.985)')\nplots.plot_correlation_heatmap(rho);"),
+    ("md", "## Table 5: the digital twin before and after tuning"),
+    ("code", "t5 = report.table5_table(profile)\n"
+             "print(f\"{t5.attrs['n_ties']} tied grid points: E/rho factor "
+             "{t5.attrs['E_over_rho']:.4f}, G/E factor {t5.attrs['G_over_E']:.4f}\")\nt5.round(4)"),
+    ("md", "## Fig. 11: damaged twins against the truth and the camera"),
+    ("code", "tw = report.damaged_twins(profile, found)\n"
+             "if len(tw):\n"
+             "    names = list(dict.fromkeys(tw.index.get_level_values('case')))\n"
+             "    get = lambda col: tw[col].to_numpy().reshape(len(names), 3)\n"
+             "    plots.plot_twin_comparison(names, get('truth EFDD [Hz]'), get('camera EFDD [Hz]'),\n"
+             "                               get('damaged twin [Hz]'))\n"
+             "    display(tw.round(3))\n"
+             "else:\n    print('no damaged case has results yet')"),
+]
+
+
+def _checked(cell) -> bool:
+    return cell.cell_type == "code" and CHECK in cell.source
+
+
+def _keep_reference(nb, old_path: Path) -> None:
+    """Carry over the stored outputs of unchanged checked cells."""
+    if not old_path.exists():
+        return
+    old = {c.id: c for c in nbf.read(old_path, as_version=4).cells}
+    for c in nb.cells:
+        o = old.get(c.id)
+        if _checked(c) and o is not None and o.source == c.source:
+            c.outputs = o.outputs
+
+
+def _record_reference(paths: list[Path]) -> None:
+    """Execute the notebooks in order (default parameters) and store the
+    outputs of their checked cells."""
+    import papermill as pm
+
+    with tempfile.TemporaryDirectory(prefix="nbval-ref-") as tmp:
+        os.environ["TRUSSNB_OUTPUTS"] = tmp
+        for path in paths:
+            done = Path(tmp) / path.name
+            print("executing", path.name, flush=True)
+            pm.execute_notebook(str(path), str(done), kernel_name="python3",
+                                progress_bar=False, cwd=str(path.parent))
+            ran = {c.id: c for c in nbf.read(done, as_version=4).cells}
+            nb = nbf.read(path, as_version=4)
+            for c in nb.cells:
+                if _checked(c):
+                    c.outputs = [o for o in ran[c.id].outputs if o.output_type == "stream"]
+                    for o in c.outputs:
+                        o.pop("execution_count", None)
+            nbf.write(nb, path)
 
 
 def main():
     out = ROOT / "notebooks"
     out.mkdir(exist_ok=True)
+    written = []
     for name, cells in {"00_pbgm.ipynb": NB00, "01_calibration.ipynb": NB01,
                         "02_ga_refinement.ipynb": NB02, "03_tracking.ipynb": NB03,
                         "04_geometry_optimisation.ipynb": NB04,
-                        "05_modal_id.ipynb": NB05, "06_twin_tuning.ipynb": NB06}.items():
-        nbf.write(notebook(cells), out / name)
+                        "05_modal_id.ipynb": NB05, "06_twin_tuning.ipynb": NB06,
+                        "07_report.ipynb": NB07}.items():
+        nb = notebook(cells)
+        _keep_reference(nb, out / name)
+        nbf.write(nb, out / name)
+        written.append(out / name)
         print("wrote", out / name)
+    if "--reference" in sys.argv[1:]:
+        _record_reference(written)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
 from .params import CASES, ParamsError, load_params
 
 __all__ = ["main"]
@@ -28,121 +26,54 @@ def _modes(args: argparse.Namespace) -> int:
     return 0
 
 
-def _main(args: argparse.Namespace) -> int:
-    """The main job: every stage that exists (00-06), for every case.
+def _parse_overrides(items: list[str] | None) -> dict:
+    """``NAME=VALUE`` pairs; VALUE read as YAML (true, 3, 0.5, HA)."""
+    import yaml
+
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"error: -p expects NAME=VALUE, got {item!r}")
+        out[name.strip()] = yaml.safe_load(value)
+    return out
+
+
+def _batch(args: argparse.Namespace) -> int:
+    """The batch (and the main job): notebooks 00-06 per case, then 07_report.
 
     A failing case is reported and the others go on; the exit code says
-    whether all passed. Ends with Table 3 and the figures in
-    ``outputs/[quick/]figures``.
+    whether all passed.
     """
-    import traceback
+    from . import report
+    from .batch import BatchError, format_summary, run_batch
+    from .paths import profile_dir
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from . import conventions as cv
-    from . import evaluation, pbgm, pipeline
-    from .fe import case_model
-    from .paths import case_dir, outputs_dir
-    from .plots import contact_sheet, plot_truss, plot_vertical_modes
-
-    profile = args.profile
-    out = (outputs_dir() if profile == "full" else outputs_dir() / profile) / "figures"
-    out.mkdir(parents=True, exist_ok=True)
-    cases = args.cases or list(CASES)
-    failed: dict[str, str] = {}
-
-    def stage(case, what, fn):
-        if case in failed:
-            return None
-        try:
-            return fn()
-        except Exception as exc:  # one case failing must not stop the others
-            failed[case] = f"{what}: {type(exc).__name__}: {exc}"
-            traceback.print_exc(file=sys.stderr)
-            return None
-
-    print(f"{'case':<10} {'member':>6} {'reduction':>9}  {'V1 [Hz]':>8} {'V2 [Hz]':>8} "
-          f"{'V3 [Hz]':>8}   (as-built FE model)")
-    for case in cases:
-        p = load_params(case, profile)
-        ds = case_model(p).modes(p["fe.n_modes"])
-        v = ds.frequency.values[ds.vertical_order.values > 0][:3]
-        print(f"{case:<10} {p['damage.member']:>6} {p['damage.reduction']:>9.3f}  "
-              + " ".join(f"{f:8.3f}" for f in v), flush=True)
-        stage(case, "00 PBGM data", lambda: pbgm.ensure_case(p, progress=not args.quiet))
-        stage(case, "01 calibration", lambda: pipeline.calibrate_case(p))
-        stage(case, "02 GA refinement", lambda: pipeline.refine_case(p, progress=False))
-        stage(case, "03 tracking", lambda: pipeline.track_case(p, progress=False))
-        stage(case, "03 tracking (HA, picked)", lambda: pipeline.track_case(
-            p, progress=False, points="picked", detector="HA", rmse_filter=False,
-            svd_filter=False, name="tracking_ha_picked.nc"))
-        if case == "undamaged":
-            cm = case_model(p)
-            plot_truss(cm.model.truss).savefig(out / "truss.png", dpi=110, bbox_inches="tight")
-            plot_vertical_modes(cm.model.truss, ds).savefig(out / "vertical_modes.png",
-                                                            dpi=100, bbox_inches="tight")
-    if "undamaged" not in cases:
-        print("the undamaged case is not in --cases: stages 04-06 need it (its geometry "
-              "optimum and twin are reused); stopping after stage 03", file=sys.stderr)
-    elif "undamaged" in failed:
-        print("the undamaged case failed: no geometry optimisation, no Table 3", file=sys.stderr)
-    else:
-        p0 = load_params("undamaged", profile)
-        opt = stage("undamaged", "04 geometry optimisation",
-                    lambda: pipeline.geometry_optimisation(p0, progress=False))
-        for case in cases:
-            if opt is not None:
-                stage(case, "04 conversion",
-                      lambda: pipeline.convert_case(load_params(case, profile), opt))
-            else:
-                failed.setdefault(case, "04 conversion: no geometry optimum (undamaged failed)")
-        ok = [c for c in cases if c not in failed]
-        if opt is not None and ok:
-            print(f"\nTable 2 (undamaged): scale factors {np.round(opt.scale_factor.values, 4)}, "
-                  f"N_int {int(opt.n_int)}, error {float(opt.error_initial):.3e} m -> "
-                  f"{float(opt.error_optimised):.3e} m")
-            t3 = evaluation.table3_all(profile, ok)
-            table = (1e4 * t3.error_std).to_pandas()
-            table.loc["mean"] = table.mean()
-            print("\nTable 3: error std [1e-4 m] (mean over 16 sensors of the std of x and z)")
-            print(table.round(3).to_string())
-        # stage 05: modal identification; stage 06: the twin
-        nper = 512 if profile == "full" else 128
-        recs = (1200, None) if profile == "full" else (None,)
-        print("\nTable 4 (whole record, EFDD): camera / truth [Hz], MAC; FE exact")
-        for case in [c for c in cases if c not in failed]:
-            pc = load_params(case, profile)
-            m = stage(case, "05 modal identification",
-                      lambda: pipeline.identify_case(pc, n_samples=recs, nperseg=nper))
-            if m is None:
-                continue
-            t4 = stage(case, "05 Table 4", lambda: evaluation.table4(pc, case_dir(case, profile),
-                                                                      m))
-            if t4 is not None:
-                cv.write_dataset(t4, case_dir(case, profile) / "table4.nc")
-                w = t4.isel(record=-1)
-                print(f"  {case:<10} " + "  ".join(
-                    f"{c:7.3f}/{t:7.3f} {q:.3f}" for c, t, q in zip(
-                        w.camera_frequency_efdd.values, w.truth_frequency_efdd.values,
-                        w.mac.values)) + "   FE " + " ".join(
-                    f"{f:.3f}" for f in w.fe_frequency.values))
-        tw = (stage("undamaged", "06 twin tuning", lambda: pipeline.tune_twin(p0))
-              if "undamaged" not in failed else None)
-        if tw is not None:
-            print(f"\nTable 5: tuned twin E/rho factor {tw.attrs['E_over_rho_factor']:.4f}, "
-                  f"G/E factor {tw.attrs['G_over_E_factor']:.4f} ({tw.attrs['n_ties']} tied "
-                  f"points); frequencies initial {np.round(tw.initial_frequency.values, 3)} -> "
-                  f"tuned {np.round(tw.tuned_frequency.values, 3)} Hz, experiment "
-                  f"{np.round(tw.experiment_frequency.values, 3)} Hz")
-    contact_sheet(pbgm.first_frames(profile, cases)).savefig(out / "first_frames.png", dpi=90,
-                                                            bbox_inches="tight")
-    print(f"\nfigures: {out}")
-    n_failed = len([c for c in cases if c in failed])
-    print(f"\n{len(cases) - n_failed} of {len(cases)} cases passed")
-    for case, why in failed.items():
-        print(f"  FAILED {case}: {why}")
-    return 1 if failed else 0
+    scheduler = args.scheduler
+    try:
+        summaries, rep, _ = run_batch(args.cases or None, args.profile, jobs=args.jobs,
+                                      force=args.force, scheduler=scheduler,
+                                      overrides=_parse_overrides(args.parameter),
+                                      report=not args.no_report, progress=not args.quiet)
+    except BatchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print()
+    print(format_summary(summaries, rep))
+    passed = [s.case for s in summaries if s.status in ("passed", "skipped")]
+    try:
+        t3 = report.table3_table(args.profile, passed)
+        print("\nTable 3, error std [1e-4 m] (ours; the paper's in notebook 07):")
+        print(t3.xs("ours", axis=1, level=1).round(3).to_string())
+    except (FileNotFoundError, KeyError) as exc:
+        print(f"(no Table 3: {exc})")
+    if rep is not None:
+        print(f"\nreport: {profile_dir(args.profile) / '07_report.ipynb'}")
+    n_failed = sum(s.status == "failed" for s in summaries)
+    ok = n_failed == 0 and (rep is None or rep.ok)
+    print(f"{len(summaries) - n_failed} of {len(summaries)} cases passed"
+          + ("" if rep is None or rep.ok else "; the report failed"))
+    return 0 if ok else 1
 
 
 def _track(args: argparse.Namespace) -> int:
@@ -195,11 +126,24 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_track)
-    mj = sub.add_parser("main", help="the main job: all stages that exist, all cases")
-    mj.add_argument("--profile", default="quick", choices=("quick", "full"))
-    mj.add_argument("--cases", nargs="*", choices=CASES, help="default: all 11")
-    mj.add_argument("--quiet", action="store_true", help="no progress bars")
-    mj.set_defaults(func=_main)
+    for name, what in (("batch", "run notebooks 00-06 for every case with papermill, then "
+                                 "07_report"),
+                       ("main", "the main job: the batch of all cases (same options)")):
+        b = sub.add_parser(name, help=what)
+        b.add_argument("--profile", default="quick", choices=("quick", "full"))
+        b.add_argument("--cases", nargs="*", choices=CASES, help="default: all 11")
+        b.add_argument("--jobs", type=int, default=2,
+                       help="notebooks run at once on this machine (default 2)")
+        b.add_argument("--force", action="store_true",
+                       help="rerun cases even if their outputs are up to date")
+        b.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on a Dask distributed cluster (e.g. tcp://host:8786); every "
+                            "worker must see the same project and output folders")
+        b.add_argument("-p", "--parameter", action="append", metavar="NAME=VALUE",
+                       help="a notebook parameter for every notebook declaring it")
+        b.add_argument("--no-report", action="store_true", help="skip 07_report")
+        b.add_argument("--quiet", action="store_true", help="no progress bar")
+        b.set_defaults(func=_batch)
     return ap
 
 

@@ -13,6 +13,16 @@ Every key is checked against :data:`SCHEMA` when its file is read: an
 unknown key, a wrong type or an out-of-range value raises
 :class:`ParamsError` naming the file, the key and what is allowed. After the
 merge every schema key must have a value.
+
+A file may also have a ``notebooks`` section (shared or inside a profile)
+giving papermill parameters of single notebooks for the batch, e.g.::
+
+    notebooks:
+      03_tracking: {detector: HA}
+
+merged in the same order (:attr:`Params.notebook_parameters`). The notebook
+names are checked here; the parameter names against the notebooks
+themselves by :func:`trussnb.batch.validate` (``papermill.inspect_notebook``).
 """
 from __future__ import annotations
 
@@ -25,7 +35,7 @@ from typing import Any, Iterator, Mapping
 
 import yaml
 
-from .paths import PARAMS_DIR
+from .paths import params_root
 
 __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load_params",
            "case_names"]
@@ -133,6 +143,9 @@ SCHEMA: dict[str, Spec] = {
     "video.height": Spec("int", "image height [px]", 64, 4320),
     "video.duration_s": Spec("float", "record length [s]", 0.05, 3600.0),
     "video.codec": Spec("str", "video codec", choices=("mjpg", "ffv1", "mp4v")),
+    "video.file": Spec("str", "the video tracked: '' for the PBGM-rendered one in the case "
+                       "folder, else a path (absolute, or relative to the project) of a video "
+                       "of the same scene, e.g. re-encoded"),
     "video.noise_sigma": Spec("float", "sensor noise standard deviation [grey levels of 255]",
                               0.0, 50.0),
     # camera pose (SPEC §3); the look-at point is on the captured region
@@ -224,8 +237,30 @@ def _validate(flat: Mapping[str, Any], where: str) -> None:
             raise ParamsError(f"{where}: '{key}' {why}")
 
 
-def _read(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
-    """Shared and per-profile flat dicts of one file, each validated."""
+def _notebook_section(raw: Any, where: str) -> dict[str, dict[str, Any]]:
+    """Validate a ``notebooks`` section: notebook stem -> {parameter: scalar}."""
+    from .paths import NOTEBOOKS_DIR
+
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        raise ParamsError(f"{where}: 'notebooks' must map notebook names to parameters")
+    known = sorted(p.stem for p in NOTEBOOKS_DIR.glob("[0-9][0-9]_*.ipynb"))
+    out = {}
+    for nb, kv in raw.items():
+        if nb not in known:
+            raise ParamsError(f"{where}: 'notebooks' names {nb!r}, which is not a notebook; "
+                              f"notebooks are {', '.join(known)}")
+        if not isinstance(kv, Mapping) or any(isinstance(v, (Mapping, list)) for v in kv.values()):
+            raise ParamsError(f"{where}: 'notebooks.{nb}' must map parameter names to "
+                              f"single values")
+        out[nb] = dict(kv)
+    return out
+
+
+def _read(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]], list[dict]]:
+    """Shared and per-profile flat dicts of one file, each validated, and the
+    file's ``notebooks`` sections (shared, then per profile)."""
     if not path.exists():
         raise ParamsError(f"{path}: no such parameter file")
     try:
@@ -238,15 +273,19 @@ def _read(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
         if not isinstance(v, Mapping):
             raise ParamsError(f"{path}: top-level '{k}' must be a section (a mapping), "
                               f"got {type(v).__name__}")
+    raw = dict(raw)
+    notebooks = {"shared": _notebook_section(raw.pop("notebooks", None), str(path))}
     shared = {k: v for k, v in raw.items() if k not in PROFILES}
     flat = _flatten(shared, str(path))
     _validate(flat, str(path))
     profiles = {}
     for p in PROFILES:
-        pf = _flatten(raw.get(p) or {}, f"{path} [{p}]")
+        section = dict(raw.get(p) or {})
+        notebooks[p] = _notebook_section(section.pop("notebooks", None), f"{path} [{p}]")
+        pf = _flatten(section, f"{path} [{p}]")
         _validate(pf, f"{path} [{p}]")
         profiles[p] = pf
-    return flat, profiles
+    return flat, profiles, notebooks
 
 
 class Params(Mapping[str, Any]):
@@ -256,11 +295,14 @@ class Params(Mapping[str, Any]):
     :meth:`section` gives one section as a plain dict.
     """
 
-    def __init__(self, flat: dict[str, Any], case: str, profile: str, sources: list[Path]):
+    def __init__(self, flat: dict[str, Any], case: str, profile: str, sources: list[Path],
+                 notebook_parameters: dict[str, dict[str, Any]] | None = None):
         self._flat = dict(flat)
         self.case = case
         self.profile = profile
         self.sources = sources
+        #: papermill parameters per notebook stem (the files' ``notebooks`` sections)
+        self.notebook_parameters = copy.deepcopy(notebook_parameters or {})
 
     def __getitem__(self, key: str) -> Any:
         try:
@@ -300,7 +342,7 @@ class Params(Mapping[str, Any]):
             if why:
                 raise ParamsError(f"replace: '{k}' {why}")
             flat[k] = v
-        return Params(flat, self.case, self.profile, self.sources)
+        return Params(flat, self.case, self.profile, self.sources, self.notebook_parameters)
 
     def __repr__(self) -> str:
         return f"Params(case={self.case!r}, profile={self.profile!r}, {len(self)} keys)"
@@ -316,7 +358,7 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
         One of :data:`CASES` (a file ``cases/<case>.yaml`` must exist).
     profile : {"quick", "full"}
     params_dir : path, optional
-        The parameter folder (default ``<project>/params``).
+        The parameter folder (default ``$TRUSSNB_PARAMS`` or ``<project>/params``).
 
     Raises
     ------
@@ -324,16 +366,20 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
         Unknown case or profile, unknown key, wrong type, out of range,
         missing key, or inconsistent values (names file and key).
     """
-    root = Path(params_dir) if params_dir is not None else PARAMS_DIR
+    root = Path(params_dir) if params_dir is not None else params_root()
     if profile not in PROFILES:
         raise ParamsError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
     case_file = root / "cases" / f"{case}.yaml"
     if not case_file.exists():
         known = sorted(p.stem for p in (root / "cases").glob("*.yaml"))
         raise ParamsError(f"{case_file}: no such case; known cases: {', '.join(known)}")
-    d_shared, d_prof = _read(root / "defaults.yaml")
-    c_shared, c_prof = _read(case_file)
+    d_shared, d_prof, d_nb = _read(root / "defaults.yaml")
+    c_shared, c_prof, c_nb = _read(case_file)
     flat = {**d_shared, **d_prof[profile], **c_shared, **c_prof[profile]}
+    notebook_parameters: dict[str, dict[str, Any]] = {}
+    for layer in (d_nb["shared"], d_nb[profile], c_nb["shared"], c_nb[profile]):
+        for nb, kv in layer.items():
+            notebook_parameters.setdefault(nb, {}).update(kv)
     missing = sorted(set(SCHEMA) - set(flat))
     if missing:
         raise ParamsError(f"{case_file} (with {root / 'defaults.yaml'}): missing keys "
@@ -346,4 +392,4 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
     if (flat["damage.member"] == 0) != (flat["damage.reduction"] == 0):
         raise ParamsError(f"{case_file}: 'damage.member' and 'damage.reduction' must both be "
                           f"zero (undamaged) or both non-zero")
-    return Params(flat, case, profile, [root / "defaults.yaml", case_file])
+    return Params(flat, case, profile, [root / "defaults.yaml", case_file], notebook_parameters)

@@ -78,11 +78,31 @@ def _write_points(path: Path, labels, uv, xyz, extra: dict[str, list] | None = N
     os.replace(tmp, path)
 
 
-def case_video(folder: str | os.PathLike) -> Path:
-    """The video of a case folder (``video.<codec suffix>``)."""
+def case_video(folder: str | os.PathLike, params=None) -> Path:
+    """The video a case's stages read.
+
+    The PBGM-rendered ``video.<codec suffix>`` in the case folder, unless
+    ``params["video.file"]`` names another video of the same scene (absolute,
+    or relative to the project); that one must exist.
+
+    Raises
+    ------
+    VideoError
+        The named video does not exist, or the folder has no video.
+    """
+    from .paths import PROJ_ROOT
+    from .video import VideoError
+
+    if params is not None and params["video.file"]:
+        path = Path(params["video.file"]).expanduser()
+        path = path if path.is_absolute() else PROJ_ROOT / path
+        if not path.is_file():
+            raise VideoError(f"{params.case}: video.file {params['video.file']!r} does not "
+                             f"exist (looked for {path})")
+        return path
     vids = sorted(Path(folder).glob("video.*"))
     if not vids:
-        raise FileNotFoundError(f"no video in {folder}")
+        raise VideoError(f"no video in {folder}: run stage 00 (notebook 00_pbgm) first")
     return vids[0]
 
 
@@ -234,7 +254,9 @@ DATA_SECTIONS = ("case", "damage", "structure", "material", "fe", "excitation", 
 
 
 def _data_settings(settings: dict) -> dict:
-    return {k: v for k, v in settings.items() if k in DATA_SECTIONS}
+    out = {k: dict(v) for k, v in settings.items() if k in DATA_SECTIONS}
+    out.get("video", {}).pop("file", None)  # which video is tracked, not how it is rendered
+    return out
 
 
 def ensure_case(params, *, force: bool = False, jobs: int = 2, progress: bool = True
@@ -243,6 +265,8 @@ def ensure_case(params, *, force: bool = False, jobs: int = 2, progress: bool = 
     (those of :data:`DATA_SECTIONS`; changing, say, the tracking parameters
     does not re-render the video)."""
     out = case_dir(params.case, params.profile)
+    if params["video.file"]:
+        case_video(out, params)  # fail before rendering anything if the named video is missing
     files = case_files(out)
     if not force and files["manifest"].exists():
         manifest = json.loads(files["manifest"].read_text())

@@ -82,7 +82,7 @@ def calibrate_case(params, folder: str | Path | None = None) -> xr.Dataset:
     """
     folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
     pts = picked_point_set(folder)
-    with VideoReader(_video(folder)) as v:
+    with VideoReader(_video(folder, params)) as v:
         size = (v.width, v.height)
     cal = dlt(pts["uv"], pts["xyz"], labels=pts["labels"], image_size=size)
     ds = xr.Dataset(
@@ -171,7 +171,7 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     uv = ref[f"{points}_uv"].values[sensor]
     labels = [str(x) for x in ref.point.values[sensor]]
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
-    ds = track_video(_video(folder), uv, labels, settings=settings, progress=progress)
+    ds = track_video(_video(folder, params), uv, labels, settings=settings, progress=progress)
     ds = ds.assign_coords(node=("point", ref.node.values[sensor],
                                 cv.attrs("1", "node number")))
     if params["tracking.rotation_correction"]:

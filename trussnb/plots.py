@@ -354,6 +354,34 @@ def plot_mode_shapes(shapes_truth: np.ndarray, shapes_cam: np.ndarray, labels, *
     return fig
 
 
+def plot_table3(table):
+    """Table 3 as bars: mean error std per method, ours against the paper's.
+
+    table : the DataFrame of :func:`trussnb.report.table3_table` (columns
+    (method, "ours"|"paper") in 1e-4 m, a "mean" row).
+    """
+    methods = list(dict.fromkeys(m for m, _ in table.columns))
+    body = table.drop(index="mean")
+    ours = body.xs("ours", axis=1, level=1)[methods]
+    pap = body.xs("paper", axis=1, level=1)[methods]
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    x = np.arange(len(methods))
+    ax.bar(x - 0.2, ours.mean().values, 0.4, color="tab:blue",
+           label=f"trussnb, mean of {len(ours)} case(s)")
+    for k in range(len(ours)):
+        ax.plot(x - 0.2, ours.values[k], ".", color="navy", ms=3)
+    shown = pap.dropna(how="all")
+    if len(shown):
+        ax.bar(x + 0.2, shown.mean().values, 0.4, color="tab:orange",
+               label=f"paper, mean of its {len(shown)} printed case(s)")
+    ax.set_xticks(x, methods, fontsize=8)
+    ax.set_ylabel("error std [1e-4 m]")
+    ax.set_title("Table 3: displacement error by method (lower is better)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def plot_correlation_heatmap(rho: xr.DataArray):
     """The paper's Fig. 9: Eq. 12 for every sensor and case (shown as 1 − ρ)."""
     fig, ax = plt.subplots(figsize=(10, 0.45 * rho.sizes["case"] + 1.5))

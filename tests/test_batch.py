@@ -1,0 +1,199 @@
+"""The papermill batch (issue 9): failure isolation, resuming, validation, Dask.
+
+These run real notebooks on the quick profile, in temporary output and
+parameter folders, so they are the slowest tests of the suite (a few
+minutes on two cores).
+"""
+import contextlib
+import io
+import os
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from trussnb import conventions as cv
+from trussnb.batch import (NOTEBOOKS, BatchError, case_outputs, plan, read_stamp, run_batch,
+                           validate)
+from trussnb.cli import main
+from trussnb.params import ParamsError, _Loader
+from trussnb.paths import PARAMS_DIR, case_dir
+
+CASES2 = ["undamaged", "damage01"]
+COMPARED = ("calibration.nc", "ga_refinement.nc", "tracking.nc", "displacement.nc",
+            "table3.nc", "modal_id.nc", "table4.nc", "twin_damaged.nc")
+
+
+def _edit_yaml(path, change):
+    d = yaml.load(path.read_text(), Loader=_Loader) or {}
+    change(d)
+    path.write_text(yaml.safe_dump(d, sort_keys=False))
+
+
+@contextlib.contextmanager
+def _env(**kv):
+    old = {k: os.environ.get(k) for k in kv}
+    os.environ.update({k: str(v) for k, v in kv.items()})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _params_copy(root):
+    d = root / "params"
+    shutil.copytree(PARAMS_DIR, d)
+    return d
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    """undamaged, damage01 and damage02, where damage02 names a missing video."""
+    root = tmp_path_factory.mktemp("batch")
+    params = _params_copy(root)
+    _edit_yaml(params / "cases" / "damage02.yaml",
+               lambda d: d.setdefault("video", {}).update(file="no/such/video.avi"))
+    out = io.StringIO()
+    with _env(TRUSSNB_OUTPUTS=root / "outputs", TRUSSNB_PARAMS=params):
+        with contextlib.redirect_stdout(out):
+            rc = main(["batch", "--profile", "quick", "--cases", *CASES2, "damage02",
+                       "--jobs", "2", "--quiet"])
+    return {"root": root, "params": params, "rc": rc, "stdout": out.getvalue()}
+
+
+@contextlib.contextmanager
+def _in(run):
+    with _env(TRUSSNB_OUTPUTS=run["root"] / "outputs", TRUSSNB_PARAMS=run["params"]):
+        yield
+
+
+def test_a_failing_case_fails_alone(first_run):
+    assert first_run["rc"] == 1, first_run["stdout"]
+    text = first_run["stdout"]
+    line = next(ln for ln in text.splitlines() if ln.startswith("damage02"))
+    assert "failed" in line and "00_pbgm" in line and "no/such/video.avi" in line
+    assert "In [" in line  # the failing cell is named
+    assert "2 of 3 cases passed" in text
+    with _in(first_run):
+        for case in CASES2:
+            assert read_stamp(case, "quick")["status"] == "passed"
+            missing = [f.name for f in case_outputs(case, "quick") if not f.exists()]
+            assert not missing, (case, missing)
+        stamp = read_stamp("damage02", "quick")
+        assert stamp["status"] == "failed"
+        assert stamp["failure"]["notebook"] == "00_pbgm"
+        assert stamp["notebooks_run"] == 1  # 01-06 were not started
+        assert not (case_dir("damage02", "quick") / "01_calibration.ipynb").exists()
+        # the report ran on the two cases that passed
+        assert (case_dir("undamaged", "quick").parent / "07_report.ipynb").exists()
+
+
+def test_a_second_run_with_nothing_changed_does_nothing(first_run):
+    with _in(first_run):
+        files = [case_dir(c, "quick") / n for c in CASES2 for n in ("displacement.nc",
+                                                                   "03_tracking.ipynb")]
+        before = [f.stat().st_mtime_ns for f in files]
+        summaries, rep, results = run_batch(CASES2, "quick", report=False, progress=False,
+                                            log=lambda *a: None)
+        assert results == [] and rep is None
+        assert [s.status for s in summaries] == ["skipped", "skipped"]
+        assert [f.stat().st_mtime_ns for f in files] == before
+
+
+def test_changing_one_case_reruns_that_case_only(first_run):
+    with _in(first_run):
+        case_file = first_run["params"] / "cases" / "damage01.yaml"
+        saved = case_file.read_text()
+        try:
+            # a comment is not a change
+            case_file.write_text(saved + "\n# a note\n")
+            assert plan(CASES2, "quick")[0] == []
+            _edit_yaml(case_file, lambda d: d.setdefault("quick", {}).setdefault(
+                "tracking", {}).update(max_features=30))
+            tasks, _, up_to_date = plan(CASES2, "quick")
+            assert {t.case for t in tasks} == {"damage01"}
+            assert [t.notebook for t in tasks] == list(NOTEBOOKS)
+            assert up_to_date == ["undamaged"]
+        finally:
+            case_file.write_text(saved)
+        assert plan(CASES2, "quick")[0] == []
+        # the undamaged case's results are inputs of every damaged case
+        und = first_run["params"] / "cases" / "undamaged.yaml"
+        saved = und.read_text()
+        try:
+            _edit_yaml(und, lambda d: d.setdefault("quick", {}).setdefault(
+                "tracking", {}).update(max_features=30))
+            assert {t.case for t in plan(["damage01"], "quick")[0]} == set(CASES2)
+        finally:
+            und.write_text(saved)
+        # --force redoes an up-to-date case
+        assert {t.case for t in plan(["undamaged"], "quick", force=True)[0]} == {"undamaged"}
+
+
+def test_a_misspelt_parameter_stops_the_batch_before_anything_runs(tmp_path):
+    params = _params_copy(tmp_path)
+    outputs = tmp_path / "outputs"
+    with _env(TRUSSNB_OUTPUTS=outputs, TRUSSNB_PARAMS=params):
+        with pytest.raises(BatchError, match=r"-p: unknown notebook parameter 'rmse_fliter' "
+                                             r"\(did you mean 'rmse_filter'\?\)"):
+            run_batch(CASES2, "quick", overrides={"rmse_fliter": False}, progress=False)
+        with pytest.raises(BatchError, match="sets 'case' itself"):
+            validate(CASES2, "quick", {"case": "damage03"})
+        _edit_yaml(params / "cases" / "damage01.yaml",
+                   lambda d: d.update(notebooks={"03_tracking": {"detectr": "HA"}}))
+        with pytest.raises(BatchError, match=r"damage01.yaml: notebooks.03_tracking: unknown "
+                                             r"notebook parameter 'detectr' \(did you mean "
+                                             r"'detector'\?\)"):
+            run_batch(CASES2, "quick", progress=False)
+        _edit_yaml(params / "cases" / "damage01.yaml",
+                   lambda d: d.update(notebooks={"03_tracking": {"detector": "HA"}},
+                                      tracking={"max_featres": 3}))
+        with pytest.raises(ParamsError, match="unknown key 'tracking.max_featres'"):
+            run_batch(CASES2, "quick", progress=False)
+        _edit_yaml(params / "cases" / "damage01.yaml",
+                   lambda d: (d.pop("tracking"), d.update(notebooks={"3_tracking": {}})))
+        with pytest.raises(ParamsError, match="'3_tracking', which is not a notebook"):
+            run_batch(CASES2, "quick", progress=False)
+        # a correct notebook parameter reaches that notebook only
+        _edit_yaml(params / "cases" / "damage01.yaml",
+                   lambda d: d.update(notebooks={"03_tracking": {"detector": "HA"}}))
+        plans = validate(CASES2, "quick", {"reoptimise": True})
+        assert plans["damage01"]["03_tracking"]["detector"] == "HA"
+        assert "detector" not in plans["undamaged"]["03_tracking"]
+        assert plans["damage01"]["04_geometry_optimisation"]["reoptimise"] is True
+        assert "reoptimise" not in plans["damage01"]["05_modal_id"]
+    assert not outputs.exists()  # nothing ran, nothing was written
+
+
+def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):
+    from distributed import Client, LocalCluster
+
+    outputs = tmp_path / "outputs"
+    with _env(TRUSSNB_OUTPUTS=outputs, TRUSSNB_PARAMS=first_run["params"]):
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            summaries, _, results = run_batch(CASES2, "quick", scheduler=client, report=False,
+                                              progress=False, log=lambda *a: None)
+        assert [s.status for s in summaries] == ["passed", "passed"], summaries
+        assert len(results) == 2 * len(NOTEBOOKS)
+    local_root = first_run["root"] / "outputs" / "quick"
+    for case in CASES2:
+        for name in COMPARED + (("geometry_optimisation.nc", "twin.nc")
+                                if case == "undamaged" else ()):
+            if name == "twin_damaged.nc" and case == "undamaged":
+                continue
+            a = cv.read_dataset(local_root / case / name)
+            b = cv.read_dataset(outputs / "quick" / case / name)
+            assert set(a.data_vars) == set(b.data_vars), (case, name)
+            for v in a.data_vars:
+                x, y = a[v].values, b[v].values
+                if x.dtype.kind in "fc":
+                    np.testing.assert_allclose(y, x, rtol=1e-9, atol=0, equal_nan=True,
+                                               err_msg=f"{case} {name} {v}")
+                else:
+                    assert (x == y).all(), (case, name, v)

@@ -1,0 +1,171 @@
+"""Results of every case, gathered along a ``case`` dimension (notebook 07).
+
+Each function reads the datasets the case notebooks saved — nothing is
+recomputed — and combines them with :func:`combine`, which puts the damaged
+member and its stiffness reduction (Table 1) as coordinates on ``case``.
+The ``*_table`` functions give pandas tables with the paper's numbers
+(:mod:`trussnb.paper`) beside ours where the paper prints them.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from . import conventions as cv
+from . import paper
+from .params import CASES, load_params
+from .paths import case_dir
+
+__all__ = ["available_cases", "combine", "table2", "table3", "table3_table", "table4",
+           "table4_table", "table5_table", "correlation", "damaged_twins"]
+
+
+def available_cases(profile: str, name: str, cases: Sequence[str] | None = None) -> list[str]:
+    """The cases (in Table 1 order) whose folder has dataset ``name``."""
+    return [c for c in (cases or CASES) if (case_dir(c, profile) / name).exists()]
+
+
+def combine(profile: str, name: str, cases: Sequence[str] | None = None) -> xr.Dataset:
+    """Dataset ``name`` of every case that has it, concatenated along ``case``.
+
+    Raises FileNotFoundError if no case has it (names the dataset and profile).
+    """
+    found = available_cases(profile, name, cases)
+    if not found:
+        raise FileNotFoundError(f"no case of profile {profile!r} has {name} yet: run the batch "
+                                f"(python -m trussnb batch --profile {profile})")
+    parts = [cv.read_dataset(case_dir(c, profile) / name) for c in found]
+    for p in parts:
+        p.attrs = {}
+    params = [load_params(c, profile) for c in found]
+    out = xr.concat(parts, dim="case", coords="minimal", compat="override",
+                    combine_attrs="drop")
+    return out.assign_coords(
+        case=("case", found, cv.attrs("1", "case (Table 1)")),
+        damage_member=("case", [p["damage.member"] for p in params],
+                       cv.attrs("1", "damaged member index (0: none)")),
+        damage_reduction=("case", [p["damage.reduction"] for p in params],
+                          cv.attrs("1", "fractional reduction of that member's E")))
+
+
+def table2(profile: str) -> pd.DataFrame:
+    """Table 2: initial and optimised geometry, N_int and error; the paper's beside."""
+    g = cv.read_dataset(case_dir("undamaged", profile) / "geometry_optimisation.nc")
+    index = ["longitudinal [m]", "lateral [m]", "vertical [m]", "depth interpolation points",
+             "error std [m]"]
+    t = pd.DataFrame({
+        "initial": list(g.bay_initial.values) + [2, float(g.error_initial)],
+        "optimised": list(g.bay_optimised.values) + [int(g.n_int), float(g.error_optimised)],
+        "paper initial": [paper.TABLE2["initial"][k] for k in index],
+        "paper optimised": [paper.TABLE2["optimised"][k] for k in index]}, index=index)
+    return t
+
+
+def table3(profile: str, cases: Sequence[str] | None = None) -> xr.Dataset:
+    """Table 3 of every case (``table3.nc``, written by notebook 04) along ``case``."""
+    return combine(profile, "table3.nc", cases)
+
+
+def table3_table(profile: str, cases: Sequence[str] | None = None) -> pd.DataFrame:
+    """Table 3 [1e-4 m], ours and (where printed) the paper's, with the means.
+
+    Columns are (method, "ours"|"paper"); the "mean" row averages the cases
+    shown, and "paper mean" is the mean of the paper's printed rows.
+    """
+    t3 = table3(profile, cases)
+    ours = (1e4 * t3.error_std).to_pandas()
+    ours.columns = list(paper.TABLE3_METHODS)
+    pap = pd.DataFrame({c: paper.TABLE3.get(c, (np.nan,) * 6) for c in ours.index},
+                       index=list(paper.TABLE3_METHODS)).T
+    out = pd.concat({"ours": ours, "paper": pap}, axis=1).swaplevel(axis=1)
+    out = out[[(m, w) for m in paper.TABLE3_METHODS for w in ("ours", "paper")]]
+    out.loc["mean"] = out.mean()
+    return out
+
+
+def table4(profile: str, cases: Sequence[str] | None = None) -> xr.Dataset:
+    """Table 4 of every case (``table4.nc``, written by notebook 05) along ``case``."""
+    return combine(profile, "table4.nc", cases)
+
+
+def table4_table(profile: str, cases: Sequence[str] | None = None,
+                 record: str | None = None) -> pd.DataFrame:
+    """Table 4: per case and vertical mode, the FE exact frequency, truth and
+    camera (FDD and EFDD) and the MAC, beside the paper's (exact, ID, MAC).
+
+    ``record``: "first_1200" (the paper's) when present, else the whole record.
+    """
+    t4 = table4(profile, cases)
+    if record is None:
+        record = "first_1200" if "first_1200" in t4.record.values else str(t4.record.values[-1])
+    w = t4.sel(record=record)
+    rows = {}
+    for c in w.case.values:
+        r = w.sel(case=c)
+        for k, m in enumerate(r.mode.values):
+            p = paper.TABLE4.get(str(c))
+            rows[(str(c), int(m))] = {
+                "FE exact [Hz]": float(r.fe_frequency[k]),
+                "truth FDD": float(r.truth_frequency_fdd[k]),
+                "camera FDD": float(r.camera_frequency_fdd[k]),
+                "truth EFDD": float(r.truth_frequency_efdd[k]),
+                "camera EFDD": float(r.camera_frequency_efdd[k]),
+                "MAC": float(r.mac[k]),
+                "paper exact": p[k][0] if p else np.nan,
+                "paper ID": p[k][1] if p else np.nan,
+                "paper MAC": p[k][2] if p else np.nan}
+    t = pd.DataFrame(rows).T
+    t.index.names = ["case", "mode"]
+    t.attrs["record"] = record
+    return t
+
+
+def table5_table(profile: str) -> pd.DataFrame:
+    """Table 5: the twin's properties and frequencies before and after tuning."""
+    from .structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
+
+    tw = cv.read_dataset(case_dir("undamaged", profile) / "twin.nc")
+    a = tw.attrs
+    rows = {
+        "E [GPa]": (YOUNGS_MODULUS / 1e9, a["tuned_E_Pa"] / 1e9),
+        "G [GPa]": (SHEAR_MODULUS / 1e9, a["tuned_G_Pa"] / 1e9),
+        "rho [kg/m3]": (DENSITY, a["tuned_rho"]),
+        **{f"f{k + 1} [Hz]": (float(tw.initial_frequency[k]), float(tw.tuned_frequency[k]))
+           for k in range(3)},
+        **{f"MAC {k + 1}": (float(tw.initial_mac[k]), float(tw.tuned_mac[k])) for k in range(3)},
+    }
+    t = pd.DataFrame(rows, index=["initial", "tuned"]).T
+    t["experiment"] = [np.nan] * 3 + list(tw.experiment_frequency.values) + [np.nan] * 3
+    t["paper initial"] = [paper.TABLE5.get(k, (np.nan, np.nan))[0] for k in t.index]
+    t["paper tuned"] = [paper.TABLE5.get(k, (np.nan, np.nan))[1] for k in t.index]
+    t.attrs.update(n_ties=a["n_ties"], E_over_rho=a["E_over_rho_factor"],
+                   G_over_E=a["G_over_E_factor"])
+    return t
+
+
+def correlation(profile: str, cases: Sequence[str] | None = None) -> xr.DataArray:
+    """Eq. 12 per case and sensor (Fig. 9), from ``table4.nc``."""
+    return table4(profile, cases).correlation
+
+
+def damaged_twins(profile: str, cases: Sequence[str] | None = None) -> pd.DataFrame:
+    """Fig. 11's numbers: per damaged case and mode, the truth's and the
+    camera's identified frequency (EFDD, whole record) and the damaged twin's."""
+    found = [c for c in available_cases(profile, "twin_damaged.nc", cases)
+             if (case_dir(c, profile) / "table4.nc").exists()]
+    rows = {}
+    for c in found:
+        t4 = cv.read_dataset(case_dir(c, profile) / "table4.nc").isel(record=-1)
+        tw = cv.read_dataset(case_dir(c, profile) / "twin_damaged.nc")
+        for k, m in enumerate(t4.mode.values):
+            rows[(c, int(m))] = {"truth EFDD [Hz]": float(t4.truth_frequency_efdd[k]),
+                                 "camera EFDD [Hz]": float(t4.camera_frequency_efdd[k]),
+                                 "damaged twin [Hz]": float(tw.frequency[k]),
+                                 "FE exact [Hz]": float(t4.fe_frequency[k])}
+    t = pd.DataFrame(rows).T
+    if len(t):
+        t.index.names = ["case", "mode"]
+    return t
