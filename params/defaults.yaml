@@ -68,6 +68,7 @@ conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
   ga_pop_size: 40
   ga_generations: 60
   n_int_max: 30000
+  expansion_modes: 0     # modal expansion (OPTME_MX): 0 = the nominal modes below fs/2
 
 quick:                   # for tests and nbval: small frames, 2 s, a small GA
   video:

@@ -186,7 +186,12 @@ NB04 = [
            "the undamaged case), **INV** (Eq. 4, each node with its own projective depth) and "
            "the **proposed** optimised INV (scale factors l_long, l_lat, l_ver and N_int "
            "depth-interpolation points found by a mixed-integer GA on Eq. 10 for the undamaged "
-           "case, then frozen).\n\n"
+           "case, then frozen). Beyond the paper, **OPTME/MX** (`trussnb.expansion`): the "
+           "sensors' 3-D motion as a combination of the nominal FE model's first K mode shapes, "
+           "whose modal coordinates are fitted to all 32 pixel coordinates of a frame through "
+           "the DLT's Jacobian — the mode shapes make the out-of-plane motion, which every "
+           "single-camera conversion above reads as in-plane motion, observable; per-axis "
+           "factors fitted on the same undamaged reference.\n\n"
            "**Error measure.** Per sensor node, the standard deviation over time of (estimated − "
            "true) displacement, for the longitudinal (x) and the vertical (z) component; a "
            "case's figure is the mean of these 2 × 16 values."),
@@ -359,6 +364,8 @@ NB07 = [
              "INV {m[('OPTME/INV', 'ours')]:.3f}e-4 m, cut by "
              "{100 * (1 - m[('proposed', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % (paper: "
              "{100 * (1 - m[('proposed', 'paper')] / m[('OPTME/INV', 'paper')]):.0f} %)\")\n"
+             "print(f\"modal expansion OPTME/MX (beyond the paper): {m[('OPTME/MX', 'ours')]:.3f}e-4 m, "
+             "{100 * (1 - m[('OPTME/MX', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % below INV\")\n"
              "plots.plot_table3(t3);"),
     ("md", "## Table 4: modal properties, camera vs truth vs the FE model\n"
            "Same estimator on the same samples for camera and truth; the FE exact frequency is "

@@ -192,6 +192,9 @@ SCHEMA: dict[str, Spec] = {
     # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA
     "conversion.ga_pop_size": Spec("int", "GA population", 4, 2000),
     "conversion.ga_generations": Spec("int", "GA generations", 1, 5000),
+    "conversion.expansion_modes": Spec("int", "nominal FE modes of the modal expansion "
+                                       "(OPTME_MX); 0: those below the Nyquist frequency",
+                                       0, 32),
     "conversion.n_int_max": Spec("int", "largest number of depth-interpolation points "
                                  "(the paper: 30000)", 2, 100000),
     # manual picking (SPEC §3)

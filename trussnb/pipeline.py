@@ -20,7 +20,7 @@ from .video import VideoReader
 
 __all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of",
            "tracking_settings", "track_case", "geometry_optimisation", "convert_case",
-           "METHODS", "fe_prior", "identify_case", "tune_twin", "damaged_twin"]
+           "METHODS", "PAPER_METHODS", "expansion_modes", "fe_prior", "identify_case", "tune_twin", "damaged_twin"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -255,6 +255,12 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     ha = _stage_inputs(folder, "tracking_ha_picked.nc")
     Hh, fh = _tr(ha, "picked_uv")
     c_ha = opttr_factor(tr_displacement(Hh, fh, ha["uv0"], ha["d_px"]), ref)
+    # the modal expansion (beyond the paper): per-axis factors on the same reference
+    from .expansion import fit_expansion_factors, nominal_mode_shapes
+
+    n_mx = expansion_modes(params, 1.0 / float(np.median(np.diff(inp["time"]))))
+    phi = nominal_mode_shapes(inp["nodes"], n_mx)[0]
+    c_mx = fit_expansion_factors(plain, inp["uv0"], inp["xyz0"], inp["d_px"], phi, ref)
     from .structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH
     nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
     ds = xr.Dataset(
@@ -272,20 +278,41 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
          "node_error_optimised": (("point", "component"), per1,
                                   cv.attrs("m", "per-node error std after (Fig. 6c)")),
          "opttr_correction_me": ((), c_me, cv.attrs("1", "OPTTR correction, ME tracks")),
-         "opttr_correction_ha": ((), c_ha, cv.attrs("1", "OPTTR correction, HA tracks"))},
+         "opttr_correction_ha": ((), c_ha, cv.attrs("1", "OPTTR correction, HA tracks")),
+         "expansion_factor": ("component3", c_mx,
+                              cv.attrs("1", "modal-expansion factor per axis (OPTME_MX)")),
+         "expansion_n_modes": ((), n_mx, cv.attrs("1", "nominal modes of the expansion"))},
         coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
                               cv.attrs("1", "bay direction")),
                 "generation": ("generation", np.arange(1, len(opt.history) + 1),
                                cv.attrs("1", "GA generation")),
                 "point": ("point", inp["points"], cv.attrs("1", "sensor")),
-                "component": ("component", ["x", "z"], cv.attrs("1", "component"))},
+                "component": ("component", ["x", "z"], cv.attrs("1", "component")),
+                "component3": ("component3", ["x", "y", "z"], cv.attrs("1", "component"))},
         attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final})
     cv.write_dataset(ds, folder / "geometry_optimisation.nc",
                      settings={**params.to_dict(), "ga": opt.settings})
     return ds
 
 
-METHODS = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR", "proposed")
+METHODS = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR", "proposed",
+           "OPTME_MX")
+#: The paper's six (Table 3); OPTME_MX is trussnb's modal expansion (beyond the paper).
+PAPER_METHODS = METHODS[:6]
+
+
+def expansion_modes(params, fs: float) -> int:
+    """K of the modal expansion: ``conversion.expansion_modes``, or with 0 the
+    nominal FE modes below the Nyquist frequency fs/2 (a mode above it
+    aliases; measured on the full profile, K = 11 at 120 fps, is also the
+    best K found on the undamaged reference)."""
+    k = int(params["conversion.expansion_modes"])
+    if k:
+        return k
+    from .expansion import nominal_mode_shapes
+
+    _, f = nominal_mode_shapes(np.array([1]), 32)
+    return max(1, int(np.sum(f < fs / 2)))
 
 
 def convert_case(params, optimum: xr.Dataset, folder: str | Path | None = None
@@ -314,6 +341,14 @@ def convert_case(params, optimum: xr.Dataset, folder: str | Path | None = None
            "HA_OPTTR": float(optimum.opttr_correction_ha) * tr_ha,
            "OPTME_OPTTR": float(optimum.opttr_correction_me) * tr_me,
            "proposed": inv_displacement(cal, me["uv0"], me["xyz0"] * scale, me["d_px"])}
+    if "expansion_factor" not in optimum:
+        raise ValueError("the geometry optimum has no modal-expansion factors (made before "
+                         "OPTME_MX existed): rerun notebook 04 on the undamaged case")
+    from .expansion import expansion_displacement, nominal_mode_shapes
+
+    phi = nominal_mode_shapes(me["nodes"], int(optimum.expansion_n_modes))[0]
+    est["OPTME_MX"] = expansion_displacement(plain, me["uv0"], me["xyz0"], me["d_px"], phi,
+                                             factors=optimum.expansion_factor.values)
     ds = xr.Dataset(
         {"displacement": (("conversion", "time", "point", "component"),
                           np.stack([est[m] for m in METHODS]),

@@ -386,12 +386,13 @@ def plot_correlation_heatmap(rho: xr.DataArray):
     """The paper's Fig. 9: Eq. 12 for every sensor and case (shown as 1 − ρ)."""
     fig, ax = plt.subplots(figsize=(10, 0.45 * rho.sizes["case"] + 1.5))
     im = ax.imshow(1 - rho.values, cmap="viridis", aspect="auto")
+    light = np.nanmin(1 - rho.values) + 0.6 * np.ptp(np.nan_to_num(1 - rho.values))
     ax.set_xticks(range(rho.sizes["point"]), rho.point.values, fontsize=8)
     ax.set_yticks(range(rho.sizes["case"]), rho.case.values, fontsize=8)
     for i in range(rho.sizes["case"]):
         for j in range(rho.sizes["point"]):
             ax.text(j, i, f"{rho.values[i, j]:.3f}", ha="center", va="center", fontsize=6,
-                    color="w")
+                    color="k" if 1 - rho.values[i, j] > light else "w")
     fig.colorbar(im, ax=ax, label="1 − ρ")
     ax.set_title("correlation coefficient (Eq. 12) of the vertical displacement, truth vs camera")
     fig.tight_layout()

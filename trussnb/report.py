@@ -23,6 +23,13 @@ __all__ = ["available_cases", "combine", "table2", "table3", "table3_table", "ta
            "table4_table", "table5_table", "correlation", "damaged_twins"]
 
 
+#: Table 3's column names for ``displacement.nc``'s methods (the paper's six,
+#: then trussnb's modal expansion).
+METHOD_LABELS = {"tutorial_HA_TR": "HA/TR", "OPTME_TR": "OPTME/TR", "OPTME_INV": "OPTME/INV",
+                 "HA_OPTTR": "HA/OPTTR", "OPTME_OPTTR": "OPTME/OPTTR", "proposed": "proposed",
+                 "OPTME_MX": "OPTME/MX"}
+
+
 def available_cases(profile: str, name: str, cases: Sequence[str] | None = None) -> list[str]:
     """The cases (in Table 1 order) whose folder has dataset ``name``."""
     return [c for c in (cases or CASES) if (case_dir(c, profile) / name).exists()]
@@ -77,11 +84,13 @@ def table3_table(profile: str, cases: Sequence[str] | None = None) -> pd.DataFra
     """
     t3 = table3(profile, cases)
     ours = (1e4 * t3.error_std).to_pandas()
-    ours.columns = list(paper.TABLE3_METHODS)
+    ours.columns = [METHOD_LABELS.get(str(m), str(m)) for m in ours.columns]
+    labels = list(ours.columns)
     pap = pd.DataFrame({c: paper.TABLE3.get(c, (np.nan,) * 6) for c in ours.index},
                        index=list(paper.TABLE3_METHODS)).T
+    pap = pap.reindex(columns=labels)  # NaN for methods the paper does not have
     out = pd.concat({"ours": ours, "paper": pap}, axis=1).swaplevel(axis=1)
-    out = out[[(m, w) for m in paper.TABLE3_METHODS for w in ("ours", "paper")]]
+    out = out[[(m, w) for m in labels for w in ("ours", "paper")]]
     out.loc["mean"] = out.mean()
     return out
 
