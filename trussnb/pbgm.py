@@ -32,6 +32,7 @@ import multiprocessing as mp
 import os
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
@@ -41,10 +42,11 @@ from . import conventions as cv
 from .camera import Camera, camera_from_params, check_view
 from .fe import case_model
 from .paths import case_dir
-from .render import Renderer
-from .response import ambient_response
 from .structure import build_truss
 from .video import VideoWriter, video_suffix
+
+if TYPE_CHECKING:
+    from .render import Renderer
 
 __all__ = ["CALIBRATION_NODES", "generate_case", "read_points", "case_files", "case_video"]
 
@@ -127,7 +129,7 @@ def _render_chunk(args):
                             rng=np.random.default_rng([seed, 7, i])) for i in range(start, stop)]
 
 
-def render_video(renderer: Renderer, u: np.ndarray, rot: np.ndarray, path: Path, *,
+def render_video(renderer: "Renderer", u: np.ndarray, rot: np.ndarray, path: Path, *,
                  fps: float, codec: str, noise_sigma: float, seed: int, jobs: int = 2,
                  progress: bool = True, chunk: int = 8) -> float:
     """Render every frame and stream it to ``path``; returns frames per second.
@@ -197,6 +199,8 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
     check_view(camera, truss, margin=params["camera.margin"], case=case)
 
     # ground truth (as-built structure)
+    from .response import ambient_response
+
     truth = ambient_response(built, params)
     u = truth["displacement"].values
     rot = truth["rotation_angle"].values
@@ -232,6 +236,8 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
     # video
     video = out / f"video{video_suffix(params['video.codec'])}"
     max_motion = float(np.abs(u).max()) * 1.5 + 1e-3
+    from .render import Renderer
+
     renderer = Renderer(truss, camera, seed=seed, max_motion=max_motion)
     fps = render_video(renderer, u, rot, video, fps=params["video.fps"],
                        codec=params["video.codec"], noise_sigma=params["video.noise_sigma"],
@@ -284,6 +290,8 @@ def first_frames(profile: str = "quick", cases=None) -> dict[str, np.ndarray]:
     for case in cases or CASES:
         p = load_params(case, profile)
         truss = case_model(p).model.truss
+        from .render import Renderer
+
         r = Renderer(truss, camera_from_params(p), seed=p["case.seed"], max_motion=1e-3)
         frames[case] = r.render(noise_sigma=p["video.noise_sigma"],
                                 rng=np.random.default_rng([p["case.seed"], 7, 0]))
