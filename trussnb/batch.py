@@ -513,6 +513,9 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
             results = _run_dask(tasks, env, scheduler, kernel, on_done)
     bar.close()
     out = [summaries[c] for c in summaries]
+    if results:
+        peak = max(r.peak_rss_mb for r in results.values())
+        log(f"peak memory of a notebook kernel: {peak:.0f} MB")
     rep = None
     if report:
         done = [c for c in CASES if (case_dir(c, profile) / "table4.nc").exists()]
