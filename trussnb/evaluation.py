@@ -136,7 +136,16 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
            ) -> xr.Dataset:
     """Table 4 of one case: camera vs truth with the same estimator on the same
     samples, MAC between their shapes, and the FE model's exact frequencies
-    (as built, with the case's damage); plus Eq. 12 per sensor (whole record)."""
+    and shapes (as built, with the case's damage); plus Eq. 12 per sensor
+    (whole record).
+
+    The estimator is the one ``modal`` was made with (its ``method`` and
+    ``components`` attributes; a dataset without them was made by the
+    "classic" one on "z"). Also the checks of issue 7 per record and
+    mode: ``same_fdd_bin`` (camera and truth FDD on the same line),
+    ``efdd_difference`` (camera / truth − 1) and ``mac_fe`` (camera's shape
+    vs the FE exact one).
+    """
     from .fe import case_model
     from .modal_id import correlation_coefficient, identify_modes, mac
     from .pipeline import fe_prior
@@ -145,27 +154,40 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
     truth = cv.read_dataset(case_files(folder)["truth"])
     disp = cv.read_dataset(folder / "displacement.nc")
     nodes = disp.node.values
-    y_true = truth.displacement.sel(node=nodes, component="z").values
+    method = modal.attrs.get("method", "classic")
+    components = tuple(str(modal.attrs.get("components", "z")).split(","))
+    y_true = np.concatenate([truth.displacement.sel(node=nodes, component=c).values
+                             for c in components], axis=1)
     fs = float(modal.attrs["fs"])
     nper = int(nperseg or modal.attrs["nperseg"])
-    _, bands, shapes = fe_prior(fs)
-    f_fdd, f_efdd, z_efdd, macs = [], [], [], []
+    _, bands, shapes = fe_prior(fs, components=components)
     keep = np.isfinite(modal.shape.values[0, 0])   # the sensors the camera measured
-    shapes = [s[keep] / np.linalg.norm(s[keep]) for s in shapes]
+    keep_ch = np.tile(keep, len(components))
+    shapes = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+    iz, n_keep = components.index("z") * int(keep.sum()), int(keep.sum())
+    f_fdd, f_efdd, z_efdd, macs = [], [], [], []
     for rec, n in zip(modal.record.values, modal.n_samples.values):
-        y = y_true[:int(n)][:, keep]
-        est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes)
+        y = y_true[:int(n)][:, keep_ch]
+        est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes,
+                             method=method)
         f_fdd.append([e.frequency_fdd for e in est])
         f_efdd.append([e.frequency_efdd for e in est])
         z_efdd.append([e.damping_efdd for e in est])
-        macs.append([mac(e.shape, modal.shape.sel(record=rec).values[k][keep])
+        macs.append([mac(e.shape[iz:iz + n_keep], modal.shape.sel(record=rec).values[k][keep])
                      for k, e in enumerate(est)])
     fe = case_model(params).modes(20)
-    fe_v = fe.frequency.values[fe.vertical_order.values > 0][:3]
+    vert = fe.vertical_order.values > 0
+    fe_v = fe.frequency.values[vert][:3]
+    fe_shapes = [fe.shape.isel(mode=int(k)).sel(node=nodes, dof="uz").values[keep]
+                 for k in np.flatnonzero(vert)[:3]]
+    mac_fe = [[mac(modal.shape.sel(record=rec).values[k][keep], fe_shapes[k]) for k in range(3)]
+              for rec in modal.record.values]
     est_z = disp.displacement.sel(conversion=modal.attrs["conversion"], component="z").values
-    rho = [correlation_coefficient(y_true[:, k], est_z[:, k]) if keep[k] else np.nan
+    y_z = truth.displacement.sel(node=nodes, component="z").values
+    rho = [correlation_coefficient(y_z[:, k], est_z[:, k]) if keep[k] else np.nan
            for k in range(len(nodes))]
     dims = ("record", "mode")
+    same = np.isclose(modal.frequency_fdd.values, f_fdd, rtol=0, atol=1e-9)
     return xr.Dataset(
         {"truth_frequency_fdd": (dims, f_fdd, cv.attrs("Hz", "FDD of the truth")),
          "truth_frequency_efdd": (dims, f_efdd, cv.attrs("Hz", "EFDD of the truth")),
@@ -174,8 +196,14 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
          "camera_frequency_efdd": modal.frequency_efdd,
          "camera_damping_efdd": modal.damping_efdd,
          "mac": (dims, macs, cv.attrs("1", "MAC camera vs truth shapes")),
+         "mac_fe": (dims, mac_fe, cv.attrs("1", "MAC camera shape vs FE exact shape")),
+         "same_fdd_bin": (dims, same.astype(np.int8),
+                          cv.attrs("1", "camera and truth FDD on the same line (1) or not")),
+         "efdd_difference": (dims, modal.frequency_efdd.values / np.array(f_efdd) - 1,
+                             cv.attrs("1", "camera EFDD / truth EFDD - 1")),
          "fe_frequency": ("mode", fe_v, cv.attrs("Hz", "FE exact (as built, damaged)")),
          "correlation": ("point", rho, cv.attrs("1", "Eq. 12, truth vs camera (z)"))},
         coords={"record": ("record", modal.record.values, cv.attrs("1", "samples analysed")),
                 "mode": ("mode", modal.mode.values, cv.attrs("1", "vertical mode")),
-                "point": ("point", disp.point.values, cv.attrs("1", "sensor"))})
+                "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
+        attrs={"method": method, "components": ",".join(components)})

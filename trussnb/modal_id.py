@@ -4,26 +4,73 @@ Frequency-domain decomposition (Brincker, Zhang & Andersen 2000): the
 cross-spectral density matrix G(f) of the measured channels (Welch, Hann
 window) is decomposed by SVD at every frequency, G = U S Uᴴ; near a
 well-separated mode the first singular value s₁(f) is the mode's SDOF
-auto-spectrum and u₁ its shape. FDD reads the frequency at the peak of s₁
-(one bin, fs / nperseg) and the shape as u₁ there.
+auto-spectrum and u₁ its shape. FDD reads the frequency at the peak (one
+bin, fs / nperseg) and the shape as the singular vector there.
 
-Beyond the bin, EFDD (Brincker, Ventura & Andersen 2001): the SDOF bell —
-the frequencies around the peak whose u₁ has MAC ≥ ``mac_bell`` with the
-peak's — is taken back to the time domain by an inverse FFT; the zero
-crossings of that SDOF correlation function give the damped frequency and
-its logarithmic decrement the damping.
+Beyond the bin, EFDD (Brincker, Ventura & Andersen 2001): the SDOF bell
+around the peak is taken back to the time domain by an inverse FFT and the
+SDOF correlation function gives the frequency and the damping.
 
-MAC (Eq. in Pastor et al. 2012) and the correlation coefficient of Eq. 12.
+Two pickers and two EFDD variants are kept (``method`` of
+:func:`identify_modes`):
+
+``"classic"``
+    The first implementation: the highest peak of s₁ in the band whose u₁
+    reaches a MAC threshold with the FE prior's shape; the bell is the
+    lines whose u₁ has MAC ≥ 0.8 with the peak's; the frequency from a line
+    through the zero-crossing times of the correlation function.
+``"robust"`` (default)
+    Made for close modes — the truss's second vertical mode V2 has a
+    lateral–torsional neighbour 0.45–0.7 Hz below it, and the third (V3)
+    one 2.5 Hz above it (at sensor level nearly V3's shape, MAC 0.996), at
+    the Nyquist frequency:
+
+    1. *MAC-tracked spectrum* (:func:`tracked_spectrum`): at each line the
+       singular vector among the first ``n_sv`` that best resembles the FE
+       prior's vertical shape, and its singular value — where the neighbour
+       dominates s₁, the vertical mode is followed into s₂.
+    2. *Picking* (:func:`pick_mode`): lines whose tracked vector has MAC <
+       ``min_mac`` (0.8) with the prior are gated out, the rest smoothed
+       over three lines (¼, ½, ¼: with a few Welch averages the top of a
+       lightly damped peak is flat and noisy over 2–3 lines) and the
+       highest local maximum wins — a higher neighbour of another shape, or
+       its flank, cannot take the pick (the classic MAC ≥ 0.5 test on the
+       peaks lets a neighbour with MAC 0.6 through).
+    3. *Enhanced spectrum* (:func:`projected_spectrum`, the FSDD of Zhang,
+       Wang & Tamura 2010): G(f) projected on the identified shape φ,
+       φᴴ G φ. The largest singular value mixes in a neighbour's energy
+       (measured: V2 biased by −0.27 % on a 10-minute record); the
+       projection keeps only MAC(φ, φ_neighbour) of it.
+    4. *Bell* by level: the lines around the peak down to ``level`` (0.2) of
+       it, at most ``max_half_width`` × f away — a MAC threshold at the bell
+       edges switches lines in and out between two nearly equal records and
+       moved EFDD by up to 0.5 %.
+    5. *Fit*: a second-order linear prediction (AR(2), Prony) of the SDOF
+       correlation function gives the discrete pole z = exp(λ Δt), hence
+       f and ζ exactly for a damped cosine even at two samples per period
+       (the zero-crossing line is off by −1.1 % at 57 Hz sampled at 120 Hz).
+    6. *Bias correction* (:func:`sdof_model_spectrum`): the same bell and
+       fit are applied to the expected Welch spectrum of an SDOF with the
+       current (f, ζ); the difference from the record's estimate is added and
+       the step repeated. This removes the bias of truncating the bell (−0.7 % for V3, whose bell meets the Nyquist
+       frequency and folds) and of the window.
+
+MAC (Pastor et al. 2012) and the correlation coefficient of Eq. 12.
 """
 from __future__ import annotations
 
+import functools
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
 
-__all__ = ["ModalIDError", "cross_spectral_matrix", "fdd", "pick_peak", "efdd", "mac",
-           "correlation_coefficient", "ModeEstimate", "identify_modes"]
+__all__ = ["ModalIDError", "cross_spectral_matrix", "fdd", "svd_spectrum", "tracked_spectrum",
+           "pick_peak", "pick_mode", "projected_spectrum", "sdof_model_spectrum", "efdd",
+           "mac", "correlation_coefficient", "ModeEstimate", "identify_modes", "METHODS"]
+
+METHODS = ("robust", "classic")   #: the ``method`` choices of :func:`identify_modes`
 
 
 class ModalIDError(ValueError):
@@ -56,11 +103,19 @@ def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
     return f, np.moveaxis(G, -1, 0)
 
 
+def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int = 512
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """FDD in full: frequencies (n_freq,), singular values S (n_freq, ch), singular
+    vectors U (n_freq, ch, ch) (column j the j-th) and the CSD matrix G."""
+    f, G = cross_spectral_matrix(y, fs, nperseg=nperseg)
+    U, S, _ = np.linalg.svd(G)
+    return f, S, U, G
+
+
 def fdd(y: np.ndarray, fs: float, *, nperseg: int = 512
         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frequencies, singular values (n_freq, ch) and first singular vectors (n_freq, ch)."""
-    f, G = cross_spectral_matrix(y, fs, nperseg=nperseg)
-    U, S, _ = np.linalg.svd(G)
+    f, S, U, _ = svd_spectrum(y, fs, nperseg=nperseg)
     return f, S, U[:, :, 0]
 
 
@@ -68,6 +123,13 @@ def mac(a: np.ndarray, b: np.ndarray) -> float:
     """Modal assurance criterion |aᴴb|² / ((aᴴa)(bᴴb)) of two shapes."""
     a, b = np.asarray(a).ravel(), np.asarray(b).ravel()
     return float(np.abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real))
+
+
+def _mac_rows(U: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """MAC of every row of U (n, ch) with one shape."""
+    ref = np.asarray(ref).ravel()
+    return (np.abs(U.conj() @ ref) ** 2
+            / (np.sum(np.abs(U) ** 2, -1) * np.vdot(ref, ref).real))
 
 
 def correlation_coefficient(exact: np.ndarray, est: np.ndarray) -> float:
@@ -87,15 +149,24 @@ def _real_shape(u: np.ndarray) -> np.ndarray:
     return r / np.linalg.norm(r)
 
 
+def _reference(reference_shape, n_ch: int) -> np.ndarray:
+    ref = np.asarray(reference_shape, float).ravel()
+    if len(ref) != n_ch:
+        raise ModalIDError(f"the reference shape has {len(ref)} entries, the record {n_ch} "
+                           f"channels")
+    if not np.isfinite(ref).all() or not np.any(ref):
+        raise ModalIDError("the reference shape must be finite and not all zero")
+    return ref
+
+
+# ----- picking -----------------------------------------------------------------
 def pick_peak(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, band: tuple[float, float], *,
               reference_shape: np.ndarray | None = None, min_mac: float = 0.0) -> int:
-    """Index of the mode's FDD peak in ``band`` [Hz].
+    """Index of the mode's FDD peak in ``band`` [Hz] (the ``"classic"`` picker).
 
     Local maxima of s₁ in the band are candidates; with a ``reference_shape``
     (e.g. the FE model's vertical mode at the channels) a candidate must
-    reach ``min_mac`` with it, and the highest s₁ among those wins — so a
-    neighbouring mode of another shape (the lateral–torsional one next to the
-    second vertical mode) is passed over even when its peak is higher.
+    reach ``min_mac`` with it, and the highest s₁ among those wins.
     """
     inb = np.flatnonzero((f >= band[0]) & (f <= band[1]))
     if len(inb) == 0:
@@ -109,59 +180,280 @@ def pick_peak(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, band: tuple[float, 
         if good:
             cands = good
         else:
-            import warnings
-
             warnings.warn(f"no peak in {band[0]:.2f}-{band[1]:.2f} Hz resembles the expected "
                           f"shape (MAC >= {min_mac}); taking the highest peak", stacklevel=2)
     return int(max(cands, key=lambda k: s1[k]))
 
 
-def efdd(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, k_peak: int, fs: float, *,
-         mac_bell: float = 0.8, max_half_width: float = 0.1, amp_range=(0.9, 0.25)
-         ) -> tuple[float, float]:
-    """EFDD frequency [Hz] and damping ratio of the mode peaking at ``k_peak``.
+def tracked_spectrum(S: np.ndarray, U: np.ndarray, reference_shape: np.ndarray, *,
+                     n_sv: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The singular value whose vector best resembles ``reference_shape``, line by line.
 
-    The SDOF bell — lines around the peak whose singular vector has MAC ≥
-    ``mac_bell`` with the peak's, at most ``max_half_width`` × f_peak away —
-    is inverse-transformed to an SDOF correlation function. Its extremes
-    between ``amp_range`` of the largest (Brincker's practice: past the
-    start, before the noise floor) give the damping by the logarithmic
-    decrement, and a line through the zero-crossing times in that stretch
-    the damped frequency; f_n = f_d / sqrt(1 − ζ²).
+    Parameters
+    ----------
+    S : ndarray of shape (n_freq, ch)
+    U : ndarray of shape (n_freq, ch, ch)
+        From :func:`svd_spectrum`.
+    reference_shape : ndarray of shape (ch,)
+    n_sv : int
+        How many singular vectors are compared at each line (1: s₁ alone).
+
+    Returns
+    -------
+    s, u, mac_ref, j : the tracked singular value (n_freq,), its vector
+    (n_freq, ch), its MAC with the reference (n_freq,) and its index j (0 for
+    s₁).
     """
-    ref = u1[k_peak]
-    df = f[1] - f[0]
-    span = max(2, int(max_half_width * f[k_peak] / df))
-    lo = hi = k_peak
-    while lo > 1 and k_peak - lo < span and mac(u1[lo - 1], ref) >= mac_bell:
-        lo -= 1
-    while hi < len(f) - 2 and hi - k_peak < span and mac(u1[hi + 1], ref) >= mac_bell:
-        hi += 1
-    bell = np.zeros(len(f))
-    bell[lo:hi + 1] = s1[lo:hi + 1]
-    r = np.fft.irfft(bell)                       # SDOF correlation function
-    r = r[: len(r) // 2]
+    if n_sv < 1:
+        raise ModalIDError(f"n_sv must be at least 1, got {n_sv}")
+    n_sv = min(n_sv, S.shape[1])
+    ref = _reference(reference_shape, S.shape[1])
+    m = np.stack([_mac_rows(U[:, :, j], ref) for j in range(n_sv)], 1)
+    j = m.argmax(1)
+    idx = np.arange(len(S))
+    return S[idx, j], U[idx, :, j], m[idx, j], j
+
+
+def pick_mode(f: np.ndarray, s: np.ndarray, mac_ref: np.ndarray, band: tuple[float, float], *,
+              min_mac: float = 0.8, smooth: bool = True) -> int:
+    """Index of the mode's FDD peak in ``band`` [Hz] (the ``"robust"`` picker).
+
+    ``s`` and ``mac_ref`` are the tracked spectrum and its MAC with the FE
+    prior (:func:`tracked_spectrum`). Lines whose MAC is below ``min_mac``
+    are gated out (set to 0), the rest smoothed over three lines (weights
+    ¼, ½, ¼; ``smooth=False`` for none), and the highest local maximum wins.
+    A neighbouring mode of another shape is passed over even when its peak
+    is higher, and its flank cannot swallow the mode's own peak; if no line
+    qualifies, the local maximum with the best MAC is taken, with a warning.
+    """
+    if band[0] >= band[1]:
+        raise ModalIDError(f"empty band {band} Hz")
+    inb = np.flatnonzero((f >= band[0]) & (f <= band[1]) & (np.arange(len(f)) > 0)
+                         & (np.arange(len(f)) < len(f) - 1))
+    if len(inb) == 0:
+        raise ModalIDError(f"no frequency line in the band {band} Hz")
+    def peaks(x, lines):
+        xs = np.convolve(x, [0.25, 0.5, 0.25], mode="same") if smooth else np.asarray(x)
+        return xs, [k for k in lines if xs[k] > 0 and xs[k] >= xs[k - 1] and xs[k] >= xs[k + 1]]
+
+    gate = mac_ref >= min_mac
+    ss, good = peaks(np.where(gate, s, 0.0), inb[gate[inb]])
+    if not good:
+        ss, loc = peaks(np.asarray(s, float), inb)
+        loc = loc or list(inb)
+        warnings.warn(f"no peak in {band[0]:.2f}-{band[1]:.2f} Hz resembles the expected shape "
+                      f"(MAC >= {min_mac}, best {max(mac_ref[loc]):.2f}); taking the best "
+                      f"match", stacklevel=2)
+        return int(max(loc, key=lambda k: mac_ref[k]))
+    return int(max(good, key=lambda k: ss[k]))
+
+
+def projected_spectrum(G: np.ndarray, shape: np.ndarray, *, neighbours=()) -> np.ndarray:
+    """Enhanced (FSDD) spectrum of a mode, shape (n_freq,).
+
+    Without ``neighbours``: φᴴ G(f) φ / (φᴴφ)² (Zhang, Wang & Tamura 2010).
+    With the shapes of neighbouring modes: the modal filter ψ, the first
+    row of the pseudo-inverse of [φ, φ_n1, …], so ψᴴφ = 1 and ψᴴφ_n = 0,
+    and the spectrum ψᴴ G ψ — a neighbour of similar shape, which a plain
+    projection keeps MAC(φ, φ_n) of, is removed.
+    """
+    phi = np.asarray(shape).ravel()
+    if G.shape[1] != len(phi):
+        raise ModalIDError(f"the shape has {len(phi)} entries, the CSD matrix {G.shape[1]}")
+    Phi = np.column_stack([phi, *[np.asarray(n).ravel() for n in neighbours]])
+    psi = np.linalg.pinv(Phi)[0].conj()
+    return np.einsum("i,fij,j->f", psi.conj(), G, psi).real
+
+
+def _neighbours(f, s1, u1, k, phi, *, max_half_width: float, max_mac: float = 0.8,
+                min_level: float = 0.1, n_max: int = 2) -> list[np.ndarray]:
+    """Shapes u₁ of the other modes near line k: local maxima of s₁ within
+    ``max_half_width`` × f(k), at least 2 lines away, at least ``min_level``
+    of s₁(k), whose u₁ has MAC < ``max_mac`` with φ; the ``n_max`` highest."""
+    span = max(2, int(max_half_width * f[k] / (f[1] - f[0])))
+    cand = [q for q in range(max(1, k - span), min(len(f) - 1, k + span + 1))
+            if abs(q - k) >= 2 and s1[q] >= s1[q - 1] and s1[q] >= s1[q + 1]
+            and s1[q] >= min_level * s1[k] and mac(u1[q], phi) < max_mac]
+    cand = sorted(cand, key=lambda q: -s1[q])[:n_max]
+    return [u1[q] for q in cand]
+
+
+# ----- EFDD ----------------------------------------------------------------------
+@functools.lru_cache(maxsize=8)
+def _lag_window(n: int) -> np.ndarray:
+    """Σ w_i w_(i+k) / Σ w_i² of the periodic Hann window, lags 0 … n − 1."""
+    w = signal.get_window("hann", n)
+    c = np.correlate(w, w, "full")[n - 1:] / np.sum(w ** 2)
+    c.setflags(write=False)
+    return c
+
+
+def sdof_model_spectrum(fn: float, zeta: float, fs: float, nperseg: int) -> np.ndarray:
+    """Expected Welch (Hann, ``nperseg``) spectrum of the sampled displacement of an
+    SDOF oscillator under white force, on the lines k fs / nperseg, up to a factor.
+
+    The displacement correlation R(τ) = e^{−ζω|τ|}(cos ω_d τ + ζ/√(1−ζ²) sin ω_d|τ|)
+    is sampled at 1/fs (so the spectrum folds at fs/2 as the record's does)
+    and multiplied by the window's lag weights; the spectrum is its DTFT.
+    """
+    if not (fn > 0 and 0 < zeta < 1):
+        raise ModalIDError(f"SDOF model needs fn > 0 and 0 < zeta < 1, got {fn}, {zeta}")
+    w = 2 * np.pi * fn
+    wd = w * np.sqrt(1 - zeta ** 2)
+    tau = np.arange(nperseg) / fs
+    r = np.exp(-zeta * w * tau) * (np.cos(wd * tau) + zeta / np.sqrt(1 - zeta ** 2)
+                                   * np.sin(wd * tau)) * _lag_window(nperseg)
+    full = np.zeros(2 * nperseg)
+    full[:nperseg] = r
+    full[nperseg + 1:] = r[1:][::-1]
+    return np.fft.rfft(full).real[::2]
+
+
+def _correlation(bell: np.ndarray) -> np.ndarray:
+    r = np.fft.irfft(bell)
+    return r[: len(r) // 2]
+
+
+def _fit_correlation(r: np.ndarray, fs: float, amp_range, fit: str) -> tuple[float, float]:
+    """Natural frequency and damping ratio of an SDOF correlation function r (lags k/fs).
+
+    The stretch between the extremes within ``amp_range`` of the first
+    (past the start, before the noise floor) is used; ``fit="zc"`` draws a
+    line through the interpolated zero-crossing times and the log-decrement
+    through the extremes, ``fit="ar"`` solves r_k = c₁ r_(k−1) + c₂ r_(k−2) by
+    least squares and reads the pole z = e^{λ/fs}: f = |λ|/2π, ζ = −Re λ/|λ|.
+    """
     dt = 1.0 / fs
     sgn = np.sign(r)
     zc = np.flatnonzero(sgn[1:] * sgn[:-1] < 0)
     if len(zc) < 6:
         raise ModalIDError("the SDOF correlation function has too few zero crossings")
-    tz = (zc + r[zc] / (r[zc] - r[zc + 1])) * dt          # interpolated crossing times
-    ext = np.array([np.max(np.abs(r[a:b + 1])) for a, b in zip(zc[:-1], zc[1:])])
+    ext = np.maximum.reduceat(np.abs(r), zc)[:-1]        # |r| max between crossings
+    ext = np.maximum(ext, np.abs(r[zc[1:]]))
     top = ext[0]
     use = np.flatnonzero((ext <= amp_range[0] * top) & (ext >= amp_range[1] * top))
     if len(use) < 3:
         use = np.arange(min(len(ext), 6))
     use = np.arange(use[0], use[-1] + 1)
+    if fit == "ar":
+        seg = r[zc[use[0]]: min(zc[use[-1] + 1] + 2, len(r))]
+        A = np.c_[seg[1:-1], seg[:-2]]
+        c1, c2 = np.linalg.lstsq(A, seg[2:], rcond=None)[0]
+        z = np.roots([1.0, -c1, -c2]).astype(complex)
+        z = z[np.argmax(z.imag)]
+        if z.imag <= 0 or not 0 < abs(z) < 1:
+            raise ModalIDError("the SDOF correlation function has no damped oscillating pole")
+        lam = np.log(z) / dt
+        return float(abs(lam) / (2 * np.pi)), float(-lam.real / abs(lam))
+    if fit != "zc":
+        raise ModalIDError(f"fit must be 'ar' or 'zc', got {fit!r}")
+    tz = (zc + r[zc] / (r[zc] - r[zc + 1])) * dt          # interpolated crossing times
     slope = np.polyfit(use, np.log(ext[use]), 1)[0]       # ln decrement per half period
     delta = -2.0 * slope
-    zeta = delta / np.sqrt(4 * np.pi**2 + delta**2)
+    zeta = delta / np.sqrt(4 * np.pi ** 2 + delta ** 2)
     k = np.arange(use[0], use[-1] + 2)
     half_period = np.polyfit(k, tz[k], 1)[0]
     fd = 1.0 / (2.0 * half_period)
-    return float(fd / np.sqrt(1 - zeta**2)), float(zeta)
+    return float(fd / np.sqrt(1 - zeta ** 2)), float(zeta)
 
 
+def _bell(f, s, u, k_peak, *, mac_bell, level, max_half_width) -> tuple[int, int]:
+    df = f[1] - f[0]
+    span = max(2, int(max_half_width * f[k_peak] / df))
+    ref = u[k_peak] if u is not None else None
+
+    def inside(q):
+        return ((level <= 0 or s[q] >= level * s[k_peak])
+                and (mac_bell is None or mac(u[q], ref) >= mac_bell))
+    lo = hi = k_peak
+    while lo > 1 and k_peak - lo < span and inside(lo - 1):
+        lo -= 1
+    while hi < len(f) - 2 and hi - k_peak < span and inside(hi + 1):
+        hi += 1
+    return lo, hi
+
+
+def efdd(f: np.ndarray, s1: np.ndarray, u1: np.ndarray | None, k_peak: int, fs: float, *,
+         mac_bell: float | None = None, level: float = 0.2, max_half_width: float = 0.1,
+         amp_range=(0.9, 0.25), fit: str = "ar", correct: bool = True, n_iter: int = 20,
+         return_bell: bool = False):
+    """EFDD natural frequency [Hz] and damping ratio of the mode peaking at ``k_peak``.
+
+    Parameters
+    ----------
+    f : ndarray of shape (n_freq,)
+        Lines k fs / nperseg of a Welch spectrum (DC to Nyquist).
+    s1 : ndarray of shape (n_freq,)
+        The mode's spectrum: a singular value, a tracked one or the
+        projected (FSDD) spectrum.
+    u1 : ndarray of shape (n_freq, ch), optional
+        The singular vectors (needed only with ``mac_bell``).
+    k_peak : int
+    fs : float
+        Sampling rate [1/s].
+    mac_bell : float, optional
+        Keep only lines whose vector has at least this MAC with the peak's
+        (Brincker's criterion; 0.8 in the classic EFDD).
+    level : float
+        Keep only lines with s ≥ level · s(peak) (0: no limit).
+    max_half_width : float
+        The bell ends at most this fraction of f(peak) from the peak.
+    amp_range : (float, float)
+        Extremes of the correlation function between these fractions of the
+        first are fitted.
+    fit : {"ar", "zc"}
+        AR(2) pole or zero crossings + log decrement (see
+        :func:`_fit_correlation`).
+    correct : bool
+        Remove the estimator's bias for an SDOF (bell truncation, window,
+        folding at fs/2): shift (f, ζ) by the bias that the expected spectrum
+        of an SDOF with the current (f, ζ) (:func:`sdof_model_spectrum`), cut
+        to the same bell lines and fitted the same way, shows; ``n_iter``
+        fixed-point steps (a Newton step, which also uses the estimate's
+        sensitivity to ζ, amplifies the difference between two nearly equal
+        records: measured, camera-vs-truth EFDD within 0.1 % in 55 instead of
+        64 of 66). At most 2 %.
+    return_bell : bool
+        Also return the bell's first and last line indices.
+
+    Returns
+    -------
+    fn, zeta (and (lo, hi) with ``return_bell``)
+    """
+    if not 0 < k_peak < len(f) - 1:
+        raise ModalIDError(f"peak index {k_peak} is at the edge of the spectrum")
+    if mac_bell is not None and u1 is None:
+        raise ModalIDError("mac_bell needs the singular vectors u1")
+    s1 = np.asarray(s1, float)
+    lo, hi = _bell(f, s1, u1, k_peak, mac_bell=mac_bell, level=level,
+                   max_half_width=max_half_width)
+    mask = np.zeros(len(f))
+    mask[lo:hi + 1] = 1.0
+    fd, zd = _fit_correlation(_correlation(s1 * mask), fs, amp_range, fit)
+    theta = np.array([fd, zd])
+    if correct:
+        nperseg = 2 * (len(f) - 1)
+
+        def estimate(th):
+            model = sdof_model_spectrum(th[0], float(np.clip(th[1], 1e-4, 0.5)), fs, nperseg)
+            return np.array(_fit_correlation(_correlation(model * mask), fs, amp_range, fit))
+        target = theta.copy()
+        try:
+            for _ in range(n_iter):   # fixed point: shift (f, ζ) by the model's bias
+                delta = target - estimate(theta)
+                theta = theta + delta
+                theta[1] = float(np.clip(theta[1], 0.2 * target[1], 5 * target[1]))
+                if abs(delta[0]) < 1e-7 * theta[0] and abs(delta[1]) < 1e-6:
+                    break
+        except ModalIDError:
+            theta = target
+        if abs(theta[0] / target[0] - 1) > 0.02:     # never more than 2 %
+            theta = target
+    fn, zn = float(theta[0]), float(theta[1])
+    return (fn, zn, (lo, hi)) if return_bell else (fn, zn)
+
+
+# ----- the whole identification ----------------------------------------------------
 @dataclass(frozen=True)
 class ModeEstimate:
     """One identified mode."""
@@ -171,16 +463,75 @@ class ModeEstimate:
     damping_efdd: float
     shape: np.ndarray
     peak_index: int
+    mac_reference: float = float("nan")   #: MAC of the shape with the FE prior's
+    singular_index: int = 0               #: 0: s₁ at the peak, 1: s₂ …
+    bell_hz: tuple = (float("nan"), float("nan"))  #: EFDD bell's first and last line
 
 
 def identify_modes(y: np.ndarray, fs: float, bands, *, nperseg: int = 512,
-                   reference_shapes=None, min_mac: float = 0.5) -> list[ModeEstimate]:
-    """FDD + EFDD of the modes in ``bands`` ([(lo, hi), …] Hz) of a record (time, ch)."""
-    f, S, U = fdd(y, fs, nperseg=nperseg)
+                   reference_shapes=None, method: str = "robust", min_mac: float | None = None,
+                   n_sv: int = 2, level: float = 0.2, decouple: bool = False
+                   ) -> list[ModeEstimate]:
+    """FDD + EFDD of the modes in ``bands`` ([(lo, hi), …] Hz) of a record (time, ch).
+
+    Parameters
+    ----------
+    y : ndarray of shape (n_time, ch)
+    fs : float
+        Sampling rate [1/s].
+    bands : sequence of (float, float)
+    nperseg : int
+        Welch segment length (resolution fs / nperseg).
+    reference_shapes : sequence of ndarray of shape (ch,), optional
+        The FE prior's shapes, one per band. Without them the robust picker
+        takes the highest smoothed s₁ peak of each band.
+    method : {"robust", "classic"}
+        See the module docstring.
+    min_mac : float, optional
+        MAC a peak must reach with its reference: default 0.8 (robust) or
+        0.5 (classic).
+    n_sv : int
+        Singular vectors tracked by the robust picker.
+    level : float
+        EFDD bell level of the robust method.
+    decouple : bool
+        Robust method: filter out the shapes of the other peaks near the
+        mode (:func:`projected_spectrum` with ``neighbours``). Off by
+        default — on the truss's records the neighbours' shapes, read from
+        s₁'s other peaks, still hold part of the mode itself (measured on the
+        22 full-profile records: EFDD camera-vs-truth within 0.1 % in 61
+        instead of 64 of 66, V2 mean error vs the FE 0.66 % instead of 0.33 %).
+    """
+    if method not in METHODS:
+        raise ModalIDError(f"method must be one of {METHODS}, got {method!r}")
+    bands = list(bands)
+    if reference_shapes is not None and len(reference_shapes) != len(bands):
+        raise ModalIDError(f"{len(bands)} bands but {len(reference_shapes)} reference shapes")
+    f, S, U, G = svd_spectrum(y, fs, nperseg=nperseg)
     out = []
-    for m, band in enumerate(bands):
-        ref = None if reference_shapes is None else reference_shapes[m]
-        k = pick_peak(f, S[:, 0], U, band, reference_shape=ref, min_mac=min_mac)
-        fe, ze = efdd(f, S[:, 0], U, k, fs)
-        out.append(ModeEstimate(float(f[k]), fe, ze, _real_shape(U[k]), k))
+    if method == "classic":
+        mm = 0.5 if min_mac is None else min_mac
+        for m, band in enumerate(bands):
+            ref = None if reference_shapes is None else reference_shapes[m]
+            k = pick_peak(f, S[:, 0], U[:, :, 0], band, reference_shape=ref, min_mac=mm)
+            fe, ze, (lo, hi) = efdd(f, S[:, 0], U[:, :, 0], k, fs, mac_bell=0.8, level=0.0,
+                                    fit="zc", correct=False, return_bell=True)
+            shape = _real_shape(U[k, :, 0])
+            mr = mac(shape, ref) if ref is not None else float("nan")
+            out.append(ModeEstimate(float(f[k]), fe, ze, shape, k, mr, 0, (f[lo], f[hi])))
+        return out
+    mm = 0.8 if min_mac is None else min_mac
+    for b, band in enumerate(bands):
+        if reference_shapes is None:      # no prior: s1 and u1, every peak qualifies
+            s, u, m, j = S[:, 0], U[:, :, 0], np.ones(len(f)), np.zeros(len(f), int)
+        else:
+            s, u, m, j = tracked_spectrum(S, U, reference_shapes[b], n_sv=n_sv)
+        k = pick_mode(f, s, m, band, min_mac=mm)
+        nb = _neighbours(f, S[:, 0], U[:, :, 0], k, u[k], max_half_width=0.1) if decouple else []
+        e = projected_spectrum(G, u[k], neighbours=nb)
+        fe, ze, (lo, hi) = efdd(f, e, None, k, fs, level=level, return_bell=True)
+        shape = _real_shape(u[k])
+        mr = float("nan") if reference_shapes is None else float(m[k])
+        out.append(ModeEstimate(float(f[k]), fe, ze, shape, k, mr, int(j[k]),
+                                (float(f[lo]), float(f[hi]))))
     return out

@@ -365,72 +365,112 @@ def convert_case(params, optimum: xr.Dataset, folder: str | Path | None = None
 
 
 # ----- stage 05: modal identification ----------------------------------------
-def fe_prior(fs: float = 120.0, n_modes: int = 3):
+def fe_prior(fs: float = 120.0, n_modes: int = 3, *, components=("z",)):
     """Bands and shapes of the first vertical modes from the *nominal* FE model
     (what a user knows before measuring): ±15 % bands (capped below 0.499 fs,
     the Nyquist frequency of a record sampled at ``fs``) and the vertical
-    shapes at the 16 sensors."""
+    modes' shapes at the 16 sensors, the ``components`` ("z", "x") stacked
+    in that order (16 entries each), unit norm.
+
+    Returns
+    -------
+    frequencies (n_modes,) [Hz], bands [(lo, hi), …] [Hz], shapes [(16·n_comp,), …]
+    """
     from .fe import FEModel, modal_analysis
     from .structure import build_truss
 
+    dof = {"x": "ux", "y": "uy", "z": "uz"}
+    bad = [c for c in components if c not in dof]
+    if bad or not components:
+        raise ValueError(f"components must be a non-empty subset of x, y, z; got {components}")
     truss = build_truss()
     modes = modal_analysis(FEModel.from_truss(truss), n_modes=20)
     vert = modes.where(modes.vertical_order > 0, drop=True)
+    if vert.sizes["mode"] < n_modes:
+        raise ValueError(f"the nominal model has {vert.sizes['mode']} vertical modes among its "
+                         f"first 20, fewer than n_modes = {n_modes}")
     fe = vert.frequency.values[:n_modes]
-    shapes = [vert.shape.isel(mode=k).sel(node=truss.sensor_nodes, dof="uz").values
-              for k in range(n_modes)]
+    shapes = [np.concatenate([vert.shape.isel(mode=k).sel(node=truss.sensor_nodes,
+                                                          dof=dof[c]).values
+                              for c in components]) for k in range(n_modes)]
     shapes = [s / np.linalg.norm(s) for s in shapes]
     bands = [(0.85 * f, min(1.15 * f, 0.499 * fs)) for f in fe]
     return fe, bands, shapes
 
 
 def identify_case(params, folder: str | Path | None = None, *, conversion: str = "proposed",
-                  n_samples=(1200, None), nperseg: int = 512) -> xr.Dataset:
-    """Stage 05: FDD + EFDD of the sensors' vertical displacement (one method's).
+                  n_samples=(1200, None), nperseg: int = 512, method: str = "robust",
+                  components=("z",), write: bool = True) -> xr.Dataset:
+    """Stage 05: FDD + EFDD of the sensors' displacement (one conversion method's).
 
     Runs on the first 1200 samples (the paper's Table 4) and on the whole
-    record. Writes ``modal_id.nc``.
+    record, with :func:`trussnb.modal_id.identify_modes` (``method``
+    "robust": MAC-tracked, gated picking against the nominal FE prior and a
+    bias-corrected EFDD on the FSDD spectrum; "classic": the first
+    implementation). ``components`` are the displacement components used
+    (default the vertical "z"; ("z", "x") adds the in-plane longitudinal
+    one); the stored ``shape`` is always the vertical part at the 16
+    sensors, unit norm. Writes ``modal_id.nc`` unless ``write=False``.
     """
     from .modal_id import identify_modes
 
     folder = Path(folder) if folder is not None else case_dir(params.case, params.profile)
     disp = cv.read_dataset(folder / "displacement.nc")
-    y_all = disp.displacement.sel(conversion=conversion, component="z").values
+    if conversion not in disp.conversion.values:
+        raise ValueError(f"no conversion {conversion!r} in {folder / 'displacement.nc'}; "
+                         f"it has {list(disp.conversion.values)}")
+    components = tuple(components)
+    if "z" not in components:
+        raise ValueError(f"components must include the vertical 'z', got {components}")
+    ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
     fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
-    _, bands, shapes = fe_prior(fs)
-    keep = np.isfinite(y_all).all(0)          # a sensor without a measurement is left out
-    if keep.sum() < 3:
-        raise ValueError(f"{params.case}: only {int(keep.sum())} sensors have a measurement")
-    refs = [s[keep] / np.linalg.norm(s[keep]) for s in shapes]
-    rec = []
-    for n in n_samples:
-        y = y_all[:n][:, keep]
-        est = identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)), reference_shapes=refs)
-        rec.append(est)
-
-    def full(shape):
-        out = np.full(len(keep), np.nan)
-        out[keep] = shape
-        return out
+    _, bands, shapes = fe_prior(fs, components=components)
+    n_pt = ys[0].shape[1]
+    keep = np.all([np.isfinite(y).all(0) for y in ys], axis=0)   # sensors measured throughout
+    n_keep = int(keep.sum())
+    if n_keep < 3:
+        raise ValueError(f"{params.case}: only {n_keep} sensors have a measurement")
+    keep_ch = np.tile(keep, len(components))
+    refs = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+    y_all = np.concatenate([y[:, keep] for y in ys], axis=1)
+    iz = components.index("z") * n_keep
     labels = ["whole" if n is None or n >= len(y_all) else f"first_{n}" for n in n_samples]
     if len(set(labels)) != len(labels):
         raise ValueError(f"records {n_samples} are not distinct for {len(y_all)} samples")
+    rec = []
+    for n in n_samples:
+        y = y_all[:n]
+        rec.append(identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
+                                  reference_shapes=refs, method=method))
+
+    def vertical(shape):
+        out = np.full(n_pt, np.nan)
+        z = shape[iz:iz + n_keep]
+        out[keep] = z / np.linalg.norm(z)
+        return out
     lengths = [len(y_all) if n is None else min(n, len(y_all)) for n in n_samples]
+    dims = ("record", "mode")
     ds = xr.Dataset(
-        {"frequency_fdd": (("record", "mode"), [[e.frequency_fdd for e in r] for r in rec],
+        {"frequency_fdd": (dims, [[e.frequency_fdd for e in r] for r in rec],
                            cv.attrs("Hz", "FDD peak frequency")),
-         "frequency_efdd": (("record", "mode"), [[e.frequency_efdd for e in r] for r in rec],
+         "frequency_efdd": (dims, [[e.frequency_efdd for e in r] for r in rec],
                             cv.attrs("Hz", "EFDD natural frequency")),
-         "damping_efdd": (("record", "mode"), [[e.damping_efdd for e in r] for r in rec],
+         "damping_efdd": (dims, [[e.damping_efdd for e in r] for r in rec],
                           cv.attrs("1", "EFDD damping ratio")),
-         "shape": (("record", "mode", "point"), [[full(e.shape) for e in r] for r in rec],
-                   cv.attrs("1", "mode shape at the sensors (unit norm)"))},
+         "mac_prior": (dims, [[e.mac_reference for e in r] for r in rec],
+                       cv.attrs("1", "MAC of the picked shape with the nominal FE prior")),
+         "singular_index": (dims, [[e.singular_index for e in r] for r in rec],
+                            cv.attrs("1", "singular vector picked (0: the first)")),
+         "shape": (("record", "mode", "point"), [[vertical(e.shape) for e in r] for r in rec],
+                   cv.attrs("1", "vertical mode shape at the sensors (unit norm)"))},
         coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
                 "n_samples": ("record", lengths, cv.attrs("1", "samples in the record")),
                 "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
-        attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs})
-    cv.write_dataset(ds, folder / "modal_id.nc", settings=params.to_dict())
+        attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
+               "components": ",".join(components)})
+    if write:
+        cv.write_dataset(ds, folder / "modal_id.nc", settings=params.to_dict())
     return ds
 
 

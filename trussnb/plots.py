@@ -416,3 +416,56 @@ def plot_twin_comparison(cases, truth, camera, twin):
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
+    """EFDD error against the record length (issue 7), one panel per vertical mode.
+
+    conv : xarray.Dataset or sequence of them
+        From :func:`trussnb.long_record.record_convergence` (``error``,
+        ``random_limit``, dims duration × mode); several (e.g. force bands or
+        segment lengths) are drawn side by side.
+    target : float
+        The relative error aimed at (drawn as a band).
+    labels : sequence of str, optional
+        One per dataset (default from its ``nperseg`` and ``band_hz``).
+    """
+    convs = [conv] if isinstance(conv, xr.Dataset) else list(conv)
+    if not convs:
+        raise ValueError("plot_record_convergence needs at least one dataset")
+    if labels is None:
+        labels = [f"nperseg {c.attrs.get('nperseg', '?')}, force band "
+                  f"{c.attrs.get('band_hz', 0):.0f} Hz" for c in convs]
+    if len(labels) != len(convs):
+        raise ValueError(f"{len(convs)} datasets but {len(labels)} labels")
+    modes = convs[0].mode.values
+    fig, axes = plt.subplots(1, len(modes), figsize=(4.3 * len(modes), 3.6), sharey=True,
+                             squeeze=False)
+    markers = "osd^v"
+    for j, ax in enumerate(axes[0]):
+        ax.axhspan(-100 * target, 100 * target, color="0.9", zorder=0,
+                   label=f"±{100 * target:.1f} % target")
+        ax.axhline(0, color="0.5", lw=0.6)
+        for i, (c, lab) in enumerate(zip(convs, labels)):
+            T = c.duration.values
+            ax.semilogx(T, 100 * c.error.values[:, j], marker=markers[i % len(markers)],
+                        ms=4, lw=1.0, label=lab)
+        lim = convs[0]
+        T = lim.duration.values
+        ax.semilogx(T, 100 * lim.random_limit.values[:, j], "k--", lw=0.8,
+                    label="±√(ζ/(2π f T))")
+        ax.semilogx(T, -100 * lim.random_limit.values[:, j], "k--", lw=0.8)
+        f = float(lim.fe_frequency.values[j])
+        z = float(lim.modal_damping.values[j])
+        ax.set_title(f"mode {modes[j]}: FE {f:.2f} Hz, ζ {100 * z:.2f} %", fontsize=9)
+        ax.set_xlabel("record length T [s]")
+        ticks = np.unique(np.concatenate([c.duration.values for c in convs]))
+        ax.set_xticks(ticks, [f"{t:g}" for t in ticks], fontsize=8)
+        ax.xaxis.set_minor_formatter(plt.NullFormatter())
+    axes[0, 0].set_ylabel("EFDD − FE exact [%]")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=7, frameon=False)
+    case = convs[0].attrs.get("case", "")
+    fig.suptitle(f"{case}: identification error vs record length".strip(": "), fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    return fig
