@@ -20,7 +20,7 @@ from .params import CASES, load_params
 from .paths import case_dir
 
 __all__ = ["available_cases", "combine", "table2", "table3", "table3_table", "table4",
-           "table4_table", "table5_table", "correlation", "damaged_twins"]
+           "table4_table", "modal_targets", "table5_table", "correlation", "damaged_twins"]
 
 
 #: Table 3's column names for ``displacement.nc``'s methods (the paper's six,
@@ -123,12 +123,34 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
                 "truth EFDD": float(r.truth_frequency_efdd[k]),
                 "camera EFDD": float(r.camera_frequency_efdd[k]),
                 "MAC": float(r.mac[k]),
+                "same bin": bool(r.same_fdd_bin[k]) if "same_fdd_bin" in r else np.nan,
+                "EFDD diff [%]": (100 * float(r.efdd_difference[k])
+                                  if "efdd_difference" in r else np.nan),
                 "paper exact": p[k][0] if p else np.nan,
                 "paper ID": p[k][1] if p else np.nan,
                 "paper MAC": p[k][2] if p else np.nan}
     t = pd.DataFrame(rows).T
     t.index.names = ["case", "mode"]
     t.attrs["record"] = record
+    return t
+
+
+def modal_targets(profile: str, cases: Sequence[str] | None = None) -> pd.DataFrame:
+    """Issue 7's fidelity targets, counted over cases and records per mode:
+    camera and truth in the same FDD bin, EFDD within 0.1 % of each other,
+    MAC at least 0.99 (and the number of case-records)."""
+    t4 = table4(profile, cases)
+    rows = {}
+    for k, m in enumerate(t4.mode.values):
+        w = t4.isel(mode=k)
+        rows[f"V{int(m)}"] = {
+            "case-records": int(w.mac.size),
+            "same FDD bin": int((w.camera_frequency_fdd == w.truth_frequency_fdd).sum()),
+            "EFDD within 0.1 %": int((abs(w.camera_frequency_efdd / w.truth_frequency_efdd - 1)
+                                      <= 1e-3).sum()),
+            "MAC >= 0.99": int((w.mac >= 0.99).sum())}
+    t = pd.DataFrame(rows).T
+    t.loc["all"] = t.sum()
     return t
 
 

@@ -16,3 +16,7 @@ camera:                  # this case's capture angle (the paper's Fig. 4)
   aim_dz_m: -0.04
   principal_dx_px: 5.0
   principal_dy_px: -5.0
+
+full:
+  notebooks:             # the long truth-only record of notebook 05 (issue 7)
+    05_modal_id: {long_record_s: 600.0}
