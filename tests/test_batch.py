@@ -115,7 +115,7 @@ def test_changing_one_case_reruns_that_case_only(first_run):
             assert plan(CASES2, "quick")[0] == []
             _edit_yaml(case_file, lambda d: d.setdefault("quick", {}).setdefault(
                 "tracking", {}).update(max_features=30))
-            tasks, _, up_to_date = plan(CASES2, "quick")
+            tasks, _, up_to_date = plan(CASES2, "quick", render_jobs=2)  # resources: no change
             assert {t.case for t in tasks} == {"damage01"}
             assert [t.notebook for t in tasks] == list(NOTEBOOKS)
             assert up_to_date == ["undamaged"]
@@ -193,7 +193,10 @@ def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):
             for v in a.data_vars:
                 x, y = a[v].values, b[v].values
                 if x.dtype.kind in "fc":
-                    np.testing.assert_allclose(y, x, rtol=1e-9, atol=0, equal_nan=True,
-                                               err_msg=f"{case} {name} {v}")
+                    # equal to rounding: Dask workers run BLAS single-threaded, which
+                    # changes the order of floating-point sums (seen: 1e-15 m in 1e-6 m)
+                    scale = np.nanmax(np.abs(x)) if np.isfinite(x).any() else 0.0
+                    np.testing.assert_allclose(y, x, rtol=1e-9, atol=1e-9 * scale,
+                                               equal_nan=True, err_msg=f"{case} {name} {v}")
                 else:
                     assert (x == y).all(), (case, name, v)

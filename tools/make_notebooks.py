@@ -438,6 +438,7 @@ def _keep_reference(nb, old_path: Path) -> None:
         o = old.get(c.id)
         if _checked(c) and o is not None and o.source == c.source:
             c.outputs = o.outputs
+            c.execution_count = o.execution_count
 
 
 def _record_reference(paths: list[Path]) -> None:
@@ -457,8 +458,8 @@ def _record_reference(paths: list[Path]) -> None:
             for c in nb.cells:
                 if _checked(c):
                     c.outputs = [o for o in ran[c.id].outputs if o.output_type == "stream"]
-                    for o in c.outputs:
-                        o.pop("execution_count", None)
+                    # nbval compares only cells stored as run
+                    c.execution_count = ran[c.id].execution_count
             nbf.write(nb, path)
 
 

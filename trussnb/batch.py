@@ -61,6 +61,9 @@ REFERENCE_CASE = "undamaged"
 NEEDS_REFERENCE = ("04_geometry_optimisation", "06_twin_tuning")
 #: Parameters the batch sets itself (one value per case).
 BATCH_PARAMETERS = ("case", "profile")
+#: Notebook parameters that change how fast, not what: left out of the fingerprint
+#: (rendering with 1 or 2 processes gives the same frames bit for bit).
+RESOURCE_PARAMETERS = {"00_pbgm": ("jobs",)}
 STAMP = "batch.json"
 
 #: Datasets each case's notebooks leave behind (besides the executed notebooks).
@@ -193,6 +196,8 @@ def case_fingerprint(case: str, profile: str, plan_: Mapping[str, Any], code: st
                      reference: str | None) -> dict[str, str]:
     """The fingerprint of one case's inputs (see the module docstring), with
     its parts, so a rerun can say what changed."""
+    plan_ = {nb: {k: v for k, v in kv.items() if k not in RESOURCE_PARAMETERS.get(nb, ())}
+             for nb, kv in plan_.items()}
     parts = {"parameters": _sha({"params": load_params(case, profile).to_dict(),
                                  "notebooks": plan_}),
              "code": code, "reference case": reference or ""}
