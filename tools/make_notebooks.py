@@ -279,6 +279,20 @@ NB05 = [
     ("md", "Camera against truth, per record and mode: same FDD bin, relative EFDD "
            "difference, MAC of the shapes, and the camera's MAC against the FE model."),
     ("code", "t4[['same_fdd_bin', 'efdd_difference', 'mac', 'mac_fe']].to_dataframe().round(4)"),
+    ("md", "The same identification on the modal expansion's displacements (OPTME/MX, notebook "
+           "04), whose vertical component is free of the out-of-plane motion the other "
+           "conversions read into it — but lies in the span of the nominal model's shapes. "
+           "Saved as `table4_mx.nc` (evaluation)."),
+    ("code", "modal_mx = pipeline.identify_case(params, conversion='OPTME_MX', n_samples=records, "
+             "nperseg=n_seg, write=False)\n"
+             "t4_mx = evaluation.table4(params, folder, modal_mx)\n"
+             "cv.write_dataset(t4_mx, folder / 'table4_mx.nc')\n"
+             "pd.DataFrame({'MAC, proposed': t4.mac.values.ravel(), 'MAC, OPTME/MX': "
+             "t4_mx.mac.values.ravel(),\n"
+             "              'EFDD diff, proposed': t4.efdd_difference.values.ravel(),\n"
+             "              'EFDD diff, OPTME/MX': t4_mx.efdd_difference.values.ravel()},\n"
+             "             index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], "
+             "names=['record', 'mode'])).round(4)"),
     ("code", "truth = cv.read_dataset(folder / 'truth.nc')\ndisp = cv.read_dataset(folder / "
              "'displacement.nc')\nnode = int(disp.node.values[1])\n"
              "plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, "
@@ -405,6 +419,9 @@ NB07 = [
     ("md", "Measurement fidelity (camera vs truth, same estimator, same samples), counted over "
            "cases and records: same FDD bin, EFDD within 0.1 %, MAC at least 0.99."),
     ("code", "report.modal_targets(profile, found)"),
+    ("md", "The same counts when the modal identification runs on the modal expansion's "
+           "displacements (OPTME/MX; `table4_mx.nc`)."),
+    ("code", "report.modal_targets(profile, found, name='table4_mx.nc')"),
     ("md", "## Fig. 9: correlation coefficients (Eq. 12) of every sensor in every case"),
     ("code", "rho = report.correlation(profile, found)\n"
              "print(f'smallest {float(rho.min()):.4f}, mean {float(rho.mean()):.4f} (paper: all '\n"
@@ -433,10 +450,10 @@ def _keep_reference(nb, old_path: Path) -> None:
     """Carry over the stored outputs of unchanged checked cells."""
     if not old_path.exists():
         return
-    old = {c.id: c for c in nbf.read(old_path, as_version=4).cells}
+    old = {c.source: c for c in nbf.read(old_path, as_version=4).cells if _checked(c)}
     for c in nb.cells:
-        o = old.get(c.id)
-        if _checked(c) and o is not None and o.source == c.source:
+        o = old.get(c.source)  # by source: inserting cells elsewhere shifts the ids
+        if _checked(c) and o is not None:
             c.outputs = o.outputs
             c.execution_count = o.execution_count
 

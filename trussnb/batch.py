@@ -69,7 +69,7 @@ STAMP = "batch.json"
 #: Datasets each case's notebooks leave behind (besides the executed notebooks).
 _DATASETS = ("manifest.json", "calibration.nc", "ga_refinement.nc", "tracking.nc",
              "tracking_ha_picked.nc", "displacement.nc", "table3.nc", "modal_id.nc",
-             "table4.nc")
+             "table4.nc", "table4_mx.nc")
 _REFERENCE_DATASETS = ("geometry_optimisation.nc", "twin.nc")
 _DAMAGED_DATASETS = ("twin_damaged.nc",)
 

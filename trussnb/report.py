@@ -135,11 +135,13 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
     return t
 
 
-def modal_targets(profile: str, cases: Sequence[str] | None = None) -> pd.DataFrame:
+def modal_targets(profile: str, cases: Sequence[str] | None = None,
+                  name: str = "table4.nc") -> pd.DataFrame:
     """Issue 7's fidelity targets, counted over cases and records per mode:
     camera and truth in the same FDD bin, EFDD within 0.1 % of each other,
-    MAC at least 0.99 (and the number of case-records)."""
-    t4 = table4(profile, cases)
+    MAC at least 0.99 (and the number of case-records). ``name``:
+    "table4.nc" (the proposed conversion) or "table4_mx.nc" (OPTME/MX)."""
+    t4 = combine(profile, name, cases)
     rows = {}
     for k, m in enumerate(t4.mode.values):
         w = t4.isel(mode=k)
