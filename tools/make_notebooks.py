@@ -427,9 +427,12 @@ NB07 = [
              "print(f'smallest {float(rho.min()):.4f}, mean {float(rho.mean()):.4f} (paper: all '\n"
              "      'above 0.985)')\nplots.plot_correlation_heatmap(rho);"),
     ("md", "## Table 5: the digital twin before and after tuning"),
-    ("code", "t5 = report.table5_table(profile)\n"
-             "print(f\"{t5.attrs['n_ties']} tied grid points: E/rho factor "
-             "{t5.attrs['E_over_rho']:.4f}, G/E factor {t5.attrs['G_over_E']:.4f}\")\nt5.round(4)"),
+    ("code", "if (profile_dir(profile) / 'undamaged' / 'twin.nc').exists():\n"
+             "    t5 = report.table5_table(profile)\n"
+             "    print(f\"{t5.attrs['n_ties']} tied grid points: E/rho factor "
+             "{t5.attrs['E_over_rho']:.4f}, G/E factor {t5.attrs['G_over_E']:.4f}\")\n"
+             "    display(t5.round(4))\n"
+             "else:\n    print('the undamaged case has no tuned twin (notebook 06) yet')"),
     ("md", "## Fig. 11: damaged twins against the truth and the camera"),
     ("code", "tw = report.damaged_twins(profile, found)\n"
              "if len(tw):\n"

@@ -522,8 +522,10 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
         peak = max(r.peak_rss_mb for r in results.values())
         log(f"peak memory of a notebook kernel: {peak:.0f} MB")
     rep = None
-    if report:
-        done = [c for c in CASES if (case_dir(c, profile) / "table4.nc").exists()]
+    done = [c for c in CASES if (case_dir(c, profile) / "table4.nc").exists()]
+    if report and not done:
+        log(f"no case has results yet: {REPORT} not run")
+    elif report:
         _write_summary(profile, out)
         t = NotebookTask(None, REPORT, {"profile": profile, "cases": done},
                          str(profile_dir(profile) / f"{REPORT}.ipynb"))
