@@ -200,3 +200,29 @@ def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):
                                                equal_nan=True, err_msg=f"{case} {name} {v}")
                 else:
                     assert (x == y).all(), (case, name, v)
+
+
+def test_the_code_fingerprint_follows_the_case_code_only(tmp_path, monkeypatch):
+    import trussnb.batch as b
+    from trussnb.paths import NOTEBOOKS_DIR, PROJ_ROOT
+
+    shutil.copytree(PROJ_ROOT / "trussnb", tmp_path / "trussnb",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(NOTEBOOKS_DIR, tmp_path / "notebooks")
+    monkeypatch.setattr(b, "PROJ_ROOT", tmp_path)
+    monkeypatch.setattr(b, "NOTEBOOKS_DIR", tmp_path / "notebooks")
+    h0 = b.code_fingerprint()
+
+    def touch(rel):
+        with open(tmp_path / rel, "a") as fh:
+            fh.write("\n")
+
+    for rel in ("trussnb/report.py", "trussnb/batch.py", "trussnb/cli.py",
+                "notebooks/07_report.ipynb"):
+        touch(rel)
+        assert b.code_fingerprint() == h0, rel  # the report and the batch: not case code
+    touch("trussnb/tracking.py")
+    h1 = b.code_fingerprint()
+    assert h1 != h0
+    touch("notebooks/03_tracking.ipynb")
+    assert b.code_fingerprint() != h1

@@ -177,11 +177,17 @@ def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | 
     return plans
 
 
+#: Modules no case notebook runs (the batch itself, the command line and the
+#: report's): changing them does not change a case's results.
+NOT_CASE_CODE = ("__main__.py", "batch.py", "cli.py", "paper.py", "report.py")
+
+
 def code_fingerprint() -> str:
-    """Hash of the package's and the notebooks' sources."""
+    """Hash of the sources a case's results depend on: the package (less
+    :data:`NOT_CASE_CODE`) and the case notebooks."""
     h = hashlib.sha256()
-    files = sorted((PROJ_ROOT / "trussnb").rglob("*.py")) + [
-        notebook_path(n) for n in NOTEBOOKS + (REPORT,)]
+    files = sorted(f for f in (PROJ_ROOT / "trussnb").rglob("*.py")
+                   if f.name not in NOT_CASE_CODE) + [notebook_path(n) for n in NOTEBOOKS]
     for f in files:
         h.update(str(f.relative_to(PROJ_ROOT)).encode())
         h.update(f.read_bytes())
