@@ -214,23 +214,17 @@ def main() -> None:
     main_cols = [SHORT[m] for m in EXISTING] + ["INV", "PC", "OPTPC", "MX", "OPTMX", "OPTMXPC"]
     rows, floors = {}, {}
     for case in cases:
-        inp, tru = data[case]
-        r = [tru["table3"][m] * 1e4 for m in EXISTING]
-        r += [score(case, "tracked", "INV"), score(case, "tracked", "PC"),
-              score(case, "tracked", "PC", factors=fac["tracked", "PC"]),
-              score(case, "tracked", "MX", phi=phi, ridge=args.ridge),
-              score(case, "tracked", "MX", phi=phi, ridge=args.ridge,
-                    factors=fac["tracked", "MX"]),
-              score(case, "tracked", "MXPC", phi=phi, ridge=args.ridge,
-                    factors=fac["tracked", "MXPC"])]
-        rows[case] = r
-        floors[case] = [score(case, "exact", "INV"), score(case, "exact", "PC"),
-                        score(case, "exact", "PC", factors=fac["exact", "PC"]),
-                        score(case, "exact", "MX", phi=phi, ridge=args.ridge),
-                        score(case, "exact", "MX", phi=phi, ridge=args.ridge,
-                              factors=fac["exact", "MX"]),
-                        score(case, "exact", "MXPC", phi=phi, ridge=args.ridge,
-                              factors=fac["exact", "MXPC"])]
+        tru = data[case][1]
+
+        def new_columns(d_key):
+            return [score(case, d_key, "INV"), score(case, d_key, "PC"),
+                    score(case, d_key, "PC", factors=fac[d_key, "PC"]),
+                    *[score(case, d_key, m, phi=phi, ridge=args.ridge, **kw)
+                      for m, kw in (("MX", {}), ("MX", {"factors": fac[d_key, "MX"]}),
+                                    ("MXPC", {"factors": fac[d_key, "MXPC"]}))]]
+
+        rows[case] = [tru["table3"][m] * 1e4 for m in EXISTING] + new_columns("tracked")
+        floors[case] = new_columns("exact")
     rows["mean"] = list(np.mean([rows[c] for c in cases], 0))
     floors["mean"] = list(np.mean([floors[c] for c in cases], 0))
     table(f"Table 3 with the new conversions, tracked pixels [1e-4 m]  (K = {K}, "

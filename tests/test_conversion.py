@@ -3,30 +3,20 @@ import numpy as np
 import pytest
 
 from trussnb.calibration import dlt
-from trussnb.camera import look_at
 from trussnb.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
                                 homography_tr, inv_displacement, optimise_inverse_projection,
                                 opttr_factor, tr_displacement)
 from trussnb.structure import build_truss, node_number
 
+from _synthetic_camera import calibration_points, camera_matrix, project
+
 
 def _cam(yaw=0.0, pitch=0.0, dist=4.0):
-    target = np.array([2.56, 0.0, 0.2])
-    d = np.array([np.sin(yaw) * np.cos(pitch), -np.cos(yaw) * np.cos(pitch), np.sin(pitch)])
-    R, T = look_at(target + dist * d, target)
-    K = np.array([[2000.0, 0, 959.5], [0, 2000.0, 539.5], [0, 0, 1]])
-    return K @ np.c_[R, T]
+    return camera_matrix(yaw, pitch, dist)
 
 
-def _proj(P, X):
-    h = X @ P[:, :3].T + P[:, 3]
-    return h[..., :2] / h[..., 2:]
-
-
-def _point_set(truss):
-    nodes = [truss.node(c, p, s) for c in ("bottom", "top") for p in ("near", "far")
-             for s in (3, 6, 10)]
-    return np.array(nodes), truss.xyz[np.array(nodes) - 1]
+_proj = project
+_point_set = calibration_points
 
 
 def test_inv_returns_true_in_plane_motion_for_a_fronto_parallel_view():

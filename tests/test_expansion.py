@@ -4,9 +4,10 @@ import pytest
 
 from trussnb import expansion as ex
 from trussnb.calibration import dlt
-from trussnb.camera import look_at
 from trussnb.conversion import inv_displacement
 from trussnb.structure import build_truss
+
+from _synthetic_camera import calibration_points, camera_matrix, project
 
 TRUSS = build_truss()
 SENSORS = np.array(TRUSS.sensor_nodes)
@@ -14,22 +15,14 @@ X0 = TRUSS.xyz[SENSORS - 1]
 
 
 def _cam(yaw=0.4, pitch=0.15, dist=4.0):
-    target = np.array([2.56, 0.0, 0.2])
-    d = np.array([np.sin(yaw) * np.cos(pitch), -np.cos(yaw) * np.cos(pitch), np.sin(pitch)])
-    R, T = look_at(target + dist * d, target)
-    K = np.array([[2000.0, 0, 959.5], [0, 2000.0, 539.5], [0, 0, 1]])
-    return K @ np.c_[R, T]
+    return camera_matrix(yaw, pitch, dist)
 
 
-def _proj(P, X):
-    h = X @ P[:, :3].T + P[:, 3]
-    return h[..., :2] / h[..., 2:]
+_proj = project
 
 
 def _calibrated(P):
-    nodes = [TRUSS.node(c, p, s) for c in ("bottom", "top") for p in ("near", "far")
-             for s in (3, 6, 10)]
-    X = TRUSS.xyz[np.array(nodes) - 1]
+    X = calibration_points(TRUSS)[1]
     return dlt(_proj(P, X), X)
 
 

@@ -235,11 +235,6 @@ def read_stamp(case: str, profile: str) -> dict:
         return {}
 
 
-def is_complete(case: str, profile: str, fp: Mapping[str, str]) -> bool:
-    """Whether ``case`` has a complete run with this fingerprint."""
-    return why_rerun(case, profile, fp) is None
-
-
 def write_stamp(case: str, profile: str, **fields) -> None:
     folder = case_dir(case, profile)
     folder.mkdir(parents=True, exist_ok=True)

@@ -105,33 +105,6 @@ def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
                 "component": ("component", ["x", "z"], cv.attrs("1", "component"))})
 
 
-def table3_all(profile: str = "full", cases=None) -> xr.Dataset:
-    """Table 3 across the cases that have a ``displacement.nc``, along ``case``.
-
-    Damage member and reduction are coordinates on ``case``.
-    """
-    from .params import CASES, load_params
-    from .paths import case_dir
-
-    rows, names, members, reductions = [], [], [], []
-    for case in cases or CASES:
-        folder = case_dir(case, profile)
-        if not (folder / "displacement.nc").exists():
-            continue
-        p = load_params(case, profile)
-        rows.append(table3(cv.read_dataset(folder / "displacement.nc"), folder))
-        names.append(case)
-        members.append(p["damage.member"])
-        reductions.append(p["damage.reduction"])
-    if not rows:
-        raise FileNotFoundError(f"no case of profile {profile!r} has a displacement.nc yet")
-    out = xr.concat(rows, dim="case")
-    return out.assign_coords(
-        case=("case", names, cv.attrs("1", "case")),
-        damage_member=("case", members, cv.attrs("1", "damaged member index")),
-        damage_reduction=("case", reductions, cv.attrs("1", "stiffness reduction")))
-
-
 def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int | None = None
            ) -> xr.Dataset:
     """Table 4 of one case: camera vs truth with the same estimator on the same

@@ -20,7 +20,7 @@ from .video import VideoReader
 
 __all__ = ["picked_point_set", "calibrate_case", "refine_case", "calibration_of",
            "tracking_settings", "track_case", "geometry_optimisation", "convert_case",
-           "METHODS", "PAPER_METHODS", "expansion_modes", "fe_prior", "identify_case", "tune_twin", "damaged_twin"]
+           "METHODS", "expansion_modes", "fe_prior", "identify_case", "tune_twin", "damaged_twin"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -295,10 +295,9 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     return ds
 
 
+#: The paper's six (Table 3), then OPTME_MX: trussnb's modal expansion (beyond the paper).
 METHODS = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR", "proposed",
            "OPTME_MX")
-#: The paper's six (Table 3); OPTME_MX is trussnb's modal expansion (beyond the paper).
-PAPER_METHODS = METHODS[:6]
 
 
 def expansion_modes(params, fs: float) -> int:
