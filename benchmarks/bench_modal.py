@@ -15,8 +15,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from trussnb.fe import FEModel, modal_analysis  # noqa: E402
-from trussnb.structure import build_truss  # noqa: E402
+from trussnb.model.fe import FEModel, modal_analysis  # noqa: E402
+from trussnb.model.structure import build_truss  # noqa: E402
 
 
 def _median_ms(fn, repeat: int) -> float:

@@ -10,7 +10,7 @@ measured sensors), 120 Hz, Welch with Hann segments of 512 samples and 50 %
 overlap (pyOMA2: ``method_SD="per"``, ``nxseg=512``, ``pov=0.5``), and the
 same prior knowledge: the nominal FE model's three vertical frequencies.
 
-- trussnb "robust" and "classic" (:func:`trussnb.modal_id.identify_modes`,
+- trussnb "robust" and "classic" (:func:`trussnb.method.modal_id.identify_modes`,
   bands ±15 % around the prior, MAC against the prior's shapes);
 - pyOMA2 FDD: ``mpe(sel_freq=prior, DF=1.5)`` (the line of largest s₁/s₂
   within ±1.5 Hz of each prior frequency);
@@ -35,12 +35,12 @@ import warnings
 
 import numpy as np
 
-from trussnb import conventions as cv
-from trussnb.fe import case_model
-from trussnb.modal_id import identify_modes, mac
-from trussnb.params import load_params
-from trussnb.paths import case_dir
-from trussnb.pipeline import fe_prior
+from trussnb.io import conventions as cv
+from trussnb.synth.world import case_model
+from trussnb.method.modal_id import identify_modes, mac
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.model.prior import fe_prior
 
 NPERSEG = 512
 DF_FDD = 1.5     # pyOMA2 FDD search half-width [Hz] around each prior frequency
@@ -109,7 +109,7 @@ def main() -> None:
     timing_data = None
     for case in a.cases:
         p = load_params(case, "full")
-        disp = cv.read_dataset(case_dir(case, "full") / "displacement.nc")
+        disp = cv.open_dataset(case_dir(case, "full") / "displacement.nc")
         yz = disp.displacement.sel(conversion="proposed", component="z").values
         keep = np.isfinite(yz).all(0)
         fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
@@ -145,7 +145,7 @@ def main() -> None:
               + f"  | {e.mean():6.3f}  | MAC " + " ".join(f"{v:.3f}" for v in q.mean(0)))
 
     print("\nknown answer: one SDOF mode (3 channels, white force, 600 s, 1e-3 noise), error [%]:")
-    from trussnb.response import integrate_modal
+    from trussnb.synth.response import integrate_modal
     rng = np.random.default_rng(3)
     for fn, z in ((27.23, 0.0137), (57.44, 0.018)):
         q = integrate_modal(np.array([2 * np.pi * fn]), np.array([z]),

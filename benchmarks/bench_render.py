@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from trussnb.camera import camera_from_params
-from trussnb.fe import case_model
-from trussnb.params import load_params
-from trussnb.pbgm import render_video
-from trussnb.render import Renderer
-from trussnb.response import ambient_response
+from trussnb.synth.camera import camera_from_params
+from trussnb.synth.world import case_model
+from trussnb.io.params import load_params
+from trussnb.synth.pbgm import render_video
+from trussnb.synth.render import Renderer
+from trussnb.synth.response import ambient_response
 
 
 def main() -> None:

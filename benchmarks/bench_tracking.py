@@ -13,11 +13,12 @@ from __future__ import annotations
 import argparse
 import time
 
-from trussnb import evaluation, pipeline
-from trussnb.params import load_params
-from trussnb.pbgm import case_video
-from trussnb.paths import case_dir
-from trussnb.video import VideoReader
+from trussnb.evaluate import evaluation
+from trussnb.stages import pipeline
+from trussnb.io.params import load_params
+from trussnb.synth.pbgm import case_video
+from trussnb.io.paths import case_dir
+from trussnb.io.video import VideoReader
 
 
 def main() -> None:

@@ -21,12 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from trussnb import conventions as cv, evaluation
-from trussnb.params import load_params
-from trussnb.pbgm import case_video
-from trussnb.paths import case_dir
-from trussnb.pipeline import tracking_settings
-from trussnb.tracking import track_video
+from trussnb.io import conventions as cv
+from trussnb.evaluate import evaluation
+from trussnb.io.params import load_params
+from trussnb.synth.pbgm import case_video
+from trussnb.io.paths import case_dir
+from trussnb.stages.pipeline import tracking_settings
+from trussnb.method.tracking import track_video
 
 
 def main() -> None:
@@ -38,7 +39,7 @@ def main() -> None:
     p = load_params("undamaged", "full")
     folder = case_dir("undamaged", "full")
     video = str(case_video(folder))
-    g = cv.read_dataset(folder / "ga_refinement.nc")
+    g = cv.open_dataset(folder / "ga_refinement.nc")
     sel = g.role.values == "sensor"
     uv = g.refined_uv.values[sel]
     nodes = g.node.values[sel]
@@ -47,7 +48,7 @@ def main() -> None:
     s = tracking_settings(p, 1920)
     # warm the file cache and OpenCV's decoder first, untimed, so that neither
     # method pays the first read of the file (pyidi runs second)
-    from trussnb.video import VideoReader
+    from trussnb.io.video import VideoReader
     with VideoReader(video) as vr:
         for k, _ in enumerate(vr):
             if k >= a.frames:

@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from trussnb.fe import FEModel
-from trussnb.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
-from trussnb.twin import GRID, exhaustive_search, sweep_shear_ratio, vertical_modes_at
+from trussnb.model.fe import FEModel
+from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
+from trussnb.method.twin import GRID, exhaustive_search, sweep_shear_ratio, vertical_modes_at
 
 
 def main() -> None:

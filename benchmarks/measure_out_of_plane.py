@@ -6,7 +6,7 @@
 Reads the existing stage outputs of every case (``ga_refinement.nc``,
 ``tracking.nc``, ``displacement.nc``; the undamaged case's
 ``geometry_optimisation.nc`` and ``reference_displacement.nc``) and converts
-the tracked pixels to metres by the methods of :mod:`trussnb.expansion`:
+the tracked pixels to metres by the methods of :mod:`trussnb.method.expansion`:
 
 PC       plane-constrained back-projection (rays ∩ the near truss plane y = 0)
 OPTPC    PC × per-axis factors fitted on the undamaged case's measured motion
@@ -19,7 +19,7 @@ K is chosen on the undamaged case's measured displacements only (Eq. 10's
 objective, the data the paper's optimisation uses), unless --k is given.
 
 This is EVALUATION code: it reads ``truth.nc`` and the true camera
-(``trussnb.evaluation.true_pixel_displacement``) — to score every method
+(``trussnb.evaluate.evaluation.true_pixel_displacement``) — to score every method
 after the fact and to give the exact-pixel floors (the same conversions fed
 with the true pixel motion). The conversions themselves see only the
 calibration, the tracks, the nominal FE model and the undamaged reference.
@@ -36,12 +36,12 @@ import time
 
 import numpy as np
 
-from trussnb import conventions as cv
-from trussnb import expansion as ex
-from trussnb.calibration import dlt
-from trussnb.conversion import depth_interpolated_calibration, error_std, inv_displacement
-from trussnb.params import CASES, load_params
-from trussnb.paths import case_dir
+from trussnb.io import conventions as cv
+from trussnb.method import expansion as ex
+from trussnb.method.calibration import dlt
+from trussnb.method.conversion import depth_interpolated_calibration, error_std, inv_displacement
+from trussnb.io.params import CASES, load_params
+from trussnb.io.paths import case_dir
 
 EXISTING = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR", "proposed")
 SHORT = {"tutorial_HA_TR": "HA/TR", "OPTME_TR": "ME/TR", "OPTME_INV": "ME/INV",
@@ -53,8 +53,8 @@ K_CHOICES = (4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 16, 20)
 def load_inputs(case: str, profile: str) -> dict:
     """The measurement inputs of a case, read from its stage datasets (no truth)."""
     folder = case_dir(case, profile)
-    g = cv.read_dataset(folder / "ga_refinement.nc")
-    tr = cv.read_dataset(folder / "tracking.nc")
+    g = cv.open_dataset(folder / "ga_refinement.nc")
+    tr = cv.open_dataset(folder / "tracking.nc")
     sensor = g.role.values == "sensor"
     by_node = dict(zip(g.node.values[sensor].tolist(), g.nominal_xyz.values[sensor]))
     nodes = tr.node.values
@@ -68,19 +68,19 @@ def load_inputs(case: str, profile: str) -> dict:
 
 def reference(inp: dict) -> np.ndarray:
     """The undamaged case's measured sensor displacements (user data, as in Eq. 10)."""
-    ref = cv.read_dataset(inp["folder"] / "reference_displacement.nc")
+    ref = cv.open_dataset(inp["folder"] / "reference_displacement.nc")
     return ref.displacement.sel(sensor_node=inp["nodes"]).values
 
 
 # ----- evaluation-only inputs ---------------------------------------------------------
 def load_truth(case: str, profile: str, inp: dict) -> dict:
     """EVALUATION: true displacements, exact pixel motion, existing Table 3 row."""
-    from trussnb.evaluation import table3, true_pixel_displacement
+    from trussnb.evaluate.evaluation import table3, true_pixel_displacement
 
     folder = inp["folder"]
     params = load_params(case, profile)
-    truth = cv.read_dataset(folder / "truth.nc")
-    t3 = table3(cv.read_dataset(folder / "displacement.nc"), folder)
+    truth = cv.open_dataset(folder / "truth.nc")
+    t3 = table3(cv.open_dataset(folder / "displacement.nc"), folder)
     return {"params": params, "true": truth.displacement.sel(node=inp["nodes"]).values,
             "exact": true_pixel_displacement(folder, params, inp["nodes"]),
             "table3": dict(zip(t3.conversion.values.tolist(), t3.error_std.values))}
@@ -88,7 +88,7 @@ def load_truth(case: str, profile: str, inp: dict) -> dict:
 
 def oracle_modes(params, nodes, k: int) -> np.ndarray:
     """EVALUATION/ORACLE: Φ of the as-built, damaged FE model the PBGM was made with."""
-    from trussnb.fe import case_model
+    from trussnb.synth.world import case_model
 
     return ex.sensor_mode_shapes(case_model(params).modes(k), nodes, k)[0]
 
@@ -98,8 +98,8 @@ def wrong_support_modes(nodes, k: int) -> np.ndarray:
     deliberately wrong support, for the sensitivity to model-form error."""
     from dataclasses import replace
 
-    from trussnb.fe import FEModel, modal_analysis
-    from trussnb.structure import build_truss
+    from trussnb.model.fe import FEModel, modal_analysis
+    from trussnb.model.structure import build_truss
 
     truss = build_truss()
     model = FEModel.from_truss(truss)
@@ -247,7 +247,7 @@ def main() -> None:
     yrec = []
     for case in cases:
         inp, tru = data[case]
-        disp = cv.read_dataset(inp["folder"] / "displacement.nc").displacement
+        disp = cv.open_dataset(inp["folder"] / "displacement.nc").displacement
         ests = {"ME/INV": convert(inp, inp["d_px"], "INV"),
                 "Prop.": disp.sel(conversion="proposed").values,
                 "OPTMX": convert(inp, inp["d_px"], "MX", phi=phi, ridge=args.ridge,
@@ -306,18 +306,18 @@ def sensitivity(data, cases, und, ref, und_truth, phi_nom_all, K, args) -> None:
     nominal = {c: phi_nom_all[:, :, :K] for c in cases}
     rows["nominal model, factors fitted"] = mean_err(nominal, args.ridge)
     rows["nominal model, no factors"] = mean_err(nominal, args.ridge, fitted=False)
-    go = cv.read_dataset(und["folder"] / "geometry_optimisation.nc")
+    go = cv.open_dataset(und["folder"] / "geometry_optimisation.nc")
     scale = go.scale_factor.values
     scaled = ex.nominal_mode_shapes(und["nodes"], K, scale=tuple(scale))[0]
     rows["Table-2-scaled geometry model"] = mean_err({c: scaled for c in cases}, args.ridge)
     s_ab = [data[c][1]["params"] for c in cases]
-    from trussnb.fe import as_built_scale
+    from trussnb.synth.world import as_built_scale
     ab = ex.nominal_mode_shapes(und["nodes"], K, scale=as_built_scale(s_ab[0]))[0]
     rows["as-built geometry, undamaged (oracle)"] = mean_err({c: ab for c in cases}, args.ridge)
     orc = {c: oracle_modes(data[c][1]["params"], data[c][0]["nodes"], K) for c in cases}
     rows["as-built + damage modes (oracle)"] = mean_err(orc, args.ridge)
     # deliberately wrong models (model-form error the PBGM does not have)
-    from trussnb.structure import YOUNGS_MODULUS
+    from trussnb.model.structure import YOUNGS_MODULUS
     g_iso = ex.nominal_mode_shapes(und["nodes"], K, G=YOUNGS_MODULUS / 2.6)[0]
     rows["wrong model: G = E/2.6 (not 4.3 E)"] = mean_err({c: g_iso for c in cases},
                                                           args.ridge)

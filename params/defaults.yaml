@@ -70,6 +70,18 @@ conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
   n_int_max: 30000
   expansion_modes: 0     # modal expansion (OPTME_MX): 0 = the nominal modes below fs/2
 
+modal:                   # modal identification (notebook 05)
+  conversion: proposed
+  method: robust
+  nperseg: 512           # Welch segment (the paper's Table 4)
+  first_samples: 1200    # the paper's Table 4 record, besides the whole one
+
+twin:                    # Eq. 13 (notebook 06)
+  tolerance: 0.01
+
+evaluation:              # against the truth, after the fact
+  long_record_s: 0.0     # notebook 05's truth-only long record (the full undamaged and damage10: 600)
+
 quick:                   # for tests and nbval: small frames, 2 s, a small GA
   video:
     width: 640
@@ -85,6 +97,9 @@ quick:                   # for tests and nbval: small frames, 2 s, a small GA
     win_size_px: 31.0    # looser forward-backward check and SVD threshold keep every
     fb_max_px: 0.5       # sensor measured (measured: 0-1 of 16 sensors lost, against
     svd_min: 0.7         # up to 11 with the full-profile settings)
+  modal:                 # 240 samples: shorter segments, the whole record only
+    nperseg: 128
+    first_samples: 0
 
 full:                    # the reproduction (the paper's settings)
   video:

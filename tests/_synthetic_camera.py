@@ -1,7 +1,7 @@
 """A synthetic pinhole camera looking at the truss, shared by the conversion tests."""
 import numpy as np
 
-from trussnb.camera import look_at
+from trussnb.synth.camera import look_at
 
 
 def camera_matrix(yaw=0.0, pitch=0.0, dist=4.0):

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 import yaml
 
-from trussnb import conventions as cv
-from trussnb.batch import (NOTEBOOKS, BatchError, case_outputs, plan, read_stamp, run_batch,
+from trussnb.io import conventions as cv
+from trussnb.run.batch import (NOTEBOOKS, BatchError, case_outputs, plan, read_stamp, run_batch,
                            validate)
-from trussnb.cli import main
-from trussnb.params import ParamsError, _Loader
-from trussnb.paths import PARAMS_DIR, case_dir
+from trussnb.run.cli import main
+from trussnb.io.params import ParamsError, _Loader
+from trussnb.io.paths import PARAMS_DIR, case_dir
 
 CASES2 = ["undamaged", "damage01"]
 COMPARED = ("calibration.nc", "ga_refinement.nc", "tracking.nc", "displacement.nc",
@@ -187,8 +187,8 @@ def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):
                                 if case == "undamaged" else ()):
             if name == "twin_damaged.nc" and case == "undamaged":
                 continue
-            a = cv.read_dataset(local_root / case / name)
-            b = cv.read_dataset(outputs / "quick" / case / name)
+            a = cv.open_dataset(local_root / case / name)
+            b = cv.open_dataset(outputs / "quick" / case / name)
             assert set(a.data_vars) == set(b.data_vars), (case, name)
             for v in a.data_vars:
                 x, y = a[v].values, b[v].values
@@ -203,8 +203,8 @@ def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):
 
 
 def test_the_code_fingerprint_follows_the_case_code_only(tmp_path, monkeypatch):
-    import trussnb.batch as b
-    from trussnb.paths import NOTEBOOKS_DIR, PROJ_ROOT
+    import trussnb.run.batch as b
+    from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT
 
     shutil.copytree(PROJ_ROOT / "trussnb", tmp_path / "trussnb",
                     ignore=shutil.ignore_patterns("__pycache__"))

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from trussnb.calibration import CalibrationError, backprojection_error, dlt
-from trussnb.camera import look_at
-from trussnb.refine import eq5_objective, refine_points
+from trussnb.method.calibration import CalibrationError, backprojection_error, dlt
+from trussnb.synth.camera import look_at
+from trussnb.method.refine import eq5_objective, refine_points
 
 
 def _camera(yaw=0.3, pitch=0.12):

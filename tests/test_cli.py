@@ -1,9 +1,9 @@
 """The ``modes`` command prints the case's frequencies and vertical flags."""
 import re
 
-from trussnb.cli import main
-from trussnb.fe import case_model
-from trussnb.params import load_params
+from trussnb.run.cli import main
+from trussnb.synth.world import case_model
+from trussnb.io.params import load_params
 
 
 def test_modes_command_prints_case_frequencies(capsys):

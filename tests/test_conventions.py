@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from trussnb.conventions import attrs, read_dataset, settings_of, write_dataset
+from trussnb.io.conventions import attrs, open_dataset, settings_of, write_dataset
 
 
 def _ds(n=5):
@@ -15,7 +15,7 @@ def _ds(n=5):
 def test_roundtrip_with_settings(tmp_path):
     p = write_dataset(_ds(), tmp_path / "a" / "x.nc", settings={"gain": 2.5, "flag": True,
                                                                  "arr": np.arange(3)})
-    back = read_dataset(p)
+    back = open_dataset(p)
     np.testing.assert_array_equal(back.d.values, np.arange(5.0))
     assert back.d.attrs["units"] == "m"
     assert settings_of(back) == {"gain": 2.5, "flag": True, "arr": [0, 1, 2]}
@@ -40,10 +40,10 @@ def test_failed_write_leaves_old_file_and_no_temp(tmp_path, monkeypatch):
     monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
     with pytest.raises(RuntimeError):
         write_dataset(_ds(7), target)
-    assert read_dataset(target).sizes["time"] == 5
+    assert open_dataset(target).sizes["time"] == 5
     assert [p.name for p in tmp_path.iterdir()] == ["x.nc"]
 
 
 def test_missing_file_is_clear(tmp_path):
     with pytest.raises(FileNotFoundError, match="no dataset"):
-        read_dataset(tmp_path / "nope.nc")
+        open_dataset(tmp_path / "nope.nc")

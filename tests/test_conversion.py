@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from trussnb.calibration import dlt
-from trussnb.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
+from trussnb.method.calibration import dlt
+from trussnb.method.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
                                 homography_tr, inv_displacement, optimise_inverse_projection,
                                 opttr_factor, tr_displacement)
-from trussnb.structure import build_truss, node_number
+from trussnb.model.structure import build_truss, node_number
 
 from _synthetic_camera import calibration_points, camera_matrix, project
 

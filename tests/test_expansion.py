@@ -1,11 +1,11 @@
-"""Plane-constrained back-projection and modal expansion (trussnb.expansion)."""
+"""Plane-constrained back-projection and modal expansion (trussnb.method.expansion)."""
 import numpy as np
 import pytest
 
-from trussnb import expansion as ex
-from trussnb.calibration import dlt
-from trussnb.conversion import inv_displacement
-from trussnb.structure import build_truss
+from trussnb.method import expansion as ex
+from trussnb.method.calibration import dlt
+from trussnb.method.conversion import inv_displacement
+from trussnb.model.structure import build_truss
 
 from _synthetic_camera import calibration_points, camera_matrix, project
 

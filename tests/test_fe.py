@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from trussnb.fe import FEModel, modal_analysis
-from trussnb.structure import (BAY_LENGTH, DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS,
+from trussnb.model.fe import FEModel, modal_analysis
+from trussnb.model.structure import (BAY_LENGTH, DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS,
                                build_truss, tube_section)
 
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from trussnb.long_record import random_error_limit, record_convergence
-from trussnb.modal_id import (ModalIDError, correlation_coefficient, efdd, fdd, identify_modes,
+from trussnb.evaluate.long_record import random_error_limit, record_convergence
+from trussnb.method.modal_id import (ModalIDError, correlation_coefficient, efdd, fdd, identify_modes,
                               mac, projected_spectrum, sdof_model_spectrum, svd_spectrum)
-from trussnb.response import integrate_modal
+from trussnb.synth.response import integrate_modal
 
 FS = 120.0
 FREQS = np.array([8.0, 27.0, 45.0])
@@ -157,7 +157,7 @@ def test_record_convergence_on_a_known_three_mode_record():
     1.4-1.8 % and the FE prior's shapes: within 0.2 % (the issue's target) at
     400 s, and within 4 random limits + 0.1 % at every length (measured over 8
     seeds, the estimator's scatter is 1.5-3.2 times sqrt(zeta/(2 pi f T)))."""
-    from trussnb.pipeline import fe_prior
+    from trussnb.model.prior import fe_prior
 
     f_true, _, refs = fe_prior()
     zeta = np.array([0.0176, 0.0137, 0.018])

@@ -3,8 +3,8 @@ import shutil
 
 import pytest
 
-from trussnb.params import CASES, ParamsError, load_params
-from trussnb.paths import PARAMS_DIR
+from trussnb.io.params import CASES, ParamsError, load_params
+from trussnb.io.paths import PARAMS_DIR
 
 # the paper's Table 1, typed again (member index, reduction)
 TABLE1 = {"undamaged": (0, 0.0), "damage01": (3, 0.527), "damage02": (18, 0.527),

@@ -4,12 +4,12 @@ import json
 import numpy as np
 import pytest
 
-from trussnb import conventions as cv
-from trussnb.camera import Camera
-from trussnb.params import load_params
-from trussnb.pbgm import generate_case, read_points
-from trussnb.structure import build_truss
-from trussnb.video import VideoError, VideoReader
+from trussnb.io import conventions as cv
+from trussnb.synth.camera import Camera
+from trussnb.io.params import load_params
+from trussnb.synth.pbgm import generate_case, read_points
+from trussnb.model.structure import build_truss
+from trussnb.io.video import VideoError, VideoReader
 
 
 def _short(case):
@@ -29,17 +29,17 @@ def test_files_and_video(undamaged):
         assert (v.width, v.height, v.fps) == (640, 360, 120.0)
         frames = list(v)
     assert len(frames) == 30
-    truth = cv.read_dataset(undamaged["truth"])
+    truth = cv.open_dataset(undamaged["truth"])
     assert truth.displacement.dims == ("time", "node", "component")
     assert truth.sizes["node"] == 56
-    ref = cv.read_dataset(undamaged["reference"])
+    ref = cv.open_dataset(undamaged["reference"])
     np.testing.assert_array_equal(ref.displacement.values,
                                   truth.displacement.sel(node=build_truss().sensor_nodes).values)
 
 
 def test_picked_points_are_clicks_near_truth_with_nominal_coordinates(undamaged):
     cam = Camera.from_json(undamaged["camera"].read_text())
-    truth = cv.read_dataset(undamaged["truth"])
+    truth = cv.open_dataset(undamaged["truth"])
     built = build_truss((0.998, 0.96, 1.03))
     nominal = build_truss()
     labels, uv, xyz = read_points(undamaged["picked"])
@@ -58,8 +58,8 @@ def test_picked_points_are_clicks_near_truth_with_nominal_coordinates(undamaged)
 
 def test_deterministic_and_cases_differ(undamaged, tmp_path):
     again = generate_case(_short("undamaged"), tmp_path / "u2", jobs=2, progress=False)
-    a = cv.read_dataset(undamaged["truth"]).displacement.values
-    b = cv.read_dataset(again["truth"]).displacement.values
+    a = cv.open_dataset(undamaged["truth"]).displacement.values
+    b = cv.open_dataset(again["truth"]).displacement.values
     assert np.array_equal(a, b)
     assert undamaged["picked"].read_text() == again["picked"].read_text()
     with VideoReader(undamaged["video"]) as v1, VideoReader(again["video"]) as v2:
@@ -67,7 +67,7 @@ def test_deterministic_and_cases_differ(undamaged, tmp_path):
     other = generate_case(_short("damage04"), tmp_path / "d4", jobs=1, progress=False)
     assert "reference" not in other
     assert other["camera"].read_text() != undamaged["camera"].read_text()
-    c = cv.read_dataset(other["truth"]).displacement.values
+    c = cv.open_dataset(other["truth"]).displacement.values
     assert not np.allclose(a, c)
 
 

@@ -4,10 +4,10 @@ import pytest
 from scipy.signal.windows import hann
 from skimage.registration import phase_cross_correlation
 
-from trussnb.camera import Camera, ViewError, camera_from_params, check_view, look_at
-from trussnb.params import load_params
-from trussnb.render import Renderer
-from trussnb.structure import build_truss
+from trussnb.synth.camera import Camera, ViewError, camera_from_params, check_view, look_at
+from trussnb.io.params import load_params
+from trussnb.synth.render import Renderer
+from trussnb.model.structure import build_truss
 
 
 def _fronto_camera(width=480, height=270, distance=1.6):

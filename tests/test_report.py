@@ -3,11 +3,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from trussnb import conventions as cv
-from trussnb import paper, report
-from trussnb.params import load_params
-from trussnb.paths import case_dir
-from trussnb.pipeline import METHODS, expansion_modes
+from trussnb.io import conventions as cv
+from trussnb.evaluate import paper
+from trussnb.evaluate import report
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.stages.pipeline import METHODS, expansion_modes
 
 
 def _write_table3(case, errors):

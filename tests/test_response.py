@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 import scipy.signal as sg
 
-import trussnb.response as resp
-from trussnb import conventions as cv
-from trussnb.fe import case_model
-from trussnb.params import load_params
-from trussnb.response import (ambient_response, integrate_modal, member_deflection,
+import trussnb.synth.response as resp
+from trussnb.io import conventions as cv
+from trussnb.synth.world import case_model
+from trussnb.io.params import load_params
+from trussnb.synth.response import (ambient_response, integrate_modal, member_deflection,
                               modal_damping, modal_filters)
-from trussnb.structure import node_number
+from trussnb.model.structure import node_number
 
 FPS = 120.0
 W, ZETA = 2 * np.pi * 8.0, 0.015   # a mode like the first vertical one
@@ -132,7 +132,7 @@ def test_dataset_layout_and_writer(quick, tmp_path):
     z = ds.displacement.sel(node=8, component="z")
     assert abs(float(z.mean())) < 0.3 * _rms(z)
     path = cv.write_dataset(ds, tmp_path / "truth.nc", settings=p.to_dict())
-    back = cv.read_dataset(path)
+    back = cv.open_dataset(path)
     np.testing.assert_array_equal(back.displacement.values, ds.displacement.values)
 
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from trussnb.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, build_truss
+from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, build_truss
 
 
 @pytest.fixture(scope="module")

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from trussnb import conventions as cv
-from trussnb.tracking import (TrackingError, TrackingSettings, apply_rotation_factor,
+from trussnb.io import conventions as cv
+from trussnb.method.tracking import (TrackingError, TrackingSettings, apply_rotation_factor,
                               rmse_band_filter,
                               svd_similarity, track_points_file, track_video)
-from trussnb.video import VideoError, VideoWriter
+from trussnb.io.video import VideoError, VideoWriter
 
 
 def _texture(shape, seed, sigma=1.6):
@@ -145,7 +145,7 @@ def test_user_video_in_one_call_writes_the_documented_dataset(tmp_path):
     pts = tmp_path / "points.csv"
     pts.write_text("label,u,v,comment\nleft,40,50,first\nright,80,50,second\n")
     ds = track_points_file(vid, pts, tmp_path / "out.nc", progress=False)
-    back = cv.read_dataset(tmp_path / "out.nc")
+    back = cv.open_dataset(tmp_path / "out.nc")
     assert back.displacement_px.dims == ("time", "point", "axis")
     assert list(back.axis.values) == ["u", "v"] and list(back.point.values) == ["left", "right"]
     np.testing.assert_allclose(back.displacement_px.values[:, :, 0],

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from trussnb.fe import FEModel
-from trussnb.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
-from trussnb.twin import (GRID, brute_force_objective, exhaustive_search, objective,
+from trussnb.model.fe import FEModel
+from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
+from trussnb.method.twin import (GRID, brute_force_objective, exhaustive_search, objective,
                           sweep_shear_ratio, vertical_modes_at)
 
 

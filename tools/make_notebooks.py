@@ -45,9 +45,11 @@ NB00 = [
            "generates (or reuses) the case's data in `outputs/<case>/` and shows it."),
     ("code", 'case = "undamaged"\nprofile = "quick"\njobs = 2\nforce = False', "parameters"),
     ("code", "import json\nimport numpy as np\nimport matplotlib.pyplot as plt\n"
-             "from trussnb import conventions as cv, pbgm, plots\n"
-             "from trussnb.fe import case_model\nfrom trussnb.structure import node_number\nfrom trussnb.params import load_params\n"
-             "from trussnb.video import VideoReader\n\n"
+             "from trussnb.io import conventions as cv
+from trussnb.synth import pbgm
+from trussnb import plots\n"
+             "from trussnb.synth.world import case_model\nfrom trussnb.model.structure import node_number\nfrom trussnb.io.params import load_params\n"
+             "from trussnb.io.video import VideoReader\n\n"
              "params = load_params(case, profile)\nfiles = pbgm.ensure_case(params, force=force, jobs=jobs)\n"
              "manifest = json.loads(files['manifest'].read_text())\n"
              "print(f\"{case} ({profile}): {manifest['frames']} frames, rendered at "
@@ -63,7 +65,7 @@ NB00 = [
     ("md", "## The truth at mid-span and its spectrum\n"
            "Evaluation only: the pipeline never reads `truth.nc`. Dashed lines: the as-built FE "
            "model's vertical bending frequencies of this case."),
-    ("code", "truth = cv.read_dataset(files['truth'])\nmodes = case_model(params).modes(20)\n"
+    ("code", "truth = cv.open_dataset(files['truth'])\nmodes = case_model(params).modes(20)\n"
              "fv = modes.frequency.values[modes.vertical_order.values > 0][:3]\n"
              "d = truth.displacement\nmid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)\n"
              "plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, "
@@ -87,7 +89,7 @@ NB01 = [
            "the square S whose inverse maps (w u, w v, w, 1) back to (X, Y, Z, 1). The "
            "projective depth w of every point is listed explicitly."),
     ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
-    ("code", "import numpy as np\nfrom trussnb import pipeline\nfrom trussnb.params import load_params\n\n"
+    ("code", "import numpy as np\nfrom trussnb.stages import pipeline\nfrom trussnb.io.params import load_params\n\n"
              "params = load_params(case, profile)\ncal = pipeline.calibrate_case(params)\n"
              "table = cal[['projective_depth', 'reprojection_error', 'backprojection_error']]"
              ".to_dataframe().drop(columns=['node', 'role'], errors='ignore')\n"
@@ -108,11 +110,14 @@ NB02 = [
            "image); a GA (pymoo; population 200 and crossover rate 0.8 in the full profile) "
            "minimises the RMS physical error of the inverse projection. Because the data are "
            "synthetic we can also ask the question the GA cannot: are the refined points "
-           "closer to the *true* projections? (Evaluation only, from `trussnb.evaluation`.)"),
+           "closer to the *true* projections? (Evaluation only, from `trussnb.evaluate.evaluation`.)"),
     ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
-    ("code", "import numpy as np\nfrom trussnb import evaluation, pbgm, pipeline, plots\n"
-             "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
-             "from trussnb.video import VideoReader\n\n"
+    ("code", "import numpy as np\nfrom trussnb.evaluate import evaluation
+from trussnb.synth import pbgm
+from trussnb.stages import pipeline
+from trussnb import plots\n"
+             "from trussnb.io.params import load_params\nfrom trussnb.io.paths import case_dir\n"
+             "from trussnb.io.video import VideoReader\n\n"
              "params = load_params(case, profile)\nref = pipeline.refine_case(params)"),
     ("code", "# NBVAL_CHECK_OUTPUT\n"
              "e0, e1 = 1e3 * ref.attrs['eq5_initial_m'], 1e3 * ref.attrs['eq5_final_m']\n"
@@ -142,9 +147,12 @@ NB03 = [
            "node's displacement is the mean of the kept tracks."),
     ("code", 'case = "undamaged"\nprofile = "quick"\ndetector = "ME"\nrmse_filter = True\n'
              'svd_filter = True', "parameters"),
-    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import evaluation, pbgm, pipeline, plots\n"
-             "from trussnb.params import load_params\nfrom trussnb.paths import case_dir\n"
-             "from trussnb.video import VideoReader\n\n"
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb.evaluate import evaluation
+from trussnb.synth import pbgm
+from trussnb.stages import pipeline
+from trussnb import plots\n"
+             "from trussnb.io.params import load_params\nfrom trussnb.io.paths import case_dir\n"
+             "from trussnb.io.video import VideoReader\n\n"
              "params = load_params(case, profile)\nfolder = case_dir(case, profile)\n"
              "ds = pipeline.track_case(params, detector=detector, rmse_filter=rmse_filter, "
              "svd_filter=svd_filter)\n"
@@ -187,7 +195,7 @@ NB04 = [
            "the undamaged case), **INV** (Eq. 4, each node with its own projective depth) and "
            "the **proposed** optimised INV (scale factors l_long, l_lat, l_ver and N_int "
            "depth-interpolation points found by a mixed-integer GA on Eq. 10 for the undamaged "
-           "case, then frozen). Beyond the paper, **OPTME/MX** (`trussnb.expansion`): the "
+           "case, then frozen). Beyond the paper, **OPTME/MX** (`trussnb.method.expansion`): the "
            "sensors' 3-D motion as a combination of the nominal FE model's first K mode shapes, "
            "whose modal coordinates are fitted to all 32 pixel coordinates of a frame through "
            "the DLT's Jacobian — the mode shapes make the out-of-plane motion, which every "
@@ -197,13 +205,13 @@ NB04 = [
            "true) displacement, for the longitudinal (x) and the vertical (z) component; a "
            "case's figure is the mean of these 2 × 16 values."),
     ("code", 'case = "undamaged"\nprofile = "quick"\nreoptimise = False', "parameters"),
-    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
-             "evaluation, pipeline, plots\nfrom trussnb.params import load_params\n"
-             "from trussnb.paths import case_dir\n\n"
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb.io import conventions as cv"
+             "evaluation, pipeline, plots\nfrom trussnb.io.params import load_params\n"
+             "from trussnb.io.paths import case_dir\n\n"
              "params = load_params(case, profile)\nund = case_dir('undamaged', profile)\n"
              "if case == 'undamaged' or reoptimise or not (und / 'geometry_optimisation.nc').exists():\n"
              "    opt = pipeline.geometry_optimisation(load_params('undamaged', profile), und)\n"
-             "else:\n    opt = cv.read_dataset(und / 'geometry_optimisation.nc')"),
+             "else:\n    opt = cv.open_dataset(und / 'geometry_optimisation.nc')"),
     ("md", "## Table 2: initial and optimised parameters (undamaged case)"),
     ("code", "t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],\n"
              "                   'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), "
@@ -222,7 +230,7 @@ NB04 = [
              "opt.point.values);"),
     ("md", "## This case in metres, every method; its row of Table 3 (evaluation)\n"
            "The displacements are saved in `displacement.nc`; the errors against the truth "
-           "(read only here, by `trussnb.evaluation`) in `table3.nc`, which notebook 07 "
+           "(read only here, by `trussnb.evaluate.evaluation`) in `table3.nc`, which notebook 07 "
            "gathers for all cases."),
     ("code", "disp = pipeline.convert_case(params, opt)\n"
              "t3 = evaluation.table3(disp, case_dir(case, profile))\n"
@@ -247,14 +255,14 @@ NB05 = [
            "taken for it. Frequency and damping come from EFDD on the spectrum projected onto "
            "the identified shape (the FSDD idea), with the bell down to 20 % of the peak, an "
            "AR(2) fit of its correlation function and the bell's own bias iterated out "
-           "(`trussnb.modal_id`). The truth is analysed by the same estimator on the same "
+           "(`trussnb.method.modal_id`). The truth is analysed by the same estimator on the same "
            "samples (evaluation only).\n\n"
            "`long_record_s` > 0 adds a long truth-only record of the same ambient response "
            "(nothing rendered) to show the estimator converging on the FE exact frequencies."),
     ("code", 'case = "undamaged"\nprofile = "quick"\nlong_record_s = 0.0', "parameters"),
-    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
-             "evaluation, pipeline, plots\nfrom trussnb.params import load_params\n"
-             "from trussnb.paths import case_dir\n\nparams = load_params(case, profile)\n"
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb.io import conventions as cv"
+             "evaluation, pipeline, plots\nfrom trussnb.io.params import load_params\n"
+             "from trussnb.io.paths import case_dir\n\nparams = load_params(case, profile)\n"
              "folder = case_dir(case, profile)\nn_seg = 512 if profile == 'full' else 128\n"
              "records = (1200, None) if profile == 'full' else (None,)\n"
              "modal = pipeline.identify_case(params, n_samples=records, nperseg=n_seg)\n"
@@ -293,13 +301,13 @@ NB05 = [
              "              'EFDD diff, OPTME/MX': t4_mx.efdd_difference.values.ravel()},\n"
              "             index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], "
              "names=['record', 'mode'])).round(4)"),
-    ("code", "truth = cv.read_dataset(folder / 'truth.nc')\ndisp = cv.read_dataset(folder / "
+    ("code", "truth = cv.open_dataset(folder / 'truth.nc')\ndisp = cv.open_dataset(folder / "
              "'displacement.nc')\nnode = int(disp.node.values[1])\n"
              "plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, "
              "component='z').values, disp.displacement.sel(conversion='proposed', point='S2', "
              "component='z').values, label='of sensor S2', nperseg=n_seg, "
              "fe_frequencies=t4.fe_frequency.values);"),
-    ("code", "rec = modal.record.values[-1]\nfrom trussnb.modal_id import identify_modes\n"
+    ("code", "rec = modal.record.values[-1]\nfrom trussnb.method.modal_id import identify_modes\n"
              "_, bands, ref = pipeline.fe_prior()\n"
              "y = truth.displacement.sel(node=disp.node.values, component='z').values\n"
              "ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, "
@@ -311,7 +319,7 @@ NB05 = [
            "long truth record, with the random-error limit √(ζ / (2π f T)). The default forces "
            "are band-limited at 58 Hz, just above V3; a 100 Hz band shows what that edge costs."),
     ("code", "if long_record_s > 0:\n"
-             "    from trussnb.long_record import long_truth_record, record_convergence\n"
+             "    from trussnb.evaluate.long_record import long_truth_record, record_convergence\n"
              "    T = [t for t in (30, 60, 150, 300, 600, 1200) if t <= long_record_s]\n"
              "    conv = [record_convergence(long_truth_record(params, duration_s=long_record_s, "
              "band_hz=b), durations=T) for b in (None, 100.0)]\n"
@@ -332,13 +340,13 @@ NB06 = [
            "exactly, through the scaling λ(aE, cG, bρ) = (a/b) λ(E, (c/a) G, ρ) and a sweep over "
            "c/a. Only E/ρ and G/E are identifiable, so the result is a set of tied points."),
     ("code", 'case = "undamaged"\nprofile = "quick"', "parameters"),
-    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb import conventions as cv, "
-             "pipeline, plots\nfrom trussnb.params import load_params\n"
-             "from trussnb.paths import case_dir\n\nparams = load_params(case, profile)\n"
+    ("code", "import numpy as np\nimport pandas as pd\nfrom trussnb.io import conventions as cv"
+             "pipeline, plots\nfrom trussnb.io.params import load_params\n"
+             "from trussnb.io.paths import case_dir\n\nparams = load_params(case, profile)\n"
              "und = case_dir('undamaged', profile)\n"
              "if case == 'undamaged' or not (und / 'twin.nc').exists():\n"
              "    twin = pipeline.tune_twin(load_params('undamaged', profile), und)\n"
-             "else:\n    twin = cv.read_dataset(und / 'twin.nc')\n"
+             "else:\n    twin = cv.open_dataset(und / 'twin.nc')\n"
              "a = twin.attrs"),
     ("code", "# NBVAL_CHECK_OUTPUT\n"
              "print(f\"optimum J = {a['J_optimum']:.4g}: E/rho factor "
@@ -366,7 +374,7 @@ NB06 = [
              "else:\n"
              "    dt = pipeline.damaged_twin(params, twin)\n"
              "    cv.write_dataset(dt, folder / 'twin_damaged.nc', settings=params.to_dict())\n"
-             "    t4 = cv.read_dataset(folder / 'table4.nc').isel(record=-1)\n"
+             "    t4 = cv.open_dataset(folder / 'table4.nc').isel(record=-1)\n"
              "    display(pd.DataFrame({'FE exact [Hz]': t4.fe_frequency.values,\n"
              "                          'truth EFDD [Hz]': t4.truth_frequency_efdd.values,\n"
              "                          'camera EFDD [Hz]': t4.camera_frequency_efdd.values,\n"
@@ -379,12 +387,15 @@ NB07 = [
     ("md", "# 07 — Report: every case together\n\n"
            "Reads what notebooks 00–06 saved for each case (nothing is recomputed), combined "
            "along a `case` dimension with the damaged member and its stiffness reduction as "
-           "coordinates (`trussnb.report`), and puts the paper's numbers beside ours where the "
+           "coordinates (`trussnb.evaluate.report`), and puts the paper's numbers beside ours where the "
            "paper prints them (its Tables 3 and 4 list the undamaged case and damage cases 1–5 "
            "only). Run by the batch (`python -m trussnb batch`) after the cases."),
     ("code", 'profile = "quick"\ncases = None', "parameters"),
     ("code", "import json\nimport numpy as np\nimport pandas as pd\n"
-             "from trussnb import paper, pbgm, plots, report\nfrom trussnb.paths import profile_dir\n\n"
+             "from trussnb.evaluate import paper
+from trussnb.synth import pbgm
+from trussnb import plots
+from trussnb.evaluate import report\nfrom trussnb.io.paths import profile_dir\n\n"
              "found = report.available_cases(profile, 'table4.nc', cases)\n"
              "summary = profile_dir(profile) / 'batch_summary.json'\n"
              "if summary.exists():\n"

@@ -12,7 +12,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from trussnb import plots, report  # noqa: E402
+from trussnb import plots
+from trussnb.evaluate import report# noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
 """Command line: ``python -m trussnb COMMAND``."""
-from .cli import main
+from trussnb.run.cli import main
 
 raise SystemExit(main())

@@ -5,7 +5,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 
-from .structure import Truss
+from trussnb.model.structure import Truss
 
 __all__ = ["plot_truss", "plot_vertical_modes"]
 
@@ -357,7 +357,7 @@ def plot_mode_shapes(shapes_truth: np.ndarray, shapes_cam: np.ndarray, labels, *
 def plot_table3(table):
     """Table 3 as bars: mean error std per method, ours against the paper's.
 
-    table : the DataFrame of :func:`trussnb.report.table3_table` (columns
+    table : the DataFrame of :func:`trussnb.evaluate.report.table3_table` (columns
     (method, "ours"|"paper") in 1e-4 m, a "mean" row).
     """
     methods = list(dict.fromkeys(m for m, _ in table.columns))
@@ -422,7 +422,7 @@ def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
     """EFDD error against the record length (issue 7), one panel per vertical mode.
 
     conv : xarray.Dataset or sequence of them
-        From :func:`trussnb.long_record.record_convergence` (``error``,
+        From :func:`trussnb.evaluate.long_record.record_convergence` (``error``,
         ``random_limit``, dims duration × mode); several (e.g. force bands or
         segment lengths) are drawn side by side.
     target : float

@@ -18,5 +18,5 @@ camera:                  # this case's capture angle (the paper's Fig. 4)
   principal_dy_px: -5.0
 
 full:
-  notebooks:             # the long truth-only record of notebook 05 (issue 7)
-    05_modal_id: {long_record_s: 600.0}
+  evaluation:            # the long truth-only record of notebook 05 (issue 7)
+    long_record_s: 600.0

@@ -1,0 +1,76 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 00 — The synthetic PBGM of one case
+#
+# The paper's videos are not public, so trussnb makes its own physics-based graphics model: the as-built FE truss under seeded ambient forces (modal superposition), rendered through this case's pinhole camera at 120 fps (SPEC §2–3). This notebook generates (or reuses) the case's data in `outputs/<case>/` and shows it.
+
+# %% tags=["parameters"]
+case = "undamaged"
+profile = "quick"
+overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
+jobs = 2        # rendering processes (how fast, not what)
+force = False   # render again even if the case folder is complete
+
+# %%
+import json
+import numpy as np
+from trussnb import plots
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file, read_points
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.io.video import VideoReader
+from trussnb.model.structure import node_number
+from trussnb.synth import pbgm
+from trussnb.synth.world import case_model
+
+params = load_params(case, profile, overrides=overrides)
+folder = case_dir(case, profile)
+pbgm.ensure_case(params, folder, force=force, jobs=jobs)
+manifest = json.loads(case_file(folder, 'manifest').read_text())
+print(f"{case} ({profile}): {manifest['frames']} frames, rendered at {manifest['render_fps']} frames/s")
+
+# %% [markdown]
+# ## First frame, sensors and picked calibration points
+# Gold crosses: the sensors S1–S16 as a user clicks them; cyan circles: the calibration nodes on both depth levels (y = 0 and y = 0.3937), clicked with a seeded error of a few pixels.
+
+# %%
+with VideoReader(case_file(folder, 'video')) as vid:
+    frame0 = vid.read(0)
+picked = read_points(case_file(folder, 'picked_points'))
+sensors = read_points(case_file(folder, 'sensor_points'))
+plots.plot_frame_with_points(frame0, sensors=(sensors.labels, sensors.uv),
+                             picked=(picked.labels, picked.uv), title=f'{case}: first frame');
+
+# %% [markdown]
+# ## The truth at mid-span and its spectrum
+# Evaluation only: no measurement stage reads the truth. Dashed lines: the as-built FE model's vertical bending frequencies of this case.
+
+# %%
+truth = cv.open_dataset(case_file(folder, 'truth'))
+modes = case_model(params).modes(20)
+fv = modes.frequency.values[modes.vertical_order.values > 0][:3]
+d = truth.displacement
+mid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)
+plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, nperseg=min(512, truth.sizes['time']));
+
+# %% [markdown]
+# The forces are scaled so that the mid-span RMS is 1 mm and the top chord's lateral/vertical ratio 0.4 (SPEC §2), whatever the record length.
+
+# %%
+rms_z = float(d.sel(node=mid_bottom, component='z').std())
+rms_y = float(d.sel(node=mid_top, component='y').std())
+print(f'RMS vertical at mid-span {1e3 * rms_z:.3f} mm, RMS lateral of the top chord {1e3 * rms_y:.3f} mm (ratio {rms_y / rms_z:.2f})')
+print('FE vertical modes [Hz]:', np.round(fv, 3))

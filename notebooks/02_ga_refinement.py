@@ -1,0 +1,58 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 02 — GA refinement of the picked points
+#
+# The paper's Eq. 5: every picked coordinate may move within ±10 px (of a 1920-wide image); a GA (pymoo; population 200 and crossover rate 0.8 in the full profile) minimises the RMS physical error of the inverse projection. Because the data are synthetic we can also ask the question the GA cannot: are the refined points closer to the *true* projections? (Evaluation only, from `trussnb.evaluate.truth`.)
+
+# %% tags=["parameters"]
+case = "undamaged"
+profile = "quick"
+overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
+
+# %%
+import numpy as np
+from trussnb import plots
+from trussnb.evaluate import truth
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.io.video import VideoReader
+from trussnb.stages.calibrate import video_of
+from trussnb.stages.refine import refine_case
+
+params = load_params(case, profile, overrides=overrides)
+folder = case_dir(case, profile)
+ref = refine_case(params)
+
+# %%
+e0, e1 = 1e3 * ref.attrs['eq5_initial_m'], 1e3 * ref.attrs['eq5_final_m']
+print(f'Eq. 5: picked {e0:.4f} mm -> refined {e1:.1f} mm (lower: {e1 < e0}) after '
+      f"{ref.sizes['generation']} generations")
+
+# %%
+plots.plot_convergence(ref.eq5_best.values);
+
+# %% [markdown]
+# ## Against the truth (evaluation only)
+
+# %%
+err = truth.point_errors(folder, params, ref)
+closer = err.attrs['refined_rms_px'] < err.attrs['picked_rms_px']
+print(f"RMS distance to the true projection: picked {err.attrs['picked_rms_px']:.3f} px, refined {err.attrs['refined_rms_px']:.3f} px -> refinement brings the points {'closer to' if closer else 'farther from'} the truth")
+err[['picked_error', 'refined_error']].to_dataframe().round(3).T
+
+# %%
+with VideoReader(video_of(params, folder)) as v:
+    frame0 = v.read(0)
+plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, ref.refined_uv.values, err.true_uv.values, zoom=('S1', 'S5', 'S13', 'TF10'));

@@ -1,0 +1,72 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 03 — Tracking: the improved KLT and its two outlier filters
+#
+# The paper's §2.2 and Fig. 5(b, c): a fixed-size ROI around every GA-refined sensor point, minimum-eigenvalue (ME) or Harris (HA) features, pyramidal Lucas–Kanade against the first frame, lost tracks (OpenCV status or forward–backward error) left out, then the RMSE-band (Eq. 6–7) and SVD-similarity (Eq. 8–9) filters. The node's displacement is the mean of the kept tracks.
+
+# %% tags=["parameters"]
+case = "undamaged"
+profile = "quick"
+overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
+
+# %%
+import pandas as pd
+from trussnb import plots
+from trussnb.evaluate import truth
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.io.video import VideoReader
+from trussnb.stages.calibrate import video_of
+from trussnb.stages.track import track_case, track_tutorial_ha, track_variants
+
+params = load_params(case, profile, overrides=overrides)
+folder = case_dir(case, profile)
+ds = track_case(params)  # the settings are the params' tracking section
+print(f"detector {params['tracking.detector']}, RMSE-band filter {params['tracking.rmse_filter']}, "
+      f"SVD filter {params['tracking.svd_filter']}")
+print(ds.dropped_by.to_series().replace('', 'kept').value_counts().to_string())
+
+# %% [markdown]
+# ## Features of one ROI (Fig. 5b)
+
+# %%
+with VideoReader(video_of(params, folder)) as v:
+    frame0 = v.read(0)
+plots.plot_roi_features(frame0, ds, 'S5');
+
+# %% [markdown]
+# ## Three settings against the truth (Fig. 5c; evaluation only)
+# (1) the raw clicks with every feature, (2) the GA-refined points with every feature, (3) the refined points with the filtered features.
+
+# %%
+runs = {**track_variants(params), 'refined, filtered': ds}
+errs = {k: truth.tracking_errors(folder, params, r) for k, r in runs.items()}
+table = pd.DataFrame({k: e.error_std.sel(axis='v').to_series() for k, e in errs.items()})
+table.loc['mean'] = table.mean()
+print('std over time of the vertical (v) pixel error per sensor [px]')
+table.round(4).T
+
+# %% [markdown]
+# ## Harris features on the raw clicks (for Table 3's HA columns)
+# The paper's tutorial baseline tracks Harris corners around the clicked points, without the filters; stage 04 needs it.
+
+# %%
+ha = track_tutorial_ha(params)
+print(f"HA on the picked points: {int(ha.kept.sum())} of {ha.sizes['feature']} features kept")
+
+# %%
+k = 'S5'
+truth_v = errs['refined, filtered'].true_displacement.sel(point=k, axis='v').values
+plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel(point=k, axis='v').values for name, r in runs.items()}, t_max=1.0);

@@ -1,0 +1,76 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 04 — Pixels to metres and the geometry / depth-interpolation optimisation
+#
+# The paper's §2.2 (Eq. 10–11), Table 2, Fig. 6 and Table 3. Methods: **TR** (homography to a fronto-parallel view of the near plane, then one pixel-to-metre factor from the captured span), **OPTTR** (that factor times a correction fitted on the undamaged case), **INV** (Eq. 4, each node with its own projective depth) and the **proposed** optimised INV (scale factors l_long, l_lat, l_ver and N_int depth-interpolation points found by a mixed-integer GA on Eq. 10 for the undamaged case, then frozen). Beyond the paper, **OPTME/MX** (`trussnb.method.expansion`): the sensors' 3-D motion as a combination of the nominal FE model's first K mode shapes, whose modal coordinates are fitted to all 32 pixel coordinates of a frame through the DLT's Jacobian — the mode shapes make the out-of-plane motion, which every single-camera conversion above reads as in-plane motion, observable; per-axis factors fitted on the same undamaged reference.
+#
+# **Error measure.** Per sensor node, the standard deviation over time of (estimated − true) displacement, for the longitudinal (x) and the vertical (z) component; a case's figure is the mean of these 2 × 16 values.
+
+# %% tags=["parameters"]
+case = "undamaged"
+profile = "quick"
+overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
+
+# %%
+import numpy as np
+import pandas as pd
+from trussnb import plots
+from trussnb.evaluate.truth import write_table3
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.stages.convert import convert_case, geometry_optimisation
+from trussnb.stages.table import is_reference, reference_dataset
+
+params = load_params(case, profile, overrides=overrides)
+folder = case_dir(case, profile)
+# Eq. 10 runs on the undamaged reference case; the other cases reuse its optimum
+opt = (geometry_optimisation(params) if is_reference(case)
+       else reference_dataset(folder, 'geometry_optimisation'))
+
+# %% [markdown]
+# ## Table 2: initial and optimised parameters (undamaged case)
+
+# %%
+t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],
+                   'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), float(opt.error_optimised)]},
+                  index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', 'depth interpolation points', 'error std [m]'])
+print(f'Eq. 10 optimum: l = {np.round(opt.scale_factor.values, 4)}, N_int = {int(opt.n_int)}')
+t2
+
+# %% [markdown]
+# Whether the optimisation lowered the error of the undamaged reference (the test suite checks it).
+
+# %%
+e0, e1 = 1e4 * float(opt.error_initial), 1e4 * float(opt.error_optimised)
+print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})')
+
+# %%
+plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10');
+
+# %%
+plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, opt.point.values);
+
+# %% [markdown]
+# ## This case in metres, every method; its row of Table 3 (evaluation)
+# The displacements are saved as `displacement`; the errors against the truth (read only here, by `trussnb.evaluate.truth`) as `table3`, which notebook 07 gathers for all cases.
+
+# %%
+disp = convert_case(params)
+t3 = write_table3(params)
+
+# %%
+print(f'{case}: error std [1e-4 m] per method')
+for m, e in zip(t3.conversion.values, t3.error_std.values):
+    print(f'  {m:<15} {1e4 * e:6.3f}')

@@ -1,0 +1,103 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 05 — Modal identification
+#
+# The paper's §3.4–3.5, Table 4, Figs. 7–9: frequency-domain decomposition (Welch CSD of the 16 sensors' vertical displacement, Hann, 512-sample segments; SVD at every line), then a refined estimator below the bin. Picking is automatic and reproducible: in ±15 % bands around the *nominal* FE model's vertical modes, each line's singular vector (of the first two) that best matches the model's shape is followed, lines with MAC < 0.8 against it are dropped, and the highest smoothed peak is the mode — so a lateral–torsional neighbour, even a dominant one, is not taken for it. Frequency and damping come from EFDD on the spectrum projected onto the identified shape (the FSDD idea), with the bell down to 20 % of the peak, an AR(2) fit of its correlation function and the bell's own bias iterated out (`trussnb.method.modal_id`). The truth is analysed by the same estimator on the same samples (evaluation only).
+#
+# `evaluation.long_record_s` > 0 (a params value) adds a long truth-only record of the same ambient response (nothing rendered) to show the estimator converging on the FE exact frequencies.
+
+# %% tags=["parameters"]
+case = "undamaged"
+profile = "quick"
+overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
+
+# %%
+import numpy as np
+import pandas as pd
+from trussnb import plots
+from trussnb.evaluate.truth import write_table4, write_table4_mx
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.method.modal_id import identify_modes
+from trussnb.model.prior import fe_prior
+from trussnb.stages.identify import identify_case
+
+params = load_params(case, profile, overrides=overrides)
+folder = case_dir(case, profile)
+n_seg = params['modal.nperseg']
+modal = identify_case(params)
+t4 = write_table4(params)  # evaluation: camera vs truth vs FE
+table = pd.DataFrame({
+    'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),
+    'truth FDD': t4.truth_frequency_fdd.values.ravel(),
+    'camera FDD': t4.camera_frequency_fdd.values.ravel(),
+    'truth EFDD': t4.truth_frequency_efdd.values.ravel(),
+    'camera EFDD': t4.camera_frequency_efdd.values.ravel(),
+    'MAC': t4.mac.values.ravel()},
+    index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode']))
+table.round(4)
+
+# %%
+w = t4.isel(record=-1)
+for k, m in enumerate(w.mode.values):
+    print(f'V{m}: FE {w.fe_frequency.values[k]:7.3f} Hz, camera FDD '
+          f'{w.camera_frequency_fdd.values[k]:7.3f} Hz (truth '
+          f'{w.truth_frequency_fdd.values[k]:7.3f}), MAC {w.mac.values[k]:.2f}')
+print(f'Eq. 12: smallest correlation {np.nanmin(t4.correlation.values):.2f}')
+
+# %% [markdown]
+# Camera against truth, per record and mode: same FDD bin, relative EFDD difference, MAC of the shapes, and the camera's MAC against the FE model.
+
+# %%
+t4[['same_fdd_bin', 'efdd_difference', 'mac', 'mac_fe']].to_dataframe().round(4)
+
+# %% [markdown]
+# The same identification on the modal expansion's displacements (OPTME/MX, notebook 04), whose vertical component is free of the out-of-plane motion the other conversions read into it — but lies in the span of the nominal model's shapes. Saved as `table4_mx` (evaluation).
+
+# %%
+t4_mx = write_table4_mx(params)
+pd.DataFrame({'MAC, proposed': t4.mac.values.ravel(), 'MAC, OPTME/MX': t4_mx.mac.values.ravel(),
+              'EFDD diff, proposed': t4.efdd_difference.values.ravel(),
+              'EFDD diff, OPTME/MX': t4_mx.efdd_difference.values.ravel()},
+             index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode'])).round(4)
+
+# %%
+truth = cv.open_dataset(case_file(folder, 'truth'))
+disp = cv.open_dataset(case_file(folder, 'displacement'))
+node = int(disp.node.values[1])
+plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, component='z').values, disp.displacement.sel(conversion='proposed', point='S2', component='z').values, label='of sensor S2', nperseg=n_seg, fe_frequencies=t4.fe_frequency.values);
+
+# %%
+rec = modal.record.values[-1]
+_, bands, ref = fe_prior()
+y = truth.displacement.sel(node=disp.node.values, component='z').values
+ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, nperseg=n_seg, reference_shapes=ref)])
+plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, title=f'{case}: truth vs camera', macs=t4.mac.sel(record=rec).values);
+
+# %% [markdown]
+# ## Long records: does the refined estimator converge on the FE exact value?
+# Error of EFDD against the as-built FE model's frequency, for growing lengths of one long truth record, with the random-error limit √(ζ / (2π f T)). The default forces are band-limited at 58 Hz, just above V3; a 100 Hz band shows what that edge costs.
+
+# %%
+long_record_s = params['evaluation.long_record_s']
+if long_record_s > 0:
+    from trussnb.evaluate.long_record import long_truth_record, record_convergence
+    T = [t for t in (30, 60, 150, 300, 600, 1200) if t <= long_record_s]
+    conv = [record_convergence(long_truth_record(params, duration_s=long_record_s, band_hz=b), durations=T) for b in (None, 100.0)]
+    plots.plot_record_convergence(conv, labels=['force band 58 Hz', 'force band 100 Hz'])
+else:
+    print('evaluation.long_record_s = 0: no long record (the full batch runs 600 s for the undamaged case and damage10)')

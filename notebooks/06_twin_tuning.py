@@ -1,0 +1,72 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 06 — Digital twin tuning
+#
+# The paper's §4 (Eq. 13, Table 5, Figs. 10–11). The twin is the *nominal* FE model; the factors of E, G and ρ range over [0.95, 1.2] with step 1e-3 — all 251³ ≈ 15.8 million points — and Eq. 13 (equal weights: squared relative frequency error plus 1 − MAC, first three vertical modes at the 16 sensors) is evaluated at every one, exactly, through the scaling λ(aE, cG, bρ) = (a/b) λ(E, (c/a) G, ρ) and a sweep over c/a. Only E/ρ and G/E are identifiable, so the result is a set of tied points.
+
+# %% tags=["parameters"]
+case = "undamaged"
+profile = "quick"
+overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
+
+# %%
+import pandas as pd
+from trussnb import plots
+from trussnb.evaluate.truth import write_damaged_twin
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file
+from trussnb.io.params import load_params
+from trussnb.io.paths import case_dir
+from trussnb.stages.table import is_reference, reference_dataset
+from trussnb.stages.tune import tune_twin
+
+params = load_params(case, profile, overrides=overrides)
+folder = case_dir(case, profile)
+# the twin is tuned on the undamaged reference case; the other cases reuse it
+twin = tune_twin(params) if is_reference(case) else reference_dataset(folder, 'twin')
+a = twin.attrs
+
+# %%
+print(f"optimum J = {a['J_optimum']:.4g}: E/rho factor {a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}, {a['n_ties']} tied grid points; G factors within {100 * a['tolerance']:.0f} % of the optimum: {a['G_range_within_tolerance']}")
+
+# %% [markdown]
+# ## Table 5: initial and tuned twin
+
+# %%
+t5 = pd.DataFrame({'experiment [Hz]': twin.experiment_frequency.values,
+                   'initial [Hz]': twin.initial_frequency.values,
+                   'tuned [Hz]': twin.tuned_frequency.values,
+                   'initial MAC': twin.initial_mac.values, 'tuned MAC': twin.tuned_mac.values}, index=['mode 1', 'mode 2', 'mode 3'])
+print(f"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = {a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 (initial 18.5 GPa, 79.3 GPa, 8000 kg/m3)")
+t5.round(4)
+
+# %%
+plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, twin.point.values, title='Fig. 10(b): identified vs tuned twin', macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'));
+
+# %% [markdown]
+# ## This case's damaged twin against the truth and the camera (Fig. 11; evaluation)
+# The tuned twin with this case's Table 1 damage, saved as `twin_damaged`; notebook 07 shows all cases together.
+
+# %%
+if is_reference(case):
+    print('the undamaged case: the tuned twin above is its twin')
+else:
+    dt = write_damaged_twin(params)
+    t4 = cv.open_dataset(case_file(folder, 'table4')).isel(record=-1)
+    display(pd.DataFrame({'FE exact [Hz]': t4.fe_frequency.values,
+                          'truth EFDD [Hz]': t4.truth_frequency_efdd.values,
+                          'camera EFDD [Hz]': t4.camera_frequency_efdd.values,
+                          'damaged twin [Hz]': dt.frequency.values},
+                         index=['mode 1', 'mode 2', 'mode 3']).round(3))

@@ -1,0 +1,121 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 07 — Report: every case together
+#
+# Reads what notebooks 00–06 saved for each case (nothing is recomputed), combined along a `case` dimension with the damaged member and its stiffness reduction as coordinates (`trussnb.evaluate.report`), and puts the paper's numbers beside ours where the paper prints them (its Tables 3 and 4 list the undamaged case and damage cases 1–5 only). Run by the batch (`python -m trussnb batch`) after the cases.
+
+# %% tags=["parameters"]
+profile = "quick"
+cases = None
+
+# %%
+import json
+import pandas as pd
+from trussnb import plots
+from trussnb.evaluate import paper, report
+from trussnb.io.case import case_file
+from trussnb.io.paths import case_dir, profile_dir
+from trussnb.stages.table import REFERENCE_CASE
+from trussnb.synth import pbgm
+
+found = report.available_cases(profile, 'table4', cases)
+summary = profile_dir(profile) / 'batch_summary.json'
+if summary.exists():
+    display(pd.DataFrame(json.loads(summary.read_text())).set_index('case')[['status', 'notebooks_run', 'seconds']])
+
+# %%
+print(f"{len(found)} case(s) with results ({profile} profile): {', '.join(found) or 'none'}")
+
+# %% [markdown]
+# ## Fig. 4: the eleven capture angles
+# Frame 0 of every case's camera, rendered directly (undeformed).
+
+# %%
+plots.contact_sheet(pbgm.first_frames(profile));
+
+# %% [markdown]
+# ## Table 2: geometry and depth-interpolation optimisation (undamaged case)
+
+# %%
+report.table2(profile)
+
+# %% [markdown]
+# ## Table 3: displacement error std by method [1e-4 m]
+# Per sensor node, the standard deviation over time of (estimated − true) displacement, x and z; a case's figure is the mean of the 32 values.
+
+# %%
+t3 = report.table3_table(profile, found)
+t3.round(3)
+
+# %%
+m = t3.loc['mean']
+print(f"proposed, mean over {len(t3) - 1} case(s): {m[('proposed', 'ours')]:.3f}e-4 m (paper, all 11 cases: {1e4 * paper.TABLE3_MEAN_PROPOSED:.3f}e-4 m); un-optimised INV {m[('OPTME/INV', 'ours')]:.3f}e-4 m, cut by {100 * (1 - m[('proposed', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % (paper: {100 * (1 - m[('proposed', 'paper')] / m[('OPTME/INV', 'paper')]):.0f} %)")
+print(f"modal expansion OPTME/MX (beyond the paper): {m[('OPTME/MX', 'ours')]:.3f}e-4 m, {100 * (1 - m[('OPTME/MX', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % below INV")
+plots.plot_table3(t3);
+
+# %% [markdown]
+# ## Table 4: modal properties, camera vs truth vs the FE model
+# Same estimator on the same samples for camera and truth; the FE exact frequency is that of the case's as-built, damaged model. Paper's columns: its exact, identified and MAC.
+
+# %%
+t4 = report.table4_table(profile, found)
+print('record:', t4.attrs['record'])
+t4.round(3)
+
+# %% [markdown]
+# Measurement fidelity (camera vs truth, same estimator, same samples), counted over cases and records: same FDD bin, EFDD within 0.1 %, MAC at least 0.99.
+
+# %%
+report.modal_targets(profile, found)
+
+# %% [markdown]
+# The same counts when the modal identification runs on the modal expansion's displacements (OPTME/MX; `table4_mx`).
+
+# %%
+report.modal_targets(profile, found, key='table4_mx')
+
+# %% [markdown]
+# ## Fig. 9: correlation coefficients (Eq. 12) of every sensor in every case
+
+# %%
+rho = report.correlation(profile, found)
+print(f'smallest {float(rho.min()):.4f}, mean {float(rho.mean()):.4f} (paper: all '
+      'above 0.985)')
+plots.plot_correlation_heatmap(rho);
+
+# %% [markdown]
+# ## Table 5: the digital twin before and after tuning
+
+# %%
+if case_file(case_dir(REFERENCE_CASE, profile), 'twin').exists():
+    t5 = report.table5_table(profile)
+    print(f"{t5.attrs['n_ties']} tied grid points: E/rho factor {t5.attrs['E_over_rho']:.4f}, G/E factor {t5.attrs['G_over_E']:.4f}")
+    display(t5.round(4))
+else:
+    print('the undamaged case has no tuned twin (notebook 06) yet')
+
+# %% [markdown]
+# ## Fig. 11: damaged twins against the truth and the camera
+
+# %%
+tw = report.damaged_twins(profile, found)
+if len(tw):
+    names = list(dict.fromkeys(tw.index.get_level_values('case')))
+    get = lambda col: tw[col].to_numpy().reshape(len(names), 3)
+    plots.plot_twin_comparison(names, get('truth EFDD [Hz]'), get('camera EFDD [Hz]'),
+                               get('damaged twin [Hz]'))
+    display(tw.round(3))
+else:
+    print('no damaged case has results yet')

@@ -1,0 +1,207 @@
+"""Results of every case, gathered along a ``case`` dimension (notebook 07).
+
+Each function reads the datasets the case notebooks saved — nothing is
+recomputed — and combines them with :func:`combine`, which puts the damaged
+member and its stiffness reduction (Table 1) as coordinates on ``case``.
+The ``*_table`` functions give pandas tables with the paper's numbers
+(:mod:`trussnb.evaluate.paper`) beside ours where the paper prints them.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from trussnb.io import conventions as cv
+from trussnb.evaluate import paper
+from trussnb.io.params import CASES, load_params
+from trussnb.io.case import case_file
+from trussnb.io.paths import case_dir
+from trussnb.stages.table import REFERENCE_CASE
+
+__all__ = ["available_cases", "combine", "table2", "table3", "table3_table", "table4",
+           "table4_table", "modal_targets", "table5_table", "correlation", "damaged_twins"]
+
+
+#: Table 3's column names for the ``displacement`` dataset's conversions (the paper's six,
+#: then trussnb's modal expansion).
+METHOD_LABELS = {"tutorial_HA_TR": "HA/TR", "OPTME_TR": "OPTME/TR", "OPTME_INV": "OPTME/INV",
+                 "HA_OPTTR": "HA/OPTTR", "OPTME_OPTTR": "OPTME/OPTTR", "proposed": "proposed",
+                 "OPTME_MX": "OPTME/MX"}
+
+
+def available_cases(profile: str, key: str, cases: Sequence[str] | None = None) -> list[str]:
+    """The cases (in Table 1 order) whose folder has dataset ``key``
+    (a key of :data:`trussnb.io.case.FILES`)."""
+    return [c for c in (cases or CASES) if case_file(case_dir(c, profile), key).exists()]
+
+
+def combine(profile: str, key: str, cases: Sequence[str] | None = None) -> xr.Dataset:
+    """Dataset ``key`` of every case that has it, concatenated along ``case``.
+
+    Raises FileNotFoundError if no case has it (names the dataset and profile).
+    """
+    found = available_cases(profile, key, cases)
+    if not found:
+        raise FileNotFoundError(f"no case of profile {profile!r} has {key} yet: run the batch "
+                                f"(python -m trussnb batch --profile {profile})")
+    parts = [cv.open_dataset(case_file(case_dir(c, profile), key)) for c in found]
+    for p in parts:
+        p.attrs = {}
+    params = [load_params(c, profile) for c in found]
+    out = xr.concat(parts, dim="case", coords="minimal", compat="override",
+                    combine_attrs="drop")
+    return out.assign_coords(
+        case=("case", found, cv.attrs("1", "case (Table 1)")),
+        damage_member=("case", [p["damage.member"] for p in params],
+                       cv.attrs("1", "damaged member index (0: none)")),
+        damage_reduction=("case", [p["damage.reduction"] for p in params],
+                          cv.attrs("1", "fractional reduction of that member's E")))
+
+
+def table2(profile: str) -> pd.DataFrame:
+    """Table 2: initial and optimised geometry, N_int and error; the paper's beside."""
+    g = cv.open_dataset(case_file(case_dir(REFERENCE_CASE, profile), "geometry_optimisation"))
+    index = ["longitudinal [m]", "lateral [m]", "vertical [m]", "depth interpolation points",
+             "error std [m]"]
+    t = pd.DataFrame({
+        "initial": list(g.bay_initial.values) + [2, float(g.error_initial)],
+        "optimised": list(g.bay_optimised.values) + [int(g.n_int), float(g.error_optimised)],
+        "paper initial": [paper.TABLE2["initial"][k] for k in index],
+        "paper optimised": [paper.TABLE2["optimised"][k] for k in index]}, index=index)
+    return t
+
+
+def table3(profile: str, cases: Sequence[str] | None = None) -> xr.Dataset:
+    """Table 3 of every case (``table3``, written by notebook 04) along ``case``."""
+    return combine(profile, "table3", cases)
+
+
+def table3_table(profile: str, cases: Sequence[str] | None = None) -> pd.DataFrame:
+    """Table 3 [1e-4 m], ours and (where printed) the paper's, with the means.
+
+    Columns are (method, "ours"|"paper"); the "mean" row averages the cases
+    shown, and "paper mean" is the mean of the paper's printed rows.
+    """
+    t3 = table3(profile, cases)
+    ours = (1e4 * t3.error_std).to_pandas()
+    ours.columns = [METHOD_LABELS.get(str(m), str(m)) for m in ours.columns]
+    labels = list(ours.columns)
+    pap = pd.DataFrame({c: paper.TABLE3.get(c, (np.nan,) * 6) for c in ours.index},
+                       index=list(paper.TABLE3_METHODS)).T
+    pap = pap.reindex(columns=labels)  # NaN for methods the paper does not have
+    out = pd.concat({"ours": ours, "paper": pap}, axis=1).swaplevel(axis=1)
+    out = out[[(m, w) for m in labels for w in ("ours", "paper")]]
+    out.loc["mean"] = out.mean()
+    return out
+
+
+def table4(profile: str, cases: Sequence[str] | None = None) -> xr.Dataset:
+    """Table 4 of every case (``table4``, written by notebook 05) along ``case``."""
+    return combine(profile, "table4", cases)
+
+
+def table4_table(profile: str, cases: Sequence[str] | None = None,
+                 record: str | None = None) -> pd.DataFrame:
+    """Table 4: per case and vertical mode, the FE exact frequency, truth and
+    camera (FDD and EFDD) and the MAC, beside the paper's (exact, ID, MAC).
+
+    ``record``: "first_1200" (the paper's) when present, else the whole record.
+    """
+    t4 = table4(profile, cases)
+    if record is None:
+        record = "first_1200" if "first_1200" in t4.record.values else str(t4.record.values[-1])
+    w = t4.sel(record=record)
+    rows = {}
+    for c in w.case.values:
+        r = w.sel(case=c)
+        for k, m in enumerate(r.mode.values):
+            p = paper.TABLE4.get(str(c))
+            rows[(str(c), int(m))] = {
+                "FE exact [Hz]": float(r.fe_frequency[k]),
+                "truth FDD": float(r.truth_frequency_fdd[k]),
+                "camera FDD": float(r.camera_frequency_fdd[k]),
+                "truth EFDD": float(r.truth_frequency_efdd[k]),
+                "camera EFDD": float(r.camera_frequency_efdd[k]),
+                "MAC": float(r.mac[k]),
+                "same bin": bool(r.same_fdd_bin[k]) if "same_fdd_bin" in r else np.nan,
+                "EFDD diff [%]": (100 * float(r.efdd_difference[k])
+                                  if "efdd_difference" in r else np.nan),
+                "paper exact": p[k][0] if p else np.nan,
+                "paper ID": p[k][1] if p else np.nan,
+                "paper MAC": p[k][2] if p else np.nan}
+    t = pd.DataFrame(rows).T
+    t.index.names = ["case", "mode"]
+    t.attrs["record"] = record
+    return t
+
+
+def modal_targets(profile: str, cases: Sequence[str] | None = None,
+                  key: str = "table4") -> pd.DataFrame:
+    """Issue 7's fidelity targets, counted over cases and records per mode:
+    camera and truth in the same FDD bin, EFDD within 0.1 % of each other,
+    MAC at least 0.99 (and the number of case-records). ``key``:
+    "table4" (the proposed conversion) or "table4_mx" (OPTME/MX)."""
+    t4 = combine(profile, key, cases)
+    rows = {}
+    for k, m in enumerate(t4.mode.values):
+        w = t4.isel(mode=k)
+        rows[f"V{int(m)}"] = {
+            "case-records": int(w.mac.size),
+            "same FDD bin": int((w.camera_frequency_fdd == w.truth_frequency_fdd).sum()),
+            "EFDD within 0.1 %": int((abs(w.camera_frequency_efdd / w.truth_frequency_efdd - 1)
+                                      <= 1e-3).sum()),
+            "MAC >= 0.99": int((w.mac >= 0.99).sum())}
+    t = pd.DataFrame(rows).T
+    t.loc["all"] = t.sum()
+    return t
+
+
+def table5_table(profile: str) -> pd.DataFrame:
+    """Table 5: the twin's properties and frequencies before and after tuning."""
+    from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
+
+    tw = cv.open_dataset(case_file(case_dir(REFERENCE_CASE, profile), "twin"))
+    a = tw.attrs
+    rows = {
+        "E [GPa]": (YOUNGS_MODULUS / 1e9, a["tuned_E_Pa"] / 1e9),
+        "G [GPa]": (SHEAR_MODULUS / 1e9, a["tuned_G_Pa"] / 1e9),
+        "rho [kg/m3]": (DENSITY, a["tuned_rho"]),
+        **{f"f{k + 1} [Hz]": (float(tw.initial_frequency[k]), float(tw.tuned_frequency[k]))
+           for k in range(3)},
+        **{f"MAC {k + 1}": (float(tw.initial_mac[k]), float(tw.tuned_mac[k])) for k in range(3)},
+    }
+    t = pd.DataFrame(rows, index=["initial", "tuned"]).T
+    t["experiment"] = [np.nan] * 3 + list(tw.experiment_frequency.values) + [np.nan] * 3
+    t["paper initial"] = [paper.TABLE5.get(k, (np.nan, np.nan))[0] for k in t.index]
+    t["paper tuned"] = [paper.TABLE5.get(k, (np.nan, np.nan))[1] for k in t.index]
+    t.attrs.update(n_ties=a["n_ties"], E_over_rho=a["E_over_rho_factor"],
+                   G_over_E=a["G_over_E_factor"])
+    return t
+
+
+def correlation(profile: str, cases: Sequence[str] | None = None) -> xr.DataArray:
+    """Eq. 12 per case and sensor (Fig. 9), from ``table4``."""
+    return table4(profile, cases).correlation
+
+
+def damaged_twins(profile: str, cases: Sequence[str] | None = None) -> pd.DataFrame:
+    """Fig. 11's numbers: per damaged case and mode, the truth's and the
+    camera's identified frequency (EFDD, whole record) and the damaged twin's."""
+    found = [c for c in available_cases(profile, "twin_damaged", cases)
+             if case_file(case_dir(c, profile), "table4").exists()]
+    rows = {}
+    for c in found:
+        t4 = cv.open_dataset(case_file(case_dir(c, profile), "table4")).isel(record=-1)
+        tw = cv.open_dataset(case_file(case_dir(c, profile), "twin_damaged"))
+        for k, m in enumerate(t4.mode.values):
+            rows[(c, int(m))] = {"truth EFDD [Hz]": float(t4.truth_frequency_efdd[k]),
+                                 "camera EFDD [Hz]": float(t4.camera_frequency_efdd[k]),
+                                 "damaged twin [Hz]": float(tw.frequency[k]),
+                                 "FE exact [Hz]": float(t4.fe_frequency[k])}
+    t = pd.DataFrame(rows).T
+    if len(t):
+        t.index.names = ["case", "mode"]
+    return t

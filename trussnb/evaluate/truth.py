@@ -1,0 +1,258 @@
+"""Evaluation against the synthetic truth — never called by a measurement stage.
+
+The package's code that opens ``truth`` or ``truth_camera`` lives in
+:mod:`trussnb.evaluate` (the import contracts keep :mod:`trussnb.stages`
+and :mod:`trussnb.method` from importing it), so a reader can check at a
+glance that the measurement stages do not. These functions compare a
+stage's result with the exact answer after the fact, as the paper compares
+with the exact displacements; the ``write_*`` ones are the evaluation rows
+of :data:`trussnb.stages.table.STAGES`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file
+from trussnb.method.conversion import error_std
+from trussnb.method.modal_id import correlation_coefficient, identify_modes, mac
+from trussnb.model.prior import fe_prior
+from trussnb.synth.camera import Camera
+from trussnb.synth.world import as_built_scale, case_model
+from trussnb.model.structure import build_truss
+
+__all__ = ["true_camera", "true_point_pixels", "point_errors", "true_pixel_displacement",
+           "tracking_errors", "table3", "table4", "damaged_twin", "write_table3",
+           "write_table4", "write_table4_mx", "write_damaged_twin"]
+
+
+def true_camera(case_folder: str | Path) -> Camera:
+    """The camera the case was rendered with."""
+    return Camera.from_json(case_file(case_folder, "truth_camera").read_text())
+
+
+def _as_built(params):
+    return build_truss(as_built_scale(params))
+
+
+def true_point_pixels(case_folder: str | Path, params, nodes: np.ndarray,
+                      frame: int = 0) -> np.ndarray:
+    """Exact pixel positions (n, 2) of ``nodes`` (numbers) in ``frame``."""
+    folder = Path(case_folder)
+    truth = cv.open_dataset(case_file(folder, "truth"))
+    built = _as_built(params)
+    idx = np.asarray(nodes) - 1
+    X = built.xyz[idx] + truth.displacement.values[frame, idx]
+    uv, _ = true_camera(folder).project(X)
+    return uv
+
+
+def point_errors(case_folder: str | Path, params, refinement: xr.Dataset) -> xr.Dataset:
+    """Distance of the picked and the refined points to their true projections [px]."""
+    nodes = refinement.node.values
+    true_uv = true_point_pixels(case_folder, params, nodes)
+    picked = refinement.picked_uv.values
+    refined = refinement.refined_uv.values
+    e_p = np.linalg.norm(picked - true_uv, axis=1)
+    e_r = np.linalg.norm(refined - true_uv, axis=1)
+    return xr.Dataset(
+        {"true_uv": (("point", "axis"), true_uv, cv.attrs("px", "true pixel position")),
+         "picked_error": ("point", e_p, cv.attrs("px", "picked point to its truth")),
+         "refined_error": ("point", e_r, cv.attrs("px", "refined point to its truth"))},
+        coords={"point": refinement.point.values, "axis": ["u", "v"]},
+        attrs={"picked_rms_px": float(np.sqrt(np.mean(e_p**2))),
+               "refined_rms_px": float(np.sqrt(np.mean(e_r**2)))})
+
+
+def true_pixel_displacement(case_folder: str | Path, params, nodes: np.ndarray) -> np.ndarray:
+    """Exact image displacement (time, n, 2) [px] of ``nodes`` relative to frame 0."""
+    folder = Path(case_folder)
+    truth = cv.open_dataset(case_file(folder, "truth"))
+    idx = np.asarray(nodes) - 1
+    X = _as_built(params).xyz[idx][None] + truth.displacement.values[:, idx]
+    uv, _ = true_camera(folder).project(X)
+    return uv - uv[:1]
+
+
+def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr.Dataset:
+    """Per point: std over time of (tracked − true) pixel displacement, per axis."""
+    true = true_pixel_displacement(case_folder, params, tracking.node.values)
+    err = tracking.displacement_px.values - true
+    return xr.Dataset(
+        {"error_std": (("point", "axis"), np.nanstd(err, axis=0),
+                       cv.attrs("px", "std over time of tracked minus true displacement")),
+         "true_std": (("point", "axis"), true.std(axis=0),
+                      cv.attrs("px", "std over time of the true displacement")),
+         "true_displacement": (("time", "point", "axis"), true,
+                               cv.attrs("px", "true image displacement"))},
+        coords={"point": tracking.point.values, "axis": ["u", "v"],
+                "time": tracking.time.values})
+
+
+def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
+    """Error std (the measure of :func:`trussnb.method.conversion.error_std`) of every
+    method of a case's ``displacement.nc`` against the truth [m]."""
+    truth = cv.open_dataset(case_file(case_folder, "truth"))
+    true = truth.displacement.sel(node=displacement.node.values).values
+    err, per = zip(*(error_std(displacement.displacement.sel(conversion=m).values, true)
+                     for m in displacement.conversion.values))
+    return xr.Dataset(
+        {"error_std": ("conversion", np.array(err), cv.attrs("m", "mean error std (x and z)")),
+         "node_error_std": (("conversion", "point", "error_component"), np.array(per),
+                            cv.attrs("m", "per-node error std"))},
+        coords={"conversion": ("conversion", displacement.conversion.values,
+                               cv.attrs("1", "Table 3 method")),
+                "point": ("point", displacement.point.values, cv.attrs("1", "sensor")),
+                "error_component": ("error_component", ["x", "z"],
+                                    cv.attrs("1", "component of the error measure"))})
+
+
+def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int | None = None
+           ) -> xr.Dataset:
+    """Table 4 of one case: camera vs truth with the same estimator on the same
+    samples, MAC between their shapes, and the FE model's exact frequencies
+    and shapes (as built, with the case's damage); plus Eq. 12 per sensor
+    (whole record).
+
+    The estimator is the one ``modal`` was made with (its ``method`` and
+    ``components`` attributes; a dataset without them was made by the
+    "classic" one on "z"). Also the checks of issue 7 per record and
+    mode: ``same_fdd_bin`` (camera and truth FDD on the same line),
+    ``efdd_difference`` (camera / truth − 1) and ``mac_fe`` (camera's shape
+    vs the FE exact one).
+    """
+    folder = Path(case_folder)
+    truth = cv.open_dataset(case_file(folder, "truth"))
+    disp = cv.open_dataset(case_file(folder, "displacement"))
+    nodes = disp.node.values
+    method = modal.attrs.get("method", "classic")
+    components = tuple(str(modal.attrs.get("components", "z")).split(","))
+    y_true = np.concatenate([truth.displacement.sel(node=nodes, component=c).values
+                             for c in components], axis=1)
+    fs = float(modal.attrs["fs"])
+    nper = int(nperseg or modal.attrs["nperseg"])
+    _, bands, shapes = fe_prior(fs, components=components)
+    keep = np.isfinite(modal.shape.values[0, 0])   # the sensors the camera measured
+    keep_ch = np.tile(keep, len(components))
+    shapes = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+    iz, n_keep = components.index("z") * int(keep.sum()), int(keep.sum())
+    f_fdd, f_efdd, z_efdd, macs = [], [], [], []
+    for rec, n in zip(modal.record.values, modal.n_samples.values):
+        y = y_true[:int(n)][:, keep_ch]
+        est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes,
+                             method=method)
+        f_fdd.append([e.frequency_fdd for e in est])
+        f_efdd.append([e.frequency_efdd for e in est])
+        z_efdd.append([e.damping_efdd for e in est])
+        macs.append([mac(e.shape[iz:iz + n_keep], modal.shape.sel(record=rec).values[k][keep])
+                     for k, e in enumerate(est)])
+    fe = case_model(params).modes(20)
+    vert = fe.vertical_order.values > 0
+    fe_v = fe.frequency.values[vert][:3]
+    fe_shapes = [fe.shape.isel(mode=int(k)).sel(node=nodes, dof="uz").values[keep]
+                 for k in np.flatnonzero(vert)[:3]]
+    mac_fe = [[mac(modal.shape.sel(record=rec).values[k][keep], fe_shapes[k]) for k in range(3)]
+              for rec in modal.record.values]
+    est_z = disp.displacement.sel(conversion=modal.attrs["conversion"], component="z").values
+    y_z = truth.displacement.sel(node=nodes, component="z").values
+    rho = [correlation_coefficient(y_z[:, k], est_z[:, k]) if keep[k] else np.nan
+           for k in range(len(nodes))]
+    dims = ("record", "mode")
+    same = np.isclose(modal.frequency_fdd.values, f_fdd, rtol=0, atol=1e-9)
+    return xr.Dataset(
+        {"truth_frequency_fdd": (dims, f_fdd, cv.attrs("Hz", "FDD of the truth")),
+         "truth_frequency_efdd": (dims, f_efdd, cv.attrs("Hz", "EFDD of the truth")),
+         "truth_damping_efdd": (dims, z_efdd, cv.attrs("1", "EFDD damping of the truth")),
+         "camera_frequency_fdd": modal.frequency_fdd,
+         "camera_frequency_efdd": modal.frequency_efdd,
+         "camera_damping_efdd": modal.damping_efdd,
+         "mac": (dims, macs, cv.attrs("1", "MAC camera vs truth shapes")),
+         "mac_fe": (dims, mac_fe, cv.attrs("1", "MAC camera shape vs FE exact shape")),
+         "same_fdd_bin": (dims, same.astype(np.int8),
+                          cv.attrs("1", "camera and truth FDD on the same line (1) or not")),
+         "efdd_difference": (dims, modal.frequency_efdd.values / np.array(f_efdd) - 1,
+                             cv.attrs("1", "camera EFDD / truth EFDD - 1")),
+         "fe_frequency": ("mode", fe_v, cv.attrs("Hz", "FE exact (as built, damaged)")),
+         "correlation": ("point", rho, cv.attrs("1", "Eq. 12, truth vs camera (z)"))},
+        coords={"record": ("record", modal.record.values, cv.attrs("1", "samples analysed")),
+                "mode": ("mode", modal.mode.values, cv.attrs("1", "vertical mode")),
+                "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
+        attrs={"method": method, "components": ",".join(components)})
+
+
+def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
+    """The tuned twin (one point of its tie set) with the case's *known* Table 1 damage.
+
+    Evaluation: a user does not know the damage; the paper builds its
+    damaged twins this way to compare with the damaged cases (Fig. 11).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``frequency`` (mode,) [Hz] and ``shape`` (mode, point) of the first
+        three vertical modes at the sensors.
+    """
+    from trussnb.method.twin import vertical_modes_at
+    from trussnb.model.fe import FEModel
+    from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
+
+    truss = build_truss()
+    model = FEModel.from_truss(truss)
+    a, b, c = twin.ties.values[0]
+    f, s = vertical_modes_at(model, truss.sensor_nodes, E=a * YOUNGS_MODULUS,
+                             G=c * SHEAR_MODULUS, density=b * DENSITY,
+                             e_factors=model.damage_factors(params["damage.member"],
+                                                            params["damage.reduction"]))
+    return xr.Dataset({"frequency": ("mode", f, cv.attrs("Hz", "damaged twin")),
+                       "shape": (("mode", "point"), s, cv.attrs("1", "sensor vertical shape"))},
+                      coords={"mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode"))})
+
+
+# ----- the evaluation rows of the stage table ------------------------------------
+def _folder(params, folder) -> Path:
+    from trussnb.io.paths import case_dir
+
+    return Path(folder) if folder is not None else case_dir(params.case, params.profile)
+
+
+def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
+    """This case's row of Table 3 (:func:`table3` of its ``displacement``),
+    written as ``table3``."""
+    folder = _folder(params, folder)
+    t3 = table3(cv.open_dataset(case_file(folder, "displacement")), folder)
+    cv.write_dataset(t3, case_file(folder, "table3"))
+    return t3
+
+
+def write_table4(params, folder: str | Path | None = None) -> xr.Dataset:
+    """Table 4 of this case (:func:`table4` of its ``modal_id``), written as ``table4``."""
+    folder = _folder(params, folder)
+    t4 = table4(params, folder, cv.open_dataset(case_file(folder, "modal_id")))
+    cv.write_dataset(t4, case_file(folder, "table4"))
+    return t4
+
+
+def write_table4_mx(params, folder: str | Path | None = None) -> xr.Dataset:
+    """Table 4 of the modal expansion's displacements (OPTME_MX identified the
+    same way, not stored), written as ``table4_mx``."""
+    from trussnb.stages.identify import identify_case
+
+    folder = _folder(params, folder)
+    modal = identify_case(params, folder, conversion="OPTME_MX", write=False)
+    t4 = table4(params, folder, modal)
+    cv.write_dataset(t4, case_file(folder, "table4_mx"))
+    return t4
+
+
+def write_damaged_twin(params, folder: str | Path | None = None) -> xr.Dataset:
+    """:func:`damaged_twin` of the reference case's tuned twin, written as
+    ``twin_damaged``."""
+    from trussnb.stages.table import reference_dataset
+
+    folder = _folder(params, folder)
+    dt = damaged_twin(params, reference_dataset(folder, "twin"))
+    cv.write_dataset(dt, case_file(folder, "twin_damaged"), settings=params.to_dict())
+    return dt

@@ -1,0 +1,172 @@
+"""The case folder: the one place that names its files, and one points-CSV reader.
+
+A case folder (``outputs/<case>`` for the full profile, ``outputs/quick/<case>``
+for quick; :func:`trussnb.io.paths.case_dir`) holds what stage 00 made or a
+user brought (video, clicked points, the reference sensors' record) and one
+dataset per later stage. Every other module asks for a file by its *key*
+(:data:`FILES`), never by a literal name; which stage writes and reads each
+key is :data:`trussnb.stages.table.STAGES`.
+"""
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["FILES", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points",
+           "PointsTable"]
+
+#: Dataset key -> file name in the case folder.
+FILES: dict[str, str] = {
+    # stage 00 (the synthetic world) or the user
+    "picked_points": "picked_points.csv",      # calibration nodes as clicked, nominal X, Y, Z
+    "sensor_points": "sensor_points.csv",      # sensors S1-S16 as clicked, nominal X, Y, Z
+    "reference_displacement": "reference_displacement.nc",  # the reference case's sensors
+    "truth": "truth.nc",                       # evaluation only
+    "truth_camera": "truth_camera.json",       # evaluation only
+    "manifest": "manifest.json",               # written last by stage 00
+    # the measurement stages
+    "calibration": "calibration.nc",
+    "ga_refinement": "ga_refinement.nc",
+    "tracking": "tracking.nc",
+    "tracking_ha_picked": "tracking_ha_picked.nc",
+    "tracking_picked_all": "tracking_picked_all.nc",
+    "tracking_refined_all": "tracking_refined_all.nc",
+    "geometry_optimisation": "geometry_optimisation.nc",
+    "displacement": "displacement.nc",
+    "modal_id": "modal_id.nc",
+    "twin": "twin.nc",
+    # evaluation against the truth
+    "table3": "table3.nc",
+    "table4": "table4.nc",
+    "table4_mx": "table4_mx.nc",
+    "twin_damaged": "twin_damaged.nc",
+}
+#: The keys only evaluation code may open.
+EVALUATION_ONLY = ("truth", "truth_camera")
+#: The video's stem; its suffix follows the codec (``video.avi`` for MJPG).
+VIDEO_STEM = "video"
+
+
+class CaseError(ValueError):
+    """A case-folder input is missing or malformed; the message names the file."""
+
+
+def case_file(folder: str | os.PathLike, key: str) -> Path:
+    """Path of dataset ``key`` (:data:`FILES`) in a case folder.
+
+    Raises
+    ------
+    KeyError
+        ``key`` is not a case-folder dataset (lists the keys).
+    """
+    if key == "video":
+        return case_video(folder)
+    try:
+        return Path(folder) / FILES[key]
+    except KeyError:
+        raise KeyError(f"no case-folder dataset {key!r}; known: {', '.join(FILES)}") from None
+
+
+def case_video(folder: str | os.PathLike, video_file: str = "", *,
+               root: str | os.PathLike | None = None) -> Path:
+    """The video a case's stages read.
+
+    Parameters
+    ----------
+    folder : path
+        The case folder; its ``video.*`` is the rendered one.
+    video_file : str
+        The params' ``video.file``: "" for the case folder's video, else a
+        path (absolute, or relative to ``root``) of another video of the
+        same scene, which must exist.
+    root : path, optional
+        Base of a relative ``video_file`` (the project folder by default).
+
+    Raises
+    ------
+    trussnb.io.video.VideoError
+        The named video does not exist, or the folder has no video.
+    """
+    from trussnb.io.paths import PROJ_ROOT
+    from trussnb.io.video import VideoError
+
+    if video_file:
+        path = Path(video_file).expanduser()
+        path = path if path.is_absolute() else Path(root or PROJ_ROOT) / path
+        if not path.is_file():
+            raise VideoError(f"video.file {video_file!r} does not exist (looked for {path})")
+        return path
+    vids = sorted(Path(folder).glob(f"{VIDEO_STEM}.*"))
+    if not vids:
+        raise VideoError(f"no video in {folder}: run stage 00 (notebook 00_pbgm) first")
+    return vids[0]
+
+
+class PointsTable:
+    """Rows of a points CSV: ``label`` and ``u, v`` [px], optionally
+    ``X, Y, Z`` [m] and ``node``.
+
+    Attributes
+    ----------
+    labels : list of str, (n,)
+    uv : ndarray, (n, 2) [px], (u column, v row)
+    xyz : ndarray, (n, 3) [m] or None when the file has no X, Y, Z
+    nodes : ndarray of int, (n,) or None when the file has no node column
+    """
+
+    def __init__(self, labels, uv, xyz, nodes):
+        self.labels, self.uv, self.xyz, self.nodes = labels, uv, xyz, nodes
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    def __iter__(self):  # labels, uv, xyz: the old three-tuple
+        return iter((self.labels, self.uv, self.xyz))
+
+
+def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "u", "v")
+                ) -> PointsTable:
+    """Read a points CSV (header row; more columns allowed).
+
+    Parameters
+    ----------
+    path : path
+        ``label,u,v[,X,Y,Z][,node]``: pixel positions, nominal coordinates
+        [m] and the structure's node numbers.
+    require : columns that must be present (e.g. ``("label", "u", "v",
+        "X", "Y", "Z")`` for calibration points).
+
+    Returns
+    -------
+    PointsTable
+
+    Raises
+    ------
+    CaseError
+        Missing file or column, a non-numeric value (names the row).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise CaseError(f"points file not found: {path}")
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        cols = reader.fieldnames or []
+        rows = list(reader)
+    missing = [c for c in require if c not in cols]
+    if not rows or missing:
+        raise CaseError(f"{path}: needs a header with columns {','.join(require)}"
+                        + (f" (missing {', '.join(missing)})" if missing and cols else ""))
+
+    def numbers(names, kind=float):
+        try:
+            return np.array([[kind(r[c]) for c in names] for r in rows])
+        except (TypeError, ValueError) as exc:
+            raise CaseError(f"{path}: columns {','.join(names)} must be numbers ({exc})") from None
+    uv = numbers(("u", "v"))
+    xyz = numbers(("X", "Y", "Z")) if {"X", "Y", "Z"} <= set(cols) else None
+    nodes = numbers(("node",), int)[:, 0] if "node" in cols else None
+    return PointsTable([r["label"] for r in rows], uv, xyz, nodes)

@@ -1,0 +1,115 @@
+"""Dataset conventions: names, attributes, one writer and one reader.
+
+Every dataset trussnb writes follows these rules:
+
+* dimension names in lower_snake: ``time``, ``node``, ``component``,
+  ``dof``, ``mode``, ``feature``, ``axis``, ``point``, ``case``;
+* every data variable and coordinate carries ``units`` and ``long_name``
+  (the writer refuses a dataset that does not);
+* the settings that produced it are stored as a JSON string in the
+  ``settings_json`` attribute (netCDF cannot hold dicts or bools);
+* files are netCDF-4 written with the ``h5netcdf`` engine, first to a
+  temporary file beside the target and then renamed, so a crash never leaves
+  a half-written dataset.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import xarray as xr
+
+__all__ = ["DIMS", "COMPONENTS", "attrs", "write_dataset", "open_dataset", "settings_of",
+           "ENGINE"]
+
+ENGINE = "h5netcdf"
+
+#: Dimension names used across the package.
+DIMS = {
+    "time": "time", "node": "node", "component": "component", "dof": "dof",
+    "mode": "mode", "feature": "feature", "axis": "axis", "point": "point",
+    "case": "case", "frequency": "frequency", "member": "member",
+}
+
+#: Displacement components, in the order of the structure's axes.
+COMPONENTS = ("x", "y", "z")
+
+
+def attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
+    """The attribute dict every variable carries: ``units`` and ``long_name``."""
+    return {"units": units, "long_name": long_name, **extra}
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _check(ds: xr.Dataset) -> None:
+    missing = [name for name, var in {**ds.data_vars, **ds.coords}.items()
+               if not {"units", "long_name"} <= set(var.attrs)]
+    if missing:
+        raise ValueError(f"variables without units/long_name: {sorted(map(str, missing))}")
+
+
+def write_dataset(ds: xr.Dataset, path: str | os.PathLike, *,
+                  settings: Mapping[str, Any] | None = None) -> Path:
+    """Write ``ds`` to ``path`` (netCDF-4, h5netcdf) atomically.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Every variable and coordinate must carry ``units`` and ``long_name``.
+    path : path-like
+        Target file; its folder is created if needed.
+    settings : mapping, optional
+        Stored as JSON in the ``settings_json`` attribute.
+    """
+    _check(ds)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds = ds.copy()
+    if settings is not None:
+        ds.attrs["settings_json"] = json.dumps(_jsonable(settings), sort_keys=True)
+    for name, var in ds.variables.items():  # netCDF cannot store bools
+        if var.dtype == bool:
+            ds[name] = var.astype(np.int8)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine=ENGINE, invalid_netcdf=False)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def open_dataset(path: str | os.PathLike) -> xr.Dataset:
+    """Read a dataset written by :func:`write_dataset` (loaded into memory)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no dataset at {path}")
+    with xr.open_dataset(path, engine=ENGINE) as ds:
+        return ds.load()
+
+
+def settings_of(ds: xr.Dataset) -> dict[str, Any]:
+    """The settings stored with ``ds`` (empty dict if none)."""
+    return json.loads(ds.attrs.get("settings_json", "{}"))

@@ -1,0 +1,464 @@
+"""Case parameters: ``params/defaults.yaml`` plus one file per case, validated.
+
+Each file has shared sections (``structure``, ``camera`` …) and optional
+profile sections ``quick`` and ``full`` that override them for that profile.
+The merged order, later wins:
+
+1. ``defaults.yaml`` shared sections
+2. ``defaults.yaml`` → ``<profile>``
+3. ``cases/<case>.yaml`` shared sections
+4. ``cases/<case>.yaml`` → ``<profile>``
+
+Every key is checked against :data:`SCHEMA` when its file is read: an
+unknown key, a wrong type or an out-of-range value raises
+:class:`ParamsError` naming the file, the key and what is allowed. After the
+merge every schema key must have a value.
+
+A file may also have a ``notebooks`` section (shared or inside a profile)
+giving papermill parameters of single notebooks for the batch, e.g.::
+
+    notebooks:
+      03_tracking: {detector: HA}
+
+merged in the same order (:attr:`Params.notebook_parameters`). The notebook
+names are checked here; the parameter names against the notebooks
+themselves by :func:`trussnb.run.batch.validate` (``papermill.inspect_notebook``).
+"""
+from __future__ import annotations
+
+import copy
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import yaml
+
+from trussnb.io.paths import params_root
+
+__all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load_params",
+           "case_names", "schema_defaults", "parse_settings"]
+
+PROFILES = ("quick", "full")
+
+#: The paper's Table 1 cases, in order.
+CASES = ("undamaged",) + tuple(f"damage{k:02d}" for k in range(1, 11))
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads ``1e-3`` and ``18.5e9`` as floats (YAML 1.2 style)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+][0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+class ParamsError(ValueError):
+    """A parameter file is wrong; the message names the file, key and rule."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one parameter may be.
+
+    kind : "float", "int", "str" or "bool"
+    low, high : inclusive bounds for numbers
+    choices : allowed values for strings
+    doc : one line, with the unit
+    """
+
+    kind: str
+    doc: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] | None = None
+
+    def allowed(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        rng = []
+        if self.low is not None:
+            rng.append(f"{self.low} <=")
+        rng.append(f"{self.kind} value")
+        if self.high is not None:
+            rng.append(f"<= {self.high}")
+        return " ".join(rng)
+
+    def check(self, value: Any) -> str | None:
+        """None if ``value`` is allowed, else a sentence why not."""
+        if self.kind == "float":
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        elif self.kind == "int":
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        elif self.kind == "str":
+            ok = isinstance(value, str)
+        elif self.kind == "bool":
+            ok = isinstance(value, bool)
+        else:  # pragma: no cover - schema error
+            raise AssertionError(self.kind)
+        if not ok:
+            return f"has type {type(value).__name__}, expected {self.kind}"
+        if self.choices is not None and value not in self.choices:
+            return f"is {value!r}, not {self.allowed()}"
+        if self.low is not None and value < self.low or self.high is not None and value > self.high:
+            return f"is {value!r}, out of range ({self.allowed()})"
+        return None
+
+
+#: Every parameter trussnb reads, by dotted key.
+SCHEMA: dict[str, Spec] = {
+    # case identity and damage (Table 1)
+    "case.name": Spec("str", "case name", choices=CASES),
+    "case.seed": Spec("int", "seed of everything random in this case", 0, 2**31 - 1),
+    "damage.member": Spec("int", "captured-region member index with reduced E (0: none)", 0, 29),
+    "damage.reduction": Spec("float", "fractional reduction of E of that member", 0.0, 0.95),
+    # structure (SPEC §1)
+    "structure.as_built_longitudinal": Spec("float", "as-built / nominal bay length", 0.8, 1.2),
+    "structure.as_built_lateral": Spec("float", "as-built / nominal bay width", 0.8, 1.2),
+    "structure.as_built_vertical": Spec("float", "as-built / nominal bay height", 0.8, 1.2),
+    "material.youngs_modulus": Spec("float", "E [Pa]", 1e9, 1e12),
+    "material.shear_modulus": Spec("float", "G [Pa]", 1e9, 1e12),
+    "material.density": Spec("float", "rho [kg/m^3]", 100.0, 50000.0),
+    "fe.n_modes": Spec("int", "modes computed by the modal analysis", 3, 300),
+    # ambient response (SPEC §2)
+    "excitation.damping_min": Spec("float", "lowest modal damping ratio", 0.001, 0.2),
+    "excitation.damping_max": Spec("float", "highest modal damping ratio", 0.001, 0.2),
+    "excitation.band_hz": Spec("float", "upper edge of the force band [Hz] (< 60)", 1.0, 59.0),
+    "excitation.rms_vertical_m": Spec("float", "target RMS vertical displacement at mid-span [m]",
+                                      1e-5, 1e-2),
+    "excitation.lateral_ratio": Spec("float", "target RMS lateral (top chord, mid-span) / RMS "
+                                     "vertical (mid-span)", 0.0, 3.0),
+    "excitation.substeps": Spec("int", "integration steps per video frame", 1, 64),
+    "excitation.max_mode_hz": Spec("float", "modes up to this frequency are superposed [Hz]",
+                                   60.0, 1000.0),
+    # video (SPEC §3)
+    "video.fps": Spec("float", "frame rate [1/s]", 1.0, 10000.0),
+    "video.width": Spec("int", "image width [px]", 64, 7680),
+    "video.height": Spec("int", "image height [px]", 64, 4320),
+    "video.duration_s": Spec("float", "record length [s]", 0.05, 3600.0),
+    "video.codec": Spec("str", "video codec", choices=("mjpg", "ffv1", "mp4v")),
+    "video.file": Spec("str", "the video tracked: '' for the PBGM-rendered one in the case "
+                       "folder, else a path (absolute, or relative to the project) of a video "
+                       "of the same scene, e.g. re-encoded"),
+    "video.noise_sigma": Spec("float", "sensor noise standard deviation [grey levels of 255]",
+                              0.0, 50.0),
+    # camera pose (SPEC §3); the look-at point is on the captured region
+    "camera.yaw_deg": Spec("float", "camera azimuth about z, 0 = square to the truss [deg]",
+                           -25.0, 25.0),
+    "camera.pitch_deg": Spec("float", "camera elevation above the look-at point [deg]",
+                             -15.0, 15.0),
+    "camera.roll_deg": Spec("float", "roll about the optical axis [deg]", -5.0, 5.0),
+    "camera.distance_m": Spec("float", "camera to look-at point [m]", 1.0, 20.0),
+    "camera.focal_ratio": Spec("float", "focal length / image width", 0.3, 5.0),
+    "camera.aim_dx_m": Spec("float", "look-at offset along x from the region centre [m]",
+                            -1.0, 1.0),
+    "camera.aim_dz_m": Spec("float", "look-at offset along z from the region centre [m]",
+                            -0.5, 0.5),
+    "camera.principal_dx_px": Spec("float", "principal point offset from the image centre, "
+                                   "in px of a 1920-wide image", -50.0, 50.0),
+    "camera.principal_dy_px": Spec("float", "principal point offset, rows (1920-wide px)",
+                                   -50.0, 50.0),
+    "camera.margin": Spec("float", "required margin around the captured region, fraction of "
+                          "the image size", 0.0, 0.3),
+    # GA refinement of the picked points (Eq. 5, §3.2)
+    "calibration.ga_pop_size": Spec("int", "GA population (the paper: 200)", 4, 5000),
+    "calibration.ga_generations": Spec("int", "GA generations", 1, 10000),
+    "calibration.ga_crossover": Spec("float", "GA crossover rate (the paper: 0.8)", 0.0, 1.0),
+    "calibration.ga_bound_px": Spec("float", "how far each picked coordinate may move [px of "
+                                    "a 1920-wide image] (the paper: 10)", 0.0, 100.0),
+    # tracking (§2.2, Eq. 1, 6-9); sizes in px of a 1920-wide image, scaled to the video
+    "tracking.roi_size_px": Spec("float", "ROI width and height", 5.0, 400.0),
+    "tracking.detector": Spec("str", "feature detector: minimum eigenvalue or Harris",
+                              choices=("ME", "HA")),
+    "tracking.max_features": Spec("int", "features per ROI at most", 1, 1000),
+    "tracking.quality_level": Spec("float", "detector quality level (relative)", 1e-4, 1.0),
+    "tracking.min_distance_px": Spec("float", "least distance between features", 0.5, 50.0),
+    "tracking.win_size_px": Spec("float", "Lucas-Kanade window", 5.0, 101.0),
+    "tracking.levels": Spec("int", "pyramid levels", 0, 6),
+    "tracking.fb_max_px": Spec("float", "largest forward-backward error of a kept track "
+                               "[px of the video]", 0.01, 10.0),
+    "tracking.rmse_filter": Spec("bool", "RMSE-band filter (Eq. 6-7)"),
+    "tracking.rmse_two_sided": Spec("bool", "Eq. 7 with its lower bound"),
+    "tracking.svd_filter": Spec("bool", "SVD similarity filter (Eq. 8-9)"),
+    "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
+    "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
+                                         "factor (bottom/top sensor pairs)"),
+    # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA
+    "conversion.ga_pop_size": Spec("int", "GA population", 4, 2000),
+    "conversion.ga_generations": Spec("int", "GA generations", 1, 5000),
+    "conversion.expansion_modes": Spec("int", "nominal FE modes of the modal expansion "
+                                       "(OPTME_MX); 0: those below the Nyquist frequency",
+                                       0, 32),
+    "conversion.n_int_max": Spec("int", "largest number of depth-interpolation points "
+                                 "(the paper: 30000)", 2, 100000),
+    # modal identification (§3.4-3.5, notebook 05)
+    "modal.conversion": Spec("str", "the conversion whose displacements are identified",
+                             choices=("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR",
+                                      "OPTME_OPTTR", "proposed", "OPTME_MX")),
+    "modal.method": Spec("str", "estimator: 'robust' (MAC-tracked gated picking, bias-corrected "
+                         "EFDD) or 'classic' (the first implementation)",
+                         choices=("robust", "classic")),
+    "modal.nperseg": Spec("int", "Welch segment length of the FDD [samples]", 16, 1 << 20),
+    "modal.first_samples": Spec("int", "also identify the first N samples alone (the paper's "
+                                "Table 4: 1200); 0: the whole record only", 0, 1 << 30),
+    # digital twin (Eq. 13, notebook 06)
+    "twin.tolerance": Spec("float", "relative band above the optimum J in which the G factor's "
+                           "range is reported", 0.0, 1.0),
+    # evaluation against the truth (never read by a measurement stage)
+    "evaluation.long_record_s": Spec("float", "length of notebook 05's truth-only long record "
+                                     "[s]; 0: none", 0.0, 7200.0),
+    # manual picking (SPEC §3)
+    "picking.click_sigma_px": Spec("float", "click error standard deviation [px of a "
+                                   "1920-wide image]", 0.0, 10.0),
+}
+
+_SECTIONS = sorted({k.split(".")[0] for k in SCHEMA})
+
+
+def case_names() -> tuple[str, ...]:
+    """The 11 case names, in Table 1 order."""
+    return CASES
+
+
+def _flatten(d: Mapping[str, Any], where: str, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            if prefix:
+                raise ParamsError(f"{where}: '{key}' is a section inside a section; "
+                                  f"sections are {', '.join(_SECTIONS)}")
+            out.update(_flatten(v, where, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _validate(flat: Mapping[str, Any], where: str) -> None:
+    for key, value in flat.items():
+        spec = SCHEMA.get(key)
+        if spec is None:
+            section = key.split(".")[0]
+            keys = sorted(k.split(".", 1)[1] for k in SCHEMA if k.startswith(section + "."))
+            if keys:
+                hint = f"allowed keys in '{section}': {', '.join(keys)}"
+            else:
+                hint = f"allowed sections: {', '.join(_SECTIONS + list(PROFILES))}"
+            raise ParamsError(f"{where}: unknown key '{key}'; {hint}")
+        why = spec.check(value)
+        if why:
+            raise ParamsError(f"{where}: '{key}' {why}")
+
+
+def _notebook_section(raw: Any, where: str) -> dict[str, dict[str, Any]]:
+    """Validate a ``notebooks`` section: notebook stem -> {parameter: scalar}."""
+    from trussnb.io.paths import NOTEBOOKS_DIR
+
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        raise ParamsError(f"{where}: 'notebooks' must map notebook names to parameters")
+    known = sorted(p.stem for p in NOTEBOOKS_DIR.glob("[0-9][0-9]_*.py"))
+    out = {}
+    for nb, kv in raw.items():
+        if nb not in known:
+            raise ParamsError(f"{where}: 'notebooks' names {nb!r}, which is not a notebook; "
+                              f"notebooks are {', '.join(known)}")
+        if not isinstance(kv, Mapping) or any(isinstance(v, (Mapping, list)) for v in kv.values()):
+            raise ParamsError(f"{where}: 'notebooks.{nb}' must map parameter names to "
+                              f"single values")
+        out[nb] = dict(kv)
+    return out
+
+
+def _read(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]], list[dict]]:
+    """Shared and per-profile flat dicts of one file, each validated, and the
+    file's ``notebooks`` sections (shared, then per profile)."""
+    if not path.exists():
+        raise ParamsError(f"{path}: no such parameter file")
+    try:
+        raw = yaml.load(path.read_text(), Loader=_Loader) or {}
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"{path}: not valid YAML ({exc})") from exc
+    if not isinstance(raw, Mapping):
+        raise ParamsError(f"{path}: top level must be a mapping of sections")
+    for k, v in raw.items():
+        if not isinstance(v, Mapping):
+            raise ParamsError(f"{path}: top-level '{k}' must be a section (a mapping), "
+                              f"got {type(v).__name__}")
+    raw = dict(raw)
+    notebooks = {"shared": _notebook_section(raw.pop("notebooks", None), str(path))}
+    shared = {k: v for k, v in raw.items() if k not in PROFILES}
+    flat = _flatten(shared, str(path))
+    _validate(flat, str(path))
+    profiles = {}
+    for p in PROFILES:
+        section = dict(raw.get(p) or {})
+        notebooks[p] = _notebook_section(section.pop("notebooks", None), f"{path} [{p}]")
+        pf = _flatten(section, f"{path} [{p}]")
+        _validate(pf, f"{path} [{p}]")
+        profiles[p] = pf
+    return flat, profiles, notebooks
+
+
+class Params(Mapping[str, Any]):
+    """Validated, merged parameters of one case and profile.
+
+    A read-only mapping by dotted key (``p["camera.yaw_deg"]``);
+    :meth:`section` gives one section as a plain dict.
+    """
+
+    def __init__(self, flat: dict[str, Any], case: str, profile: str, sources: list[Path],
+                 notebook_parameters: dict[str, dict[str, Any]] | None = None):
+        self._flat = dict(flat)
+        self.case = case
+        self.profile = profile
+        self.sources = sources
+        #: papermill parameters per notebook stem (the files' ``notebooks`` sections)
+        self.notebook_parameters = copy.deepcopy(notebook_parameters or {})
+
+    def __getitem__(self, key: str) -> Any:
+        try:
+            return self._flat[key]
+        except KeyError:
+            raise KeyError(f"no parameter '{key}'") from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._flat)
+
+    def __len__(self) -> int:
+        return len(self._flat)
+
+    def section(self, name: str) -> dict[str, Any]:
+        """All keys of one section, without the section prefix."""
+        return {k.split(".", 1)[1]: v for k, v in self._flat.items() if k.startswith(name + ".")}
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dict (for storing as a dataset's settings)."""
+        out: dict[str, dict[str, Any]] = {}
+        for k, v in self._flat.items():
+            s, name = k.split(".", 1)
+            out.setdefault(s, {})[name] = v
+        out["profile"] = {"name": self.profile}
+        return out
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    def replace(self, **changes: Any) -> "Params":
+        """A copy with some dotted keys changed (``replace(**{"video.width": 320})``)."""
+        flat = copy.deepcopy(self._flat)
+        for k, v in changes.items():
+            if k not in SCHEMA:
+                raise ParamsError(f"replace: unknown key '{k}'")
+            why = SCHEMA[k].check(v)
+            if why:
+                raise ParamsError(f"replace: '{k}' {why}")
+            flat[k] = v
+        return Params(flat, self.case, self.profile, self.sources, self.notebook_parameters)
+
+    def __repr__(self) -> str:
+        return f"Params(case={self.case!r}, profile={self.profile!r}, {len(self)} keys)"
+
+
+def load_params(case: str = "undamaged", profile: str = "quick", *,
+                params_dir: str | Path | None = None,
+                overrides: Mapping[str, Any] | None = None) -> Params:
+    """Load, validate and merge the parameters of ``case`` for ``profile``.
+
+    Parameters
+    ----------
+    case : str
+        One of :data:`CASES` (a file ``cases/<case>.yaml`` must exist).
+    profile : {"quick", "full"}
+    params_dir : path, optional
+        The parameter folder (default ``$TRUSSNB_PARAMS`` or ``<project>/params``).
+    overrides : mapping, optional
+        Dotted keys set last, over every file (the batch's ``--set
+        section.key=value``), validated like a file's values.
+
+    Raises
+    ------
+    ParamsError
+        Unknown case or profile, unknown key, wrong type, out of range,
+        missing key, or inconsistent values (names file and key).
+    """
+    root = Path(params_dir) if params_dir is not None else params_root()
+    if profile not in PROFILES:
+        raise ParamsError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
+    case_file = root / "cases" / f"{case}.yaml"
+    if not case_file.exists():
+        known = sorted(p.stem for p in (root / "cases").glob("*.yaml"))
+        raise ParamsError(f"{case_file}: no such case; known cases: {', '.join(known)}")
+    d_shared, d_prof, d_nb = _read(root / "defaults.yaml")
+    c_shared, c_prof, c_nb = _read(case_file)
+    extra = dict(overrides or {})
+    _validate(extra, "--set")
+    flat = {**d_shared, **d_prof[profile], **c_shared, **c_prof[profile], **extra}
+    notebook_parameters: dict[str, dict[str, Any]] = {}
+    for layer in (d_nb["shared"], d_nb[profile], c_nb["shared"], c_nb[profile]):
+        for nb, kv in layer.items():
+            notebook_parameters.setdefault(nb, {}).update(kv)
+    missing = sorted(set(SCHEMA) - set(flat))
+    if missing:
+        raise ParamsError(f"{case_file} (with {root / 'defaults.yaml'}): missing keys "
+                          f"{', '.join(missing)}")
+    if flat["case.name"] != case:
+        raise ParamsError(f"{case_file}: 'case.name' is {flat['case.name']!r} but the file is "
+                          f"for case {case!r}")
+    if flat["excitation.damping_min"] > flat["excitation.damping_max"]:
+        raise ParamsError(f"{case_file}: 'excitation.damping_min' exceeds 'damping_max'")
+    if (flat["damage.member"] == 0) != (flat["damage.reduction"] == 0):
+        raise ParamsError(f"{case_file}: 'damage.member' and 'damage.reduction' must both be "
+                          f"zero (undamaged) or both non-zero")
+    return Params(flat, case, profile, [root / "defaults.yaml", case_file], notebook_parameters)
+
+
+def schema_defaults(section: str | None = None, profile: str | None = None, *,
+                    params_dir: str | Path | None = None) -> dict[str, Any]:
+    """The values of ``defaults.yaml`` (shared, then ``profile``'s if given).
+
+    Parameters
+    ----------
+    section : str, optional
+        One section's keys without the prefix (e.g. "tracking"); all dotted
+        keys if None.
+    profile : {"quick", "full"}, optional
+    """
+    root = Path(params_dir) if params_dir is not None else params_root()
+    shared, prof, _ = _read(root / "defaults.yaml")
+    flat = {**shared, **(prof[profile] if profile else {})}
+    if section is None:
+        return flat
+    return {k.split(".", 1)[1]: v for k, v in flat.items() if k.startswith(section + ".")}
+
+
+def parse_settings(items) -> dict[str, Any]:
+    """``section.key=value`` strings (the batch's ``--set``) as dotted keys.
+
+    Values are read as YAML (``true``, ``3``, ``0.5``, ``HA``) and checked
+    against :data:`SCHEMA` like a file's.
+
+    Raises
+    ------
+    ParamsError
+        Not ``key=value``, an unknown key (with the allowed ones) or a bad value.
+    """
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = str(item).partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ParamsError(f"--set expects section.key=value, got {item!r}")
+        try:
+            out[key] = yaml.load(value, Loader=_Loader)
+        except yaml.YAMLError as exc:
+            raise ParamsError(f"--set {key}: value {value!r} is not valid YAML ({exc})") from None
+    _validate(out, "--set")
+    return out

@@ -1,0 +1,40 @@
+"""Paths anchored to the project, so notebooks, papermill and pytest agree.
+
+``TRUSSNB_OUTPUTS`` (environment) moves the output folder and
+``TRUSSNB_PARAMS`` the parameter folder, e.g. for tests or a batch on a
+cluster; papermill kernels inherit both.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["PROJ_ROOT", "PARAMS_DIR", "NOTEBOOKS_DIR", "outputs_dir", "params_root",
+           "case_dir", "profile_dir"]
+
+PROJ_ROOT = Path(__file__).resolve().parents[2]
+PARAMS_DIR = PROJ_ROOT / "params"
+NOTEBOOKS_DIR = PROJ_ROOT / "notebooks"
+
+
+def outputs_dir() -> Path:
+    """The output folder: ``$TRUSSNB_OUTPUTS`` or ``<project>/outputs``."""
+    return Path(os.environ.get("TRUSSNB_OUTPUTS", PROJ_ROOT / "outputs"))
+
+
+def params_root() -> Path:
+    """The parameter folder: ``$TRUSSNB_PARAMS`` or ``<project>/params``."""
+    return Path(os.environ.get("TRUSSNB_PARAMS", PARAMS_DIR))
+
+
+def profile_dir(profile: str = "full") -> Path:
+    """``outputs`` for the full profile, ``outputs/<profile>`` otherwise."""
+    return outputs_dir() if profile == "full" else outputs_dir() / profile
+
+
+def case_dir(case: str, profile: str = "full") -> Path:
+    """``outputs/<case>`` for the full profile, ``outputs/quick/<case>`` for quick.
+
+    The two profiles never overwrite each other's results.
+    """
+    return profile_dir(profile) / case

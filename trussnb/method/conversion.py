@@ -1,0 +1,283 @@
+"""Pixels to metres: TR, OPTTR, INV and the optimised INV (the paper's Eq. 4, 10, 11).
+
+Error measure (used for every table and figure)
+-----------------------------------------------
+For each sensor node, the standard deviation over time of (estimated − true)
+displacement, separately for the longitudinal (x) and the vertical (z)
+component; a case's figure is the mean of these 2 × 16 values [m]
+(:func:`error_std`).
+
+Methods
+-------
+TR
+    The tutorial's coordinate transformation: a homography rectifies the
+    near truss plane (y = 0, from the picked near-plane points and their
+    nominal (x, z)) to a fronto-parallel view, and one pixel-to-metre factor
+    — the nominal span of the captured region over its length in rectified
+    pixels — converts to metres. Out-of-plane motion is read as in-plane.
+OPTTR
+    TR's factor times one correction c fitted to the undamaged case's
+    measured displacements (least squares, closed form), then used unchanged
+    for every case.
+INV
+    The inverse projection of Eq. 4 from the refined calibration: the node's
+    pixel position at time t with the node's own projective depth w,
+    X(t) = S⁻¹ (w u(t), w v(t), w, 1)ᵀ; displacement X(t) − X(0).
+Optimised INV (proposed)
+    The DLT redone on the nominal coordinates scaled by (l_long, l_lat,
+    l_ver) ∈ [0.5, 1.5]³ and with N_int depth-interpolation points along two
+    transverse bars (Eq. 11, pixel points interpolated the same way), the
+    four found by a mixed-integer GA minimising Eq. 10 — the RMS difference
+    from the undamaged case's measured sensor displacements — and frozen for
+    the other ten cases.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pymoo.core.mixed import MixedVariableGA
+from pymoo.core.problem import ElementwiseProblem
+from pymoo.core.callback import Callback
+from pymoo.core.variable import Integer, Real
+from pymoo.optimize import minimize
+from tqdm.auto import tqdm
+
+from trussnb.method.calibration import Calibration, dlt
+from trussnb.model.structure import node_number
+
+__all__ = ["error_std", "homography_tr", "tr_displacement", "correction_factors",
+           "inv_displacement", "depth_interpolated_calibration", "eq10_objective",
+           "optimise_inverse_projection", "GeometryOptimum", "DEPTH_BARS"]
+
+#: The two transverse bars of the depth interpolation (Eq. 11, Fig. 6a):
+#: near (F) and far (B) node numbers of the bottom cross members at s = 3, 10.
+DEPTH_BARS = tuple((node_number("bottom", "near", s), node_number("bottom", "far", s))
+                   for s in (3, 10))
+EVAL_COMPONENTS = (0, 2)  # x (longitudinal) and z (vertical)
+
+
+def error_std(est: np.ndarray, true: np.ndarray) -> tuple[float, np.ndarray]:
+    """The error measure: (case figure, per-node (n, 2) std of x and z) [m].
+
+    est, true : (time, node, 3) displacements [m].
+    """
+    e = np.asarray(est)[..., EVAL_COMPONENTS] - np.asarray(true)[..., EVAL_COMPONENTS]
+    per = np.nanstd(e, axis=0)
+    return float(np.nanmean(per)), per  # a node without a measurement is left out
+
+
+# ----- TR / OPTTR -------------------------------------------------------------
+def homography_tr(uv: np.ndarray, xz: np.ndarray, span_m: float) -> tuple[np.ndarray, float]:
+    """The tutorial's rectification: homography and pixel-to-metre factor.
+
+    uv : (n, 2) near-plane picked points; xz : (n, 2) their nominal (x, z).
+    The rectified view keeps the image's scale at the points' centroid; the
+    factor is ``span_m`` over the span's length in rectified pixels.
+    Returns (H, factor): H maps image px → rectified px.
+    """
+    import cv2
+
+    spread = np.ptp(uv, axis=0).max() / np.ptp(xz, axis=0).max()  # px per m, roughly
+    target = (xz - xz.mean(0)) * spread * [1.0, -1.0]               # z up → rows down
+    H, _ = cv2.findHomography(uv.astype(np.float64), target.astype(np.float64), 0)
+    # the span measured in the rectified image, between the extreme stations, which
+    # must be ``span_m`` apart on the drawing
+    lo, hi = np.argmin(xz[:, 0]), np.argmax(xz[:, 0])
+    if not np.isclose(xz[hi, 0] - xz[lo, 0], span_m, rtol=1e-6):
+        raise ValueError(f"the extreme near-plane points are {xz[hi, 0] - xz[lo, 0]:.4f} m "
+                         f"apart, not the span {span_m:.4f} m")
+    r = _apply_h(H, uv[[lo, hi]])
+    factor = span_m / np.linalg.norm(r[1] - r[0])
+    return H, float(factor)
+
+
+def _apply_h(H: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    h = np.c_[uv.reshape(-1, 2), np.ones(uv.size // 2)] @ H.T
+    return (h[:, :2] / h[:, 2:]).reshape(uv.shape)
+
+
+def tr_displacement(H: np.ndarray, factor: float, uv0: np.ndarray, d_px: np.ndarray
+                    ) -> np.ndarray:
+    """TR: (time, node, 3) displacement [m]; y (out of plane) is zero."""
+    pos = uv0[None] + d_px
+    r = _apply_h(H, pos)
+    d = (r - r[:1]) * factor
+    out = np.zeros(d.shape[:-1] + (3,))
+    out[..., 0] = d[..., 0]
+    out[..., 2] = -d[..., 1]
+    return out
+
+
+def correction_factors(est: np.ndarray, ref: np.ndarray, components=EVAL_COMPONENTS, *,
+                       joint: bool = False) -> np.ndarray:
+    """Least-squares correction factors c minimising Σ (c·est − ref)² about the time means.
+
+    OPTTR's correction (§3.3, ``joint=True``: one factor over x and z
+    together) and the modal expansion's per-axis factors (``joint=False``:
+    one factor per component), fitted on the undamaged case's measured
+    displacements and frozen for the other cases.
+
+    Parameters
+    ----------
+    est, ref : ndarray, (time, node, 3) [m]
+        Estimated and measured displacements; NaN entries are left out.
+    components : sequence of int
+        Components fitted (0 x, 1 y, 2 z).
+    joint : bool
+        One factor for all ``components`` together (the sum runs over them
+        all) instead of one per component.
+
+    Returns
+    -------
+    ndarray, (3,)
+        The factors, 1 for components not fitted (with ``joint`` the one
+        factor repeated on each fitted component).
+
+    Raises
+    ------
+    ValueError
+        Shapes differ or are not (time, node, 3); no motion to fit.
+    """
+    e = np.asarray(est, float)
+    r = np.asarray(ref, float)
+    if e.shape != r.shape or e.ndim != 3 or e.shape[-1] != 3:
+        raise ValueError(f"est and ref must both be (time, node, 3), got {e.shape}, {r.shape}")
+    e, r = _demean(e), _demean(r)
+    groups = [list(components)] if joint else [[c] for c in components]
+    out = np.ones(3)
+    for g in groups:
+        a, b = e[..., g].ravel(), r[..., g].ravel()
+        ok = np.isfinite(a) & np.isfinite(b)
+        if not ok.any() or a[ok] @ a[ok] == 0:
+            raise ValueError(f"component(s) {g}: no motion to fit a factor to")
+        out[g] = a[ok] @ b[ok] / (a[ok] @ a[ok])
+    return out
+
+
+# ----- INV --------------------------------------------------------------------
+def inv_displacement(cal: Calibration, uv0: np.ndarray, xyz: np.ndarray, d_px: np.ndarray
+                     ) -> np.ndarray:
+    """INV (Eq. 4): (time, node, 3) displacement [m] of nodes at nominal ``xyz``.
+
+    Each node keeps its own projective depth w = third row of Proj · X.
+    """
+    w = cal.projective_depth(xyz)                       # (node,)
+    pos = uv0[None] + d_px                              # (time, node, 2)
+    X = cal.back_project(pos, np.broadcast_to(w, pos.shape[:-1]))
+    return X - X[:1]
+
+
+def depth_interpolated_calibration(uv: np.ndarray, xyz: np.ndarray, nodes, *,
+                                   scale=(1.0, 1.0, 1.0), n_int: int = 2,
+                                   bars=DEPTH_BARS) -> Calibration:
+    """DLT on scaled nominal points plus depth-interpolation points (Eq. 11).
+
+    Along each bar from its near node P_F to its far node P_B, N_int points
+    in all (the two ends included, so N_int = 2 adds none — Table 2's
+    "2 points (original selected)"): P_k = P_F + (P_B − P_F) k / (N_int − 1),
+    k = 1 … N_int − 2, and their pixel points interpolated the same way.
+    """
+    nodes = [int(n) for n in nodes]
+    X = np.asarray(xyz, float) * np.asarray(scale, float)
+    uv = np.asarray(uv, float)
+    U, P = [uv], [X]
+    n_int = int(n_int)
+    if n_int > 2:
+        k = np.arange(1, n_int - 1)[:, None] / (n_int - 1)
+        for f, b in bars:
+            i, j = nodes.index(f), nodes.index(b)
+            U.append(uv[i] + (uv[j] - uv[i]) * k)
+            P.append(X[i] + (X[j] - X[i]) * k)
+    return dlt(np.concatenate(U), np.concatenate(P), check=False)
+
+
+def _demean(a: np.ndarray) -> np.ndarray:
+    return a - np.nanmean(a, axis=0, keepdims=True)
+
+
+def eq10_objective(cal: Calibration, uv0, xyz, d_px, ref, scale) -> float:
+    """Eq. 10: RMS over nodes, time, x and z of (reference − estimate) [m].
+
+    Both series are taken about their time means: a video measures motion
+    relative to its first frame, the reference is absolute, and the error
+    measure (a standard deviation) ignores the offset too.
+    """
+    est = inv_displacement(cal, uv0, np.asarray(xyz) * np.asarray(scale), d_px)
+    e = (_demean(est) - _demean(ref))[..., EVAL_COMPONENTS]
+    return float(np.sqrt(np.nanmean(e**2)))
+
+
+@dataclass(frozen=True)
+class GeometryOptimum:
+    """Result of the Eq. 10 GA: factors, N_int, objective record."""
+
+    l_long: float
+    l_lat: float
+    l_ver: float
+    n_int: int
+    initial: float
+    final: float
+    history: np.ndarray
+    settings: dict
+
+    @property
+    def scale(self) -> tuple[float, float, float]:
+        return (self.l_long, self.l_lat, self.l_ver)
+
+
+class _Eq10(ElementwiseProblem):
+    def __init__(self, cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_max):
+        vars_ = {"l_long": Real(bounds=(0.5, 1.5)), "l_lat": Real(bounds=(0.5, 1.5)),
+                 "l_ver": Real(bounds=(0.5, 1.5)), "n_int": Integer(bounds=(2, n_max))}
+        super().__init__(vars=vars_, n_obj=1)
+        self.a = (cal_uv, cal_xyz, nodes)
+        self.b = (uv0, xyz0, d_px, ref)
+
+    def value(self, x) -> float:
+        scale = (x["l_long"], x["l_lat"], x["l_ver"])
+        cal = depth_interpolated_calibration(*self.a[:2], self.a[2], scale=scale,
+                                             n_int=int(x["n_int"]))
+        return eq10_objective(cal, *self.b, scale)
+
+    def _evaluate(self, x, out, *args, **kwargs):
+        out["F"] = self.value(x)
+
+
+class _Best(Callback):
+    def __init__(self, bar):
+        super().__init__()
+        self.best, self.bar = [], bar
+
+    def notify(self, algorithm):
+        self.best.append(float(algorithm.opt.get("F").min()))
+        self.bar.update(1)
+
+
+def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
+                                pop_size: int = 40, n_gen: int = 60, n_int_max: int = 30000,
+                                seed: int = 0, progress: bool = True) -> GeometryOptimum:
+    """The proposed optimisation: GA on Eq. 10 over (l_long, l_lat, l_ver, N_int).
+
+    cal_uv, cal_xyz, nodes : the refined calibration point set (nominal xyz)
+        and its node numbers.
+    uv0, xyz0 : the sensors' reference pixels and nominal coordinates.
+    d_px : (time, node, 2) tracked pixel displacements of the sensors.
+    ref : (time, node, 3) the undamaged case's measured displacements [m].
+    """
+    problem = _Eq10(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_int_max)
+    start = {"l_long": 1.0, "l_lat": 1.0, "l_ver": 1.0, "n_int": 2}
+    initial = problem.value(start)
+    algorithm = MixedVariableGA(pop_size=pop_size)
+    with tqdm(total=n_gen, desc="GA (Eq. 10)", unit="gen", disable=not progress) as bar:
+        rec = _Best(bar)
+        res = minimize(problem, algorithm, ("n_gen", n_gen), seed=seed, callback=rec,
+                       verbose=False)
+    x = res.X
+    final = float(res.F[0]) if np.ndim(res.F) else float(res.F)
+    if final > initial:  # the GA never returns worse than the nominal geometry
+        x, final = start, initial
+    return GeometryOptimum(float(x["l_long"]), float(x["l_lat"]), float(x["l_ver"]),
+                           int(x["n_int"]), initial, final, np.array(rec.best),
+                           {"pop_size": pop_size, "n_gen": n_gen, "n_int_max": n_int_max,
+                            "seed": seed, "algorithm": "pymoo MixedVariableGA"})

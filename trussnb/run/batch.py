@@ -1,0 +1,604 @@
+"""The batch: notebooks 00–06 of every case under papermill, then ``07_report``.
+
+``python -m trussnb batch [--profile quick|full] [--cases ...] [--jobs N]``
+(SPEC §5). Each notebook is one task; a task runs when the notebooks it
+reads from are done:
+
+* notebook k of a case after notebook k−1 of the same case;
+* a damaged case's notebook that reads a dataset of the reference case (the
+  ``reference_reads`` of :data:`trussnb.stages.table.STAGES`: the geometry
+  optimum of Table 2 in 04, the tuned twin of Table 5 in 06) also after the
+  reference case's notebook that writes it, as the paper reuses them.
+
+The notebooks' sources are jupytext percent-format scripts
+(``notebooks/NN_name.py``); the batch converts each to ``.ipynb`` under
+``<outputs>/.notebooks/`` before papermill inspects or runs it.
+
+Tasks run in a local process pool (``--jobs``) or on a Dask distributed
+cluster (``--scheduler ADDRESS``; every worker must see the same project,
+output and parameter folders). Each executed notebook is saved as
+``<case folder>/<notebook>.ipynb`` beside its datasets. ``--set
+section.key=value`` sets a parameter for every case, validated by the
+schema like a file's value, and counts in the fingerprint.
+
+Before anything runs, :func:`validate` loads every case's parameters (the
+params schema) and checks every notebook parameter the batch would pass
+against the notebook's own (``papermill.inspect_notebook``), so a misspelt
+name stops the batch at once. A failing notebook fails its case (case,
+notebook, cell and error are reported); the other cases go on.
+
+Resuming: a case is skipped when its stamp (``batch.json`` in its folder)
+records a *fingerprint* equal to the current one and every output it lists
+still exists. The fingerprint hashes the case's resolved parameters, its
+notebook parameters, the package and notebook sources and — for a damaged
+case — the undamaged case's fingerprint. Content hashes, not file times:
+a fresh clone or a ``git checkout`` rewrites every mtime without changing
+anything, and an edit that keeps the mtime still counts.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import difflib
+import hashlib
+import json
+import os
+import resource
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from trussnb.io.case import case_file
+from trussnb.io.params import CASES, load_params
+from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT, case_dir, outputs_dir, params_root, profile_dir
+from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datasets,
+                                  notebook_needs_reference)
+
+__all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "BatchError", "NotebookTask",
+           "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
+           "code_fingerprint", "case_outputs", "format_summary", "notebook_source",
+           "executable_notebook"]
+
+#: Parameters the batch sets itself (one value per case; ``overrides`` are the
+#: ``--set`` values, the same for every case).
+BATCH_PARAMETERS = ("case", "profile", "overrides")
+#: Notebook parameters that change how fast, not what: left out of the fingerprint
+#: (rendering with 1 or 2 processes gives the same frames bit for bit).
+RESOURCE_PARAMETERS = {"00_pbgm": ("jobs",)}
+STAMP = "batch.json"
+#: Where the batch puts the notebooks it converts from their text sources
+#: (inside the output folder, so every Dask worker sees them).
+EXECUTABLE_DIR = ".notebooks"
+
+
+class BatchError(ValueError):
+    """The batch cannot start (bad case, parameter or notebook); nothing has run."""
+
+
+def notebook_source(name: str) -> Path:
+    """The text source of notebook ``name``: ``notebooks/<name>.py`` (jupytext percent format)."""
+    return NOTEBOOKS_DIR / f"{name}.py"
+
+
+def executable_notebook(name: str) -> Path:
+    """``name`` converted to ``.ipynb`` for papermill (jupytext), under the output folder.
+
+    Rewritten only when its content changes, atomically, so parallel
+    batches and Dask workers never see a half-written file.
+    """
+    import jupytext
+    import nbformat
+
+    src = notebook_source(name)
+    if not src.exists():
+        raise BatchError(f"notebook {src} does not exist")
+    nb = jupytext.read(src)
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    text = nbformat.writes(nb)
+    out = outputs_dir() / EXECUTABLE_DIR / f"{name}.ipynb"
+    if not out.exists() or out.read_text() != text:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, out)
+    return out
+
+
+def case_outputs(case: str, profile: str) -> list[Path]:
+    """Every file a complete run of ``case`` leaves in its folder: the executed
+    notebooks and the datasets of :func:`trussnb.stages.table.case_datasets`."""
+    folder = case_dir(case, profile)
+    out = [folder / f"{nb}.ipynb" for nb in NOTEBOOKS]
+    for key in case_datasets(case):
+        if key == "video":
+            out.append(next(iter(sorted(folder.glob("video.*"))), folder / "video"))
+        else:
+            out.append(case_file(folder, key))
+    return out
+
+
+def declared_parameters(names: Iterable[str]) -> dict[str, dict[str, Any]]:
+    """Each notebook's parameters (name -> default source), by papermill."""
+    import papermill as pm
+
+    out = {}
+    for name in names:
+        path = executable_notebook(name)
+        out[name] = {k: v["default"] for k, v in pm.inspect_notebook(str(path)).items()}
+        missing = [p for p in BATCH_PARAMETERS if p not in out[name]]
+        if missing:
+            raise BatchError(f"{notebook_source(name)}: its parameters cell does not declare "
+                             f"{', '.join(missing)}, which the batch sets")
+    return out
+
+
+def _unknown(name: str, known: Iterable[str], where: str) -> BatchError:
+    known = sorted(known)
+    close = difflib.get_close_matches(name, known, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return BatchError(f"{where}: unknown notebook parameter {name!r}{hint}; "
+                      f"allowed: {', '.join(known)}")
+
+
+def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | None = None,
+             *, render_jobs: int | None = None, settings: Mapping[str, Any] | None = None
+             ) -> dict[str, dict[str, dict[str, Any]]]:
+    """Check everything the batch will pass, before anything runs.
+
+    Parameters
+    ----------
+    cases : case names (each needs ``params/cases/<case>.yaml``)
+    profile : "quick" or "full"
+    overrides : notebook parameters for every notebook that declares them
+        (``-p NAME=VALUE`` on the command line); each must be declared by at
+        least one notebook.
+    render_jobs : passed as ``jobs`` to ``00_pbgm`` unless set otherwise.
+    settings : params values for every case (``--set section.key=value``,
+        dotted keys), set over every parameter file and validated like them.
+
+    Returns
+    -------
+    {case: {notebook: parameters}} — what papermill will inject.
+
+    Raises
+    ------
+    BatchError
+        Unknown case, a notebook parameter no notebook declares (with the
+        closest name), or one the batch sets itself.
+    ParamsError
+        A parameter file breaks the schema (names file and key).
+    """
+    overrides = dict(overrides or {})
+    unknown_cases = [c for c in cases if c not in CASES]
+    if unknown_cases:
+        raise BatchError(f"unknown case(s) {', '.join(unknown_cases)}; cases are "
+                         f"{', '.join(CASES)}")
+    declared = declared_parameters(NOTEBOOKS)
+    everything = set().union(*declared.values())
+    for name in overrides:
+        if name in BATCH_PARAMETERS:
+            raise BatchError(f"-p {name}: the batch sets '{name}' itself (use --cases, --profile "
+                             f"or --set)")
+        if name not in everything:
+            raise _unknown(name, everything - set(BATCH_PARAMETERS), "-p")
+    plans: dict[str, dict[str, dict[str, Any]]] = {}
+    for case in cases:
+        params = load_params(case, profile, overrides=settings)  # the schema: ParamsError
+        for nb, kv in params.notebook_parameters.items():
+            if nb not in declared:
+                raise BatchError(f"{params.sources[-1]}: 'notebooks.{nb}' is not a batch "
+                                 f"notebook ({', '.join(NOTEBOOKS)})")
+            for name in kv:
+                if name in BATCH_PARAMETERS:
+                    raise BatchError(f"{params.sources[-1]}: 'notebooks.{nb}.{name}' is set by "
+                                     f"the batch itself")
+                if name not in declared[nb]:
+                    raise _unknown(name, set(declared[nb]) - set(BATCH_PARAMETERS),
+                                   f"{params.sources[-1]}: notebooks.{nb}")
+        plans[case] = {}
+        for nb in NOTEBOOKS:
+            p: dict[str, Any] = {"case": case, "profile": profile,
+                                 "overrides": dict(settings or {})}
+            if nb == "00_pbgm" and render_jobs is not None:
+                p["jobs"] = render_jobs
+            p.update({k: v for k, v in overrides.items() if k in declared[nb]})
+            p.update(params.notebook_parameters.get(nb, {}))
+            plans[case][nb] = p
+    return plans
+
+
+#: Modules no case notebook runs (the batch itself, the command line and the
+#: report's): changing them does not change a case's results.
+NOT_CASE_CODE = ("__main__.py", "run/__init__.py", "run/batch.py", "run/cli.py",
+                 "evaluate/paper.py", "evaluate/report.py")
+
+
+def code_fingerprint() -> str:
+    """Hash of the sources a case's results depend on: the package (less
+    :data:`NOT_CASE_CODE`) and the case notebooks' text sources."""
+    h = hashlib.sha256()
+    pkg = PROJ_ROOT / "trussnb"
+    files = sorted(f for f in pkg.rglob("*.py")
+                   if f.relative_to(pkg).as_posix() not in NOT_CASE_CODE)
+    files += [notebook_source(n) for n in NOTEBOOKS]
+    for f in files:
+        h.update(str(f.relative_to(PROJ_ROOT)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _sha(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def case_fingerprint(case: str, profile: str, plan_: Mapping[str, Any], code: str,
+                     reference: str | None, settings: Mapping[str, Any] | None = None
+                     ) -> dict[str, str]:
+    """The fingerprint of one case's inputs (see the module docstring), with
+    its parts, so a rerun can say what changed."""
+    plan_ = {nb: {k: v for k, v in kv.items() if k not in RESOURCE_PARAMETERS.get(nb, ())}
+             for nb, kv in plan_.items()}
+    params = load_params(case, profile, overrides=settings)
+    parts = {"parameters": _sha({"params": params.to_dict(),
+                                 "notebooks": plan_}),
+             "code": code, "reference case": reference or ""}
+    return {"fingerprint": _sha(parts), **parts}
+
+
+def why_rerun(case: str, profile: str, fp: Mapping[str, str]) -> str | None:
+    """None if ``case`` is up to date, else why it must run."""
+    s = read_stamp(case, profile)
+    if not s:
+        return "not run before"
+    if s.get("fingerprint") != fp["fingerprint"]:
+        changed = [k for k in ("parameters", "code", "reference case")
+                   if s.get("parts", {}).get(k) != fp[k]]
+        return f"{' and '.join(changed) or 'inputs'} changed"
+    if s.get("status") != "passed":
+        return f"last run {s.get('status', 'unfinished')}"
+    missing = [f.name for f in case_outputs(case, profile) if not f.exists()]
+    if missing:
+        return f"{len(missing)} output(s) missing ({', '.join(missing[:3])})"
+    return None
+
+
+def read_stamp(case: str, profile: str) -> dict:
+    f = case_dir(case, profile) / STAMP
+    try:
+        return json.loads(f.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def write_stamp(case: str, profile: str, **fields) -> None:
+    folder = case_dir(case, profile)
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / (STAMP + ".tmp")
+    tmp.write_text(json.dumps(fields, indent=1, sort_keys=True, default=str))
+    os.replace(tmp, folder / STAMP)
+
+
+# ----- one task ----------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class NotebookTask:
+    """One notebook of one case (or the report, ``case=None``)."""
+
+    case: str | None
+    notebook: str
+    parameters: dict
+    output: str
+    needs: tuple[tuple[str | None, str], ...] = ()
+
+    @property
+    def key(self) -> tuple[str | None, str]:
+        return (self.case, self.notebook)
+
+
+@dataclasses.dataclass
+class TaskResult:
+    """What running a :class:`NotebookTask` gave."""
+
+    case: str | None
+    notebook: str
+    ok: bool
+    seconds: float = 0.0
+    cell: str | None = None       # 'In [n]: first line' of the failing cell
+    error: str | None = None      # 'ExceptionName: message'
+    skipped: bool = False         # not run because a notebook it needs failed
+    peak_rss_mb: float = 0.0      # largest kernel this worker has run so far
+
+
+def _first_line(source: str) -> str:
+    lines = [ln for ln in source.splitlines() if ln.strip()]
+    return (lines[0][:70] + "…") if lines and len(lines[0]) > 70 else (lines[0] if lines else "")
+
+
+@contextlib.contextmanager
+def _stderr_to(path: Path):
+    """Send this process's standard error (file descriptor 2, inherited by the
+    kernel papermill starts) to ``path`` for the duration."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with open(path, "w") as fh:
+        os.dup2(fh.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
+                 *needed: TaskResult, kernel: str = "python3") -> TaskResult:
+    """Execute one notebook with papermill (in this process's worker).
+
+    ``env`` (the output and parameter folders) is set before the kernel
+    starts, which inherits it. ``needed`` are the results of the tasks this
+    one reads from; if any failed the notebook is not run. Never raises for
+    a notebook's own error: it is returned as a failed :class:`TaskResult`.
+    """
+    import papermill as pm
+    from papermill.exceptions import PapermillExecutionError
+
+    bad = [r for r in needed if not r.ok]
+    if bad:
+        r = bad[0]
+        who = f"{r.case} {r.notebook}" if r.case else r.notebook
+        return TaskResult(task.case, task.notebook, ok=False, skipped=True,
+                          error=f"not run: {who} failed")
+    os.environ.update(env or {})
+    out = Path(task.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    res = TaskResult(task.case, task.notebook, ok=True)
+    try:
+        with _stderr_to(out.with_suffix(".log")):  # the kernel's own chatter, per notebook
+            pm.execute_notebook(str(executable_notebook(task.notebook)), str(out),
+                                parameters=dict(task.parameters), kernel_name=kernel,
+                                progress_bar=False, log_output=False, cwd=str(NOTEBOOKS_DIR))
+    except PapermillExecutionError as exc:
+        res.ok = False
+        res.cell = f"In [{exc.exec_count}]: {_first_line(exc.source)}"
+        res.error = f"{exc.ename}: {exc.evalue}"
+    except Exception as exc:  # kernel died, notebook unreadable, ...
+        res.ok = False
+        res.error = f"{type(exc).__name__}: {exc}"
+    res.seconds = time.perf_counter() - t0
+    res.peak_rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    return res
+
+
+# ----- the plan ----------------------------------------------------------------
+@dataclasses.dataclass
+class CaseSummary:
+    case: str
+    status: str = "pending"           # passed | failed | skipped (up to date)
+    notebooks_run: int = 0
+    seconds: float = 0.0
+    failure: TaskResult | None = None
+
+
+def plan(cases: Sequence[str], profile: str, *, force: bool = False,
+         overrides: Mapping[str, Any] | None = None, render_jobs: int | None = None,
+         settings: Mapping[str, Any] | None = None
+         ) -> tuple[list[NotebookTask], dict[str, dict], list[str]]:
+    """The tasks to run, each case's fingerprint, and the cases up to date.
+
+    The reference case is added when a damaged case must run and the
+    reference is not up to date, since its results are inputs. Each
+    fingerprint has a ``reason`` (None when up to date, "--force" or what
+    changed).
+    """
+    cases = list(dict.fromkeys(cases))
+    plans = validate(list(dict.fromkeys([REFERENCE_CASE, *cases])), profile, overrides,
+                     render_jobs=render_jobs, settings=settings)
+    code = code_fingerprint()
+    fp = {REFERENCE_CASE: case_fingerprint(REFERENCE_CASE, profile, plans[REFERENCE_CASE],
+                                           code, None, settings)}
+    for c in cases:
+        if c != REFERENCE_CASE:
+            fp[c] = case_fingerprint(c, profile, plans[c], code,
+                                     fp[REFERENCE_CASE]["fingerprint"], settings)
+    for c, f in fp.items():
+        f["reason"] = "--force" if force and c in cases else why_rerun(c, profile, f)
+    todo = [c for c in cases if fp[c]["reason"]]
+    if (REFERENCE_CASE not in todo and any(c != REFERENCE_CASE for c in todo)
+            and fp[REFERENCE_CASE]["reason"]):
+        todo.insert(0, REFERENCE_CASE)
+    elif REFERENCE_CASE in todo:
+        todo.remove(REFERENCE_CASE)
+        todo.insert(0, REFERENCE_CASE)
+    up_to_date = [c for c in cases if c not in todo]
+    tasks = []
+    for c in todo:
+        for k, nb in enumerate(NOTEBOOKS):
+            needs = [(c, NOTEBOOKS[k - 1])] if k else []
+            if c != REFERENCE_CASE and notebook_needs_reference(nb) and REFERENCE_CASE in todo:
+                needs.append((REFERENCE_CASE, nb))
+            tasks.append(NotebookTask(c, nb, plans[c][nb],
+                                      str(case_dir(c, profile) / f"{nb}.ipynb"), tuple(needs)))
+    return tasks, fp, up_to_date
+
+
+# ----- executors ---------------------------------------------------------------
+def _run_local(tasks: list[NotebookTask], env: dict, jobs: int, kernel: str,
+               on_done: Callable[[TaskResult], None]) -> dict:
+    """A dependency-ordered local process pool (one kernel per notebook)."""
+    import multiprocessing as mp
+
+    results: dict = {}
+    pending = {t.key: t for t in tasks}
+    running: dict = {}
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+        while pending or running:
+            for key, t in list(pending.items()):
+                if len(running) >= jobs:
+                    break
+                if all(n in results for n in t.needs):
+                    needed = [results[n] for n in t.needs]
+                    del pending[key]
+                    if any(not r.ok for r in needed):  # no need to start a process
+                        results[key] = run_notebook(t, env, *needed, kernel=kernel)
+                        on_done(results[key])
+                        continue
+                    running[pool.submit(run_notebook, t, env, *needed, kernel=kernel)] = key
+            if not running:
+                if pending and not any(all(n in results for n in t.needs)
+                                       for t in pending.values()):
+                    raise RuntimeError(f"tasks wait on each other: {sorted(pending)}")
+                continue
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in done:
+                key = running.pop(f)
+                try:
+                    results[key] = f.result()
+                except Exception as exc:  # the worker process itself died
+                    results[key] = TaskResult(key[0], key[1], ok=False,
+                                              error=f"worker died: {type(exc).__name__}: {exc}")
+                on_done(results[key])
+    return results
+
+
+def _run_dask(tasks: list[NotebookTask], env: dict, scheduler, kernel: str,
+              on_done: Callable[[TaskResult], None]) -> dict:
+    """The same tasks on a Dask distributed cluster; ``scheduler`` is an
+    address or a ``distributed.Client``. Dependencies are passed as futures,
+    so Dask starts a notebook only when the ones it reads from are done."""
+    from distributed import Client, as_completed
+
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures, keys = {}, {}
+        for t in tasks:
+            needed = [futures[n] for n in t.needs]
+            name = f"{t.case or 'report'}-{t.notebook}-{os.urandom(4).hex()}"
+            fut = client.submit(run_notebook, t, env, *needed, kernel=kernel, key=name,
+                                pure=False, retries=0)
+            futures[t.key] = fut
+            keys[fut.key] = t.key
+        results = {}
+        for fut in as_completed(list(futures.values())):
+            key = keys[fut.key]
+            try:
+                results[key] = fut.result()
+            except Exception as exc:
+                results[key] = TaskResult(key[0], key[1], ok=False,
+                                          error=f"worker failed: {type(exc).__name__}: {exc}")
+            on_done(results[key])
+        return results
+    finally:
+        if client is not scheduler:
+            client.close()
+
+
+def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, jobs: int = 2,
+              force: bool = False, scheduler=None, overrides: Mapping[str, Any] | None = None,
+              settings: Mapping[str, Any] | None = None,
+              report: bool = True, kernel: str = "python3", progress: bool = True,
+              log=print) -> tuple[list[CaseSummary], TaskResult | None, list[TaskResult]]:
+    """Run the batch; see the module docstring.
+
+    Returns each requested case's summary, the report's result (None if not
+    run) and every task's result. Raises :class:`BatchError` or
+    :class:`~trussnb.io.params.ParamsError` before anything runs.
+    """
+    from tqdm.auto import tqdm
+
+    cases = list(cases or CASES)
+    render_jobs = max(1, (os.cpu_count() or 2) // max(1, jobs)) if scheduler is None else 1
+    tasks, fp, up_to_date = plan(cases, profile, force=force, overrides=overrides,
+                                 render_jobs=render_jobs, settings=settings)
+    env = {"TRUSSNB_OUTPUTS": str(outputs_dir().resolve()),
+           "TRUSSNB_PARAMS": str(params_root().resolve())}
+    run_cases = list(dict.fromkeys(t.case for t in tasks))
+    summaries = {c: CaseSummary(c) for c in dict.fromkeys([*run_cases, *cases])}
+    for c in up_to_date:
+        summaries[c].status = "skipped"
+    log(f"batch ({profile}): {len(run_cases)} case(s) to run, {len(up_to_date)} up to date"
+        + (f" ({', '.join(up_to_date)})" if up_to_date else ""))
+    started = {}
+    for c in run_cases:
+        log(f"  {c}: {fp[c]['reason']}")
+        started[c] = time.time()
+        write_stamp(c, profile, fingerprint=fp[c]["fingerprint"], parts=_parts(fp[c]),
+                    status="running", started=started[c])
+    bar = tqdm(total=len(tasks), unit="notebook", disable=not progress or not tasks,
+               desc=f"batch {profile}")
+    per_case_left = {c: sum(t.case == c for t in tasks) for c in run_cases}
+
+    def on_done(r: TaskResult) -> None:
+        s = summaries[r.case]
+        s.seconds += r.seconds
+        s.notebooks_run += 0 if r.skipped else 1
+        if not r.ok and s.failure is None:
+            s.failure = r
+        per_case_left[r.case] -= 1
+        bar.update(1)
+        cases_done = sum(v == 0 for v in per_case_left.values())
+        bar.set_postfix_str(f"cases {cases_done}/{len(run_cases)}, last {r.case} {r.notebook}")
+        if not r.ok and not r.skipped:
+            bar.write(f"FAILED {r.case} {r.notebook} {r.cell or ''}: {r.error}")
+        if per_case_left[r.case] == 0:
+            s.status = "failed" if s.failure else "passed"
+            write_stamp(r.case, profile, fingerprint=fp[r.case]["fingerprint"],
+                        parts=_parts(fp[r.case]), status=s.status,
+                        started=started[r.case], finished=time.time(),
+                        notebooks_run=s.notebooks_run, seconds=round(s.seconds, 1),
+                        failure=dataclasses.asdict(s.failure) if s.failure else None,
+                        outputs=[str(p.name) for p in case_outputs(r.case, profile)])
+
+    results: dict = {}
+    if tasks:
+        if scheduler is None:
+            results = _run_local(tasks, env, jobs, kernel, on_done)
+        else:
+            results = _run_dask(tasks, env, scheduler, kernel, on_done)
+    bar.close()
+    out = [summaries[c] for c in summaries]
+    if results:
+        peak = max(r.peak_rss_mb for r in results.values())
+        log(f"peak memory of a notebook kernel: {peak:.0f} MB")
+    rep = None
+    done = [c for c in CASES if case_file(case_dir(c, profile), "table4").exists()]
+    if report and not done:
+        log(f"no case has results yet: {REPORT} not run")
+    elif report:
+        _write_summary(profile, out)
+        t = NotebookTask(None, REPORT, {"profile": profile, "cases": done},
+                         str(profile_dir(profile) / f"{REPORT}.ipynb"))
+        rep = run_notebook(t, env, kernel=kernel)
+        rep.case = None
+    return out, rep, list(results.values())
+
+
+def _parts(fp: Mapping[str, str]) -> dict[str, str]:
+    return {k: fp[k] for k in ("parameters", "code", "reference case")}
+
+
+def _write_summary(profile: str, summaries: list[CaseSummary]) -> None:
+    f = profile_dir(profile) / "batch_summary.json"
+    f.parent.mkdir(parents=True, exist_ok=True)
+    f.write_text(json.dumps([{"case": s.case, "status": s.status,
+                              "notebooks_run": s.notebooks_run, "seconds": round(s.seconds, 1),
+                              "failure": dataclasses.asdict(s.failure) if s.failure else None}
+                             for s in summaries], indent=1))
+
+
+def format_summary(summaries: list[CaseSummary], report: TaskResult | None) -> str:
+    """The end-of-batch table: what passed, what failed and where."""
+    lines = [f"{'case':<10} {'status':<8} {'notebooks':>9} {'time [s]':>8}  failure"]
+    for s in summaries:
+        why = ""
+        if s.failure is not None:
+            f = s.failure
+            why = f"{f.notebook}" + (f" {f.cell}" if f.cell else "") + f": {f.error}"
+        lines.append(f"{s.case:<10} {s.status:<8} {s.notebooks_run:>9} {s.seconds:>8.0f}  {why}")
+    if report is not None:
+        lines.append(f"{REPORT:<10} {'passed' if report.ok else 'failed':<8} {1:>9} "
+                     f"{report.seconds:>8.0f}  "
+                     + ("" if report.ok else f"{report.cell or ''}: {report.error}"))
+    return "\n".join(lines)

@@ -1,0 +1,193 @@
+"""Stage 04 (notebook ``04_geometry_optimisation``): pixels to metres (Eq. 4, 10–11).
+
+:func:`geometry_optimisation` runs on the reference (undamaged) case, the
+one with measured sensor displacements; :func:`convert_case` applies its
+optimum unchanged to every case, by every method of Table 3.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file
+from trussnb.method.calibration import dlt
+from trussnb.method.conversion import (correction_factors, depth_interpolated_calibration,
+                                       error_std, homography_tr, inv_displacement,
+                                       optimise_inverse_projection, tr_displacement)
+from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
+from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
+from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
+from trussnb.stages.calibrate import folder_of
+from trussnb.stages.table import is_reference, reference_dataset
+
+__all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
+           "measured_reference"]
+
+#: The conversions of ``displacement.nc``, in order: the paper's six (Table
+#: 3), then OPTME_MX, trussnb's modal expansion (beyond the paper).
+CONVERSIONS = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR",
+               "proposed", "OPTME_MX")
+
+
+def _inputs(folder: Path, key: str = "tracking") -> dict:
+    g = cv.open_dataset(case_file(folder, "ga_refinement"))
+    tr = cv.open_dataset(case_file(folder, key))
+    sensor = g.role.values == "sensor"
+    return {"cal_uv": g.refined_uv.values, "cal_xyz": g.nominal_xyz.values,
+            "cal_nodes": g.node.values, "near": g.nominal_xyz.values[:, 1] == 0.0,
+            "xyz0": g.nominal_xyz.values[sensor], "uv0": tr.reference_uv.values,
+            "d_px": tr.displacement_px.values, "time": tr.time.values,
+            "nodes": tr.node.values, "points": tr.point.values,
+            "picked_uv": g.picked_uv.values}
+
+
+def measured_reference(folder: Path, nodes: np.ndarray, n_time: int) -> np.ndarray:
+    """The reference case's measured sensor displacements (time, node, 3) [m]
+    of ``nodes``, in that order (matched by node number, not by position)."""
+    ref = cv.open_dataset(case_file(folder, "reference_displacement"))
+    if ref.sizes["time"] != n_time:
+        raise ValueError(f"the reference has {ref.sizes['time']} samples but the video "
+                         f"{n_time} frames")
+    return ref.displacement.sel(sensor_node=np.asarray(nodes)).values
+
+
+def _tr(inp: dict, uv_key: str = "cal_uv"):
+    near = inp["near"]
+    span = (CAPTURED_STATIONS[-1] - CAPTURED_STATIONS[0]) * BAY_LENGTH
+    return homography_tr(inp[uv_key][near], inp["cal_xyz"][near][:, [0, 2]], span)
+
+
+def expansion_modes(k: int, fs: float) -> int:
+    """K of the modal expansion: ``k`` (``conversion.expansion_modes``) or,
+    with 0, the nominal FE modes below the Nyquist frequency fs/2 [Hz]."""
+    return int(k) if int(k) else modes_below_nyquist(fs)
+
+
+def geometry_optimisation(params, folder: str | Path | None = None, *,
+                          progress: bool = True) -> xr.Dataset:
+    """Stage 04a on the reference case: Eq. 10's GA, OPTTR's corrections and
+    the modal expansion's factors.
+
+    Uses only what the paper had: the video's measurements and the
+    reference case's measured sensor displacements.
+
+    Returns
+    -------
+    xarray.Dataset
+        Written as ``geometry_optimisation`` (Table 2, Fig. 6b, 6c): scale
+        factors l (direction,), N_int, the GA history [m], the error std
+        before and after [m], per-node errors (point, component) [m], the
+        OPTTR corrections and the expansion's per-axis factors.
+    """
+    if not is_reference(params.case) or params["damage.member"] != 0:
+        raise ValueError("the geometry optimisation runs on the undamaged reference case "
+                         "(the one with measured displacements)")
+    folder = folder_of(params, folder)
+    inp = _inputs(folder)
+    ref = measured_reference(folder, inp["nodes"], len(inp["time"]))
+    g = params.section("conversion")
+    opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                      inp["uv0"], inp["xyz0"], inp["d_px"], ref,
+                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
+                                      n_int_max=g["n_int_max"], seed=params["case.seed"],
+                                      progress=progress)
+    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
+    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
+    cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                         scale=opt.scale, n_int=opt.n_int)
+    after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
+    e0, per0 = error_std(before, ref)
+    e1, per1 = error_std(after, ref)
+    H, factor = _tr(inp)
+    c_me = correction_factors(tr_displacement(H, factor, inp["uv0"], inp["d_px"]), ref,
+                              joint=True)[0]
+    ha = _inputs(folder, "tracking_ha_picked")
+    Hh, fh = _tr(ha, "picked_uv")
+    c_ha = correction_factors(tr_displacement(Hh, fh, ha["uv0"], ha["d_px"]), ref,
+                              joint=True)[0]
+    # the modal expansion (beyond the paper): per-axis factors on the same reference
+    n_mx = expansion_modes(g["expansion_modes"], 1.0 / float(np.median(np.diff(inp["time"]))))
+    phi = nominal_mode_shapes(inp["nodes"], n_mx)[0]
+    c_mx = fit_expansion_factors(plain, inp["uv0"], inp["xyz0"], inp["d_px"], phi, ref)
+    nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
+    ds = xr.Dataset(
+        {"scale_factor": ("direction", np.asarray(opt.scale),
+                          cv.attrs("1", "optimised scale factor l (Eq. 10)")),
+         "bay_initial": ("direction", nominal, cv.attrs("m", "nominal bay dimension")),
+         "bay_optimised": ("direction", nominal * np.asarray(opt.scale),
+                           cv.attrs("m", "optimised bay dimension")),
+         "n_int": ((), opt.n_int, cv.attrs("1", "depth-interpolation points (Eq. 11)")),
+         "eq10_best": ("generation", opt.history, cv.attrs("m", "best Eq. 10 per generation")),
+         "error_initial": ((), e0, cv.attrs("m", "error std, INV before optimisation")),
+         "error_optimised": ((), e1, cv.attrs("m", "error std, optimised INV")),
+         "node_error_initial": (("point", "error_component"), per0,
+                                cv.attrs("m", "per-node error std before (Fig. 6c)")),
+         "node_error_optimised": (("point", "error_component"), per1,
+                                  cv.attrs("m", "per-node error std after (Fig. 6c)")),
+         "opttr_correction_me": ((), c_me, cv.attrs("1", "OPTTR correction, ME tracks")),
+         "opttr_correction_ha": ((), c_ha, cv.attrs("1", "OPTTR correction, HA tracks")),
+         "expansion_factor": ("component", c_mx,
+                              cv.attrs("1", "modal-expansion factor per axis (OPTME_MX)")),
+         "expansion_n_modes": ((), n_mx, cv.attrs("1", "nominal modes of the expansion"))},
+        coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
+                              cv.attrs("1", "bay direction")),
+                "generation": ("generation", np.arange(1, len(opt.history) + 1),
+                               cv.attrs("1", "GA generation")),
+                "point": ("point", inp["points"], cv.attrs("1", "sensor")),
+                "error_component": ("error_component", ["x", "z"],
+                                    cv.attrs("1", "component of the error measure")),
+                "component": ("component", ["x", "y", "z"],
+                              cv.attrs("1", "displacement component"))},
+        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final})
+    cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
+                     settings={**params.to_dict(), "ga": opt.settings})
+    return ds
+
+
+def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
+    """Stage 04b: the sensors' displacements in metres by every method of Table 3.
+
+    The reference case's ``geometry_optimisation`` is applied unchanged.
+
+    Returns
+    -------
+    xarray.Dataset
+        Written as ``displacement``: ``displacement`` (conversion, time,
+        point, component) [m], conversions :data:`CONVERSIONS`.
+    """
+    folder = folder_of(params, folder)
+    optimum = reference_dataset(folder, "geometry_optimisation")
+    me = _inputs(folder)
+    ha = _inputs(folder, "tracking_ha_picked")
+    H, f = _tr(me)
+    Hh, fh = _tr(ha, "picked_uv")
+    scale = optimum.scale_factor.values
+    cal = depth_interpolated_calibration(me["cal_uv"], me["cal_xyz"], me["cal_nodes"],
+                                         scale=scale, n_int=int(optimum.n_int))
+    plain = dlt(me["cal_uv"], me["cal_xyz"], check=False)
+    tr_me = tr_displacement(H, f, me["uv0"], me["d_px"])
+    tr_ha = tr_displacement(Hh, fh, ha["uv0"], ha["d_px"])
+    est = {"tutorial_HA_TR": tr_ha, "OPTME_TR": tr_me,
+           "OPTME_INV": inv_displacement(plain, me["uv0"], me["xyz0"], me["d_px"]),
+           "HA_OPTTR": float(optimum.opttr_correction_ha) * tr_ha,
+           "OPTME_OPTTR": float(optimum.opttr_correction_me) * tr_me,
+           "proposed": inv_displacement(cal, me["uv0"], me["xyz0"] * scale, me["d_px"])}
+    phi = nominal_mode_shapes(me["nodes"], int(optimum.expansion_n_modes))[0]
+    est["OPTME_MX"] = expansion_displacement(plain, me["uv0"], me["xyz0"], me["d_px"], phi,
+                                             factors=optimum.expansion_factor.values)
+    ds = xr.Dataset(
+        {"displacement": (("conversion", "time", "point", "component"),
+                          np.stack([est[m] for m in CONVERSIONS]),
+                          cv.attrs("m", "sensor displacement from the video"))},
+        coords={"conversion": ("conversion", list(CONVERSIONS),
+                               cv.attrs("1", "Table 3 method (pixels to metres)")),
+                "time": ("time", me["time"], cv.attrs("s", "time")),
+                "point": ("point", me["points"], cv.attrs("1", "sensor")),
+                "node": ("point", me["nodes"], cv.attrs("1", "node number")),
+                "component": ("component", ["x", "y", "z"], cv.attrs("1", "component"))},
+        attrs={"case": params.case})
+    cv.write_dataset(ds, case_file(folder, "displacement"), settings=params.to_dict())
+    return ds

@@ -1,0 +1,116 @@
+"""Stage 05 (notebook ``05_modal_id``): modal identification of the measured displacements."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file
+from trussnb.method.modal_id import identify_modes
+from trussnb.model.prior import fe_prior
+from trussnb.stages.calibrate import folder_of
+
+__all__ = ["identify_case", "records_of"]
+
+
+def records_of(params) -> tuple[int | None, ...]:
+    """The records analysed: the first ``modal.first_samples`` samples (the
+    paper's Table 4 uses 1200; 0 for none) and the whole record (None)."""
+    n = int(params["modal.first_samples"])
+    return (n, None) if n else (None,)
+
+
+def identify_case(params, folder: str | Path | None = None, *, conversion: str | None = None,
+                  components=("z",), write: bool = True) -> xr.Dataset:
+    """Stage 05: FDD + EFDD of the sensors' displacement by one conversion (§3.4–3.5).
+
+    Parameters
+    ----------
+    params : trussnb.io.params.Params
+        ``modal.*``: the records (:func:`records_of`), the Welch segment
+        length ``nperseg``, the estimator ``method`` ("robust": MAC-tracked,
+        gated picking against the nominal FE prior and a bias-corrected EFDD
+        on the FSDD spectrum; "classic": the first implementation) and the
+        ``conversion`` whose displacements are identified.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+    conversion : str, optional
+        Overrides ``modal.conversion`` (e.g. "OPTME_MX" for the evaluation
+        of the modal expansion).
+    components : sequence of {"z", "x"}
+        Displacement components used (the vertical "z" must be one; ("z",
+        "x") adds the in-plane longitudinal one).
+    write : bool
+        Write the result as ``modal_id``.
+
+    Returns
+    -------
+    xarray.Dataset
+        Per record and vertical mode: FDD and EFDD frequency [Hz], EFDD
+        damping [1], MAC with the prior, and ``shape`` (record, mode,
+        point), the vertical part at the 16 sensors, unit norm (NaN for a
+        sensor without a measurement).
+    """
+    folder = folder_of(params, folder)
+    m = params.section("modal")
+    conversion = conversion or m["conversion"]
+    n_samples, nperseg, method = records_of(params), int(m["nperseg"]), m["method"]
+    disp = cv.open_dataset(case_file(folder, "displacement"))
+    if conversion not in disp.conversion.values:
+        raise ValueError(f"no conversion {conversion!r} in {case_file(folder, 'displacement')}; "
+                         f"it has {list(disp.conversion.values)}")
+    components = tuple(components)
+    if "z" not in components:
+        raise ValueError(f"components must include the vertical 'z', got {components}")
+    ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
+    fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
+    _, bands, shapes = fe_prior(fs, components=components)
+    n_pt = ys[0].shape[1]
+    keep = np.all([np.isfinite(y).all(0) for y in ys], axis=0)   # sensors measured throughout
+    n_keep = int(keep.sum())
+    if n_keep < 3:
+        raise ValueError(f"{params.case}: only {n_keep} sensors have a measurement")
+    keep_ch = np.tile(keep, len(components))
+    refs = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+    y_all = np.concatenate([y[:, keep] for y in ys], axis=1)
+    iz = components.index("z") * n_keep
+    labels = ["whole" if n is None or n >= len(y_all) else f"first_{n}" for n in n_samples]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"records {n_samples} are not distinct for {len(y_all)} samples")
+    rec = []
+    for n in n_samples:
+        y = y_all[:n]
+        rec.append(identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
+                                  reference_shapes=refs, method=method))
+
+    def vertical(shape):
+        out = np.full(n_pt, np.nan)
+        z = shape[iz:iz + n_keep]
+        out[keep] = z / np.linalg.norm(z)
+        return out
+    lengths = [len(y_all) if n is None else min(n, len(y_all)) for n in n_samples]
+    dims = ("record", "mode")
+    ds = xr.Dataset(
+        {"frequency_fdd": (dims, [[e.frequency_fdd for e in r] for r in rec],
+                           cv.attrs("Hz", "FDD peak frequency")),
+         "frequency_efdd": (dims, [[e.frequency_efdd for e in r] for r in rec],
+                            cv.attrs("Hz", "EFDD natural frequency")),
+         "damping_efdd": (dims, [[e.damping_efdd for e in r] for r in rec],
+                          cv.attrs("1", "EFDD damping ratio")),
+         "mac_prior": (dims, [[e.mac_reference for e in r] for r in rec],
+                       cv.attrs("1", "MAC of the picked shape with the nominal FE prior")),
+         "singular_index": (dims, [[e.singular_index for e in r] for r in rec],
+                            cv.attrs("1", "singular vector picked (0: the first)")),
+         "shape": (("record", "mode", "point"), [[vertical(e.shape) for e in r] for r in rec],
+                   cv.attrs("1", "vertical mode shape at the sensors (unit norm)"))},
+        coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
+                "n_samples": ("record", lengths, cv.attrs("1", "samples in the record")),
+                "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
+                "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
+        attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
+               "components": ",".join(components)})
+    if write:
+        cv.write_dataset(ds, case_file(folder, "modal_id"), settings=params.to_dict())
+    return ds

@@ -1,0 +1,198 @@
+"""The one table of stages: what each notebook runs, reads and writes.
+
+Every row is a function from (params, case folder) to the datasets it
+writes (keys of :data:`trussnb.io.case.FILES`). The batch's dependencies
+and completeness check, the report's inputs and the notebooks all read this
+table; a test checks that every dataset a stage reads is written by exactly
+one earlier stage.
+
+Layers
+------
+``synth``
+    stage 00, the synthetic world (:mod:`trussnb.synth`): the video, the
+    clicked points, the reference sensors' record, and the truth.
+``measure``
+    stages 01–06 (:mod:`trussnb.stages`): what a user runs on what a user
+    has. Never imports :mod:`trussnb.synth` or :mod:`trussnb.evaluate`
+    (enforced by the import contracts in ``pyproject.toml``).
+``evaluate``
+    the comparisons with the truth (:mod:`trussnb.evaluate`), after the fact.
+
+The reference case
+------------------
+A damaged case reuses two results of the :data:`REFERENCE_CASE` (the
+undamaged first visit), as the paper does: the geometry optimum of Eq. 10
+(Table 2) and the tuned twin (Table 5). Rows name them in
+``reference_reads``; :func:`reference_folder` is the one place that rule is
+written.
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from trussnb.io.case import FILES
+
+__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage",
+           "stages_of", "is_reference", "reference_folder", "writes_of", "case_datasets",
+           "notebook_needs_reference"]
+
+#: The case whose geometry optimum and twin the damaged cases reuse.
+REFERENCE_CASE = "undamaged"
+#: The notebook gathering every case, run last (reads every case's datasets).
+REPORT = "07_report"
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One row of :data:`STAGES`.
+
+    Attributes
+    ----------
+    name : str
+        Row name (unique).
+    notebook : str
+        The notebook that runs it (``NN_name``, a file ``notebooks/NN_name.py``).
+    layer : {"synth", "measure", "evaluate"}
+    function : str
+        ``module:function``; called as ``function(params, folder)``.
+    reads : tuple of str
+        Dataset keys read from the same case's folder.
+    writes : tuple of str
+        Dataset keys written on every case the row runs on.
+    reference_reads : tuple of str
+        Dataset keys read from the reference case's folder.
+    reference_writes : tuple of str
+        Dataset keys written only when the case is the reference case.
+    cases : {"all", "reference", "damaged"}
+        Which cases the row runs on.
+    """
+
+    name: str
+    notebook: str
+    layer: str
+    function: str
+    reads: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+    reference_reads: tuple[str, ...] = ()
+    reference_writes: tuple[str, ...] = ()
+    cases: str = "all"
+
+    def load(self) -> Callable:
+        """The row's function (imported on demand)."""
+        module, _, func = self.function.partition(":")
+        return getattr(importlib.import_module(module), func)
+
+    def runs_on(self, reference: bool) -> bool:
+        return self.cases == "all" or (self.cases == "reference") == reference
+
+
+#: The stages, in the order they run.
+STAGES: tuple[Stage, ...] = (
+    Stage("pbgm", "00_pbgm", "synth", "trussnb.synth.pbgm:ensure_case",
+          writes=("video", "picked_points", "sensor_points", "truth", "truth_camera",
+                  "manifest"),
+          reference_writes=("reference_displacement",)),
+    Stage("calibration", "01_calibration", "measure",
+          "trussnb.stages.calibrate:calibrate_case",
+          reads=("video", "picked_points", "sensor_points"), writes=("calibration",)),
+    Stage("ga_refinement", "02_ga_refinement", "measure", "trussnb.stages.refine:refine_case",
+          reads=("calibration",), writes=("ga_refinement",)),
+    Stage("tracking", "03_tracking", "measure", "trussnb.stages.track:track_case",
+          reads=("video", "ga_refinement"), writes=("tracking",)),
+    Stage("tracking_variants", "03_tracking", "measure",
+          "trussnb.stages.track:track_variants",
+          reads=("video", "ga_refinement"),
+          writes=("tracking_picked_all", "tracking_refined_all")),
+    Stage("tracking_ha", "03_tracking", "measure", "trussnb.stages.track:track_tutorial_ha",
+          reads=("video", "ga_refinement"), writes=("tracking_ha_picked",)),
+    Stage("geometry_optimisation", "04_geometry_optimisation", "measure",
+          "trussnb.stages.convert:geometry_optimisation",
+          reads=("ga_refinement", "tracking", "tracking_ha_picked", "reference_displacement"),
+          reference_writes=("geometry_optimisation",), cases="reference"),
+    Stage("conversion", "04_geometry_optimisation", "measure",
+          "trussnb.stages.convert:convert_case",
+          reads=("ga_refinement", "tracking", "tracking_ha_picked"),
+          reference_reads=("geometry_optimisation",), writes=("displacement",)),
+    Stage("table3", "04_geometry_optimisation", "evaluate", "trussnb.evaluate.truth:write_table3",
+          reads=("displacement", "truth"), writes=("table3",)),
+    Stage("modal_id", "05_modal_id", "measure", "trussnb.stages.identify:identify_case",
+          reads=("displacement",), writes=("modal_id",)),
+    Stage("table4", "05_modal_id", "evaluate", "trussnb.evaluate.truth:write_table4",
+          reads=("modal_id", "displacement", "truth"), writes=("table4",)),
+    Stage("table4_mx", "05_modal_id", "evaluate", "trussnb.evaluate.truth:write_table4_mx",
+          reads=("displacement", "truth"), writes=("table4_mx",)),
+    Stage("twin", "06_twin_tuning", "measure", "trussnb.stages.tune:tune_twin",
+          reads=("modal_id",), reference_writes=("twin",), cases="reference"),
+    Stage("twin_damaged", "06_twin_tuning", "evaluate",
+          "trussnb.evaluate.truth:write_damaged_twin",
+          reference_reads=("twin",), writes=("twin_damaged",), cases="damaged"),
+)
+
+#: The per-case notebooks, in order.
+NOTEBOOKS: tuple[str, ...] = tuple(dict.fromkeys(s.notebook for s in STAGES))
+
+
+def stage(name: str) -> Stage:
+    """The row called ``name``."""
+    for s in STAGES:
+        if s.name == name:
+            return s
+    raise KeyError(f"no stage {name!r}; stages: {', '.join(s.name for s in STAGES)}")
+
+
+def is_reference(case: str) -> bool:
+    """Whether ``case`` is the reference case."""
+    return case == REFERENCE_CASE
+
+
+def stages_of(notebook: str, case: str | None = None) -> list[Stage]:
+    """The rows a notebook runs (on ``case``, if given), in order."""
+    rows = [s for s in STAGES if s.notebook == notebook]
+    if case is not None:
+        rows = [s for s in rows if s.runs_on(is_reference(case))]
+    return rows
+
+
+def writes_of(row: Stage, case: str) -> tuple[str, ...]:
+    """The dataset keys ``row`` writes on ``case``."""
+    if not row.runs_on(is_reference(case)):
+        return ()
+    return row.writes + (row.reference_writes if is_reference(case) else ())
+
+
+def case_datasets(case: str) -> list[str]:
+    """Every dataset key a complete run of ``case`` leaves in its folder."""
+    return [k for s in STAGES for k in writes_of(s, case)]
+
+
+def notebook_needs_reference(notebook: str) -> bool:
+    """Whether a damaged case's ``notebook`` reads a dataset of the reference case."""
+    return any(s.reference_reads for s in stages_of(notebook))
+
+
+def reference_folder(folder: str | Path, profile_folder: str | Path | None = None) -> Path:
+    """The reference case's folder beside a case folder (the same profile)."""
+    base = Path(profile_folder) if profile_folder is not None else Path(folder).parent
+    return base / REFERENCE_CASE
+
+
+def reference_dataset(folder: str | Path, key: str):
+    """Dataset ``key`` of the reference case (a damaged case reuses it).
+
+    Raises
+    ------
+    FileNotFoundError
+        The reference case has not run the stage that writes it (names the
+        notebook to run first).
+    """
+    from trussnb.io.conventions import open_dataset
+
+    path = reference_folder(folder) / FILES[key]
+    if not path.exists():
+        writer = next(s for s in STAGES if key in s.writes + s.reference_writes)
+        raise FileNotFoundError(f"{path} is missing: run notebook {writer.notebook} on the "
+                                f"{REFERENCE_CASE} case first (its {key} is reused here)")
+    return open_dataset(path)

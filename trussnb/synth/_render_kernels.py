@@ -1,0 +1,143 @@
+"""Compiled per-fragment kernels of :mod:`trussnb.synth.render` (numba).
+
+One pass over the tube fragments of a frame, pixel by pixel, front to back:
+the maths is the one described in :mod:`trussnb.synth.render` — closest approach
+of the pixel's ray to the deflected axis's tangent line, Gaussian-PSF edge
+and end coverage, front surface point, material texture coordinates,
+shading, ``over`` compositing onto the background. Written as explicit
+loops so that no temporary array is made (the numpy form needed ~40 of
+them, each the size of the fragment list).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["composite_frame", "add_noise_quantise"]
+
+
+@njit(cache=True, nogil=True)
+def composite_frame(out, pixels, starts, member, k_idx, frac, s0, rx, ry, rz, inv_fp,
+                    e2, e3, len_texels, len_m, P, twist, atlas, tex_offset, tex_rows_f,
+                    n_ang, tex_pad, radius, light, psf_sigma):
+    """Shade and composite every covered pixel into ``out`` (flat, background).
+
+    P : (n_members, n_samples, 3) float32, deflected axis samples relative to
+        the optical centre; twist : (n_members, n_samples) torsion angles.
+    """
+    n_seg = starts.shape[0]
+    n_frag = member.shape[0]
+    n = P.shape[1] - 1
+    inv_sqrt2s = 1.0 / (math.sqrt(2.0) * psf_sigma)
+    lx, ly, lz = light[0], light[1], light[2]
+    ncol = n_ang + 1
+    two_pi = 2.0 * math.pi
+    r = radius
+    for g in range(n_seg):
+        a0 = starts[g]
+        a1 = starts[g + 1] if g + 1 < n_seg else n_frag
+        trans = 1.0
+        acc = 0.0
+        for q in range(a0, a1):
+            m = member[q]
+            k = k_idx[q]
+            f = frac[q]
+            p0x, p0y, p0z = P[m, k, 0], P[m, k, 1], P[m, k, 2]
+            tx = P[m, k + 1, 0] - p0x
+            ty = P[m, k + 1, 1] - p0y
+            tz = P[m, k + 1, 2] - p0z
+            seg = math.sqrt(tx * tx + ty * ty + tz * tz)
+            ax, ay, az = p0x + f * tx, p0y + f * ty, p0z + f * tz
+            tx /= seg
+            ty /= seg
+            tz /= seg
+            dx, dy, dz = rx[q], ry[q], rz[q]
+            b = dx * tx + dy * ty + dz * tz
+            dd = -(dx * ax + dy * ay + dz * az)
+            e = -(tx * ax + ty * ay + tz * az)
+            den = max(1.0 - b * b, 1e-9)
+            lam = (b * e - dd) / den
+            mu = (e - b * dd) / den
+            cx = lam * dx - ax - mu * tx
+            cy = lam * dy - ay - mu * ty
+            cz = lam * dz - az - mu * tz
+            dist = math.sqrt(cx * cx + cy * cy + cz * cz)
+            kedge = inv_fp[q] * inv_sqrt2s
+            z = (dist - r) * kedge
+            if z > 2.75:          # erfc(2.75)/2 < 1e-4: the ray misses the tube
+                continue
+            s_mat = s0[q] + mu / (seg * n)
+            over = max(max(-s_mat, s_mat - 1.0), 0.0) * len_m[q]
+            z2 = (over - r) * kedge
+            if z2 > 2.75:
+                continue
+            alpha = 1.0 if z < -2.75 else 0.5 * math.erfc(z)
+            if z2 > -2.75:
+                alpha *= 0.5 * math.erfc(z2)
+            inside = math.sqrt(max(r * r - dist * dist, 0.0) / den)
+            hx, hy, hz = cx - inside * dx, cy - inside * dy, cz - inside * dz
+            ht = hx * tx + hy * ty + hz * tz
+            hx -= ht * tx
+            hy -= ht * ty
+            hz -= ht * tz
+            hn = math.sqrt(hx * hx + hy * hy + hz * hz)
+            if hn < 1e-12:
+                hn = 1e-12
+            nx, ny, nz = hx / hn, hy / hn, hz / hn
+            s_mat -= inside * b / (seg * n)
+            tw = twist[m, k] + f * (twist[m, k + 1] - twist[m, k])
+            ang = math.atan2(nx * e3[q, 0] + ny * e3[q, 1] + nz * e3[q, 2],
+                             nx * e2[q, 0] + ny * e2[q, 1] + nz * e2[q, 2]) - tw
+            col = (ang / two_pi) % 1.0 * n_ang
+            row = s_mat * len_texels[q] + tex_pad
+            row = min(max(row, 0.0), tex_rows_f[m])
+            r0 = int(row)
+            c0 = int(col)
+            if c0 >= n_ang:
+                c0 = n_ang - 1
+            fr = row - r0
+            fc = col - c0
+            base = (r0 + tex_offset[m]) * ncol + c0
+            t00, t01 = atlas[base], atlas[base + 1]
+            t10, t11 = atlas[base + ncol], atlas[base + ncol + 1]
+            top = t00 + fc * (t01 - t00)
+            bot = t10 + fc * (t11 - t10)
+            albedo = top + fr * (bot - top)
+            ldot = nx * lx + ny * ly + nz * lz
+            h2x, h2y, h2z = lx - dx, ly - dy, lz - dz
+            h2n = math.sqrt(h2x * h2x + h2y * h2y + h2z * h2z)
+            c1 = max((nx * h2x + ny * h2y + nz * h2z) / h2n, 0.0)
+            c2 = c1 * c1
+            c4 = c2 * c2
+            c8 = c4 * c4
+            spec = c8 * c8 * c8          # cos^24
+            view = min(max(-(nx * dx + ny * dy + nz * dz), 0.0), 1.0)
+            shade = (0.30 + 0.75 * max(ldot, 0.0)) * (0.75 + 0.25 * view)
+            colour = 255.0 * (albedo * shade + 0.18 * spec)
+            if alpha > 0.9999:
+                alpha = 0.9999
+            acc += trans * alpha * colour
+            trans *= 1.0 - alpha
+            if trans < 1e-4:      # hidden behind what is in front
+                break
+        p = pixels[g]
+        out[p] = acc + trans * out[p]
+
+
+@njit(cache=True, nogil=True)
+def add_noise_quantise(img, bank, b, dy, dx, sigma, out):
+    """out = clip(rint(img + σ · bank[b] rolled by (dy, dx)), 0, 255) as uint8.
+
+    A bank of standard-normal frames, indexed and rolled afresh for every
+    frame: spatially white Gaussian noise at a fraction of the cost of
+    drawing 2 million normals per frame.
+    """
+    H, W = img.shape
+    for y in range(H):
+        yy = (y + dy) % H
+        for x in range(W):
+            v = img[y, x] + sigma * bank[b, yy, (x + dx) % W]
+            v = math.floor(v + 0.5)
+            out[y, x] = 0 if v < 0 else (255 if v > 255 else np.uint8(v))

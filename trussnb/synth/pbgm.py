@@ -1,0 +1,263 @@
+"""Stage 00, the synthetic PBGM data of one case (SPEC §2–3): truth, video, picked points.
+
+:func:`generate_case` writes, in the case folder (keys of
+:data:`trussnb.io.case.FILES`):
+
+==========================  ===================================================
+video                       the video (codec of ``video.codec``)
+``picked_points``           calibration nodes as a user clicks them: ``label,
+                            u, v`` (px, with a seeded click error) and their
+                            *nominal* ``X, Y, Z`` [m], on y = 0 and y = 0.3937
+``sensor_points``           sensors S1–S16 as clicked, with nominal X, Y, Z
+``reference_displacement``  undamaged case only: the sensor nodes' measured
+                            displacements, the one piece of truth the paper's
+                            pipeline had (the reference of Eq. 10)
+``truth``                   evaluation only: 3-D displacement and rotation of
+                            all 56 nodes at every frame instant, and modes
+``truth_camera``            evaluation only: the true camera
+``manifest``                settings, seed, files (written last: its presence
+                            means the case is complete)
+==========================  ===================================================
+
+Only the truth holds what a user would not have; the measurement stages
+(:mod:`trussnb.stages`) never open it; evaluation code
+(:mod:`trussnb.evaluate`) does, after the fact.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import xarray as xr
+from tqdm.auto import tqdm
+
+from trussnb.io import conventions as cv
+from trussnb.io.case import VIDEO_STEM, case_file, case_video
+from trussnb.synth.camera import Camera, camera_from_params, check_view
+from trussnb.synth.world import case_model
+from trussnb.io.paths import case_dir
+from trussnb.model.structure import build_truss
+from trussnb.io.video import VideoWriter, video_suffix
+
+if TYPE_CHECKING:
+    from trussnb.synth.render import Renderer
+
+__all__ = ["CALIBRATION_NODES", "generate_case", "ensure_case", "render_video", "first_frames",
+           "DATA_SECTIONS"]
+
+#: What stage 00 writes (keys of :data:`trussnb.io.case.FILES`; the video besides).
+_WRITES = ("truth", "truth_camera", "picked_points", "sensor_points", "reference_displacement",
+           "manifest")
+
+#: Calibration nodes a user would pick: (chord, plane, station). Two depth
+#: levels, y = 0 (near) and y = 0.3937 (far), both chords: not coplanar.
+CALIBRATION_NODES = (
+    ("bottom", "near", 3), ("bottom", "near", 7), ("bottom", "near", 10),
+    ("top", "near", 3), ("top", "near", 7), ("top", "near", 10),
+    ("bottom", "far", 3), ("bottom", "far", 10), ("top", "far", 3), ("top", "far", 10),
+)
+
+
+def _write_points(path: Path, labels, uv, xyz, extra: dict[str, list] | None = None) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        cols = ["label", "u", "v", "X", "Y", "Z"] + list(extra or {})
+        w.writerow(cols)
+        for k, lab in enumerate(labels):
+            row = [lab, f"{uv[k, 0]:.3f}", f"{uv[k, 1]:.3f}"] + [f"{c:.5f}" for c in xyz[k]]
+            row += [str(v[k]) for v in (extra or {}).values()]
+            w.writerow(row)
+    os.replace(tmp, path)
+
+
+# --- parallel rendering (fork: workers share the renderer set up once) -------
+_RENDER: dict = {}
+
+
+def _render_chunk(args):
+    start, stop = args
+    r, u, rot, sigma, seed = (_RENDER[k] for k in ("renderer", "u", "rot", "sigma", "seed"))
+    return start, [r.render(u[i], rot[i], noise_sigma=sigma,
+                            rng=np.random.default_rng([seed, 7, i])) for i in range(start, stop)]
+
+
+def render_video(renderer: "Renderer", u: np.ndarray, rot: np.ndarray, path: Path, *,
+                 fps: float, codec: str, noise_sigma: float, seed: int, jobs: int = 2,
+                 progress: bool = True, chunk: int = 8) -> float:
+    """Render every frame and stream it to ``path``; returns frames per second.
+
+    u, rot : (n_frames, n_nodes, 3) node translations [m] and rotations [rad].
+    Frames are rendered by ``jobs`` processes and written in order as they
+    arrive, so memory holds a few chunks, never the video.
+    """
+    n = len(u)
+    cam = renderer.camera
+    _RENDER.update(renderer=renderer, u=u, rot=rot, sigma=noise_sigma, seed=seed)
+    tasks = [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
+    t0 = time.perf_counter()
+    bar = tqdm(total=n, desc=f"render {path.parent.name}", unit="frame", disable=not progress)
+    try:
+        with VideoWriter(path, fps, (cam.width, cam.height), codec=codec) as vw:
+            if jobs > 1 and "fork" in mp.get_all_start_methods():
+                with mp.get_context("fork").Pool(jobs) as pool:
+                    for _, frames in pool.imap(_render_chunk, tasks):
+                        for f in frames:
+                            vw.write(f)
+                        bar.update(len(frames))
+            else:
+                for t in tasks:
+                    for f in _render_chunk(t)[1]:
+                        vw.write(f)
+                    bar.update(t[1] - t[0])
+    finally:
+        bar.close()
+        _RENDER.clear()
+    return n / (time.perf_counter() - t0)
+
+
+def _click(camera: Camera, xyz_true: np.ndarray, sigma_px: float, rng) -> np.ndarray:
+    uv, _ = camera.project(xyz_true)
+    return uv + rng.normal(0.0, sigma_px, uv.shape)
+
+
+def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2,
+                  progress: bool = True) -> dict[str, Path]:
+    """Make all data of one case (see the module docstring). Deterministic.
+
+    Parameters
+    ----------
+    params : Params
+        From :func:`trussnb.io.params.load_params`.
+    out : path, optional
+        Output folder (default :func:`trussnb.io.paths.case_dir`).
+    jobs : int
+        Rendering processes.
+
+    Raises
+    ------
+    trussnb.synth.camera.ViewError
+        If the case's camera does not see the captured region with its margin.
+    """
+    case = params.case
+    out = Path(out) if out is not None else case_dir(case, params.profile)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {k: case_file(out, k) for k in _WRITES}
+    files["manifest"].unlink(missing_ok=True)  # incomplete until rewritten
+    seed = params["case.seed"]
+    built = case_model(params, as_built=True)
+    truss = built.model.truss
+    nominal = build_truss()
+    camera = camera_from_params(params)
+    check_view(camera, truss, margin=params["camera.margin"], case=case)
+
+    # ground truth (as-built structure)
+    from trussnb.synth.response import ambient_response
+
+    truth = ambient_response(built, params)
+    u = truth["displacement"].values
+    rot = truth["rotation_angle"].values
+    settings = params.to_dict()
+    truth.attrs["case"] = case
+    cv.write_dataset(truth, files["truth"], settings=settings)
+    files["truth_camera"].write_text(camera.to_json())
+
+    # picked points: clicked on the first frame, nominal coordinates
+    rng = np.random.default_rng([seed, 3])
+    sigma = params["picking.click_sigma_px"] * camera.width / 1920.0
+    cal_nodes = np.array([truss.node(*c) for c in CALIBRATION_NODES])
+    labels = [truss.labels[n - 1] for n in cal_nodes]
+    uv = _click(camera, truss.xyz[cal_nodes - 1] + u[0, cal_nodes - 1], sigma, rng)
+    _write_points(files["picked_points"], labels, uv, nominal.xyz[cal_nodes - 1],
+                  {"node": list(cal_nodes)})
+    sens = truss.sensor_nodes
+    uv_s = _click(camera, truss.xyz[sens - 1] + u[0, sens - 1], sigma, rng)
+    _write_points(files["sensor_points"], [f"S{k}" for k in range(1, 17)], uv_s,
+                  nominal.xyz[sens - 1], {"node": list(sens)})
+    if params["damage.member"] == 0:
+        ref = truth["displacement"].sel(node=sens).rename(node="sensor_node")
+        ref_ds = xr.Dataset({"displacement": ref},
+                            attrs={"case": case, "note": "measured sensor displacements of "
+                                   "the undamaged case (the reference of Eq. 10)"})
+        ref_ds["sensor_node"].attrs = cv.attrs("1", "node number of the sensor")
+        ref_ds["sensor"] = ("sensor_node", np.arange(1, 17), cv.attrs("1", "sensor number"))
+        cv.write_dataset(ref_ds, files["reference_displacement"], settings=settings)
+    else:
+        files["reference_displacement"].unlink(missing_ok=True)
+        del files["reference_displacement"]
+
+    # video
+    video = out / f"{VIDEO_STEM}{video_suffix(params['video.codec'])}"
+    max_motion = float(np.abs(u).max()) * 1.5 + 1e-3
+    from trussnb.synth.render import Renderer
+
+    renderer = Renderer(truss, camera, seed=seed, max_motion=max_motion)
+    fps = render_video(renderer, u, rot, video, fps=params["video.fps"],
+                       codec=params["video.codec"], noise_sigma=params["video.noise_sigma"],
+                       seed=seed, jobs=jobs, progress=progress)
+    files["video"] = video
+    manifest = {"case": case, "profile": params.profile, "seed": seed,
+                "frames": int(len(u)), "render_fps": round(fps, 2),
+                "files": {k: p.name for k, p in files.items()},
+                "evaluation_only": [files["truth"].name, files["truth_camera"].name],
+                "settings": settings}
+    tmp = files["manifest"].with_suffix(".tmp")
+    tmp.write_text(json.dumps(manifest, indent=1))
+    os.replace(tmp, files["manifest"])
+    return files
+
+
+#: The parameter sections the generated data depend on (others: later stages).
+DATA_SECTIONS = ("case", "damage", "structure", "material", "fe", "excitation", "video",
+                 "camera", "picking", "profile")
+
+
+def _data_settings(settings: dict) -> dict:
+    out = {k: dict(v) for k, v in settings.items() if k in DATA_SECTIONS}
+    out.get("video", {}).pop("file", None)  # which video is tracked, not how it is rendered
+    return out
+
+
+def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool = False,
+                jobs: int = 2, progress: bool = True) -> dict[str, Path]:
+    """Generate the case unless a complete one exists with the same data settings
+    (those of :data:`DATA_SECTIONS`; changing, say, the tracking parameters
+    does not re-render the video)."""
+    out = Path(folder) if folder is not None else case_dir(params.case, params.profile)
+    if params["video.file"]:  # fail before rendering anything if the named video is missing
+        from trussnb.io.video import VideoError
+
+        try:
+            case_video(out, params["video.file"])
+        except VideoError as exc:
+            raise VideoError(f"{params.case}: {exc}") from None
+    files = {k: case_file(out, k) for k in _WRITES}
+    if not force and files["manifest"].exists():
+        manifest = json.loads(files["manifest"].read_text())
+        if _data_settings(manifest.get("settings", {})) == _data_settings(
+                json.loads(json.dumps(params.to_dict()))):
+            return {k: out / v for k, v in manifest["files"].items()}
+    return generate_case(params, out, jobs=jobs, progress=progress)
+
+
+def first_frames(profile: str = "quick", cases=None) -> dict[str, np.ndarray]:
+    """Frame 0 of every case's camera, undeformed, with sensor noise (Fig. 4)."""
+    from trussnb.io.params import CASES, load_params
+
+    frames = {}
+    for case in cases or CASES:
+        p = load_params(case, profile)
+        truss = case_model(p).model.truss
+        from trussnb.synth.render import Renderer
+
+        r = Renderer(truss, camera_from_params(p), seed=p["case.seed"], max_motion=1e-3)
+        frames[case] = r.render(noise_sigma=p["video.noise_sigma"],
+                                rng=np.random.default_rng([p["case.seed"], 7, 0]))
+    return frames
