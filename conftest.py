@@ -1,22 +1,62 @@
-"""Project-wide pytest set-up (tests/ and the notebooks under nbval)."""
+"""Project-wide pytest set-up (tests/ and the notebooks under nbval).
+
+* Everything is written to a fresh temporary output folder unless
+  ``TRUSSNB_OUTPUTS`` is set, so a test run neither reads nor overwrites
+  the results in ``outputs/``.
+* The notebooks' sources are jupytext scripts (``notebooks/NN_name.py``):
+  with ``--nbval-lax`` each is converted to a temporary ``.ipynb`` and
+  collected by nbval, which executes every cell.
+* Tests marked ``after_notebooks`` read the datasets those executed
+  notebooks wrote; they are moved after the notebooks.
+"""
 import os
+import re
 import shutil
 import tempfile
+from pathlib import Path
+
+import pytest
 
 _made = None
+_NOTEBOOK = re.compile(r"\d\d_\w+\.py$")
 
 
 def pytest_configure(config):
-    """Unless TRUSSNB_OUTPUTS is set, write everything (the notebooks under
-    nbval included: their kernels inherit it) to a fresh temporary folder, so
-    a test run neither reads nor overwrites the results in outputs/."""
     global _made
     if "TRUSSNB_OUTPUTS" not in os.environ:
         _made = tempfile.mkdtemp(prefix="trussnb-pytest-")
         os.environ["TRUSSNB_OUTPUTS"] = _made
+    config.addinivalue_line("markers", "after_notebooks: reads what the notebooks under nbval "
+                                       "wrote; runs after them")
 
 
 def pytest_unconfigure(config):
     if _made is not None:
         shutil.rmtree(_made, ignore_errors=True)
         os.environ.pop("TRUSSNB_OUTPUTS", None)
+
+
+def pytest_collect_file(file_path, parent):
+    opt = parent.config.option
+    if not (getattr(opt, "nbval", False) or getattr(opt, "nbval_lax", False)):
+        return None
+    if file_path.parent.name != "notebooks" or not _NOTEBOOK.match(file_path.name):
+        return None
+    import jupytext
+    import nbformat
+    from nbval.plugin import IPyNbFile
+
+    folder = Path(os.environ["TRUSSNB_OUTPUTS"]) / ".nbval"
+    folder.mkdir(parents=True, exist_ok=True)
+    nb = jupytext.read(file_path)
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    out = folder / f"{file_path.stem}.ipynb"
+    nbformat.write(nb, out)
+    return IPyNbFile.from_parent(parent, path=out)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    late = [i for i in items if i.get_closest_marker("after_notebooks")]
+    if late:
+        items[:] = [i for i in items if i not in late] + late

@@ -58,6 +58,10 @@ def first_run(tmp_path_factory):
     params = _params_copy(root)
     _edit_yaml(params / "cases" / "damage02.yaml",
                lambda d: d.setdefault("video", {}).update(file="no/such/video.avi"))
+    # params values of one case reach the methods (tested below)
+    _edit_yaml(params / "cases" / "damage01.yaml",
+               lambda d: (d.update(tracking={"detector": "HA", "svd_filter": False}),
+                          d.setdefault("quick", {}).update(modal={"nperseg": 240})))
     out = io.StringIO()
     with _env(TRUSSNB_OUTPUTS=root / "outputs", TRUSSNB_PARAMS=params):
         with contextlib.redirect_stdout(out):
@@ -91,6 +95,28 @@ def test_a_failing_case_fails_alone(first_run):
         assert not (case_dir("damage02", "quick") / "01_calibration.ipynb").exists()
         # the report ran on the two cases that passed
         assert (case_dir("undamaged", "quick").parent / "07_report.ipynb").exists()
+
+
+def test_a_case_yaml_value_reaches_the_method(first_run):
+    import json
+
+    root = first_run["root"] / "outputs" / "quick"
+    used = {c: json.loads(cv.open_dataset(root / c / "tracking.nc").attrs["tracking_settings"])
+            for c in CASES2}
+    assert used["damage01"]["detector"] == "HA" and used["undamaged"]["detector"] == "ME"
+    assert not used["damage01"]["svd_filter"] and used["undamaged"]["svd_filter"]
+    d01 = cv.open_dataset(root / "damage01" / "tracking.nc")
+    assert "svd" not in set(d01.dropped_by.values)     # the filter did not act
+    # the tutorial baseline for Table 3's HA columns stays Harris without filters everywhere
+    for c in CASES2:
+        ha = json.loads(cv.open_dataset(root / c / "tracking_ha_picked.nc")
+                        .attrs["tracking_settings"])
+        assert ha["detector"] == "HA" and not ha["rmse_filter"] and not ha["svd_filter"]
+    # Welch segments of 240 samples at 120 fps: FDD peaks on a 0.5 Hz grid (128: 0.9375 Hz)
+    for c, nper in (("damage01", 240), ("undamaged", 128)):
+        f = cv.open_dataset(root / c / "modal_id.nc").frequency_fdd.values
+        np.testing.assert_allclose(f / (120.0 / nper), np.round(f / (120.0 / nper)), atol=1e-9)
+    assert not np.allclose(np.round(f / 0.5), f / 0.5)  # undamaged's 0.9375 Hz grid is another
 
 
 def test_a_second_run_with_nothing_changed_does_nothing(first_run):
@@ -139,34 +165,42 @@ def test_a_misspelt_parameter_stops_the_batch_before_anything_runs(tmp_path):
     params = _params_copy(tmp_path)
     outputs = tmp_path / "outputs"
     with _env(TRUSSNB_OUTPUTS=outputs, TRUSSNB_PARAMS=params):
-        with pytest.raises(BatchError, match=r"-p: unknown notebook parameter 'rmse_fliter' "
-                                             r"\(did you mean 'rmse_filter'\?\)"):
-            run_batch(CASES2, "quick", overrides={"rmse_fliter": False}, progress=False)
+        with pytest.raises(BatchError, match=r"-p: unknown notebook parameter 'jbos' "
+                                             r"\(did you mean 'jobs'\?\)"):
+            run_batch(CASES2, "quick", overrides={"jbos": 1}, progress=False)
         with pytest.raises(BatchError, match="sets 'case' itself"):
             validate(CASES2, "quick", {"case": "damage03"})
+        with pytest.raises(BatchError, match="sets 'overrides' itself"):
+            validate(CASES2, "quick", {"overrides": {}})
+        # --set: a params value for every case, checked against the schema
+        with pytest.raises(ParamsError, match=r"--set: unknown key 'tracking.detectr'"):
+            run_batch(CASES2, "quick", settings={"tracking.detectr": "HA"}, progress=False)
+        with pytest.raises(ParamsError, match=r"--set: 'tracking.detector' is 'XX', not one of"):
+            run_batch(CASES2, "quick", settings={"tracking.detector": "XX"}, progress=False)
         _edit_yaml(params / "cases" / "damage01.yaml",
-                   lambda d: d.update(notebooks={"03_tracking": {"detectr": "HA"}}))
-        with pytest.raises(BatchError, match=r"damage01.yaml: notebooks.03_tracking: unknown "
-                                             r"notebook parameter 'detectr' \(did you mean "
-                                             r"'detector'\?\)"):
+                   lambda d: d.update(notebooks={"00_pbgm": {"jbos": 1}}))
+        with pytest.raises(BatchError, match=r"damage01.yaml: notebooks.00_pbgm: unknown "
+                                             r"notebook parameter 'jbos' \(did you mean "
+                                             r"'jobs'\?\)"):
             run_batch(CASES2, "quick", progress=False)
         _edit_yaml(params / "cases" / "damage01.yaml",
-                   lambda d: d.update(notebooks={"03_tracking": {"detector": "HA"}},
-                                      tracking={"max_featres": 3}))
+                   lambda d: d.update(notebooks={}, tracking={"max_featres": 3}))
         with pytest.raises(ParamsError, match="unknown key 'tracking.max_featres'"):
             run_batch(CASES2, "quick", progress=False)
         _edit_yaml(params / "cases" / "damage01.yaml",
                    lambda d: (d.pop("tracking"), d.update(notebooks={"3_tracking": {}})))
         with pytest.raises(ParamsError, match="'3_tracking', which is not a notebook"):
             run_batch(CASES2, "quick", progress=False)
-        # a correct notebook parameter reaches that notebook only
+        # a correct notebook parameter reaches the notebooks declaring it; --set every case
         _edit_yaml(params / "cases" / "damage01.yaml",
-                   lambda d: d.update(notebooks={"03_tracking": {"detector": "HA"}}))
-        plans = validate(CASES2, "quick", {"reoptimise": True})
-        assert plans["damage01"]["03_tracking"]["detector"] == "HA"
-        assert "detector" not in plans["undamaged"]["03_tracking"]
-        assert plans["damage01"]["04_geometry_optimisation"]["reoptimise"] is True
-        assert "reoptimise" not in plans["damage01"]["05_modal_id"]
+                   lambda d: d.update(notebooks={"00_pbgm": {"force": True}}))
+        plans = validate(CASES2, "quick", {"jobs": 1}, settings={"tracking.detector": "HA"})
+        assert plans["damage01"]["00_pbgm"]["force"] is True
+        assert "force" not in plans["undamaged"]["00_pbgm"]
+        assert plans["damage01"]["00_pbgm"]["jobs"] == 1
+        assert "jobs" not in plans["damage01"]["05_modal_id"]
+        assert all(p["overrides"] == {"tracking.detector": "HA"}
+                   for c in CASES2 for p in plans[c].values())
     assert not outputs.exists()  # nothing ran, nothing was written
 
 
@@ -217,12 +251,12 @@ def test_the_code_fingerprint_follows_the_case_code_only(tmp_path, monkeypatch):
         with open(tmp_path / rel, "a") as fh:
             fh.write("\n")
 
-    for rel in ("trussnb/report.py", "trussnb/batch.py", "trussnb/cli.py",
-                "notebooks/07_report.ipynb"):
+    for rel in ("trussnb/evaluate/report.py", "trussnb/run/batch.py", "trussnb/run/cli.py",
+                "notebooks/07_report.py"):
         touch(rel)
         assert b.code_fingerprint() == h0, rel  # the report and the batch: not case code
-    touch("trussnb/tracking.py")
+    touch("trussnb/method/tracking.py")
     h1 = b.code_fingerprint()
     assert h1 != h0
-    touch("notebooks/03_tracking.ipynb")
+    touch("notebooks/03_tracking.py")
     assert b.code_fingerprint() != h1

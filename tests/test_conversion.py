@@ -5,7 +5,7 @@ import pytest
 from trussnb.method.calibration import dlt
 from trussnb.method.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
                                 homography_tr, inv_displacement, optimise_inverse_projection,
-                                opttr_factor, tr_displacement)
+                                correction_factors, tr_displacement)
 from trussnb.model.structure import build_truss, node_number
 
 from _synthetic_camera import calibration_points, camera_matrix, project
@@ -104,7 +104,8 @@ def test_tr_on_a_fronto_parallel_view_returns_the_known_scale():
     uvm = _proj(P, X0[None] + motion)
     est = tr_displacement(H, factor, uvm[0], uvm - uvm[:1])
     np.testing.assert_allclose(est, motion, atol=1e-9)
-    assert opttr_factor(0.5 * est, motion) == pytest.approx(2.0)
+    # OPTTR's correction: one factor over x and z together
+    np.testing.assert_allclose(correction_factors(0.5 * est, motion, joint=True), [2.0, 1.0, 2.0])
 
 
 def test_error_measure_is_mean_std_of_x_and_z():

@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 
 from trussnb.method import expansion as ex
+from trussnb.method.conversion import correction_factors
+from trussnb.model.prior import nominal_mode_shapes, sensor_mode_shapes
 from trussnb.method.calibration import dlt
 from trussnb.method.conversion import inv_displacement
 from trussnb.model.structure import build_truss
@@ -28,7 +30,7 @@ def _calibrated(P):
 
 @pytest.fixture(scope="module")
 def modes():
-    return ex.nominal_mode_shapes(SENSORS, 8)
+    return nominal_mode_shapes(SENSORS, 8)
 
 
 def _modal_motion(phi, n=120, amp=2e-4, seed=0):
@@ -164,11 +166,11 @@ def test_bad_input_is_refused(modes):
     with pytest.raises(ValueError, match="uv0"):
         ex.plane_displacement(P, np.zeros((16, 3)), d)
     with pytest.raises(ValueError, match="n_modes"):
-        ex.nominal_mode_shapes(SENSORS, 0)
+        nominal_mode_shapes(SENSORS, 0)
     with pytest.raises(ValueError, match="y_est"):
         ex.out_of_plane_corrected(P, np.zeros((16, 2)), d, np.zeros((5, 3)))
     with pytest.raises(ValueError, match="no motion"):
-        ex.axis_factors(np.zeros((5, 16, 3)), np.ones((5, 16, 3)))
+        correction_factors(np.zeros((5, 16, 3)), np.ones((5, 16, 3)))
     # a camera whose image rows do not depend on X or Z sees the plane Y = 0 edge-on
     with pytest.raises(ValueError, match="parallel"):
         ex.plane_back_project(np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 1.0, 0, 5]]),

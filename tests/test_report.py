@@ -8,13 +8,13 @@ from trussnb.evaluate import paper
 from trussnb.evaluate import report
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.stages.pipeline import METHODS, expansion_modes
+from trussnb.stages.convert import CONVERSIONS, expansion_modes
 
 
 def _write_table3(case, errors):
     ds = xr.Dataset(
         {"error_std": ("conversion", np.asarray(errors) * 1e-4, cv.attrs("m", "error std"))},
-        coords={"conversion": ("conversion", list(METHODS), cv.attrs("1", "method"))})
+        coords={"conversion": ("conversion", list(CONVERSIONS), cv.attrs("1", "method"))})
     cv.write_dataset(ds, case_dir(case, "quick") / "table3.nc")
 
 
@@ -49,13 +49,14 @@ def test_the_papers_table3_as_transcribed():
 
 
 def test_combine_says_what_is_missing(tmp_outputs):
-    with pytest.raises(FileNotFoundError, match="no case of profile 'quick' has table4.nc"):
+    with pytest.raises(FileNotFoundError, match="no case of profile 'quick' has table4"):
         report.table4("quick")
 
 
 def test_expansion_modes_default_is_the_modes_below_nyquist():
-    p = load_params("undamaged", "quick")
+    k = load_params("undamaged", "quick")["conversion.expansion_modes"]
+    assert k == 0
     # nominal model: a lateral-torsional mode at 6.55 Hz and V1 at 8.02 Hz lie below 8.1 Hz
-    assert expansion_modes(p, 16.2) == 2
-    assert expansion_modes(p, 2 * 6.0) == 1
-    assert expansion_modes(p.replace(**{"conversion.expansion_modes": 7}), 120.0) == 7
+    assert expansion_modes(k, 16.2) == 2
+    assert expansion_modes(k, 2 * 6.0) == 1
+    assert expansion_modes(7, 120.0) == 7

@@ -4,10 +4,12 @@ import pytest
 from scipy import ndimage
 
 from trussnb.io import conventions as cv
-from trussnb.method.tracking import (TrackingError, TrackingSettings, apply_rotation_factor,
-                              rmse_band_filter,
-                              svd_similarity, track_points_file, track_video)
 from trussnb.io.video import VideoError, VideoWriter
+from trussnb.method.tracking import (TrackingError, apply_rotation_factor, rmse_band_filter,
+                                     svd_similarity, track_video)
+from trussnb.stages.track import track_points_file, tracking_settings
+
+S0 = tracking_settings(None, 1920)  # the schema's defaults, unscaled
 
 
 def _texture(shape, seed, sigma=1.6):
@@ -40,7 +42,7 @@ def test_known_subpixel_motion_recovered(tmp_path):
     frames = [_fourier_shift(base, a, b) for a, b in zip(du, dv)]
     video = _write(tmp_path / "v.avi", frames)
     ds = track_video(video, np.array([[100.0, 80.0]]), ["P"], progress=False,
-                     settings=TrackingSettings(roi_size=61, rmse_filter=False, svd_filter=False))
+                     settings=tracking_settings(None, 1920, roi_size=61, rmse_filter=False, svd_filter=False))
     d = ds.displacement_px.sel(point="P").values
     err = d - (np.c_[du, dv] - [du[0], dv[0]])
     # 8-bit quantisation (σ ≈ 0.29 grey levels) limits each track; their mean is better
@@ -67,8 +69,8 @@ def test_filters_drop_background_and_second_layer(tmp_path):
     center = np.array([[60.0, 56.0]])
     s = dict(roi_size=77, max_features=80, min_distance=3.0, win_size=15)
     raw = track_video(video, center, ["N"], progress=False,
-                      settings=TrackingSettings(rmse_filter=False, svd_filter=False, **s))
-    filt = track_video(video, center, ["N"], progress=False, settings=TrackingSettings(**s))
+                      settings=tracking_settings(None, 1920, rmse_filter=False, svd_filter=False, **s))
+    filt = track_video(video, center, ["N"], progress=False, settings=tracking_settings(None, 1920, **s))
     v0 = raw.track.values[0, :, 1]
     in_main = (v0 > 38) & (v0 < 84)              # away from the band edges
     outside = (v0 < 30) | (v0 > 92)
@@ -90,7 +92,7 @@ def test_lost_track_does_not_change_the_mean_of_the_others(tmp_path):
     for k in range(15, 30):
         frames[k][20:50, 20:50] = 128.0
     video = _write(tmp_path / "lost.avi", frames)
-    s = TrackingSettings(roi_size=111, rmse_filter=False, svd_filter=False, max_features=80)
+    s = tracking_settings(None, 1920, roi_size=111, rmse_filter=False, svd_filter=False, max_features=80)
     ds = track_video(video, np.array([[70.0, 70.0]]), ["P"], progress=False, settings=s)
     lost = ds.dropped_by.values == "lost"
     assert lost.any()
@@ -119,31 +121,33 @@ def test_eq7_and_eq9_by_hand():
 
 def test_bad_inputs(tmp_path):
     with pytest.raises(VideoError, match="not found"):
-        track_video(tmp_path / "none.avi", np.array([[5.0, 5.0]]), ["A"], progress=False)
+        track_video(tmp_path / "none.avi", np.array([[5.0, 5.0]]), ["A"], settings=S0, progress=False)
     one = _write(tmp_path / "one.avi", [_texture((60, 60), 5)])
     with pytest.raises(VideoError, match="one frame"):
-        track_video(one, np.array([[30.0, 30.0]]), ["A"], progress=False)
+        track_video(one, np.array([[30.0, 30.0]]), ["A"], settings=S0, progress=False)
     frames = [_texture((60, 80), 6)] * 3
     frames[0] = frames[0].copy()
     frames[0][:, :30] = 128.0                      # flat: no feature on the left
     vid = _write(tmp_path / "three.avi", frames)
     with pytest.raises(TrackingError, match="point B .*outside"):
-        track_video(vid, np.array([[30.0, 30.0], [95.0, 10.0]]), ["A", "B"], progress=False)
+        track_video(vid, np.array([[30.0, 30.0], [95.0, 10.0]]), ["A", "B"], settings=S0,
+                    progress=False)
     with pytest.raises(TrackingError, match="ROI of point C is partly outside"):
-        track_video(vid, np.array([[5.0, 30.0]]), ["C"], progress=False)
+        track_video(vid, np.array([[5.0, 30.0]]), ["C"], settings=S0, progress=False)
     with pytest.warns(UserWarning, match="no feature found in the ROI of point D"):
         ds = track_video(vid, np.array([[14.0, 30.0], [55.0, 30.0]]), ["D", "E"],
-                         settings=TrackingSettings(roi_size=21), progress=False)
+                         settings=tracking_settings(None, 1920, roi_size=21), progress=False)
     assert np.isnan(ds.displacement_px.sel(point="D")).all()
     assert np.isfinite(ds.displacement_px.sel(point="E")).all()
 
 
 def test_user_video_in_one_call_writes_the_documented_dataset(tmp_path):
-    base = _texture((100, 120), 7)
+    # 640 px wide: the schema's default sizes (px of a 1920-wide image) scale to a 15 px ROI
+    base = _texture((100, 640), 7)
     frames = [_fourier_shift(base, 0.3 * k, 0.0) for k in range(5)]
     vid = _write(tmp_path / "mine.avi", frames)
     pts = tmp_path / "points.csv"
-    pts.write_text("label,u,v,comment\nleft,40,50,first\nright,80,50,second\n")
+    pts.write_text("label,u,v,comment\nleft,200,50,first\nright,440,50,second\n")
     ds = track_points_file(vid, pts, tmp_path / "out.nc", progress=False)
     back = cv.open_dataset(tmp_path / "out.nc")
     assert back.displacement_px.dims == ("time", "point", "axis")

@@ -7,7 +7,11 @@ import xarray as xr
 
 from trussnb.model.structure import Truss
 
-__all__ = ["plot_truss", "plot_vertical_modes"]
+__all__ = ["plot_truss", "plot_vertical_modes", "plot_frame_with_points",
+           "plot_truth_midspan", "contact_sheet", "plot_refined_points", "plot_convergence",
+           "plot_roi_features", "plot_track_comparison", "plot_node_errors",
+           "plot_psd_compare", "plot_mode_shapes", "plot_table3", "plot_correlation_heatmap",
+           "plot_twin_comparison", "plot_record_convergence"]
 
 _KIND_STYLE = {
     "bottom_chord": ("tab:blue", 1.6), "top_chord": ("tab:blue", 1.6),

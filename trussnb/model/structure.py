@@ -32,11 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = [
-    "BAY_LENGTH", "BAY_HEIGHT", "BAY_WIDTH", "N_BAYS",
-    "OUTER_DIAMETER", "INNER_DIAMETER", "YOUNGS_MODULUS", "SHEAR_MODULUS",
-    "DENSITY", "Section", "Member", "Truss", "build_truss", "tube_section",
-]
+__all__ = ["BAY_LENGTH", "BAY_HEIGHT", "BAY_WIDTH", "N_BAYS", "OUTER_DIAMETER",
+           "INNER_DIAMETER", "YOUNGS_MODULUS", "SHEAR_MODULUS", "DENSITY", "Section",
+           "Member", "Truss", "build_truss", "tube_section", "node_number"]
 
 # --- geometry (SPEC §1) -------------------------------------------------------
 N_BAYS = 14

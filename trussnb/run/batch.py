@@ -59,7 +59,8 @@ from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datase
 __all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "BatchError", "NotebookTask",
            "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
            "code_fingerprint", "case_outputs", "format_summary", "notebook_source",
-           "executable_notebook"]
+           "executable_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
+           "read_stamp", "write_stamp"]
 
 #: Parameters the batch sets itself (one value per case; ``overrides`` are the
 #: ``--set`` values, the same for every case).
@@ -82,14 +83,9 @@ def notebook_source(name: str) -> Path:
     return NOTEBOOKS_DIR / f"{name}.py"
 
 
-def executable_notebook(name: str) -> Path:
-    """``name`` converted to ``.ipynb`` for papermill (jupytext), under the output folder.
-
-    Rewritten only when its content changes, atomically, so parallel
-    batches and Dask workers never see a half-written file.
-    """
+def _notebook_node(name: str):
+    """Notebook ``name`` read from its text source, with the kernel the batch runs."""
     import jupytext
-    import nbformat
 
     src = notebook_source(name)
     if not src.exists():
@@ -97,7 +93,19 @@ def executable_notebook(name: str) -> Path:
     nb = jupytext.read(src)
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
-    text = nbformat.writes(nb)
+    return nb
+
+
+def executable_notebook(name: str) -> Path:
+    """``name`` converted to ``.ipynb`` for papermill (jupytext), under the output folder.
+
+    Written when a notebook is about to run (never by :func:`validate`),
+    rewritten only when its content changes, atomically, so parallel
+    batches and Dask workers never see a half-written file.
+    """
+    import nbformat
+
+    text = nbformat.writes(_notebook_node(name))
     out = outputs_dir() / EXECUTABLE_DIR / f"{name}.ipynb"
     if not out.exists() or out.read_text() != text:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -121,13 +129,18 @@ def case_outputs(case: str, profile: str) -> list[Path]:
 
 
 def declared_parameters(names: Iterable[str]) -> dict[str, dict[str, Any]]:
-    """Each notebook's parameters (name -> default source), by papermill."""
-    import papermill as pm
+    """Each notebook's parameters (name -> default source), as papermill reads
+    its cell tagged ``parameters``; nothing is written."""
+    from papermill.translators import papermill_translators
 
     out = {}
     for name in names:
-        path = executable_notebook(name)
-        out[name] = {k: v["default"] for k, v in pm.inspect_notebook(str(path)).items()}
+        nb = _notebook_node(name)
+        cells = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+        if not cells:
+            raise BatchError(f"{notebook_source(name)}: no cell tagged 'parameters'")
+        found = papermill_translators.find_translator("python3", "python").inspect(cells[0])
+        out[name] = {p.name: p.default for p in found}
         missing = [p for p in BATCH_PARAMETERS if p not in out[name]]
         if missing:
             raise BatchError(f"{notebook_source(name)}: its parameters cell does not declare "

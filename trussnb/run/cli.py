@@ -6,7 +6,7 @@ import sys
 
 from trussnb.io.params import CASES, ParamsError, load_params, parse_settings, schema_defaults
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
 
 
 def _modes(args: argparse.Namespace) -> int:

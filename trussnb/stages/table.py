@@ -35,9 +35,9 @@ from typing import Callable
 
 from trussnb.io.case import FILES
 
-__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage",
-           "stages_of", "is_reference", "reference_folder", "writes_of", "case_datasets",
-           "notebook_needs_reference"]
+__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage", "stages_of",
+           "is_reference", "reference_folder", "writes_of", "case_datasets",
+           "notebook_needs_reference", "reference_dataset"]
 
 #: The case whose geometry optimum and twin the damaged cases reuse.
 REFERENCE_CASE = "undamaged"

@@ -17,7 +17,7 @@ import numpy as np
 from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, CAPTURED_STATIONS, Truss
 
 __all__ = ["Camera", "camera_from_params", "look_at", "check_view", "ViewError",
-           "captured_region_points"]
+           "captured_region_points", "region_center"]
 
 
 class ViewError(ValueError):
