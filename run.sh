@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # trussnb's two commands; each sets up (or reuses) .venv from requirements.txt.
 #   ./run.sh main [--profile quick|full]   the main job (see README)
-#   ./run.sh test [pytest args]            the test suite
+#   ./run.sh test [pytest args]            the import contracts, then the test suite
+#   ./run.sh lab [jupyter lab args]        JupyterLab on the notebooks (also as root)
 set -euo pipefail
 cd "$(dirname "$0")"
 venv="${TRUSSNB_VENV:-.venv}"
@@ -21,6 +22,10 @@ fi
 cmd="${1:-}"; shift || true
 case "$cmd" in
   main) exec "$venv/bin/python" -m trussnb main "$@" ;;
-  test) exec "$venv/bin/python" -m pytest "$@" ;;
-  *) echo "usage: ./run.sh main|test [args]" >&2; exit 2 ;;
+  test) "$venv/bin/lint-imports" --no-cache
+        exec "$venv/bin/python" -m pytest "$@" ;;
+  lab)
+    root=(); [ "$(id -u)" = 0 ] && root=(--allow-root)   # containers run as root
+    exec "$venv/bin/jupyter" lab "${root[@]}" --notebook-dir="$PWD" "$@" ;;
+  *) echo "usage: ./run.sh main|test|lab [args]" >&2; exit 2 ;;
 esac

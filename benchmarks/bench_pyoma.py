@@ -35,6 +35,7 @@ import warnings
 
 import numpy as np
 
+from trussnb.io.case import case_file
 from trussnb.io import conventions as cv
 from trussnb.synth.world import case_model
 from trussnb.method.modal_id import identify_modes, mac
@@ -109,7 +110,7 @@ def main() -> None:
     timing_data = None
     for case in a.cases:
         p = load_params(case, "full")
-        disp = cv.open_dataset(case_dir(case, "full") / "displacement.nc")
+        disp = cv.open_dataset(case_file(case_dir(case, "full"), "displacement"))
         yz = disp.displacement.sel(conversion="proposed", component="z").values
         keep = np.isfinite(yz).all(0)
         fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])

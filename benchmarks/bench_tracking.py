@@ -13,12 +13,12 @@ from __future__ import annotations
 import argparse
 import time
 
-from trussnb.evaluate import evaluation
-from trussnb.stages import pipeline
+from trussnb.evaluate import truth
 from trussnb.io.params import load_params
-from trussnb.synth.pbgm import case_video
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
+from trussnb.stages.calibrate import video_of
+from trussnb.stages.track import track_case
 
 
 def main() -> None:
@@ -28,15 +28,15 @@ def main() -> None:
     a = ap.parse_args()
     p = load_params(a.case, a.profile)
     folder = case_dir(a.case, a.profile)
-    video = case_video(folder)
+    video = video_of(p, folder)
     t0 = time.perf_counter()
     with VideoReader(video) as v:
         n = sum(1 for _ in v)
     decode = n / (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    ds = pipeline.track_case(p, progress=False, name="tracking_benchmark.nc")
+    ds = track_case(p, progress=False, write=False)
     track = n / (time.perf_counter() - t0)
-    err = evaluation.tracking_errors(folder, p, ds)
+    err = truth.tracking_errors(folder, p, ds)
     print(f"{a.case} ({a.profile}): {n} frames, {ds.sizes['feature']} features in "
           f"{ds.sizes['point']} ROIs")
     print(f"decode only : {decode:7.1f} frames/s")

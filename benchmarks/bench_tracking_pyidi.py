@@ -22,12 +22,13 @@ from pathlib import Path
 import numpy as np
 
 from trussnb.io import conventions as cv
-from trussnb.evaluate import evaluation
+from trussnb.evaluate import truth
+from trussnb.io.case import case_file
 from trussnb.io.params import load_params
-from trussnb.synth.pbgm import case_video
 from trussnb.io.paths import case_dir
-from trussnb.stages.pipeline import tracking_settings
 from trussnb.method.tracking import track_video
+from trussnb.stages.calibrate import video_of
+from trussnb.stages.track import tracking_settings
 
 
 def main() -> None:
@@ -38,13 +39,13 @@ def main() -> None:
     a = ap.parse_args()
     p = load_params("undamaged", "full")
     folder = case_dir("undamaged", "full")
-    video = str(case_video(folder))
-    g = cv.open_dataset(folder / "ga_refinement.nc")
+    video = str(video_of(p, folder))
+    g = cv.open_dataset(case_file(folder, "ga_refinement"))
     sel = g.role.values == "sensor"
     uv = g.refined_uv.values[sel]
     nodes = g.node.values[sel]
     labels = [str(x) for x in g.point.values[sel]]
-    true = evaluation.true_pixel_displacement(folder, p, nodes)[: a.frames]
+    true = truth.true_pixel_displacement(folder, p, nodes)[: a.frames]
     s = tracking_settings(p, 1920)
     # warm the file cache and OpenCV's decoder first, untimed, so that neither
     # method pays the first read of the file (pyidi runs second)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import statistics
 import time
 
-import numpy as np
 
 from trussnb.model.fe import FEModel
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss

@@ -19,7 +19,7 @@ K is chosen on the undamaged case's measured displacements only (Eq. 10's
 objective, the data the paper's optimisation uses), unless --k is given.
 
 This is EVALUATION code: it reads ``truth.nc`` and the true camera
-(``trussnb.evaluate.evaluation.true_pixel_displacement``) — to score every method
+(``trussnb.evaluate.truth.true_pixel_displacement``) — to score every method
 after the fact and to give the exact-pixel floors (the same conversions fed
 with the true pixel motion). The conversions themselves see only the
 calibration, the tracks, the nominal FE model and the undamaged reference.
@@ -36,6 +36,9 @@ import time
 
 import numpy as np
 
+from trussnb.io.case import case_file
+from trussnb.method.conversion import correction_factors
+from trussnb.model.prior import nominal_mode_shapes, sensor_mode_shapes
 from trussnb.io import conventions as cv
 from trussnb.method import expansion as ex
 from trussnb.method.calibration import dlt
@@ -53,8 +56,8 @@ K_CHOICES = (4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 16, 20)
 def load_inputs(case: str, profile: str) -> dict:
     """The measurement inputs of a case, read from its stage datasets (no truth)."""
     folder = case_dir(case, profile)
-    g = cv.open_dataset(folder / "ga_refinement.nc")
-    tr = cv.open_dataset(folder / "tracking.nc")
+    g = cv.open_dataset(case_file(folder, "ga_refinement"))
+    tr = cv.open_dataset(case_file(folder, "tracking"))
     sensor = g.role.values == "sensor"
     by_node = dict(zip(g.node.values[sensor].tolist(), g.nominal_xyz.values[sensor]))
     nodes = tr.node.values
@@ -68,19 +71,19 @@ def load_inputs(case: str, profile: str) -> dict:
 
 def reference(inp: dict) -> np.ndarray:
     """The undamaged case's measured sensor displacements (user data, as in Eq. 10)."""
-    ref = cv.open_dataset(inp["folder"] / "reference_displacement.nc")
+    ref = cv.open_dataset(case_file(inp["folder"], "reference_displacement"))
     return ref.displacement.sel(sensor_node=inp["nodes"]).values
 
 
 # ----- evaluation-only inputs ---------------------------------------------------------
 def load_truth(case: str, profile: str, inp: dict) -> dict:
     """EVALUATION: true displacements, exact pixel motion, existing Table 3 row."""
-    from trussnb.evaluate.evaluation import table3, true_pixel_displacement
+    from trussnb.evaluate.truth import table3, true_pixel_displacement
 
     folder = inp["folder"]
     params = load_params(case, profile)
-    truth = cv.open_dataset(folder / "truth.nc")
-    t3 = table3(cv.open_dataset(folder / "displacement.nc"), folder)
+    truth = cv.open_dataset(case_file(folder, "truth"))
+    t3 = table3(cv.open_dataset(case_file(folder, "displacement")), folder)
     return {"params": params, "true": truth.displacement.sel(node=inp["nodes"]).values,
             "exact": true_pixel_displacement(folder, params, inp["nodes"]),
             "table3": dict(zip(t3.conversion.values.tolist(), t3.error_std.values))}
@@ -90,7 +93,7 @@ def oracle_modes(params, nodes, k: int) -> np.ndarray:
     """EVALUATION/ORACLE: Φ of the as-built, damaged FE model the PBGM was made with."""
     from trussnb.synth.world import case_model
 
-    return ex.sensor_mode_shapes(case_model(params).modes(k), nodes, k)[0]
+    return sensor_mode_shapes(case_model(params).modes(k), nodes, k)[0]
 
 
 def wrong_support_modes(nodes, k: int) -> np.ndarray:
@@ -106,7 +109,7 @@ def wrong_support_modes(nodes, k: int) -> np.ndarray:
     fixed = model.fixed.copy()
     for plane in ("near", "far"):
         fixed[6 * (truss.node("bottom", plane, 14) - 1)] = True
-    return ex.sensor_mode_shapes(modal_analysis(replace(model, fixed=fixed), n_modes=k),
+    return sensor_mode_shapes(modal_analysis(replace(model, fixed=fixed), n_modes=k),
                                  nodes, k)[0]
 
 
@@ -133,7 +136,7 @@ def convert(inp: dict, d_px: np.ndarray, method: str, *, phi=None, ridge=0.0,
 def fit_factors(inp, d_px, ref, method, **kw) -> np.ndarray:
     """Per-axis factors of ``method`` on the undamaged case (its measured motion)."""
     if method == "PC":
-        return ex.axis_factors(convert(inp, d_px, "PC"), ref, (0, 2))
+        return correction_factors(convert(inp, d_px, "PC"), ref, (0, 2))
     return ex.fit_expansion_factors(kw.get("cal") or inp["cal"], inp["uv0"],
                                     inp["xyz0"] if kw.get("xyz0") is None else kw["xyz0"],
                                     d_px, kw["phi"], ref, ridge=kw.get("ridge", 0.0),
@@ -178,7 +181,7 @@ def main() -> None:
     und = load_inputs("undamaged", args.profile)
     ref = reference(und)
     und_truth = load_truth("undamaged", args.profile, und)
-    phi_nom_all = ex.nominal_mode_shapes(und["nodes"], max(K_CHOICES))[0]
+    phi_nom_all = nominal_mode_shapes(und["nodes"], max(K_CHOICES))[0]
     if args.k is None:
         K, kscore = choose_k(und, ref, phi_nom_all, args.ridge)
         print("K chosen on the undamaged case's measured displacements (Eq. 10 objective, "
@@ -247,7 +250,7 @@ def main() -> None:
     yrec = []
     for case in cases:
         inp, tru = data[case]
-        disp = cv.open_dataset(inp["folder"] / "displacement.nc").displacement
+        disp = cv.open_dataset(case_file(inp["folder"], "displacement")).displacement
         ests = {"ME/INV": convert(inp, inp["d_px"], "INV"),
                 "Prop.": disp.sel(conversion="proposed").values,
                 "OPTMX": convert(inp, inp["d_px"], "MX", phi=phi, ridge=args.ridge,
@@ -306,19 +309,19 @@ def sensitivity(data, cases, und, ref, und_truth, phi_nom_all, K, args) -> None:
     nominal = {c: phi_nom_all[:, :, :K] for c in cases}
     rows["nominal model, factors fitted"] = mean_err(nominal, args.ridge)
     rows["nominal model, no factors"] = mean_err(nominal, args.ridge, fitted=False)
-    go = cv.open_dataset(und["folder"] / "geometry_optimisation.nc")
+    go = cv.open_dataset(case_file(und["folder"], "geometry_optimisation"))
     scale = go.scale_factor.values
-    scaled = ex.nominal_mode_shapes(und["nodes"], K, scale=tuple(scale))[0]
+    scaled = nominal_mode_shapes(und["nodes"], K, scale=tuple(scale))[0]
     rows["Table-2-scaled geometry model"] = mean_err({c: scaled for c in cases}, args.ridge)
     s_ab = [data[c][1]["params"] for c in cases]
     from trussnb.synth.world import as_built_scale
-    ab = ex.nominal_mode_shapes(und["nodes"], K, scale=as_built_scale(s_ab[0]))[0]
+    ab = nominal_mode_shapes(und["nodes"], K, scale=as_built_scale(s_ab[0]))[0]
     rows["as-built geometry, undamaged (oracle)"] = mean_err({c: ab for c in cases}, args.ridge)
     orc = {c: oracle_modes(data[c][1]["params"], data[c][0]["nodes"], K) for c in cases}
     rows["as-built + damage modes (oracle)"] = mean_err(orc, args.ridge)
     # deliberately wrong models (model-form error the PBGM does not have)
     from trussnb.model.structure import YOUNGS_MODULUS
-    g_iso = ex.nominal_mode_shapes(und["nodes"], K, G=YOUNGS_MODULUS / 2.6)[0]
+    g_iso = nominal_mode_shapes(und["nodes"], K, G=YOUNGS_MODULUS / 2.6)[0]
     rows["wrong model: G = E/2.6 (not 4.3 E)"] = mean_err({c: g_iso for c in cases},
                                                           args.ridge)
     pinned = wrong_support_modes(und["nodes"], K)

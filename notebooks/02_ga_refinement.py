@@ -22,7 +22,6 @@ profile = "quick"
 overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
 
 # %%
-import numpy as np
 from trussnb import plots
 from trussnb.evaluate import truth
 from trussnb.io.params import load_params

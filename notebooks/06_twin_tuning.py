@@ -23,6 +23,7 @@ overrides = {}  # params values over the YAML files (the batch's --set), dotted 
 
 # %%
 import pandas as pd
+from IPython.display import display
 from trussnb import plots
 from trussnb.evaluate.truth import write_damaged_twin
 from trussnb.io import conventions as cv

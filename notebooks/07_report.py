@@ -23,6 +23,7 @@ cases = None
 # %%
 import json
 import pandas as pd
+from IPython.display import display
 from trussnb import plots
 from trussnb.evaluate import paper, report
 from trussnb.io.case import case_file

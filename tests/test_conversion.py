@@ -6,7 +6,7 @@ from trussnb.method.calibration import dlt
 from trussnb.method.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
                                 homography_tr, inv_displacement, optimise_inverse_projection,
                                 correction_factors, tr_displacement)
-from trussnb.model.structure import build_truss, node_number
+from trussnb.model.structure import build_truss
 
 from _synthetic_camera import calibration_points, camera_matrix, project
 

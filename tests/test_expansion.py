@@ -4,7 +4,7 @@ import pytest
 
 from trussnb.method import expansion as ex
 from trussnb.method.conversion import correction_factors
-from trussnb.model.prior import nominal_mode_shapes, sensor_mode_shapes
+from trussnb.model.prior import nominal_mode_shapes
 from trussnb.method.calibration import dlt
 from trussnb.method.conversion import inv_displacement
 from trussnb.model.structure import build_truss

@@ -148,7 +148,7 @@ def test_user_video_in_one_call_writes_the_documented_dataset(tmp_path):
     vid = _write(tmp_path / "mine.avi", frames)
     pts = tmp_path / "points.csv"
     pts.write_text("label,u,v,comment\nleft,200,50,first\nright,440,50,second\n")
-    ds = track_points_file(vid, pts, tmp_path / "out.nc", progress=False)
+    track_points_file(vid, pts, tmp_path / "out.nc", progress=False)
     back = cv.open_dataset(tmp_path / "out.nc")
     assert back.displacement_px.dims == ("time", "point", "axis")
     assert list(back.axis.values) == ["u", "v"] and list(back.point.values) == ["left", "right"]

@@ -48,7 +48,7 @@ import xarray as xr
 
 TINY = np.finfo(np.float64).tiny
 SKIP_JSON = {"batch.json", "batch_summary.json"}
-VOLATILE = ("time", "started", "finished", "seconds")
+VOLATILE = ("time", "started", "finished", "seconds", "render_fps")  # clocks and speeds
 
 
 def _flatten(obj, prefix=""):
@@ -108,7 +108,12 @@ def _array_diff(a, b):
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(a)), np.max(np.abs(b)), TINY))
 
 
-def _attrs_diff(name, aa, ba, rtol, diffs, infos):
+#: The two output roots being compared: a path attribute (e.g. a tracking's
+#: ``video``) is compared relative to its root.
+ROOTS = ["", ""]
+
+
+def _attrs_diff(name, aa, ba, rtol, diffs, infos, renamed=()):
     for k in sorted(set(aa) | set(ba)):
         label = f"{name}:{k}" if name else k
         if k.endswith("_json"):
@@ -127,9 +132,14 @@ def _attrs_diff(name, aa, ba, rtol, diffs, infos):
         elif k not in aa or k not in ba:
             diffs.append(f"attr {label} only in {'after' if k not in aa else 'before'}")
         else:
-            d = _array_diff(aa[k], ba[k]) if np.shape(aa[k]) == np.shape(ba[k]) else "shape"
+            a, b = aa[k], ba[k]
+            if isinstance(a, str) and isinstance(b, str) and all(ROOTS):
+                a, b = a.replace(ROOTS[0], "<root>"), b.replace(ROOTS[1], "<root>")
+            d = _array_diff(a, b) if np.shape(a) == np.shape(b) else "shape"
             if isinstance(d, str) or d > rtol:
-                diffs.append(f"attr differs {label}: {str(aa[k])[:60]!r} != {str(ba[k])[:60]!r}")
+                line = f"attr differs {label}: {str(a)[:60]!r} != {str(b)[:60]!r}"
+                (infos if name in renamed else diffs).append(
+                    f"INFO {line} (renamed)" if name in renamed else line)
 
 
 #: Dimension renames of issue 13 (one meaning per name: ``component`` is always
@@ -145,9 +155,11 @@ def compare_nc(pa, pb, rtol):
     diffs, infos, worst = [], [], 0.0
     with xr.open_dataset(pa, engine="h5netcdf") as da, xr.open_dataset(pb, engine="h5netcdf") as db:
         da.load(), db.load()
+    renamed = set()
     for step in RENAMES.get(pa.name, ()):
         if all(k in da.variables and v not in da.variables for k, v in step.items()):
             da = da.rename(step)
+            renamed |= set(step.values())
             infos.append(f"INFO before renamed {step}")
     _attrs_diff("", da.attrs, db.attrs, rtol, diffs, infos)
     names = sorted(set(da.variables) | set(db.variables))
@@ -165,7 +177,7 @@ def compare_nc(pa, pb, rtol):
         worst = worst if isinstance(d, str) else max(worst, d)
         if isinstance(d, str) or d > rtol:
             diffs.append(f"{n}: " + (d if isinstance(d, str) else f"max rel diff {d:.3g} > rtol"))
-        _attrs_diff(n, va.attrs, vb.attrs, rtol, diffs, infos)
+        _attrs_diff(n, va.attrs, vb.attrs, rtol, diffs, infos, renamed)
     return diffs, infos, f"{len(names)} variables, max rel diff {worst:.3g}"
 
 
@@ -197,6 +209,7 @@ def _wanted(p):
 
 
 def compare(before, after, profile, rtol):
+    ROOTS[:] = [str(Path(before).resolve()), str(Path(after).resolve())]
     roots = [Path(r) if profile == "full" else Path(r) / profile for r in (before, after)]
     if not all(r.is_dir() for r in roots):
         sys.exit(f"error: {' or '.join(str(r) for r in roots if not r.is_dir())} is not a folder")

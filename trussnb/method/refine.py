@@ -23,7 +23,7 @@ from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
 from tqdm.auto import tqdm
 
-from trussnb.method.calibration import backprojection_error, check_points, dlt
+from trussnb.method.calibration import backprojection_error, check_points
 
 __all__ = ["eq5_objective", "RefineResult", "refine_points"]
 

@@ -279,6 +279,7 @@ def why_rerun(case: str, profile: str, fp: Mapping[str, str]) -> str | None:
 
 
 def read_stamp(case: str, profile: str) -> dict:
+    """The case's batch stamp (``batch.json``: fingerprint, status, outputs), or {}."""
     f = case_dir(case, profile) / STAMP
     try:
         return json.loads(f.read_text())
@@ -287,6 +288,7 @@ def read_stamp(case: str, profile: str) -> dict:
 
 
 def write_stamp(case: str, profile: str, **fields) -> None:
+    """Write the case's batch stamp atomically (``fields`` as JSON)."""
     folder = case_dir(case, profile)
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / (STAMP + ".tmp")
@@ -388,6 +390,8 @@ def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
 # ----- the plan ----------------------------------------------------------------
 @dataclasses.dataclass
 class CaseSummary:
+    """One case's outcome in a batch: status, notebooks run, kernel seconds, first failure."""
+
     case: str
     status: str = "pending"           # passed | failed | skipped (up to date)
     notebooks_run: int = 0

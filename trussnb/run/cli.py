@@ -110,6 +110,7 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m trussnb`` argument parser (commands modes, track, batch, main)."""
     ap = argparse.ArgumentParser(prog="python -m trussnb",
                                  description="Truss-bridge displacement from video.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -169,6 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns the exit code (2 for bad input, with a message)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -64,7 +64,8 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
 
 
 def track_case(params, folder: str | Path | None = None, *, progress: bool = True,
-               points: str = "refined", key: str = "tracking", **overrides) -> xr.Dataset:
+               points: str = "refined", key: str = "tracking", write: bool = True,
+               **overrides) -> xr.Dataset:
     """Stage 03: track the sensors' ROIs through the case's video (§2.2).
 
     Parameters
@@ -77,6 +78,8 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
         The GA-refined sensor points (the paper's method) or the raw clicks.
     key : str
         The dataset written (a key of :data:`trussnb.io.case.FILES`).
+    write : bool
+        Write it (False: only return it, e.g. for a benchmark).
     overrides
         TrackingSettings fields that differ from ``params`` on purpose (the
         comparison and tutorial trackings of :func:`track_variants` and
@@ -101,9 +104,10 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     if params["tracking.rotation_correction"]:
         ds = apply_rotation_factor(ds, list(STATION_PAIRS))
     ds.attrs["points"] = points
-    cv.write_dataset(ds, case_file(folder, key), settings={**params.to_dict(),
-                                                          "tracking_effective": asdict(settings),
-                                                          "points": points})
+    if write:
+        cv.write_dataset(ds, case_file(folder, key), settings={**params.to_dict(),
+                                                              "tracking_effective": asdict(settings),
+                                                              "points": points})
     return ds
 
 

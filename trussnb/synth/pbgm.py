@@ -255,9 +255,9 @@ def first_frames(profile: str = "quick", cases=None) -> dict[str, np.ndarray]:
     for case in cases or CASES:
         p = load_params(case, profile)
         truss = case_model(p).model.truss
-        from trussnb.synth.render import Renderer
+        from trussnb.synth.render import Renderer as _Renderer
 
-        r = Renderer(truss, camera_from_params(p), seed=p["case.seed"], max_motion=1e-3)
+        r = _Renderer(truss, camera_from_params(p), seed=p["case.seed"], max_motion=1e-3)
         frames[case] = r.render(noise_sigma=p["video.noise_sigma"],
                                 rng=np.random.default_rng([p["case.seed"], 7, 0]))
     return frames

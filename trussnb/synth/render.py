@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.special import erfc
 
 from trussnb.synth._render_kernels import add_noise_quantise, composite_frame
 from trussnb.synth.camera import Camera
@@ -167,7 +166,7 @@ class Renderer:
     def _build_fragments(self, max_motion: float) -> None:
         cam = self.camera
         W, H = cam.width, cam.height
-        pix_list, mem_list, depth_list = [], [], []
+        pix_list, mem_list = [], []
         for m in range(len(self.length)):
             ends = np.stack([self.xi[m] - self.e1[m] * self.radius,
                              self.xj[m] + self.e1[m] * self.radius])
