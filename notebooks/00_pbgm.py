@@ -23,6 +23,16 @@ overrides = {}  # params values over the YAML files (the batch's --set), dotted 
 jobs = 2        # rendering processes (how fast, not what)
 force = False   # render again even if the case folder is complete
 
+# %% [markdown]
+# What this notebook runs on this case, from the stage table
+# (`trussnb.stages.table.STAGES`): each stage's function, the datasets it reads
+# (from the undamaged reference case where marked) and those it writes.
+
+# %%
+from trussnb.stages.table import notebook_table
+
+notebook_table('00_pbgm', case)
+
 # %%
 import json
 import numpy as np

@@ -23,6 +23,16 @@ case = "undamaged"
 profile = "quick"
 overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
 
+# %% [markdown]
+# What this notebook runs on this case, from the stage table
+# (`trussnb.stages.table.STAGES`): each stage's function, the datasets it reads
+# (from the undamaged reference case where marked) and those it writes.
+
+# %%
+from trussnb.stages.table import notebook_table
+
+notebook_table('04_geometry_optimisation', case)
+
 # %%
 import numpy as np
 import pandas as pd

@@ -37,7 +37,7 @@ from trussnb.io.case import FILES
 
 __all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage", "stages_of",
            "is_reference", "reference_folder", "writes_of", "case_datasets",
-           "notebook_needs_reference", "reference_dataset"]
+           "notebook_needs_reference", "reference_dataset", "notebook_table"]
 
 #: The case whose geometry optimum and twin the damaged cases reuse.
 REFERENCE_CASE = "undamaged"
@@ -171,6 +171,29 @@ def case_datasets(case: str) -> list[str]:
 def notebook_needs_reference(notebook: str) -> bool:
     """Whether a damaged case's ``notebook`` reads a dataset of the reference case."""
     return any(s.reference_reads for s in stages_of(notebook))
+
+
+def notebook_table(notebook: str, case: str | None = None):
+    """The rows of :data:`STAGES` a notebook runs, as a table to show in it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Per row: layer, function, the datasets it reads (those of the
+        reference case marked "undamaged:"), and those it writes on ``case``
+        (or on any case).
+    """
+    import pandas as pd
+
+    rows = stages_of(notebook, case)
+    return pd.DataFrame(
+        {"layer": [s.layer for s in rows],
+         "function": [s.function.replace(":", ".") for s in rows],
+         "reads": [", ".join([*s.reads, *(f"{REFERENCE_CASE}:{k}" for k in s.reference_reads)])
+                   for s in rows],
+         "writes": [", ".join(writes_of(s, case) if case else s.writes + s.reference_writes)
+                    for s in rows]},
+        index=pd.Index([s.name for s in rows], name="stage"))
 
 
 def reference_folder(folder: str | Path, profile_folder: str | Path | None = None) -> Path:
