@@ -23,6 +23,7 @@ _NOTEBOOK = re.compile(r"\d\d_\w+\.py$")
 
 def pytest_configure(config):
     global _made
+    os.environ.setdefault("TRUSSNB_PROGRESS", "0")  # nbval's kernels: no progress bars
     if "TRUSSNB_OUTPUTS" not in os.environ:
         _made = tempfile.mkdtemp(prefix="trussnb-pytest-")
         os.environ["TRUSSNB_OUTPUTS"] = _made

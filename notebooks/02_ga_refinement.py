@@ -22,13 +22,18 @@ profile = "quick"
 overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
 
 # %% [markdown]
-# What this notebook runs on this case, from the stage table
+# Its parameters are checked first (a misspelt one stops it). What it runs on this case,
+# from the stage table
 # (`trussnb.stages.table.STAGES`): each stage's function, the datasets it reads
 # (from the undamaged reference case where marked) and those it writes.
 
 # %%
+from IPython.display import display
+from trussnb.io.params import check_notebook_parameters, profile_note
 from trussnb.stages.table import notebook_table
 
+check_notebook_parameters(globals(), ('case', 'profile', 'overrides'), '02_ga_refinement')
+display(profile_note(profile))
 notebook_table('02_ga_refinement', case)
 
 # %%

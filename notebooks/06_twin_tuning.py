@@ -22,18 +22,22 @@ profile = "quick"
 overrides = {}  # params values over the YAML files (the batch's --set), dotted keys
 
 # %% [markdown]
-# What this notebook runs on this case, from the stage table
+# Its parameters are checked first (a misspelt one stops it). What it runs on this case,
+# from the stage table
 # (`trussnb.stages.table.STAGES`): each stage's function, the datasets it reads
 # (from the undamaged reference case where marked) and those it writes.
 
 # %%
+from IPython.display import display
+from trussnb.io.params import check_notebook_parameters, profile_note
 from trussnb.stages.table import notebook_table
 
+check_notebook_parameters(globals(), ('case', 'profile', 'overrides'), '06_twin_tuning')
+display(profile_note(profile))
 notebook_table('06_twin_tuning', case)
 
 # %%
 import pandas as pd
-from IPython.display import display
 from trussnb import plots
 from trussnb.evaluate.truth import write_damaged_twin
 from trussnb.io import conventions as cv

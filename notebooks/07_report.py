@@ -21,11 +21,18 @@ profile = "quick"
 cases = None
 
 # %%
+from IPython.display import display
+from trussnb.io.params import check_notebook_parameters, profile_note
+
+check_notebook_parameters(globals(), ('profile', 'cases'), '07_report')
+display(profile_note(profile))
+
+# %%
 import json
 import pandas as pd
-from IPython.display import display
 from trussnb import plots
 from trussnb.evaluate import paper, report
+from trussnb.io.params import profile_caveat
 from trussnb.io.case import case_file
 from trussnb.io.paths import case_dir, profile_dir
 from trussnb.stages.table import REFERENCE_CASE
@@ -62,7 +69,7 @@ t3.round(3)
 
 # %%
 m = t3.loc['mean']
-print(f"proposed, mean over {len(t3) - 1} case(s): {m[('proposed', 'ours')]:.3f}e-4 m (paper, all 11 cases: {1e4 * paper.TABLE3_MEAN_PROPOSED:.3f}e-4 m); un-optimised INV {m[('OPTME/INV', 'ours')]:.3f}e-4 m, cut by {100 * (1 - m[('proposed', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % (paper: {100 * (1 - m[('proposed', 'paper')] / m[('OPTME/INV', 'paper')]):.0f} %)")
+print(f"proposed, mean over {len(t3) - 1} case(s): {m[('proposed', 'ours')]:.3f}e-4 m (paper, all 11 cases: {1e4 * paper.TABLE3_MEAN_PROPOSED:.3f}e-4 m); un-optimised INV {m[('OPTME/INV', 'ours')]:.3f}e-4 m, cut by {100 * (1 - m[('proposed', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % (paper: {100 * (1 - m[('proposed', 'paper')] / m[('OPTME/INV', 'paper')]):.0f} %){profile_caveat(profile, short=True)}")
 print(f"modal expansion OPTME/MX (beyond the paper): {m[('OPTME/MX', 'ours')]:.3f}e-4 m, {100 * (1 - m[('OPTME/MX', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % below INV")
 plots.plot_table3(t3);
 
@@ -93,7 +100,7 @@ report.modal_targets(profile, found, key='table4_mx')
 # %%
 rho = report.correlation(profile, found)
 print(f'smallest {float(rho.min()):.4f}, mean {float(rho.mean()):.4f} (paper: all '
-      'above 0.985)')
+      f'above 0.985){profile_caveat(profile, short=True)}')
 plots.plot_correlation_heatmap(rho);
 
 # %% [markdown]

@@ -29,6 +29,7 @@ video:                   # SPEC §3
   fps: 120.0
   codec: mjpg
   file: ""              # "" = the rendered PBGM video; or your own video of the scene
+  allow_short: false    # a video with fewer frames than its container declares stops stage 03
   noise_sigma: 1.5
 
 camera:

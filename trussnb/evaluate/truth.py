@@ -23,6 +23,7 @@ from trussnb.model.prior import fe_prior
 from trussnb.synth.camera import Camera
 from trussnb.synth.world import as_built_scale, case_model
 from trussnb.model.structure import build_truss
+from trussnb.stages.table import open_input
 
 __all__ = ["true_camera", "true_point_pixels", "point_errors", "true_pixel_displacement",
            "tracking_errors", "table3", "table4", "damaged_twin", "write_table3",
@@ -42,7 +43,7 @@ def true_point_pixels(case_folder: str | Path, params, nodes: np.ndarray,
                       frame: int = 0) -> np.ndarray:
     """Exact pixel positions (n, 2) of ``nodes`` (numbers) in ``frame``."""
     folder = Path(case_folder)
-    truth = cv.open_dataset(case_file(folder, "truth"))
+    truth = open_input(folder, "truth")
     built = _as_built(params)
     idx = np.asarray(nodes) - 1
     X = built.xyz[idx] + truth.displacement.values[frame, idx]
@@ -70,7 +71,7 @@ def point_errors(case_folder: str | Path, params, refinement: xr.Dataset) -> xr.
 def true_pixel_displacement(case_folder: str | Path, params, nodes: np.ndarray) -> np.ndarray:
     """Exact image displacement (time, n, 2) [px] of ``nodes`` relative to frame 0."""
     folder = Path(case_folder)
-    truth = cv.open_dataset(case_file(folder, "truth"))
+    truth = open_input(folder, "truth")
     idx = np.asarray(nodes) - 1
     X = _as_built(params).xyz[idx][None] + truth.displacement.values[:, idx]
     uv, _ = true_camera(folder).project(X)
@@ -95,7 +96,7 @@ def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr
 def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
     """Error std (the measure of :func:`trussnb.method.conversion.error_std`) of every
     method of a case's ``displacement.nc`` against the truth [m]."""
-    truth = cv.open_dataset(case_file(case_folder, "truth"))
+    truth = open_input(case_folder, "truth")
     true = truth.displacement.sel(node=displacement.node.values).values
     err, per = zip(*(error_std(displacement.displacement.sel(conversion=m).values, true)
                      for m in displacement.conversion.values))
@@ -125,8 +126,8 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
     vs the FE exact one).
     """
     folder = Path(case_folder)
-    truth = cv.open_dataset(case_file(folder, "truth"))
-    disp = cv.open_dataset(case_file(folder, "displacement"))
+    truth = open_input(folder, "truth")
+    disp = open_input(folder, "displacement")
     nodes = disp.node.values
     method = modal.attrs.get("method", "classic")
     components = tuple(str(modal.attrs.get("components", "z")).split(","))
@@ -222,7 +223,7 @@ def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
     """This case's row of Table 3 (:func:`table3` of its ``displacement``),
     written as ``table3``."""
     folder = _folder(params, folder)
-    t3 = table3(cv.open_dataset(case_file(folder, "displacement")), folder)
+    t3 = table3(open_input(folder, "displacement"), folder)
     cv.write_dataset(t3, case_file(folder, "table3"))
     return t3
 
@@ -230,7 +231,7 @@ def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
 def write_table4(params, folder: str | Path | None = None) -> xr.Dataset:
     """Table 4 of this case (:func:`table4` of its ``modal_id``), written as ``table4``."""
     folder = _folder(params, folder)
-    t4 = table4(params, folder, cv.open_dataset(case_file(folder, "modal_id")))
+    t4 = table4(params, folder, open_input(folder, "modal_id"))
     cv.write_dataset(t4, case_file(folder, "table4"))
     return t4
 

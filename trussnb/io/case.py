@@ -147,7 +147,7 @@ def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "
     Raises
     ------
     CaseError
-        Missing file or column, a non-numeric value (names the row).
+        Missing file or column, no rows, a repeated label, a non-numeric value.
     """
     path = Path(path)
     if not path.exists():
@@ -157,9 +157,15 @@ def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "
         cols = reader.fieldnames or []
         rows = list(reader)
     missing = [c for c in require if c not in cols]
-    if not rows or missing:
+    if not cols or missing:
         raise CaseError(f"{path}: needs a header with columns {','.join(require)}"
                         + (f" (missing {', '.join(missing)})" if missing and cols else ""))
+    if not rows:
+        raise CaseError(f"{path}: has a header ({','.join(cols)}) but no rows of points")
+    labels = [r["label"] for r in rows]
+    dup = sorted({lab for lab in labels if labels.count(lab) > 1})
+    if dup:
+        raise CaseError(f"{path}: labels must be unique; repeated: {', '.join(dup)}")
 
     def numbers(names, kind=float):
         try:
@@ -169,4 +175,4 @@ def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "
     uv = numbers(("u", "v"))
     xyz = numbers(("X", "Y", "Z")) if {"X", "Y", "Z"} <= set(cols) else None
     nodes = numbers(("node",), int)[:, 0] if "node" in cols else None
-    return PointsTable([r["label"] for r in rows], uv, xyz, nodes)
+    return PointsTable(labels, uv, xyz, nodes)

@@ -38,7 +38,8 @@ import yaml
 from trussnb.io.paths import params_root
 
 __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load_params",
-           "case_names", "schema_defaults", "parse_settings"]
+           "case_names", "schema_defaults", "parse_settings", "check_notebook_parameters",
+           "QUICK_CAVEAT", "profile_caveat", "profile_note"]
 
 PROFILES = ("quick", "full")
 
@@ -146,6 +147,8 @@ SCHEMA: dict[str, Spec] = {
     "video.file": Spec("str", "the video tracked: '' for the PBGM-rendered one in the case "
                        "folder, else a path (absolute, or relative to the project) of a video "
                        "of the same scene, e.g. re-encoded"),
+    "video.allow_short": Spec("bool", "track the frames that decode when the video has fewer "
+                              "than its container declares (else stage 03 stops)"),
     "video.noise_sigma": Spec("float", "sensor noise standard deviation [grey levels of 255]",
                               0.0, 50.0),
     # camera pose (SPEC §3); the look-at point is on the captured region
@@ -437,6 +440,58 @@ def schema_defaults(section: str | None = None, profile: str | None = None, *,
     if section is None:
         return flat
     return {k.split(".", 1)[1]: v for k, v in flat.items() if k.startswith(section + ".")}
+
+
+#: What the quick profile is, said wherever its numbers meet the paper's.
+QUICK_CAVEAT = ("quick profile: a smoke profile (640×360 px, 2 s of video, small GAs) for "
+                "trying things and for the tests — its numbers are not the reproduction "
+                "(run --profile full for that)")
+
+
+def profile_caveat(profile: str, *, short: bool = False) -> str:
+    """The caveat to print beside a result of ``profile`` ("" for the full profile)."""
+    if profile == "full":
+        return ""
+    return " [quick profile: not the reproduction]" if short else QUICK_CAVEAT
+
+
+def profile_note(profile: str):
+    """:func:`profile_caveat` as a Markdown block for the top of a notebook (empty if full)."""
+    from IPython.display import Markdown
+
+    text = profile_caveat(profile)
+    return Markdown(f"> **Note — {text}.**" if text else "")
+
+
+#: Names a Jupyter kernel defines by itself (never notebook parameters).
+_KERNEL_NAMES = {"In", "Out", "get_ipython", "exit", "quit", "open", "display"}
+
+
+def check_notebook_parameters(namespace: Mapping[str, Any], declared: tuple[str, ...],
+                              notebook: str = "this notebook") -> None:
+    """Stop a notebook run with a parameter it does not declare.
+
+    papermill injects every ``-p NAME VALUE`` it is given, declared or not,
+    with only a warning; a misspelt name would leave the default in force
+    silently. Called in a notebook's first cell after its parameters, with
+    ``globals()``, it raises for any other user-defined name.
+
+    Raises
+    ------
+    ParamsError
+        Names the unknown parameter, the closest declared one, and all of them.
+    """
+    import difflib
+    import types
+
+    unknown = sorted(k for k, v in namespace.items()
+                     if not k.startswith("_") and k not in declared and k not in _KERNEL_NAMES
+                     and not isinstance(v, types.ModuleType) and not callable(v))
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], declared, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ParamsError(f"{notebook}: unknown parameter {unknown[0]!r}{hint}; its parameters "
+                          f"are {', '.join(declared)}")
 
 
 def parse_settings(items) -> dict[str, Any]:

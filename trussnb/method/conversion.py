@@ -41,7 +41,7 @@ from pymoo.core.problem import ElementwiseProblem
 from pymoo.core.callback import Callback
 from pymoo.core.variable import Integer, Real
 from pymoo.optimize import minimize
-from tqdm.auto import tqdm
+from trussnb.io.progress import bar as progress_bar
 
 from trussnb.method.calibration import Calibration, dlt
 from trussnb.model.structure import node_number
@@ -269,7 +269,7 @@ def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
     start = {"l_long": 1.0, "l_lat": 1.0, "l_ver": 1.0, "n_int": 2}
     initial = problem.value(start)
     algorithm = MixedVariableGA(pop_size=pop_size)
-    with tqdm(total=n_gen, desc="GA (Eq. 10)", unit="gen", disable=not progress) as bar:
+    with progress_bar(total=n_gen, desc="GA (Eq. 10)", unit="gen", progress=progress) as bar:
         rec = _Best(bar)
         res = minimize(problem, algorithm, ("n_gen", n_gen), seed=seed, callback=rec,
                        verbose=False)

@@ -21,7 +21,7 @@ from pymoo.core.problem import Problem
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.optimize import minimize
-from tqdm.auto import tqdm
+from trussnb.io.progress import bar as progress_bar
 
 from trussnb.method.calibration import backprojection_error, check_points
 
@@ -97,7 +97,7 @@ def refine_points(uv: np.ndarray, xyz: np.ndarray, *, pop_size: int = 200, n_gen
     init[0] = 0.0
     algorithm = GA(pop_size=pop_size, sampling=init, crossover=SBX(prob=crossover_prob, eta=15),
                    mutation=PM(eta=20), eliminate_duplicates=True)
-    with tqdm(total=n_gen, desc="GA (Eq. 5)", unit="gen", disable=not progress) as bar:
+    with progress_bar(total=n_gen, desc="GA (Eq. 5)", unit="gen", progress=progress) as bar:
         rec = _Recorder(bar)
         res = minimize(problem, algorithm, ("n_gen", n_gen), seed=seed, callback=rec,
                        verbose=False)

@@ -31,7 +31,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import xarray as xr
-from tqdm.auto import tqdm
+from trussnb.io.progress import bar as progress_bar
 
 from trussnb.io import conventions as cv
 from trussnb.io.video import VideoError, VideoReader
@@ -209,11 +209,16 @@ def rotation_factor(bottom_uv: np.ndarray, top_uv: np.ndarray) -> np.ndarray:
 
 def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
                 settings: TrackingSettings, progress: bool = True,
-                max_frames: int | None = None) -> xr.Dataset:
+                max_frames: int | None = None, allow_short: bool = False) -> xr.Dataset:
     """Track ROIs around ``points_uv`` (n, 2) [px] through ``video`` (§2.2, Eq. 6–9).
 
     Frames are streamed (one in memory besides the reference); the result
-    grows only by the tracks themselves.
+    grows only by the tracks themselves. A video that decodes fewer frames
+    than its container declares (a truncated or damaged file) is refused
+    unless ``allow_short``; the tolerance, 2 frames or 1 %, covers
+    containers whose count is an estimate from the duration (some MP4). The
+    counts are kept as the attributes ``frames_declared`` and
+    ``frames_decoded``.
 
     Returns
     -------
@@ -251,8 +256,8 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
     n_total = reader.n_frames if max_frames is None else min(reader.n_frames, max_frames)
     tracks = [p0.reshape(-1, 2).copy()]
     alive = np.ones(len(p0), bool)
-    bar = tqdm(total=n_total, initial=1, desc=f"track {Path(video).name}", unit="frame",
-               disable=not progress)
+    bar = progress_bar(total=n_total, initial=1, desc=f"track {Path(video).name}",
+                       unit="frame", progress=progress)
     with _Prefetch(frames) as ahead:
         for i, frame in enumerate(ahead, start=1):
             if max_frames is not None and i >= max_frames:
@@ -270,6 +275,14 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
     reader.close()
     if len(tracks) < 2:
         raise VideoError(f"{video}: the video has one frame; tracking needs at least two")
+    declared, decoded = reader.n_frames, len(tracks)
+    if max_frames is None and declared - decoded > max(2, 0.01 * declared):
+        msg = (f"{video}: {decoded} frames decode but the container declares {declared}; "
+               f"the file may be truncated or damaged")
+        if not allow_short:
+            raise VideoError(msg + f" (allow_short=True, or --allow-short, tracks the {decoded} "
+                                   f"that exist)")
+        warnings.warn(msg + f"; tracking the {decoded} that exist", stacklevel=2)
     T = np.stack(tracks).astype(np.float64)                     # (time, feature, 2)
     dropped = np.where(alive, "", "lost").astype(object)
     gamma = np.full(len(owner), np.nan)
@@ -312,7 +325,8 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
                 "feature": ("feature", np.arange(len(owner)), cv.attrs("1", "feature number")),
                 "point": ("point", labels, cv.attrs("1", "tracked point")),
                 "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
-        attrs={"video": str(video), "fps": reader.fps,
+        attrs={"video": str(video), "fps": reader.fps, "frames_declared": declared,
+               "frames_decoded": decoded,
                "tracking_settings": json.dumps(asdict(s))})
 
 

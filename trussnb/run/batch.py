@@ -530,7 +530,8 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
     tasks, fp, up_to_date = plan(cases, profile, force=force, overrides=overrides,
                                  render_jobs=render_jobs, settings=settings)
     env = {"TRUSSNB_OUTPUTS": str(outputs_dir().resolve()),
-           "TRUSSNB_PARAMS": str(params_root().resolve())}
+           "TRUSSNB_PARAMS": str(params_root().resolve()),
+           "TRUSSNB_PROGRESS": "0"}  # no half-drawn bars in the saved notebooks
     run_cases = list(dict.fromkeys(t.case for t in tasks))
     summaries = {c: CaseSummary(c) for c in dict.fromkeys([*run_cases, *cases])}
     for c in up_to_date:

@@ -34,7 +34,9 @@ def _parse_overrides(items: list[str] | None) -> dict:
     for item in items or []:
         name, sep, value = item.partition("=")
         if not sep or not name:
-            raise SystemExit(f"error: -p expects NAME=VALUE, got {item!r}")
+            from trussnb.run.batch import BatchError
+
+            raise BatchError(f"-p expects NAME=VALUE, got {item!r}")
         out[name.strip()] = yaml.safe_load(value)
     return out
 
@@ -50,6 +52,25 @@ def _batch(args: argparse.Namespace) -> int:
     from trussnb.io.paths import profile_dir
 
     scheduler = args.scheduler
+    if args.dry_run:
+        from trussnb.io.params import CASES as ALL
+        from trussnb.run.batch import plan
+
+        try:
+            tasks, fp, up_to_date = plan(args.cases or list(ALL), args.profile,
+                                         force=args.force,
+                                         overrides=_parse_overrides(args.parameter),
+                                         settings=parse_settings(args.set))
+        except BatchError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        todo = list(dict.fromkeys(t.case for t in tasks))
+        print(f"batch ({args.profile}), dry run: {len(todo)} case(s) would run "
+              f"({len(tasks)} notebooks), {len(up_to_date)} up to date")
+        for c in todo:
+            print(f"  {c}: {fp[c]['reason']}")
+        print("nothing was run or written")
+        return 0
     try:
         summaries, rep, _ = run_batch(args.cases or None, args.profile, jobs=args.jobs,
                                       force=args.force, scheduler=scheduler,
@@ -94,7 +115,7 @@ def _track(args: argparse.Namespace) -> int:
         with VideoReader(args.video) as v:
             s = tracking_settings(None, v.width, **given)
         ds = track_points_file(args.video, args.points, args.out, settings=s,
-                               progress=not args.quiet)
+                               progress=not args.quiet, allow_short=args.allow_short)
     except (TrackingError, VideoError, CaseError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -109,63 +130,110 @@ def _track(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
+
+def _positive_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {x}")
+    return x
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The ``python -m trussnb`` argument parser (commands modes, track, batch, main)."""
-    ap = argparse.ArgumentParser(prog="python -m trussnb",
-                                 description="Truss-bridge displacement from video.")
-    sub = ap.add_subparsers(dest="command", required=True)
-    m = sub.add_parser("modes", help="print the first N modes of a case's FE model")
-    m.add_argument("--case", default="undamaged", choices=CASES)
-    m.add_argument("--n", type=int, default=10, help="number of modes (default 10)")
+    """The ``python -m trussnb`` argument parser (commands modes, track, batch/main)."""
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    ap = argparse.ArgumentParser(
+        prog="python -m trussnb",
+        description="Truss-bridge displacement from video, modal identification and a tuned "
+                    "digital twin. Parameters: params/ (or $TRUSSNB_PARAMS); results: "
+                    "outputs/ (or $TRUSSNB_OUTPUTS).")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    m = sub.add_parser("modes", formatter_class=fmt,
+                       help="print the first N modes of a case's FE model",
+                       description="The first N modes of a case's FE model (as built, with "
+                                   "the case's Table 1 damage, or the nominal drawing), "
+                                   "with which of them are vertical bending modes.")
+    m.add_argument("--case", default="undamaged", choices=CASES, help="the Table 1 case")
+    m.add_argument("--n", type=_positive_int, default=10, help="number of modes")
     m.add_argument("--nominal", action="store_true",
                    help="nominal geometry instead of the PBGM's as-built one")
     m.set_defaults(func=_modes)
-    t = sub.add_parser("track", help="track points through your own video (KLT, §2.2)")
-    t.add_argument("video")
-    t.add_argument("points", help="CSV with a header and columns label,u,v (pixels)")
+    t = sub.add_parser("track", help="track points through your own video (KLT, §2.2)",
+                       description="Track the points of a CSV through a video with the "
+                                   "improved KLT of the paper's §2.2 (ROI features, "
+                                   "pyramidal Lucas-Kanade against the first frame, the "
+                                   "RMSE-band and SVD filters) and write their pixel "
+                                   "displacement as netCDF. Defaults are the params' "
+                                   "tracking section (params/defaults.yaml).")
+    t.add_argument("video", help="the video file (any format OpenCV reads: AVI, MP4, ...)")
+    t.add_argument("points", help="CSV with a header and columns label,u,v [px of the first "
+                                  "frame; u the column, v the row]; other columns ignored")
     t.add_argument("--out", required=True, help="output netCDF file")
     t_def = schema_defaults("tracking")
     scaled = "px of a 1920-wide image, scaled to the video's width"
-    t.add_argument("--roi", type=int, default=None,
+    t.add_argument("--roi", type=_positive_int, default=None,
                    help=f"ROI size [px of this video] (default: the params' "
                         f"{t_def['roi_size_px']:g} {scaled})")
     t.add_argument("--detector", choices=("ME", "HA"), default=None,
                    help=f"minimum eigenvalue (Shi-Tomasi) or Harris (default "
                         f"{t_def['detector']})")
-    t.add_argument("--max-features", type=int, default=None,
+    t.add_argument("--max-features", type=_positive_int, default=None,
                    help=f"features per ROI (default {t_def['max_features']})")
-    t.add_argument("--win", type=int, default=None,
+    t.add_argument("--win", type=_positive_int, default=None,
                    help=f"Lucas-Kanade window [px of this video] (default: the params' "
                         f"{t_def['win_size_px']:g} {scaled})")
-    t.add_argument("--fb-max", type=float, default=None,
+    t.add_argument("--fb-max", type=_positive_float, default=None,
                    help=f"largest forward-backward error of a kept track [px] (default "
                         f"{t_def['fb_max_px']:g})")
     t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")
     t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
+    t.add_argument("--allow-short", action="store_true",
+                   help="track the frames that decode when the video has fewer than its "
+                        "container declares (a warning; the counts go in the dataset) "
+                        "instead of stopping")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_track)
-    for name, what in (("batch", "run notebooks 00-06 for every case with papermill, then "
-                                 "07_report"),
-                       ("main", "the main job: the batch of all cases (same options)")):
-        b = sub.add_parser(name, help=what)
-        b.add_argument("--profile", default="quick", choices=("quick", "full"))
-        b.add_argument("--cases", nargs="*", choices=CASES, help="default: all 11")
-        b.add_argument("--jobs", type=int, default=2,
-                       help="notebooks run at once on this machine (default 2)")
-        b.add_argument("--force", action="store_true",
-                       help="rerun cases even if their outputs are up to date")
-        b.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on a Dask distributed cluster (e.g. tcp://host:8786); every "
-                            "worker must see the same project and output folders")
-        b.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                       help="a params value for every case, over the YAML files (e.g. "
-                            "--set tracking.detector=HA); checked against the schema")
-        b.add_argument("-p", "--parameter", action="append", metavar="NAME=VALUE",
-                       help="a notebook's presentation parameter, for every notebook "
-                            "declaring it")
-        b.add_argument("--no-report", action="store_true", help="skip 07_report")
-        b.add_argument("--quiet", action="store_true", help="no progress bar")
-        b.set_defaults(func=_batch)
+    b = sub.add_parser("batch", aliases=["main"], formatter_class=fmt,
+                       help="the batch (also 'main'): notebooks 00-06 of every case under "
+                            "papermill, then 07_report",
+                       description="Run notebooks 00-06 of each case with papermill (a case "
+                                   "whose inputs and code did not change since its last "
+                                   "complete run is skipped), then 07_report across the "
+                                   "cases. Everything given is checked before anything runs.")
+    b.add_argument("--profile", default="quick", choices=("quick", "full"),
+                   help="quick: 640x360 px, 2 s, small GAs (a smoke profile, not the "
+                        "reproduction); full: 1920x1080 px, 12 s, the paper's settings")
+    b.add_argument("--cases", nargs="*", choices=CASES, metavar="CASE",
+                   help="cases to run (default: all 11 of Table 1)")
+    b.add_argument("--jobs", type=_positive_int, default=2,
+                   help="notebooks run at once on this machine")
+    b.add_argument("--force", action="store_true",
+                   help="rerun cases even if their outputs are up to date")
+    b.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask distributed cluster (e.g. tcp://host:8786); every "
+                        "worker must see the same project and output folders")
+    b.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="a params value for every case, over the YAML files (e.g. "
+                        "--set tracking.detector=HA); checked against the schema")
+    b.add_argument("-p", "--parameter", action="append", metavar="NAME=VALUE",
+                   help="a notebook's run switch, for every notebook declaring it (e.g. "
+                        "-p jobs=1)")
+    b.add_argument("--dry-run", action="store_true",
+                   help="check everything and print what would run, run nothing")
+    b.add_argument("--no-report", action="store_true", help="skip 07_report")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.set_defaults(func=_batch)
     return ap
 
 

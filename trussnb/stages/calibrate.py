@@ -11,6 +11,7 @@ from trussnb.io.case import case_file, case_video, read_points
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
 from trussnb.method.calibration import Calibration, backprojection_error, dlt
+from trussnb.stages.table import stage_input
 
 __all__ = ["picked_point_set", "calibrate_case", "calibration_of", "calibration_variables",
            "point_coords", "folder_of", "video_of"]
@@ -45,8 +46,8 @@ def picked_point_set(folder: str | Path) -> dict:
         "calibration", ``uv`` (n, 2) [px], ``xyz`` (n, 3) [m].
     """
     need = ("label", "u", "v", "X", "Y", "Z", "node")
-    s = read_points(case_file(folder, "sensor_points"), require=need)
-    c = read_points(case_file(folder, "picked_points"), require=need)
+    s = read_points(stage_input(folder, "sensor_points"), require=need)
+    c = read_points(stage_input(folder, "picked_points"), require=need)
     keep = [k for k, n in enumerate(c.nodes) if n not in set(s.nodes.tolist())]
     return {"labels": s.labels + [c.labels[k] for k in keep],
             "nodes": np.r_[s.nodes, c.nodes[keep]].astype(int),

@@ -21,7 +21,7 @@ from trussnb.method.expansion import expansion_displacement, fit_expansion_facto
 from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
 from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
 from trussnb.stages.calibrate import folder_of
-from trussnb.stages.table import is_reference, reference_dataset
+from trussnb.stages.table import is_reference, reference_dataset, open_input
 
 __all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
            "measured_reference"]
@@ -33,8 +33,8 @@ CONVERSIONS = ("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPT
 
 
 def _inputs(folder: Path, key: str = "tracking") -> dict:
-    g = cv.open_dataset(case_file(folder, "ga_refinement"))
-    tr = cv.open_dataset(case_file(folder, key))
+    g = open_input(folder, "ga_refinement")
+    tr = open_input(folder, key)
     sensor = g.role.values == "sensor"
     return {"cal_uv": g.refined_uv.values, "cal_xyz": g.nominal_xyz.values,
             "cal_nodes": g.node.values, "near": g.nominal_xyz.values[:, 1] == 0.0,
@@ -47,7 +47,7 @@ def _inputs(folder: Path, key: str = "tracking") -> dict:
 def measured_reference(folder: Path, nodes: np.ndarray, n_time: int) -> np.ndarray:
     """The reference case's measured sensor displacements (time, node, 3) [m]
     of ``nodes``, in that order (matched by node number, not by position)."""
-    ref = cv.open_dataset(case_file(folder, "reference_displacement"))
+    ref = open_input(folder, "reference_displacement")
     if ref.sizes["time"] != n_time:
         raise ValueError(f"the reference has {ref.sizes['time']} samples but the video "
                          f"{n_time} frames")

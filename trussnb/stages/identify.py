@@ -11,6 +11,7 @@ from trussnb.io.case import case_file
 from trussnb.method.modal_id import identify_modes
 from trussnb.model.prior import fe_prior
 from trussnb.stages.calibrate import folder_of
+from trussnb.stages.table import open_input
 
 __all__ = ["identify_case", "records_of"]
 
@@ -57,7 +58,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     m = params.section("modal")
     conversion = conversion or m["conversion"]
     n_samples, nperseg, method = records_of(params), int(m["nperseg"]), m["method"]
-    disp = cv.open_dataset(case_file(folder, "displacement"))
+    disp = open_input(folder, "displacement")
     if conversion not in disp.conversion.values:
         raise ValueError(f"no conversion {conversion!r} in {case_file(folder, 'displacement')}; "
                          f"it has {list(disp.conversion.values)}")

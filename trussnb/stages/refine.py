@@ -11,6 +11,7 @@ from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
 from trussnb.method.refine import refine_points
 from trussnb.stages.calibrate import calibration_variables, folder_of, point_coords
+from trussnb.stages.table import open_input
 
 __all__ = ["refine_case"]
 
@@ -35,7 +36,7 @@ def refine_case(params, folder: str | Path | None = None, *, progress: bool = Tr
         calibration (variables prefixed ``refined_``).
     """
     folder = folder_of(params, folder)
-    c = cv.open_dataset(case_file(folder, "calibration"))
+    c = open_input(folder, "calibration")
     pts = {"labels": list(c.point.values), "nodes": c.node.values, "role": list(c.role.values),
            "uv": c.picked_uv.values, "xyz": c.nominal_xyz.values}
     g = params.section("calibration")

@@ -37,7 +37,8 @@ from trussnb.io.case import FILES
 
 __all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage", "stages_of",
            "is_reference", "reference_folder", "writes_of", "case_datasets",
-           "notebook_needs_reference", "reference_dataset", "notebook_table"]
+           "notebook_needs_reference", "reference_dataset", "notebook_table",
+           "writer_of", "stage_input", "open_input"]
 
 #: The case whose geometry optimum and twin the damaged cases reuse.
 REFERENCE_CASE = "undamaged"
@@ -202,6 +203,39 @@ def reference_folder(folder: str | Path, profile_folder: str | Path | None = Non
     return base / REFERENCE_CASE
 
 
+def writer_of(key: str) -> Stage:
+    """The row that writes dataset ``key``."""
+    for s in STAGES:
+        if key in s.writes + s.reference_writes:
+            return s
+    raise KeyError(f"no stage writes {key!r}")
+
+
+def stage_input(folder: str | Path, key: str) -> Path:
+    """The path of dataset ``key`` in a case folder, which a stage is about to read.
+
+    Raises
+    ------
+    FileNotFoundError
+        It is not there: names the notebook to run first.
+    """
+    from trussnb.io.case import case_file
+
+    path = case_file(folder, key)
+    if not path.exists():
+        w = writer_of(key)
+        raise FileNotFoundError(f"{path} is missing: run notebook {w.notebook} for the case "
+                                f"{Path(folder).name!r} first (stage {w.name!r} writes it)")
+    return path
+
+
+def open_input(folder: str | Path, key: str):
+    """:func:`stage_input`, opened (:func:`trussnb.io.conventions.open_dataset`)."""
+    from trussnb.io.conventions import open_dataset
+
+    return open_dataset(stage_input(folder, key))
+
+
 def reference_dataset(folder: str | Path, key: str):
     """Dataset ``key`` of the reference case (a damaged case reuses it).
 
@@ -215,7 +249,6 @@ def reference_dataset(folder: str | Path, key: str):
 
     path = reference_folder(folder) / FILES[key]
     if not path.exists():
-        writer = next(s for s in STAGES if key in s.writes + s.reference_writes)
-        raise FileNotFoundError(f"{path} is missing: run notebook {writer.notebook} on the "
-                                f"{REFERENCE_CASE} case first (its {key} is reused here)")
+        raise FileNotFoundError(f"{path} is missing: run notebook {writer_of(key).notebook} on "
+                                f"the {REFERENCE_CASE} case first (its {key} is reused here)")
     return open_dataset(path)

@@ -19,6 +19,7 @@ from trussnb.io.params import schema_defaults
 from trussnb.io.video import VideoReader
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
 from trussnb.stages.calibrate import folder_of, video_of
+from trussnb.stages.table import open_input
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
            "track_points_file", "STATION_PAIRS"]
@@ -92,13 +93,13 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
         ``tracking.rotation_correction``, divided by Eq. 1's factor.
     """
     folder = folder_of(params, folder)
-    ref = cv.open_dataset(case_file(folder, "ga_refinement"))
+    ref = open_input(folder, "ga_refinement")
     sensor = ref.role.values == "sensor"
     uv = ref[f"{points}_uv"].values[sensor]
     labels = [str(x) for x in ref.point.values[sensor]]
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
     ds = track_video(video_of(params, folder), uv, labels, settings=settings,
-                     progress=progress)
+                     progress=progress, allow_short=params["video.allow_short"])
     ds = ds.assign_coords(node=("point", ref.node.values[sensor],
                                 cv.attrs("1", "node number")))
     if params["tracking.rotation_correction"]:
@@ -137,8 +138,8 @@ def track_tutorial_ha(params, folder: str | Path | None = None) -> xr.Dataset:
 
 
 def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path | None = None,
-                      *, settings: TrackingSettings | None = None, progress: bool = True
-                      ) -> xr.Dataset:
+                      *, settings: TrackingSettings | None = None, progress: bool = True,
+                      allow_short: bool = False) -> xr.Dataset:
     """Track the points of a ``label,u,v`` CSV through a video of your own, in one call.
 
     Parameters
@@ -151,6 +152,9 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     settings : TrackingSettings, optional
         Default: the schema's (:func:`tracking_settings` of None) scaled to
         the video's width.
+    allow_short : bool
+        Track the frames that decode when a video has fewer than its
+        container declares (a warning) instead of refusing it.
 
     Returns
     -------
@@ -162,7 +166,8 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     if settings is None:
         with VideoReader(video) as v:
             settings = tracking_settings(None, v.width)
-    ds = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress)
+    ds = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
+                     allow_short=allow_short)
     if out is not None:
         cv.write_dataset(ds, out, settings={"tracking": asdict(settings),
                                             "video": str(video), "points": str(points_csv)})

@@ -13,7 +13,7 @@ from trussnb.method.twin import GRID, exhaustive_search, sweep_shear_ratio
 from trussnb.model.fe import FEModel
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
 from trussnb.stages.calibrate import folder_of
-from trussnb.stages.table import is_reference
+from trussnb.stages.table import is_reference, open_input
 
 __all__ = ["tune_twin"]
 
@@ -46,7 +46,7 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
         raise ValueError("the twin is tuned on the undamaged reference case")
     tolerance = float(params["twin.tolerance"])
     folder = folder_of(params, folder)
-    m = cv.open_dataset(case_file(folder, "modal_id")).sel(record=record)
+    m = open_input(folder, "modal_id").sel(record=record)
     f_exp, phi = m.frequency_efdd.values, m.shape.values
     if not np.isfinite(phi).all():
         raise ValueError("the undamaged case has sensors without a measurement; the twin "

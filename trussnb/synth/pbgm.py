@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
-from tqdm.auto import tqdm
+from trussnb.io.progress import bar as progress_bar
 
 from trussnb.io import conventions as cv
 from trussnb.io.case import VIDEO_STEM, case_file, case_video
@@ -103,7 +103,8 @@ def render_video(renderer: "Renderer", u: np.ndarray, rot: np.ndarray, path: Pat
     _RENDER.update(renderer=renderer, u=u, rot=rot, sigma=noise_sigma, seed=seed)
     tasks = [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
     t0 = time.perf_counter()
-    bar = tqdm(total=n, desc=f"render {path.parent.name}", unit="frame", disable=not progress)
+    bar = progress_bar(total=n, desc=f"render {path.parent.name}", unit="frame",
+                       progress=progress)
     try:
         with VideoWriter(path, fps, (cam.width, cam.height), codec=codec) as vw:
             if jobs > 1 and "fork" in mp.get_all_start_methods():
@@ -221,7 +222,8 @@ DATA_SECTIONS = ("case", "damage", "structure", "material", "fe", "excitation", 
 
 def _data_settings(settings: dict) -> dict:
     out = {k: dict(v) for k, v in settings.items() if k in DATA_SECTIONS}
-    out.get("video", {}).pop("file", None)  # which video is tracked, not how it is rendered
+    for key in ("file", "allow_short"):  # which video is tracked and how, not how it is rendered
+        out.get("video", {}).pop(key, None)
     return out
 
 
