@@ -18,13 +18,15 @@
 
 # %% tags=["parameters"]
 profile = "quick"
-cases = None
+cases = None     # the cases to show; None: those whose stamps say their results are current
+by_hand = None   # shown cases without a batch stamp (notebooks run by hand), marked *
+left_out = None  # {case: why it is not shown}
 
 # %%
 from IPython.display import display
 from trussnb.io.params import check_notebook_parameters, profile_note
 
-check_notebook_parameters(globals(), ('profile', 'cases'), '07_report')
+check_notebook_parameters(globals(), ('profile', 'cases', 'by_hand', 'left_out'), '07_report')
 display(profile_note(profile))
 
 # %%
@@ -38,7 +40,22 @@ from trussnb.io.paths import case_dir, profile_dir
 from trussnb.stages.table import REFERENCE_CASE
 from trussnb.synth import pbgm
 
+if cases is None:  # run by hand: the batch stamps say which results are current
+    from trussnb.run.batch import report_inputs
+
+    shown = report_inputs(profile)
+    cases, by_hand, left_out = shown['cases'], shown['by_hand'], shown['left_out']
+by_hand, left_out = list(by_hand or []), dict(left_out or {})
 found = report.available_cases(profile, 'table4', cases)
+label = {c: f'{c}*' if c in by_hand else c for c in found}  # * run by hand
+report.case_status(found, by_hand, left_out)
+
+# %% [markdown]
+# Only complete, current results are shown: a case whose last run failed, whose inputs or
+# code changed since, or that never ran is left out, and said so above. A case marked * has
+# results from notebooks run by hand (no batch stamp); it is shown, marked.
+
+# %%
 summary = profile_dir(profile) / 'batch_summary.json'
 if summary.exists():
     display(pd.DataFrame(json.loads(summary.read_text())).set_index('case')[['status', 'notebooks_run', 'seconds']])
@@ -64,7 +81,7 @@ report.table2(profile)
 # Per sensor node, the standard deviation over time of (estimated − true) displacement, x and z; a case's figure is the mean of the 32 values.
 
 # %%
-t3 = report.table3_table(profile, found)
+t3 = report.table3_table(profile, found).rename(index=label)
 t3.round(3)
 
 # %%
@@ -78,7 +95,7 @@ plots.plot_table3(t3);
 # Same estimator on the same samples for camera and truth; the FE exact frequency is that of the case's as-built, damaged model. Paper's columns: its exact, identified and MAC.
 
 # %%
-t4 = report.table4_table(profile, found)
+t4 = report.table4_table(profile, found).rename(index=label, level='case')
 print('record:', t4.attrs['record'])
 t4.round(3)
 
@@ -99,6 +116,7 @@ report.modal_targets(profile, found, key='table4_mx')
 
 # %%
 rho = report.correlation(profile, found)
+rho = rho.assign_coords(case=[label[str(c)] for c in rho.case.values])
 print(f'smallest {float(rho.min()):.4f}, mean {float(rho.mean()):.4f} (paper: all '
       f'above 0.985){profile_caveat(profile, short=True)}')
 plots.plot_correlation_heatmap(rho);
@@ -120,6 +138,7 @@ else:
 # %%
 tw = report.damaged_twins(profile, found)
 if len(tw):
+    tw = tw.rename(index=label, level='case')
     names = list(dict.fromkeys(tw.index.get_level_values('case')))
     get = lambda col: tw[col].to_numpy().reshape(len(names), 3)
     plots.plot_twin_comparison(names, get('truth EFDD [Hz]'), get('camera EFDD [Hz]'),

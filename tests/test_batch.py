@@ -92,9 +92,9 @@ def test_a_failing_case_fails_alone(first_run):
         assert stamp["status"] == "failed"
         assert stamp["failure"]["notebook"] == "00_pbgm"
         assert stamp["notebooks_run"] == 1  # 01-06 were not started
-        assert not (case_dir("damage02", "quick") / "01_calibration.ipynb").exists()
+        assert not (case_dir("damage02", "quick") / "01_calibration.damage02.ipynb").exists()
         # the report ran on the two cases that passed
-        assert (case_dir("undamaged", "quick").parent / "07_report.ipynb").exists()
+        assert (case_dir("undamaged", "quick").parent / "07_report.quick.ipynb").exists()
 
 
 def test_a_case_yaml_value_reaches_the_method(first_run):
@@ -119,10 +119,40 @@ def test_a_case_yaml_value_reaches_the_method(first_run):
     assert not np.allclose(np.round(f / 0.5), f / 0.5)  # undamaged's 0.9375 Hz grid is another
 
 
+def test_the_report_shows_only_current_results_and_names_the_others(first_run):
+    from trussnb.run.batch import report_inputs
+
+    with _in(first_run):
+        shown = report_inputs("quick")
+        assert shown["cases"] == CASES2 and shown["by_hand"] == []
+        assert shown["left_out"]["damage02"].startswith("failed in 00_pbgm")
+        assert shown["left_out"]["damage05"] == "never run"
+        # the executed report says so too
+        rep = (case_dir("undamaged", "quick").parent / "07_report.quick.ipynb").read_text()
+        assert "left out: failed in 00_pbgm" in rep and "left out: never run" in rep
+        # results without a stamp (notebooks run by hand) are shown, marked
+        hand = case_dir("damage03", "quick")
+        shutil.copytree(case_dir("damage01", "quick"), hand)
+        (hand / "batch.json").unlink()
+        case_yaml = first_run["params"] / "cases" / "damage01.yaml"
+        saved = case_yaml.read_text()
+        try:
+            assert report_inputs("quick")["by_hand"] == ["damage03"]
+            # a case whose parameters changed since its run is stale, left out
+            _edit_yaml(case_yaml, lambda d: d.setdefault("quick", {}).setdefault(
+                "tracking", {}).update(max_features=31))
+            now = report_inputs("quick")
+            assert now["cases"] == ["undamaged", "damage03"]
+            assert now["left_out"]["damage01"] == "stale: parameters changed since its last run"
+        finally:
+            case_yaml.write_text(saved)
+            shutil.rmtree(hand)
+
+
 def test_a_second_run_with_nothing_changed_does_nothing(first_run):
     with _in(first_run):
-        files = [case_dir(c, "quick") / n for c in CASES2 for n in ("displacement.nc",
-                                                                   "03_tracking.ipynb")]
+        files = [case_dir(c, "quick") / n for c in CASES2
+                 for n in ("displacement.nc", f"03_tracking.{c}.ipynb")]
         before = [f.stat().st_mtime_ns for f in files]
         summaries, rep, results = run_batch(CASES2, "quick", report=False, progress=False,
                                             log=lambda *a: None)
@@ -202,6 +232,29 @@ def test_a_misspelt_parameter_stops_the_batch_before_anything_runs(tmp_path):
         assert all(p["overrides"] == {"tracking.detector": "HA"}
                    for c in CASES2 for p in plans[c].values())
     assert not outputs.exists()  # nothing ran, nothing was written
+
+
+def test_a_bad_value_stops_the_batch_and_changes_nothing(first_run):
+    """Every value is checked before anything is written: the outputs of an
+    earlier run keep their file list and times."""
+    with _in(first_run):
+        root = first_run["root"] / "outputs"
+        before = {p: p.stat().st_mtime_ns for p in root.rglob("*")}
+        with pytest.raises(ParamsError, match=r"--set: 'tracking.detector' is 'XX', not one of"):
+            run_batch(["damage01"], "quick", settings={"tracking.detector": "XX"},
+                      progress=False)
+        with pytest.raises(ParamsError, match=r"--set: 'modal.nperseg' is 4, out of range"):
+            run_batch(["damage01"], "quick", settings={"modal.nperseg": 4}, progress=False)
+        with pytest.raises(BatchError, match=r"-p jobs: jobs is 'two' \(str\), the notebook "
+                                             r"declares a int"):
+            run_batch(["damage01"], "quick", overrides={"jobs": "two"}, progress=False)
+        with pytest.raises(BatchError, match=r"-p jobs: jobs is 0, out of range"):
+            run_batch(["damage01"], "quick", overrides={"jobs": 0}, progress=False)
+        with pytest.raises(BatchError, match=r"-p force: force is 1 \(int\)"):
+            run_batch(["damage01"], "quick", overrides={"force": 1}, progress=False)
+        assert main(["batch", "--cases", "damage01", "--set", "tracking.svd_min=2"]) == 2
+        after = {p: p.stat().st_mtime_ns for p in root.rglob("*")}
+        assert after == before
 
 
 def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):

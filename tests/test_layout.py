@@ -84,7 +84,7 @@ def test_the_batch_completeness_check_reads_the_table(monkeypatch):
 
     for case in ("undamaged", "damage03"):
         folder = case_dir(case, "quick")
-        want = {folder / f"{nb}.ipynb" for nb in st.NOTEBOOKS}
+        want = {folder / f"{nb}.{case}.ipynb" for nb in st.NOTEBOOKS}
         want |= {case_file(folder, k) if k != "video" else folder / "video"
                  for k in st.case_datasets(case)}
         assert set(batch.case_outputs(case, "quick")) == want

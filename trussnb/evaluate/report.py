@@ -21,7 +21,7 @@ from trussnb.io.case import case_file
 from trussnb.io.paths import case_dir
 from trussnb.stages.table import REFERENCE_CASE
 
-__all__ = ["available_cases", "combine", "table2", "table3", "table3_table", "table4",
+__all__ = ["case_status", "available_cases", "combine", "table2", "table3", "table3_table", "table4",
            "table4_table", "modal_targets", "table5_table", "correlation", "damaged_twins"]
 
 
@@ -30,6 +30,24 @@ __all__ = ["available_cases", "combine", "table2", "table3", "table3_table", "ta
 METHOD_LABELS = {"tutorial_HA_TR": "HA/TR", "OPTME_TR": "OPTME/TR", "OPTME_INV": "OPTME/INV",
                  "HA_OPTTR": "HA/OPTTR", "OPTME_OPTTR": "OPTME/OPTTR", "proposed": "proposed",
                  "OPTME_MX": "OPTME/MX"}
+
+
+def case_status(shown: Sequence[str], by_hand: Sequence[str] = (),
+                left_out: dict | None = None) -> pd.DataFrame:
+    """Every Table 1 case and whether the report shows it (and why not).
+
+    ``shown``, ``by_hand`` and ``left_out`` are those of
+    :func:`trussnb.run.batch.report_inputs`.
+    """
+    left_out = dict(left_out or {})
+    rows = []
+    for c in CASES:
+        if c in shown:
+            rows.append("shown" + (" (run by hand: no batch stamp), marked *" if c in by_hand
+                                   else ""))
+        else:
+            rows.append("left out: " + left_out.get(c, "no results"))
+    return pd.DataFrame({"in this report": rows}, index=pd.Index(list(CASES), name="case"))
 
 
 def available_cases(profile: str, key: str, cases: Sequence[str] | None = None) -> list[str]:
@@ -62,15 +80,25 @@ def combine(profile: str, key: str, cases: Sequence[str] | None = None) -> xr.Da
 
 
 def table2(profile: str) -> pd.DataFrame:
-    """Table 2: initial and optimised geometry, N_int and error; the paper's beside."""
+    """Table 2: initial and optimised geometry, N_int and error; the paper's beside.
+
+    One row per source, one column per quantity (each with its own dtype and
+    unit), at the paper's precision: bays to 0.1 mm, N_int a count, the
+    error std in 1e-4 m to four decimals.
+    """
     g = cv.open_dataset(case_file(case_dir(REFERENCE_CASE, profile), "geometry_optimisation"))
-    index = ["longitudinal [m]", "lateral [m]", "vertical [m]", "depth interpolation points",
-             "error std [m]"]
-    t = pd.DataFrame({
-        "initial": list(g.bay_initial.values) + [2, float(g.error_initial)],
-        "optimised": list(g.bay_optimised.values) + [int(g.n_int), float(g.error_optimised)],
-        "paper initial": [paper.TABLE2["initial"][k] for k in index],
-        "paper optimised": [paper.TABLE2["optimised"][k] for k in index]}, index=index)
+    bays = ["longitudinal [m]", "lateral [m]", "vertical [m]"]
+    rows = {
+        "ours, initial": (*g.bay_initial.values, 2, float(g.error_initial)),
+        "ours, optimised": (*g.bay_optimised.values, int(g.n_int), float(g.error_optimised)),
+        **{f"paper, {w}": (*(paper.TABLE2[w][b] for b in bays),
+                           paper.TABLE2[w]["depth interpolation points"],
+                           paper.TABLE2[w]["error std [m]"]) for w in ("initial", "optimised")}}
+    t = pd.DataFrame.from_dict(rows, orient="index",
+                               columns=[*bays, "depth interpolation points", "error std [m]"])
+    t["depth interpolation points"] = t["depth interpolation points"].astype(int)
+    t[bays] = t[bays].round(4)
+    t.insert(4, "error std [1e-4 m]", (1e4 * t.pop("error std [m]")).round(4))
     return t
 
 
@@ -121,19 +149,20 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
             p = paper.TABLE4.get(str(c))
             rows[(str(c), int(m))] = {
                 "FE exact [Hz]": float(r.fe_frequency[k]),
-                "truth FDD": float(r.truth_frequency_fdd[k]),
-                "camera FDD": float(r.camera_frequency_fdd[k]),
-                "truth EFDD": float(r.truth_frequency_efdd[k]),
-                "camera EFDD": float(r.camera_frequency_efdd[k]),
+                "truth FDD [Hz]": float(r.truth_frequency_fdd[k]),
+                "camera FDD [Hz]": float(r.camera_frequency_fdd[k]),
+                "truth EFDD [Hz]": float(r.truth_frequency_efdd[k]),
+                "camera EFDD [Hz]": float(r.camera_frequency_efdd[k]),
                 "MAC": float(r.mac[k]),
-                "same bin": bool(r.same_fdd_bin[k]) if "same_fdd_bin" in r else np.nan,
-                "EFDD diff [%]": (100 * float(r.efdd_difference[k])
-                                  if "efdd_difference" in r else np.nan),
-                "paper exact": p[k][0] if p else np.nan,
-                "paper ID": p[k][1] if p else np.nan,
+                "same bin": bool(r.same_fdd_bin[k]),
+                "EFDD diff [%]": 100 * float(r.efdd_difference[k]),
+                "paper exact [Hz]": p[k][0] if p else np.nan,
+                "paper ID [Hz]": p[k][1] if p else np.nan,
                 "paper MAC": p[k][2] if p else np.nan}
-    t = pd.DataFrame(rows).T
-    t.index.names = ["case", "mode"]
+    t = pd.DataFrame.from_dict(rows, orient="index")
+    t.index = pd.MultiIndex.from_tuples(t.index, names=["case", "mode"])
+    # the paper prints two decimals; ours get one more (EFDD refines below the line)
+    t = t.round({c: 3 for c in t.columns if c.endswith("[Hz]") or "MAC" in c or "%" in c})
     t.attrs["record"] = record
     return t
 
@@ -179,7 +208,7 @@ def table5_table(profile: str) -> pd.DataFrame:
     t["paper tuned"] = [paper.TABLE5.get(k, (np.nan, np.nan))[1] for k in t.index]
     t.attrs.update(n_ties=a["n_ties"], E_over_rho=a["E_over_rho_factor"],
                    G_over_E=a["G_over_E_factor"])
-    return t
+    return t.round(4)  # the paper's Table 5 prints frequencies to four decimals
 
 
 def correlation(profile: str, cases: Sequence[str] | None = None) -> xr.DataArray:

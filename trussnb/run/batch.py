@@ -17,7 +17,7 @@ The notebooks' sources are jupytext percent-format scripts
 Tasks run in a local process pool (``--jobs``) or on a Dask distributed
 cluster (``--scheduler ADDRESS``; every worker must see the same project,
 output and parameter folders). Each executed notebook is saved as
-``<case folder>/<notebook>.ipynb`` beside its datasets. ``--set
+``<case folder>/<notebook>.<case>.ipynb`` beside its datasets. ``--set
 section.key=value`` sets a parameter for every case, validated by the
 schema like a file's value, and counts in the fingerprint.
 
@@ -58,8 +58,8 @@ from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datase
 
 __all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "BatchError", "NotebookTask",
            "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
-           "code_fingerprint", "case_outputs", "format_summary", "notebook_source",
-           "executable_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
+           "code_fingerprint", "case_outputs", "format_summary", "report_inputs",
+           "notebook_source", "executable_notebook", "executed_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
            "read_stamp", "write_stamp"]
 
 #: Parameters the batch sets itself (one value per case; ``overrides`` are the
@@ -115,11 +115,20 @@ def executable_notebook(name: str) -> Path:
     return out
 
 
+def executed_notebook(notebook: str, case: str | None, profile: str) -> Path:
+    """Where the batch saves an executed notebook: ``<case folder>/NN_name.<case>.ipynb``
+    (``<profile folder>/07_report.<profile>.ipynb`` for the report), so that
+    executed copies, of different cases and of the source, tell apart in a tab."""
+    if case is None:
+        return profile_dir(profile) / f"{notebook}.{profile}.ipynb"
+    return case_dir(case, profile) / f"{notebook}.{case}.ipynb"
+
+
 def case_outputs(case: str, profile: str) -> list[Path]:
     """Every file a complete run of ``case`` leaves in its folder: the executed
     notebooks and the datasets of :func:`trussnb.stages.table.case_datasets`."""
     folder = case_dir(case, profile)
-    out = [folder / f"{nb}.ipynb" for nb in NOTEBOOKS]
+    out = [executed_notebook(nb, case, profile) for nb in NOTEBOOKS]
     for key in case_datasets(case):
         if key == "video":
             out.append(next(iter(sorted(folder.glob("video.*"))), folder / "video"))
@@ -156,6 +165,33 @@ def _unknown(name: str, known: Iterable[str], where: str) -> BatchError:
                       f"allowed: {', '.join(known)}")
 
 
+#: Ranges of notebook switches whose type alone does not say enough.
+SWITCH_RANGES = {"jobs": (1, 64)}
+
+
+def _check_value(name: str, value: Any, default_source: str, where: str) -> None:
+    """A notebook switch's value against its declared default's type (and range)."""
+    import ast
+
+    try:
+        default = ast.literal_eval(default_source)
+    except (ValueError, SyntaxError):
+        return  # an expression: nothing to compare with
+    if default is None:
+        return
+    kind = type(default)
+    ok = (isinstance(value, bool) if kind is bool else
+          isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float else
+          isinstance(value, int) and not isinstance(value, bool) if kind is int else
+          isinstance(value, kind))
+    if not ok:
+        raise BatchError(f"{where}: {name} is {value!r} ({type(value).__name__}), the notebook "
+                         f"declares a {kind.__name__} (default {default!r})")
+    lo, hi = SWITCH_RANGES.get(name, (None, None))
+    if lo is not None and not lo <= value <= hi:
+        raise BatchError(f"{where}: {name} is {value!r}, out of range ({lo} to {hi})")
+
+
 def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | None = None,
              *, render_jobs: int | None = None, settings: Mapping[str, Any] | None = None
              ) -> dict[str, dict[str, dict[str, Any]]]:
@@ -180,7 +216,8 @@ def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | 
     ------
     BatchError
         Unknown case, a notebook parameter no notebook declares (with the
-        closest name), or one the batch sets itself.
+        closest name), one the batch sets itself, or a value of another type
+        than the notebook's default (or out of range).
     ParamsError
         A parameter file breaks the schema (names file and key).
     """
@@ -197,6 +234,9 @@ def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | 
                              f"or --set)")
         if name not in everything:
             raise _unknown(name, everything - set(BATCH_PARAMETERS), "-p")
+        for nb in NOTEBOOKS:
+            if name in declared[nb]:
+                _check_value(name, overrides[name], declared[nb][name], f"-p {name}")
     plans: dict[str, dict[str, dict[str, Any]]] = {}
     for case in cases:
         params = load_params(case, profile, overrides=settings)  # the schema: ParamsError
@@ -211,6 +251,8 @@ def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | 
                 if name not in declared[nb]:
                     raise _unknown(name, set(declared[nb]) - set(BATCH_PARAMETERS),
                                    f"{params.sources[-1]}: notebooks.{nb}")
+                _check_value(name, kv[name], declared[nb][name],
+                             f"{params.sources[-1]}: notebooks.{nb}.{name}")
         plans[case] = {}
         for nb in NOTEBOOKS:
             p: dict[str, Any] = {"case": case, "profile": profile,
@@ -276,6 +318,55 @@ def why_rerun(case: str, profile: str, fp: Mapping[str, str]) -> str | None:
     if missing:
         return f"{len(missing)} output(s) missing ({', '.join(missing[:3])})"
     return None
+
+
+def report_inputs(profile: str, *, settings: Mapping[str, Any] | None = None,
+                  overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Which cases' results the report may show, and why the others are left out.
+
+    A case is shown when its stamp says its last batch run passed with the
+    current inputs and code and its outputs exist ("current"), or when it
+    has results but no stamp at all: notebooks run by hand, shown marked
+    ("by hand"). It is left out when its last run failed or is still
+    running, when its inputs or code changed since ("stale"), when outputs
+    are missing, or when it never ran.
+
+    ``settings`` and ``overrides`` are the batch's ``--set`` and ``-p``
+    values (a case run with them is current only with them).
+
+    Returns
+    -------
+    dict
+        ``cases`` (shown, Table 1 order), ``by_hand`` (shown, marked) and
+        ``left_out`` ({case: reason}).
+    """
+    plans = validate(list(CASES), profile, overrides, settings=settings)
+    code = code_fingerprint()
+    ref = case_fingerprint(REFERENCE_CASE, profile, plans[REFERENCE_CASE], code, None, settings)
+    shown, by_hand, left_out = [], [], {}
+    for c in CASES:
+        has_results = case_file(case_dir(c, profile), "table4").exists()
+        stamp = read_stamp(c, profile)
+        if not stamp:
+            if has_results:
+                shown.append(c)
+                by_hand.append(c)
+            else:
+                left_out[c] = "never run"
+            continue
+        fp = ref if c == REFERENCE_CASE else case_fingerprint(
+            c, profile, plans[c], code, ref["fingerprint"], settings)
+        why = why_rerun(c, profile, fp)
+        if why is None:
+            shown.append(c)
+        elif stamp.get("status") == "failed":
+            f = stamp.get("failure") or {}
+            left_out[c] = (f"failed in {f.get('notebook', '?')}: {f.get('error', '')}"[:160])
+        elif stamp.get("status") == "running":
+            left_out[c] = "running or interrupted"
+        else:
+            left_out[c] = f"stale: {why} since its last run"
+    return {"cases": shown, "by_hand": by_hand, "left_out": left_out}
 
 
 def read_stamp(case: str, profile: str) -> dict:
@@ -437,7 +528,7 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
             if c != REFERENCE_CASE and notebook_needs_reference(nb) and REFERENCE_CASE in todo:
                 needs.append((REFERENCE_CASE, nb))
             tasks.append(NotebookTask(c, nb, plans[c][nb],
-                                      str(case_dir(c, profile) / f"{nb}.ipynb"), tuple(needs)))
+                                      str(executed_notebook(nb, c, profile)), tuple(needs)))
     return tasks, fp, up_to_date
 
 
@@ -581,13 +672,13 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
         peak = max(r.peak_rss_mb for r in results.values())
         log(f"peak memory of a notebook kernel: {peak:.0f} MB")
     rep = None
-    done = [c for c in CASES if case_file(case_dir(c, profile), "table4").exists()]
-    if report and not done:
-        log(f"no case has results yet: {REPORT} not run")
+    shown = report_inputs(profile, settings=settings, overrides=overrides) if report else {}
+    if report and not shown["cases"]:
+        log(f"no case has current results: {REPORT} not run")
     elif report:
         _write_summary(profile, out)
-        t = NotebookTask(None, REPORT, {"profile": profile, "cases": done},
-                         str(profile_dir(profile) / f"{REPORT}.ipynb"))
+        t = NotebookTask(None, REPORT, {"profile": profile, **shown},
+                         str(executed_notebook(REPORT, None, profile)))
         rep = run_notebook(t, env, kernel=kernel)
         rep.case = None
     return out, rep, list(results.values())

@@ -49,7 +49,6 @@ def _batch(args: argparse.Namespace) -> int:
     """
     from trussnb.evaluate import report
     from trussnb.run.batch import BatchError, format_summary, run_batch
-    from trussnb.io.paths import profile_dir
 
     scheduler = args.scheduler
     if args.dry_run:
@@ -90,7 +89,9 @@ def _batch(args: argparse.Namespace) -> int:
     except (FileNotFoundError, KeyError) as exc:
         print(f"(no Table 3: {exc})")
     if rep is not None:
-        print(f"\nreport: {profile_dir(args.profile) / '07_report.ipynb'}")
+        from trussnb.run.batch import REPORT, executed_notebook
+
+        print(f"\nreport: {executed_notebook(REPORT, None, args.profile)}")
     n_failed = sum(s.status == "failed" for s in summaries)
     ok = n_failed == 0 and (rep is None or rep.ok)
     print(f"{len(summaries) - n_failed} of {len(summaries)} cases passed"
