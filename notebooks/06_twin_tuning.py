@@ -68,7 +68,7 @@ print(f"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = {a['tuned_G_Pa'
 t5.round(4)
 
 # %%
-plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, twin.point.values, title='Fig. 10(b): identified vs tuned twin', macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'));
+plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, twin.point.values, title='Fig. 10(b): identified vs tuned twin', macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'), sources=('camera', 'twin'));
 
 # %% [markdown]
 # ## This case's damaged twin against the truth and the camera (Fig. 11; evaluation)

@@ -1,9 +1,15 @@
-"""Figures of the structure and its modes (matplotlib; return the Figure)."""
+"""Every figure of the package (matplotlib; each returns its Figure).
+
+One colour per source in every figure (:data:`SOURCE_COLOURS`): the truth
+black, the camera blue, the digital twin green, the paper orange, the FE
+model's exact values grey.
+"""
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
+from matplotlib.ticker import MaxNLocator
 
 from trussnb.model.structure import Truss
 
@@ -11,7 +17,13 @@ __all__ = ["plot_truss", "plot_vertical_modes", "plot_frame_with_points",
            "plot_truth_midspan", "contact_sheet", "plot_refined_points", "plot_convergence",
            "plot_roi_features", "plot_track_comparison", "plot_node_errors",
            "plot_psd_compare", "plot_mode_shapes", "plot_table3", "plot_correlation_heatmap",
-           "plot_twin_comparison", "plot_record_convergence"]
+           "plot_twin_comparison", "plot_record_convergence", "SOURCE_COLOURS", "LEGEND_SIZE"]
+
+#: The colour of each source of a number, the same in every figure.
+SOURCE_COLOURS = {"truth": "k", "camera": "tab:blue", "twin": "tab:green",
+                  "paper": "tab:orange", "fe": "0.45"}
+#: Legend text size of every figure.
+LEGEND_SIZE = 9
 
 _KIND_STYLE = {
     "bottom_chord": ("tab:blue", 1.6), "top_chord": ("tab:blue", 1.6),
@@ -199,7 +211,7 @@ def plot_refined_points(frame: np.ndarray, labels, picked: np.ndarray, refined: 
                         true: np.ndarray | None = None, *, zoom: tuple[str, ...] = (),
                         half: float = 12.0):
     """The paper's Fig. 5(a): picked (cyan), GA-refined (red stars) and, for
-    synthetic data, true (green +) points over the first frame, with zoomed
+    synthetic data, true (black +, the truth's colour) points over the first frame, with zoomed
     panels around the points named in ``zoom``."""
     labels = list(labels)
     nz = len(zoom)
@@ -213,7 +225,8 @@ def plot_refined_points(frame: np.ndarray, labels, picked: np.ndarray, refined: 
                   lw=1.3, label="picked")
         a.scatter(refined[:, 0], refined[:, 1], s=70, marker="*", c="red", label="GA-refined")
         if true is not None:
-            a.scatter(true[:, 0], true[:, 1], s=60, marker="+", c="lime", label="true")
+            a.scatter(true[:, 0], true[:, 1], s=80, marker="+", c=SOURCE_COLOURS["truth"],
+                      linewidths=1.5, label="true")
     for a, name in zip(panels[1:], zoom):
         k = labels.index(name)
         c = true[k] if true is not None else picked[k]
@@ -239,9 +252,10 @@ def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
     ax.plot(np.arange(1, len(history) + 1), unit_scale * np.asarray(history), marker=".",
             label=label)
     ax.set_xlabel("generation")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel(f"RMS back-projection error [{unit}]")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=LEGEND_SIZE)
     ax.figure.tight_layout()
     return ax.figure
 
@@ -280,7 +294,7 @@ def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
     settings against the truth, with each setting's error std in the legend."""
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     m = slice(None) if t_max is None else time <= t_max
-    a1.plot(time[m], truth[m], color="k", lw=1.6, label="truth")
+    a1.plot(time[m], truth[m], color=SOURCE_COLOURS["truth"], lw=1.6, label="truth")
     for name, y in series.items():
         e = np.nanstd(y - truth)
         a1.plot(time[m], y[m], lw=0.9, label=f"{name} (error std {e:.3f} px)")
@@ -288,7 +302,7 @@ def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
     a1.set_ylabel(f"{axis_name} displacement [px]")
     a2.set_ylabel("error [px]")
     a2.set_xlabel("time [s]")
-    a1.legend(fontsize=8)
+    a1.legend(fontsize=LEGEND_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     a2.axhline(0, color="k", lw=0.5)
     fig.tight_layout()
     return fig
@@ -319,42 +333,56 @@ def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, la
 
     fs = 1.0 / float(time[1] - time[0])
     fig, ax = plt.subplots(figsize=(8, 3.6))
-    for y, name, c in ((truth, "truth", "k"), (est, "camera (proposed)", "tab:blue")):
+    for y, name, c in ((truth, "truth", SOURCE_COLOURS["truth"]),
+                       (est, "camera (proposed)", SOURCE_COLOURS["camera"])):
         f, p = welch(y, fs=fs, nperseg=min(nperseg, len(y)))
         ax.semilogy(f, p, color=c, lw=1.0, label=name)
-    for fr in fe_frequencies if fe_frequencies is not None else []:
-        ax.axvline(fr, color="0.5", ls="--", lw=0.7)
+    for i, fr in enumerate(fe_frequencies if fe_frequencies is not None else []):
+        ax.axvline(fr, color=SOURCE_COLOURS["fe"], ls="--", lw=0.7,
+                   label="FE exact, vertical modes" if i == 0 else None)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("PSD [m²/Hz]")
     ax.set_title(f"power spectral density {label}")
-    ax.legend()
+    ax.legend(fontsize=LEGEND_SIZE)
     fig.tight_layout()
     return fig
 
 
-def plot_mode_shapes(shapes_truth: np.ndarray, shapes_cam: np.ndarray, labels, *,
-                     title: str = "", macs=None, names=("truth", "camera")):
-    """The paper's Fig. 7: mode shapes at the sensors, truth (red) vs camera (blue).
+def plot_mode_shapes(shapes_a: np.ndarray, shapes_b: np.ndarray, labels, *,
+                     title: str = "", macs=None, names=("truth", "camera"),
+                     sources=("truth", "camera"), stations=None):
+    """The paper's Fig. 7: mode shapes at the sensors, two sources side by side.
 
-    shapes : (mode, point); sensors 1-8 bottom, 9-16 top (drawn as two lines).
+    shapes_a, shapes_b : (mode, point); sensors S1-S8 on the bottom chord and
+        S9-S16 on the top chord (drawn solid and dashed), unit norm.
+    sources : keys of :data:`SOURCE_COLOURS` giving each series its colour
+        (e.g. ("camera", "twin") for Fig. 10b).
+    stations : the sensors' station numbers along the span (default 3-10).
     """
-    n = shapes_truth.shape[0]
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.2), squeeze=False)
+    stations = np.arange(3, 11) if stations is None else np.asarray(stations)
+    ca, cb = (SOURCE_COLOURS[k] for k in sources)
+    n = shapes_a.shape[0]
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.4), squeeze=False, sharey=True)
     for k, ax in enumerate(axes[0]):
-        a, b = shapes_truth[k], shapes_cam[k]
-        b = b * np.sign(a @ b)
+        a, b = shapes_a[k], shapes_b[k]
+        b = b * np.sign(np.nansum(a * b))
         for sl, ls in ((slice(0, 8), "-"), (slice(8, 16), "--")):
-            ax.plot(np.arange(1, 9), a[sl], "r" + ls, marker="o", ms=3)
-            ax.plot(np.arange(1, 9), b[sl], "b" + ls, marker="x", ms=4)
+            ax.plot(stations, a[sl], ls, color=ca, marker="o", ms=3)
+            ax.plot(stations, b[sl], ls, color=cb, marker="x", ms=5)
         t = f"mode {k + 1}" + (f", MAC {macs[k]:.3f}" if macs is not None else "")
-        ax.set_title(t, fontsize=9)
-        ax.set_xlabel("station (3..10)")
-    axes[0, 0].plot([], [], "r", label=names[0])
-    axes[0, 0].plot([], [], "b", label=names[1])
-    axes[0, 0].plot([], [], "k--", label="top chord (S9-S16)")
-    axes[0, 0].legend(fontsize=7)
+        ax.set_title(t, fontsize=10)
+        ax.set_xlabel("station along the span")
+        ax.set_xticks(stations)
+        ax.axhline(0, color="0.8", lw=0.6, zorder=0)
+    axes[0, 0].set_ylabel("vertical shape (unit norm)")
+    handles = [plt.Line2D([], [], color=ca, marker="o", ms=3, label=names[0]),
+               plt.Line2D([], [], color=cb, marker="x", ms=5, label=names[1]),
+               plt.Line2D([], [], color="0.3", label="bottom chord (S1-S8)"),
+               plt.Line2D([], [], color="0.3", ls="--", label="top chord (S9-S16)")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=LEGEND_SIZE,
+               frameon=False)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
 
 
@@ -370,18 +398,18 @@ def plot_table3(table):
     pap = body.xs("paper", axis=1, level=1)[methods]
     fig, ax = plt.subplots(figsize=(8, 3.6))
     x = np.arange(len(methods))
-    ax.bar(x - 0.2, ours.mean().values, 0.4, color="tab:blue",
-           label=f"trussnb, mean of {len(ours)} case(s)")
+    ax.bar(x - 0.2, ours.mean().values, 0.4, color=SOURCE_COLOURS["camera"],
+           label=f"trussnb (camera), mean of {len(ours)} case(s)")
     for k in range(len(ours)):
         ax.plot(x - 0.2, ours.values[k], ".", color="navy", ms=3)
     shown = pap.dropna(how="all")
     if len(shown):
-        ax.bar(x + 0.2, shown.mean().values, 0.4, color="tab:orange",
+        ax.bar(x + 0.2, shown.mean().values, 0.4, color=SOURCE_COLOURS["paper"],
                label=f"paper, mean of its {len(shown)} printed case(s)")
-    ax.set_xticks(x, methods, fontsize=8)
+    ax.set_xticks(x, methods, fontsize=9)
     ax.set_ylabel("error std [1e-4 m]")
     ax.set_title("Table 3: displacement error by method (lower is better)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=LEGEND_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return fig
 
@@ -393,12 +421,22 @@ def plot_correlation_heatmap(rho: xr.DataArray):
     light = np.nanmin(1 - rho.values) + 0.6 * np.ptp(np.nan_to_num(1 - rho.values))
     ax.set_xticks(range(rho.sizes["point"]), rho.point.values, fontsize=8)
     ax.set_yticks(range(rho.sizes["case"]), rho.case.values, fontsize=8)
+    blank = 0
     for i in range(rho.sizes["case"]):
         for j in range(rho.sizes["point"]):
-            ax.text(j, i, f"{rho.values[i, j]:.3f}", ha="center", va="center", fontsize=6,
-                    color="k" if 1 - rho.values[i, j] > light else "w")
+            v = rho.values[i, j]
+            if not np.isfinite(v):   # a sensor with no measurement: every track filtered
+                blank += 1
+                ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fc="0.85", ec="0.5",
+                                           hatch="///", lw=0.5))
+                ax.text(j, i, "n/a", ha="center", va="center", fontsize=7, color="k")
+                continue
+            ax.text(j, i, f"{v:.3f}", ha="center", va="center", fontsize=7,
+                    color="k" if 1 - v > light else "w")
     fig.colorbar(im, ax=ax, label="1 − ρ")
-    ax.set_title("correlation coefficient (Eq. 12) of the vertical displacement, truth vs camera")
+    ax.set_title("correlation coefficient (Eq. 12) of the vertical displacement, truth vs camera"
+                 + ("\nn/a: no measurement (every track of that sensor lost or filtered out)"
+                    if blank else ""), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -408,17 +446,22 @@ def plot_twin_comparison(cases, truth, camera, twin):
 
     truth, camera, twin : (n_cases, 3) frequencies [Hz] of the vertical modes.
     """
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     x = np.arange(len(cases))
     for k, ax in enumerate(axes):
-        ax.plot(x, truth[:, k], "o", color="tab:red", label="truth (same estimator)")
-        ax.plot(x, camera[:, k], "x", color="tab:blue", ms=8, label="camera")
-        ax.plot(x, twin[:, k], "s", mfc="none", color="tab:cyan", label="tuned twin, damaged")
-        ax.set_xticks(x, cases, rotation=60, fontsize=7)
+        ax.plot(x, truth[:, k], "o", color=SOURCE_COLOURS["truth"],
+                label="truth (same estimator)")
+        ax.plot(x, camera[:, k], "x", color=SOURCE_COLOURS["camera"], ms=8, label="camera")
+        ax.plot(x, twin[:, k], "s", mfc="none", color=SOURCE_COLOURS["twin"],
+                label="tuned twin, damaged")
+        ax.set_xticks(x, cases, rotation=60, fontsize=9)
+        ax.tick_params(axis="y", labelsize=9)
         ax.set_title(f"vertical mode {k + 1}")
         ax.set_ylabel("frequency [Hz]")
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=3, fontsize=LEGEND_SIZE,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
 
 
@@ -468,7 +511,8 @@ def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
         ax.xaxis.set_minor_formatter(plt.NullFormatter())
     axes[0, 0].set_ylabel("EFDD − FE exact [%]")
     handles, names = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=7, frameon=False)
+    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=LEGEND_SIZE,
+               frameon=False)
     case = convs[0].attrs.get("case", "")
     fig.suptitle(f"{case}: identification error vs record length".strip(": "), fontsize=10)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
