@@ -75,6 +75,11 @@ for k, m in enumerate(w.mode.values):
 print(f'Eq. 12: smallest correlation {np.nanmin(t4.correlation.values):.2f}')
 
 # %% [markdown]
+# On the quick profile (2 s of video, 128-sample segments, lines 0.94 Hz apart) a mode's
+# band may hold no spectral line whose shape matches the prior closely; the identification
+# then warns ("no peak … resembles the expected shape") and takes the band's highest
+# peak — a limit of the short record, not an error; the full profile's 12 s do not warn.
+#
 # Camera against truth, per record and mode: same FDD bin, relative EFDD difference, MAC of the shapes, and the camera's MAC against the FE model.
 
 # %%

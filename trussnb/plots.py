@@ -276,13 +276,14 @@ def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
     for key, (color, marker, label) in styles.items():
         m = why == key
         if m.any():
+            edge = {} if marker == "x" else {"edgecolors": "k"}  # "x" has no face to edge
             ax.scatter(xy[m, 0], xy[m, 1], c=color, marker=marker, s=28, label=label,
-                       edgecolors="k", linewidths=0.4)
+                       linewidths=0.4, **edge)
     ax.add_patch(plt.Rectangle((c[0] - half, c[1] - half), 2 * half, 2 * half, fill=False,
                                ec="lime", lw=1.2))
     ax.set_xlim(c[0] - 1.3 * half, c[0] + 1.3 * half)
     ax.set_ylim(c[1] + 1.3 * half, c[1] - 1.3 * half)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=LEGEND_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"ROI of {point}: {int((why == '').sum())} of {len(why)} features kept")
     fig.tight_layout()
     return fig

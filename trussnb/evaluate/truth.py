@@ -10,6 +10,7 @@ of :data:`trussnb.stages.table.STAGES`.
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -82,8 +83,11 @@ def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr
     """Per point: std over time of (tracked − true) pixel displacement, per axis."""
     true = true_pixel_displacement(case_folder, params, tracking.node.values)
     err = tracking.displacement_px.values - true
+    with warnings.catch_warnings():  # a sensor without a measurement is NaN, by design
+        warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
+        err_std = np.nanstd(err, axis=0)
     return xr.Dataset(
-        {"error_std": (("point", "axis"), np.nanstd(err, axis=0),
+        {"error_std": (("point", "axis"), err_std,
                        cv.attrs("px", "std over time of tracked minus true displacement")),
          "true_std": (("point", "axis"), true.std(axis=0),
                       cv.attrs("px", "std over time of the true displacement")),

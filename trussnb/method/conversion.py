@@ -33,6 +33,7 @@ Optimised INV (proposed)
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +64,9 @@ def error_std(est: np.ndarray, true: np.ndarray) -> tuple[float, np.ndarray]:
     est, true : (time, node, 3) displacements [m].
     """
     e = np.asarray(est)[..., EVAL_COMPONENTS] - np.asarray(true)[..., EVAL_COMPONENTS]
-    per = np.nanstd(e, axis=0)
+    with warnings.catch_warnings():  # a sensor without a measurement is NaN, by design
+        warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
+        per = np.nanstd(e, axis=0)
     return float(np.nanmean(per)), per  # a node without a measurement is left out
 
 

@@ -1,7 +1,7 @@
 """The truss bridge: nodes, members, sensors and properties (SPEC §1).
 
 Everything in this module can be checked line by line against
-``../shared/SPEC.md`` §1 and the paper's Fig. 3 (Table 1 for the member
+``docs/design.md`` (SPEC §1) and the paper's Fig. 3 (Table 1 for the member
 indices of the captured region).
 
 Axes: x along the span, y across (away from the camera, out-of-plane), z up.
