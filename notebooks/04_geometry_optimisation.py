@@ -72,7 +72,8 @@ e0, e1 = 1e4 * float(opt.error_initial), 1e4 * float(opt.error_optimised)
 print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})')
 
 # %%
-plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10');
+plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10',
+                      quantity='RMS displacement error against the reference');
 
 # %%
 plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, opt.point.values);

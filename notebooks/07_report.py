@@ -48,7 +48,10 @@ if cases is None:  # run by hand: the batch stamps say which results are current
 by_hand, left_out = list(by_hand or []), dict(left_out or {})
 found = report.available_cases(profile, 'table4', cases)
 label = {c: f'{c}*' if c in by_hand else c for c in found}  # * run by hand
-report.case_status(found, by_hand, left_out)
+display(report.case_status(found, by_hand, left_out))
+if not found:
+    raise RuntimeError(f'no case has complete, current results in the {profile} profile (see '
+                       f'the table above): run the batch, python -m trussnb batch --profile {profile}')
 
 # %% [markdown]
 # Only complete, current results are shown: a case whose last run failed, whose inputs or

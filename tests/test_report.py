@@ -60,3 +60,9 @@ def test_expansion_modes_default_is_the_modes_below_nyquist():
     assert expansion_modes(k, 16.2) == 2
     assert expansion_modes(k, 2 * 6.0) == 1
     assert expansion_modes(7, 120.0) == 7
+
+
+def test_an_empty_case_list_means_no_case(tmp_outputs):
+    _write_table3("undamaged", np.arange(7.0))
+    assert report.available_cases("quick", "table3") == ["undamaged"]
+    assert report.available_cases("quick", "table3", []) == []

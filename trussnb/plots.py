@@ -25,6 +25,13 @@ SOURCE_COLOURS = {"truth": "k", "camera": "tab:blue", "twin": "tab:green",
 #: Legend text size of every figure.
 LEGEND_SIZE = 9
 
+
+
+def _camera_shades(n: int) -> list:
+    """``n`` blues, light to dark: several series that all come from the camera."""
+    return [plt.get_cmap("Blues")(v) for v in np.linspace(0.45, 0.95, n)]
+
+
 _KIND_STYLE = {
     "bottom_chord": ("tab:blue", 1.6), "top_chord": ("tab:blue", 1.6),
     "vertical": ("tab:green", 1.2), "end_post": ("tab:blue", 1.6),
@@ -245,15 +252,16 @@ def plot_refined_points(frame: np.ndarray, labels, picked: np.ndarray, refined: 
 
 
 def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
-                     unit_scale: float = 1e3, unit: str = "mm"):
-    """GA convergence: the best objective per generation."""
+                     unit_scale: float = 1e3, unit: str = "mm",
+                     quantity: str = "RMS back-projection error"):
+    """GA convergence: the best objective per generation (``quantity`` names it)."""
     if ax is None:
         fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(np.arange(1, len(history) + 1), unit_scale * np.asarray(history), marker=".",
             label=label)
     ax.set_xlabel("generation")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_ylabel(f"RMS back-projection error [{unit}]")
+    ax.set_ylabel(f"{quantity} [{unit}]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=LEGEND_SIZE)
     ax.figure.tight_layout()
@@ -296,10 +304,10 @@ def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     m = slice(None) if t_max is None else time <= t_max
     a1.plot(time[m], truth[m], color=SOURCE_COLOURS["truth"], lw=1.6, label="truth")
-    for name, y in series.items():
+    for (name, y), c in zip(series.items(), _camera_shades(len(series))):
         e = np.nanstd(y - truth)
-        a1.plot(time[m], y[m], lw=0.9, label=f"{name} (error std {e:.3f} px)")
-        a2.plot(time[m], (y - truth)[m], lw=0.8, label=name)
+        a1.plot(time[m], y[m], lw=0.9, color=c, label=f"{name} (error std {e:.3f} px)")
+        a2.plot(time[m], (y - truth)[m], lw=0.8, color=c, label=name)
     a1.set_ylabel(f"{axis_name} displacement [px]")
     a2.set_ylabel("error [px]")
     a2.set_xlabel("time [s]")
@@ -317,8 +325,9 @@ def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
     """
     x = np.arange(len(labels))
     fig, ax = plt.subplots(figsize=(11, 3.6))
-    ax.bar(x - 0.2, 1e3 * np.nanmean(before, axis=1), 0.4, label=names[0])
-    ax.bar(x + 0.2, 1e3 * np.nanmean(after, axis=1), 0.4, label=names[1])
+    light, dark = _camera_shades(2)
+    ax.bar(x - 0.2, 1e3 * np.nanmean(before, axis=1), 0.4, color=light, label=names[0])
+    ax.bar(x + 0.2, 1e3 * np.nanmean(after, axis=1), 0.4, color=dark, label=names[1])
     ax.set_xticks(x, labels)
     ax.set_ylabel("error std [mm]")
     ax.set_title("undamaged case: error per sensor (mean of x and z)")
@@ -397,7 +406,7 @@ def plot_table3(table):
     body = table.drop(index="mean")
     ours = body.xs("ours", axis=1, level=1)[methods]
     pap = body.xs("paper", axis=1, level=1)[methods]
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = plt.subplots(figsize=(9, 4.0))
     x = np.arange(len(methods))
     ax.bar(x - 0.2, ours.mean().values, 0.4, color=SOURCE_COLOURS["camera"],
            label=f"trussnb (camera), mean of {len(ours)} case(s)")
@@ -407,7 +416,7 @@ def plot_table3(table):
     if len(shown):
         ax.bar(x + 0.2, shown.mean().values, 0.4, color=SOURCE_COLOURS["paper"],
                label=f"paper, mean of its {len(shown)} printed case(s)")
-    ax.set_xticks(x, methods, fontsize=9)
+    ax.set_xticks(x, methods, fontsize=9, rotation=30, ha="right")
     ax.set_ylabel("error std [1e-4 m]")
     ax.set_title("Table 3: displacement error by method (lower is better)")
     ax.legend(fontsize=LEGEND_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0))

@@ -53,7 +53,8 @@ def case_status(shown: Sequence[str], by_hand: Sequence[str] = (),
 def available_cases(profile: str, key: str, cases: Sequence[str] | None = None) -> list[str]:
     """The cases (in Table 1 order) whose folder has dataset ``key``
     (a key of :data:`trussnb.io.case.FILES`)."""
-    return [c for c in (cases or CASES) if case_file(case_dir(c, profile), key).exists()]
+    cases = CASES if cases is None else cases  # [] means none, not all
+    return [c for c in cases if case_file(case_dir(c, profile), key).exists()]
 
 
 def combine(profile: str, key: str, cases: Sequence[str] | None = None) -> xr.Dataset:
