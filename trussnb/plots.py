@@ -177,24 +177,28 @@ def plot_truth_midspan(truth: xr.Dataset, node: int, *, fe_frequencies=None,
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 3.8))
     d = truth.displacement.sel(node=node)
     t = truth.time.values
-    for comp, color in (("z", "tab:blue"), ("y", "tab:orange"), ("x", "tab:green")):
-        a1.plot(t, 1e3 * d.sel(component=comp).values, lw=0.7, color=color, label=comp)
+    # all of it is the truth: its colour, the components told apart by shade and style
+    styles = {"z": ("k", "-"), "y": ("0.45", "-"), "x": ("0.65", ":")}
+    for comp, (color, ls) in styles.items():
+        a1.plot(t, 1e3 * d.sel(component=comp).values, lw=0.8, color=color, ls=ls,
+                label=f"truth, {comp}")
     a1.set_xlabel("time [s]")
     a1.set_ylabel("displacement [mm]")
     a1.set_title(f"true displacement of node {node}")
-    a1.legend(ncol=3, fontsize=8)
+    a1.legend(ncol=3, fontsize=LEGEND_SIZE, loc="upper right")
     fs = 1.0 / float(t[1] - t[0])
-    for comp, color in (("z", "tab:blue"), ("y", "tab:orange")):
+    for comp in ("z", "y"):
+        color, ls = styles[comp]
         f, p = welch(d.sel(component=comp).values, fs=fs, nperseg=min(nperseg, len(t)))
-        a2.semilogy(f, p, color=color, label=comp)
+        a2.semilogy(f, p, color=color, ls=ls, label=f"truth, {comp}")
     if fe_frequencies is not None:
         for k, fr in enumerate(fe_frequencies, start=1):
-            a2.axvline(fr, color="k", ls="--", lw=0.8)
+            a2.axvline(fr, color=SOURCE_COLOURS["fe"], ls="--", lw=0.8)
             a2.text(fr, a2.get_ylim()[1], f" V{k}", va="top", fontsize=8)
     a2.set_xlabel("frequency [Hz]")
     a2.set_ylabel("PSD [m²/Hz]")
     a2.set_title("spectrum (Welch); dashed: FE vertical modes")
-    a2.legend(fontsize=8)
+    a2.legend(fontsize=LEGEND_SIZE, loc="lower left")
     fig.tight_layout()
     return fig
 
