@@ -34,12 +34,33 @@ def _labels(labels: Sequence[str] | None, n: int) -> list[str]:
 
 def check_points(uv: np.ndarray, xyz: np.ndarray, *, labels: Sequence[str] | None = None,
                  image_size: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a DLT point set; returns float arrays (n, 2) and (n, 3).
+    """Validate a DLT point set.
 
-    Raises :class:`CalibrationError` for fewer than six points, mismatched
-    shapes, NaN or infinite values, duplicate points, points outside the
-    image (when ``image_size`` = (width, height) is given), or all points on
-    one plane (or a line).
+    Parameters
+    ----------
+    uv : array_like, shape (n, 2)
+        Picked pixel positions [px], (u column, v row).
+    xyz : array_like, shape (n, 3)
+        Their physical coordinates [m].
+    labels : sequence of str, optional
+        Point names for the error messages (default ``#0``, ``#1``, …).
+    image_size : tuple of int, optional
+        (width, height) of the image [px]; if given, a point outside the image
+        (u outside [0, width − 1] or v outside [0, height − 1]) is an error.
+
+    Returns
+    -------
+    uv : ndarray of float, shape (n, 2)
+        The pixel positions [px].
+    xyz : ndarray of float, shape (n, 3)
+        The physical coordinates [m].
+
+    Raises
+    ------
+    CalibrationError
+        For fewer than six points, mismatched shapes, NaN or infinite values,
+        duplicate points, points outside the image (when ``image_size`` =
+        (width, height) is given), or all points on one plane (or a line).
     """
     uv = np.asarray(uv, dtype=float)
     xyz = np.asarray(xyz, dtype=float)
@@ -90,39 +111,88 @@ def _normaliser(p: np.ndarray) -> np.ndarray:
 class Calibration:
     """A projection matrix and its inverse projection.
 
-    Attributes
+    Parameters
     ----------
-    projection_matrix : ndarray (3, 4)
-        ``Proj`` of Eq. 3, scaled so that w is the depth in metres.
+    projection_matrix : ndarray, shape (3, 4)
+        ``Proj`` of Eq. 3, scaled so that w is the depth in metres: it maps
+        (X, Y, Z, 1)ᵀ with X, Y, Z [m] to w (u, v, 1)ᵀ with u, v [px] and
+        w [m]. Kept as the attribute of the same name.
     """
 
     projection_matrix: np.ndarray
 
     @property
     def S(self) -> np.ndarray:
-        """Eq. 4's square matrix: ``Proj`` with the row [0 0 0 1] appended."""
+        """Eq. 4's square matrix: ``Proj`` with the row [0 0 0 1] appended.
+
+        Returns
+        -------
+        S : ndarray, shape (4, 4)
+            Maps (X, Y, Z, 1)ᵀ, X, Y, Z [m], to (w u, w v, w, 1)ᵀ, u, v [px], w [m].
+        """
         return np.vstack([self.projection_matrix, [0.0, 0.0, 0.0, 1.0]])
 
     @property
     def S_inv(self) -> np.ndarray:
-        """The inverse projection matrix S⁻¹ (Eq. 4)."""
+        """The inverse projection matrix S⁻¹ (Eq. 4).
+
+        Returns
+        -------
+        S_inv : ndarray, shape (4, 4)
+            Maps (w u, w v, w, 1)ᵀ, u, v [px], w [m], back to (X, Y, Z, 1)ᵀ [m].
+        """
         return np.linalg.inv(self.S)
 
     def project(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Physical → pixel (Eq. 3): ``(uv, w)`` with uv (…, 2) and depth w (…)."""
+        """Physical → pixel (Eq. 3).
+
+        Parameters
+        ----------
+        xyz : array_like, shape (…, 3)
+            Physical coordinates [m].
+
+        Returns
+        -------
+        uv : ndarray, shape (…, 2)
+            Pixel positions [px], (u column, v row).
+        w : ndarray, shape (…)
+            Projective depth [m] (the depth along the optical axis).
+        """
         X = np.asarray(xyz, float)
         h = X @ self.projection_matrix[:, :3].T + self.projection_matrix[:, 3]
         return h[..., :2] / h[..., 2:3], h[..., 2]
 
     def projective_depth(self, xyz: np.ndarray) -> np.ndarray:
-        """w of known physical points (the third row of Proj applied to them)."""
+        """Projective depth w of known physical points (the third row of Proj applied to them).
+
+        Parameters
+        ----------
+        xyz : array_like, shape (…, 3)
+            Physical coordinates [m].
+
+        Returns
+        -------
+        w : ndarray, shape (…)
+            Projective depth [m].
+        """
         return self.project(xyz)[1]
 
     def back_project(self, uv: np.ndarray, w: np.ndarray) -> np.ndarray:
         """Pixel + projective depth → physical (Eq. 4): S⁻¹ (w u, w v, w, 1)ᵀ.
 
-        uv : (…, 2) px; w : (…) projective depths (e.g. from
-        :meth:`projective_depth` of the point's nominal position).
+        Parameters
+        ----------
+        uv : array_like, shape (…, 2)
+            Pixel positions [px], (u column, v row).
+        w : array_like, shape (…)
+            Projective depths [m], one per pixel position (the shape of
+            ``uv[..., 0]``), e.g. from :meth:`projective_depth` of the point's
+            nominal position.
+
+        Returns
+        -------
+        xyz : ndarray, shape (…, 3)
+            Physical coordinates [m].
         """
         uv = np.asarray(uv, float)
         w = np.asarray(w, float)
@@ -130,11 +200,30 @@ class Calibration:
         return (h @ self.S_inv.T)[..., :3]
 
     def reprojection_error(self, uv: np.ndarray, xyz: np.ndarray) -> np.ndarray:
-        """Pixel distance between ``uv`` and the projections of ``xyz``."""
+        """Pixel distance between ``uv`` and the projections of ``xyz``.
+
+        Parameters
+        ----------
+        uv : array_like, shape (…, 2)
+            Pixel positions [px], (u column, v row).
+        xyz : array_like, shape (…, 3)
+            Physical coordinates [m].
+
+        Returns
+        -------
+        error : ndarray, shape (…)
+            Euclidean distance [px].
+        """
         return np.linalg.norm(self.project(xyz)[0] - np.asarray(uv, float), axis=-1)
 
     def camera_center(self) -> np.ndarray:
-        """Optical centre: the null vector of Proj [m]."""
+        """Optical centre: the null vector of Proj [m].
+
+        Returns
+        -------
+        center : ndarray, shape (3,)
+            (X, Y, Z) of the optical centre [m].
+        """
         _, _, vt = np.linalg.svd(self.projection_matrix)
         c = vt[-1]
         return c[:3] / c[3]
@@ -146,17 +235,29 @@ def dlt(uv: np.ndarray, xyz: np.ndarray, *, labels: Sequence[str] | None = None,
 
     Parameters
     ----------
-    uv : ndarray (n, 2)
-        Pixel coordinates (u = column, v = row).
-    xyz : ndarray (n, 3)
+    uv : array_like, shape (n, 2)
+        Pixel coordinates [px] (u = column, v = row).
+    xyz : array_like, shape (n, 3)
         Their physical coordinates [m], not all on one plane.
     labels : sequence of str, optional
         Point names for error messages.
-    image_size : (width, height), optional
-        If given, points outside the image are an error.
-    check : bool
+    image_size : tuple of int, optional
+        (width, height) [px]. If given, points outside the image are an error.
+    check : bool, optional
         Validate the input (:func:`check_points`); the GA turns it off for
         speed, on perturbations of an already validated set.
+
+    Returns
+    -------
+    calibration : Calibration
+        ``Proj`` scaled so that its third row's first three entries have unit
+        norm and the points lie in front (w > 0, w the depth [m]).
+
+    Raises
+    ------
+    CalibrationError
+        With ``check``: the point set fails :func:`check_points`, or the
+        configuration is degenerate (the DLT has no unique solution).
 
     Notes
     -----
@@ -188,11 +289,25 @@ def dlt(uv: np.ndarray, xyz: np.ndarray, *, labels: Sequence[str] | None = None,
 
 def backprojection_error(uv: np.ndarray, xyz: np.ndarray, calibration: Calibration | None = None
                          ) -> np.ndarray:
-    """Per-point physical error ‖P_i − P_est,i‖ of the inverse projection [m] (Eq. 5).
+    """Per-point physical error ‖P_i − P_est,i‖ of the inverse projection (Eq. 5).
 
     P_est,i = S⁻¹ (w_i u_i, w_i v_i, w_i, 1)ᵀ with w_i the projective depth of
     the known point P_i; S from ``calibration`` or, by default, from the DLT
     of (uv, xyz) themselves.
+
+    Parameters
+    ----------
+    uv : array_like, shape (n, 2)
+        Pixel positions [px], (u column, v row).
+    xyz : array_like, shape (n, 3)
+        The known physical points P_i [m].
+    calibration : Calibration, optional
+        The calibration whose S is used; default: ``dlt(uv, xyz, check=False)``.
+
+    Returns
+    -------
+    error : ndarray, shape (n,)
+        ‖P_i − P_est,i‖ [m].
     """
     cal = calibration if calibration is not None else dlt(uv, xyz, check=False)
     est = cal.back_project(uv, cal.projective_depth(xyz))

@@ -59,9 +59,24 @@ EVAL_COMPONENTS = (0, 2)  # x (longitudinal) and z (vertical)
 
 
 def error_std(est: np.ndarray, true: np.ndarray) -> tuple[float, np.ndarray]:
-    """The error measure: (case figure, per-node (n, 2) std of x and z) [m].
+    """The error measure: the case figure and the per-node std of x and z [m].
 
-    est, true : (time, node, 3) displacements [m].
+    For each node, the standard deviation over time of (estimated − true)
+    displacement in x and in z; the case figure is the mean of these values.
+    A node without a measurement (NaN) is left out.
+
+    Parameters
+    ----------
+    est, true : array_like, shape (time, node, 3)
+        Estimated and true displacements [m], components (x, y, z).
+
+    Returns
+    -------
+    figure : float
+        Mean of the per-node standard deviations [m].
+    per_node : ndarray, shape (node, 2)
+        Standard deviation over time of the x and the z error [m] (NaN for a
+        node without a measurement).
     """
     e = np.asarray(est)[..., EVAL_COMPONENTS] - np.asarray(true)[..., EVAL_COMPONENTS]
     with warnings.catch_warnings():  # a sensor without a measurement is NaN, by design
@@ -74,10 +89,30 @@ def error_std(est: np.ndarray, true: np.ndarray) -> tuple[float, np.ndarray]:
 def homography_tr(uv: np.ndarray, xz: np.ndarray, span_m: float) -> tuple[np.ndarray, float]:
     """The tutorial's rectification: homography and pixel-to-metre factor.
 
-    uv : (n, 2) near-plane picked points; xz : (n, 2) their nominal (x, z).
     The rectified view keeps the image's scale at the points' centroid; the
-    factor is ``span_m`` over the span's length in rectified pixels.
-    Returns (H, factor): H maps image px → rectified px.
+    factor is ``span_m`` over the span's length in rectified pixels, measured
+    between the points at the smallest and the largest x.
+
+    Parameters
+    ----------
+    uv : ndarray, shape (n, 2)
+        Near-plane picked points [px], (u column, v row).
+    xz : ndarray, shape (n, 2)
+        Their nominal (x, z) [m].
+    span_m : float
+        Nominal distance in x between the extreme points [m].
+
+    Returns
+    -------
+    H : ndarray, shape (3, 3)
+        Homography mapping image px → rectified px.
+    factor : float
+        Pixel-to-metre factor [m/px] of the rectified view.
+
+    Raises
+    ------
+    ValueError
+        The extreme near-plane points are not ``span_m`` apart in x.
     """
     import cv2
 
@@ -102,7 +137,25 @@ def _apply_h(H: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def tr_displacement(H: np.ndarray, factor: float, uv0: np.ndarray, d_px: np.ndarray
                     ) -> np.ndarray:
-    """TR: (time, node, 3) displacement [m]; y (out of plane) is zero."""
+    """TR: displacement from the rectified pixel motion; y (out of plane) is zero.
+
+    Parameters
+    ----------
+    H : ndarray, shape (3, 3)
+        Homography image px → rectified px (:func:`homography_tr`).
+    factor : float
+        Pixel-to-metre factor [m/px] (:func:`homography_tr`).
+    uv0 : ndarray, shape (node, 2)
+        Reference pixel positions [px], (u column, v row).
+    d_px : ndarray, shape (time, node, 2)
+        Pixel displacements relative to ``uv0`` [px].
+
+    Returns
+    -------
+    displacement : ndarray, shape (time, node, 3)
+        (x, y, z) displacement [m] relative to frame 0; y is zero, z is up
+        (rectified rows down).
+    """
     pos = uv0[None] + d_px
     r = _apply_h(H, pos)
     d = (r - r[:1]) * factor
@@ -114,7 +167,7 @@ def tr_displacement(H: np.ndarray, factor: float, uv0: np.ndarray, d_px: np.ndar
 
 def correction_factors(est: np.ndarray, ref: np.ndarray, components=EVAL_COMPONENTS, *,
                        joint: bool = False) -> np.ndarray:
-    """Least-squares correction factors c minimising Σ (c·est − ref)² about the time means.
+    """Least-squares factors c minimising Σ (c·est − ref)² about the time means.
 
     OPTTR's correction (§3.3, ``joint=True``: one factor over x and z
     together) and the modal expansion's per-axis factors (``joint=False``:
@@ -123,18 +176,18 @@ def correction_factors(est: np.ndarray, ref: np.ndarray, components=EVAL_COMPONE
 
     Parameters
     ----------
-    est, ref : ndarray, (time, node, 3) [m]
-        Estimated and measured displacements; NaN entries are left out.
-    components : sequence of int
-        Components fitted (0 x, 1 y, 2 z).
-    joint : bool
+    est, ref : array_like, shape (time, node, 3)
+        Estimated and measured displacements [m]; NaN entries are left out.
+    components : sequence of int, optional
+        Components fitted (0 x, 1 y, 2 z); default x and z.
+    joint : bool, optional
         One factor for all ``components`` together (the sum runs over them
         all) instead of one per component.
 
     Returns
     -------
-    ndarray, (3,)
-        The factors, 1 for components not fitted (with ``joint`` the one
+    factors : ndarray, shape (3,)
+        The factors [1], 1 for components not fitted (with ``joint`` the one
         factor repeated on each fitted component).
 
     Raises
@@ -161,9 +214,25 @@ def correction_factors(est: np.ndarray, ref: np.ndarray, components=EVAL_COMPONE
 # ----- INV --------------------------------------------------------------------
 def inv_displacement(cal: Calibration, uv0: np.ndarray, xyz: np.ndarray, d_px: np.ndarray
                      ) -> np.ndarray:
-    """INV (Eq. 4): (time, node, 3) displacement [m] of nodes at nominal ``xyz``.
+    """INV (Eq. 4): displacement of nodes at nominal ``xyz`` by the inverse projection.
 
     Each node keeps its own projective depth w = third row of Proj · X.
+
+    Parameters
+    ----------
+    cal : Calibration
+        The calibration whose S⁻¹ is used.
+    uv0 : ndarray, shape (node, 2)
+        Reference pixel positions [px], (u column, v row).
+    xyz : array_like, shape (node, 3)
+        The nodes' nominal coordinates [m], which fix w.
+    d_px : ndarray, shape (time, node, 2)
+        Pixel displacements relative to ``uv0`` [px].
+
+    Returns
+    -------
+    displacement : ndarray, shape (time, node, 3)
+        (x, y, z) displacement [m] relative to frame 0.
     """
     w = cal.projective_depth(xyz)                       # (node,)
     pos = uv0[None] + d_px                              # (time, node, 2)
@@ -180,6 +249,31 @@ def depth_interpolated_calibration(uv: np.ndarray, xyz: np.ndarray, nodes, *,
     in all (the two ends included, so N_int = 2 adds none — Table 2's
     "2 points (original selected)"): P_k = P_F + (P_B − P_F) k / (N_int − 1),
     k = 1 … N_int − 2, and their pixel points interpolated the same way.
+
+    Parameters
+    ----------
+    uv : array_like, shape (n, 2)
+        Calibration pixel points [px], (u column, v row).
+    xyz : array_like, shape (n, 3)
+        Their nominal coordinates [m].
+    nodes : sequence of int, length n
+        Node numbers of the points (to find the bars' ends).
+    scale : sequence of float, length 3, optional
+        (l_long, l_lat, l_ver) [1], multiplying x, y and z of ``xyz``.
+    n_int : int, optional
+        N_int [1], points along each bar, ends included; 2 or fewer add none.
+    bars : sequence of tuple of int, optional
+        (near, far) node numbers of each bar; default :data:`DEPTH_BARS`.
+
+    Returns
+    -------
+    calibration : Calibration
+        DLT (unchecked) of the points and the interpolated points.
+
+    Raises
+    ------
+    ValueError
+        With N_int > 2, a bar's end node is not in ``nodes``.
     """
     nodes = [int(n) for n in nodes]
     X = np.asarray(xyz, float) * np.asarray(scale, float)
@@ -205,6 +299,26 @@ def eq10_objective(cal: Calibration, uv0, xyz, d_px, ref, scale) -> float:
     Both series are taken about their time means: a video measures motion
     relative to its first frame, the reference is absolute, and the error
     measure (a standard deviation) ignores the offset too.
+
+    Parameters
+    ----------
+    cal : Calibration
+        Calibration of the scaled geometry (:func:`depth_interpolated_calibration`).
+    uv0 : ndarray, shape (node, 2)
+        Sensors' reference pixel positions [px], (u column, v row).
+    xyz : array_like, shape (node, 3)
+        Sensors' nominal coordinates [m] (scaled here by ``scale``).
+    d_px : ndarray, shape (time, node, 2)
+        Tracked pixel displacements relative to ``uv0`` [px].
+    ref : ndarray, shape (time, node, 3)
+        Measured reference displacements [m].
+    scale : sequence of float, length 3
+        (l_long, l_lat, l_ver) [1].
+
+    Returns
+    -------
+    f : float
+        The RMS difference [m] (NaN entries left out).
     """
     est = inv_displacement(cal, uv0, np.asarray(xyz) * np.asarray(scale), d_px)
     e = (_demean(est) - _demean(ref))[..., EVAL_COMPONENTS]
@@ -213,7 +327,25 @@ def eq10_objective(cal: Calibration, uv0, xyz, d_px, ref, scale) -> float:
 
 @dataclass(frozen=True)
 class GeometryOptimum:
-    """Result of the Eq. 10 GA: factors, N_int, objective record."""
+    """Result of the Eq. 10 GA: factors, N_int, objective record.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    l_long, l_lat, l_ver : float
+        Scale factors of the nominal geometry in x, y and z [1].
+    n_int : int
+        N_int of Eq. 11 [1].
+    initial : float
+        Eq. 10 at the nominal geometry (factors 1, N_int = 2) [m].
+    final : float
+        Eq. 10 at the optimum [m].
+    history : ndarray, shape (n_gen,)
+        Best Eq. 10 value per generation [m].
+    settings : dict
+        The GA's settings.
+    """
 
     l_long: float
     l_lat: float
@@ -226,6 +358,13 @@ class GeometryOptimum:
 
     @property
     def scale(self) -> tuple[float, float, float]:
+        """The scale factors as one tuple.
+
+        Returns
+        -------
+        scale : tuple of float
+            (l_long, l_lat, l_ver) [1].
+        """
         return (self.l_long, self.l_lat, self.l_ver)
 
 
@@ -262,11 +401,41 @@ def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
                                 seed: int = 0, progress: bool = True) -> GeometryOptimum:
     """The proposed optimisation: GA on Eq. 10 over (l_long, l_lat, l_ver, N_int).
 
-    cal_uv, cal_xyz, nodes : the refined calibration point set (nominal xyz)
-        and its node numbers.
-    uv0, xyz0 : the sensors' reference pixels and nominal coordinates.
-    d_px : (time, node, 2) tracked pixel displacements of the sensors.
-    ref : (time, node, 3) the undamaged case's measured displacements [m].
+    The scale factors range over [0.5, 1.5] and N_int over 2 … ``n_int_max``;
+    the result is never worse than the nominal geometry (factors 1,
+    N_int = 2).
+
+    Parameters
+    ----------
+    cal_uv : array_like, shape (n, 2)
+        The refined calibration point set [px], (u column, v row).
+    cal_xyz : array_like, shape (n, 3)
+        Its nominal coordinates [m].
+    nodes : sequence of int, length n
+        Its node numbers.
+    uv0 : ndarray, shape (node, 2)
+        The sensors' reference pixels [px].
+    xyz0 : ndarray, shape (node, 3)
+        The sensors' nominal coordinates [m].
+    d_px : ndarray, shape (time, node, 2)
+        Tracked pixel displacements of the sensors [px].
+    ref : ndarray, shape (time, node, 3)
+        The undamaged case's measured displacements [m].
+    pop_size : int, optional
+        GA population size [1].
+    n_gen : int, optional
+        Number of GA generations [1].
+    n_int_max : int, optional
+        Largest N_int tried [1].
+    seed : int, optional
+        The GA's seed.
+    progress : bool, optional
+        Show a progress bar over the generations.
+
+    Returns
+    -------
+    optimum : GeometryOptimum
+        The factors, N_int, Eq. 10 before and after [m] and its history.
     """
     problem = _Eq10(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_int_max)
     start = {"l_long": 1.0, "l_lat": 1.0, "l_ver": 1.0, "n_int": 2}

@@ -73,13 +73,28 @@ def _proj(cal) -> np.ndarray:
 
 
 def pixel_jacobian(cal: Calibration | np.ndarray, xyz: np.ndarray) -> np.ndarray:
-    """Derivative of Eq. 3's pixel position with respect to the point, (n, 2, 3) [px/m].
+    """Derivative of Eq. 3's pixel position with respect to the point [px/m].
 
     With h = Proj (X, Y, Z, 1)ᵀ, u = h₁/h₃ and v = h₂/h₃:
     ∂u/∂X_j = (P₁ⱼ − u P₃ⱼ)/h₃ and ∂v/∂X_j = (P₂ⱼ − v P₃ⱼ)/h₃.
 
-    cal : Calibration or its 3×4 projection matrix; xyz : (n, 3) points [m]
-    in the calibration's coordinates (in front of the camera).
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    xyz : array_like, shape (n, 3)
+        Points [m] in the calibration's coordinates (in front of the camera).
+
+    Returns
+    -------
+    J : ndarray, shape (n, 2, 3)
+        ∂(u, v)/∂(X, Y, Z) at each point [px/m].
+
+    Raises
+    ------
+    ValueError
+        Proj is not a finite 3×4 matrix, ``xyz`` is not a finite (n, 3)
+        array, or a point lies in the camera's focal plane (w = 0).
     """
     P = _proj(cal)
     X = np.asarray(xyz, float)
@@ -95,15 +110,33 @@ def pixel_jacobian(cal: Calibration | np.ndarray, xyz: np.ndarray) -> np.ndarray
 
 def plane_back_project(cal: Calibration | np.ndarray, uv: np.ndarray,
                        plane_y: float | np.ndarray = 0.0) -> np.ndarray:
-    """Intersect each pixel's ray with the plane Y = ``plane_y``: (…, 3) [m].
+    """Intersect each pixel's ray with the plane Y = ``plane_y``.
 
     On Y = y₀ Eq. 3 reads w (u, v, 1)ᵀ = [p₁  p₃  y₀ p₂ + p₄] (X, Z, 1)ᵀ (pᵢ the
     columns of Proj), a homography, inverted exactly. Unlike Eq. 4's
     S⁻¹ (w u, w v, w, 1)ᵀ at a fixed w, which keeps the point at constant
     projective depth, this keeps it in the truss plane.
 
-    uv : (…, 2) px. plane_y : scalar or array broadcastable to uv[..., 0]
-    (e.g. y₀ + an estimated out-of-plane motion per sample).
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    uv : array_like, shape (…, 2)
+        Pixel positions [px], (u column, v row).
+    plane_y : float or array_like, optional
+        Y of the plane [m]: a scalar or an array broadcastable to
+        ``uv[..., 0]`` (e.g. y₀ + an estimated out-of-plane motion per sample).
+
+    Returns
+    -------
+    xyz : ndarray, shape (…, 3)
+        The intersections (X, plane_y, Z) [m].
+
+    Raises
+    ------
+    ValueError
+        Proj is not a finite 3×4 matrix, ``uv``'s last axis is not of length
+        2, or a ray is parallel to the plane (the camera looks along it).
     """
     P = _proj(cal)
     uv = np.asarray(uv, float)
@@ -128,10 +161,31 @@ def plane_back_project(cal: Calibration | np.ndarray, uv: np.ndarray,
 
 def plane_displacement(cal: Calibration | np.ndarray, uv0: np.ndarray, d_px: np.ndarray,
                        plane_y: float | np.ndarray = 0.0) -> np.ndarray:
-    """PC displacement (time, node, 3) [m] relative to frame 0; y is zero.
+    """PC displacement relative to frame 0; y is zero.
 
-    uv0 : (node, 2) reference pixels; d_px : (time, node, 2) pixel
-    displacements (relative to uv0). Exact for motion within Y = plane_y.
+    Exact for motion within Y = plane_y.
+
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    uv0 : array_like, shape (node, 2)
+        Reference pixels [px], (u column, v row).
+    d_px : array_like, shape (time, node, 2)
+        Pixel displacements relative to ``uv0`` [px].
+    plane_y : float or array_like, optional
+        Y of the plane [m], scalar or broadcastable to (time, node).
+
+    Returns
+    -------
+    displacement : ndarray, shape (time, node, 3)
+        (x, y, z) displacement [m] relative to frame 0.
+
+    Raises
+    ------
+    ValueError
+        ``uv0`` is not (node, 2) or ``d_px`` not (time, node, 2), or
+        :func:`plane_back_project` fails.
     """
     uv0, d_px = _check_tracks(uv0, d_px)
     X = plane_back_project(cal, uv0[None] + d_px, plane_y)
@@ -153,10 +207,20 @@ def _check_tracks(uv0, d_px):
 class ModalExpansion:
     """Result of :func:`modal_expansion`.
 
-    displacement : (time, node, 3) [m], Φ q(t) relative to frame 0.
-    q : (time, K) modal coordinates (of the unit-norm columns of Φ).
-    residual_px : (time,) RMS pixel residual of the fit per frame.
-    condition : condition number of the (regularised) design matrix J Φ.
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    displacement : ndarray, shape (time, node, 3)
+        Φ q(t) relative to frame 0 [m].
+    q : ndarray, shape (time, K)
+        Modal coordinates [m] of the unit-norm columns of Φ (NaN in a frame
+        whose sensors cannot determine them).
+    residual_px : ndarray, shape (time,)
+        RMS pixel residual of the fit per frame [px].
+    condition : float
+        Condition number of the (regularised) design matrix J Φ [1], with all
+        sensors (NaN if no frame has them all).
     """
 
     displacement: np.ndarray
@@ -176,8 +240,31 @@ def modal_expansion(cal: Calibration | np.ndarray, xyz0: np.ndarray, d_px: np.nd
     frame is left out of that frame's fit (its displacement still follows
     from q).
 
-    cal : Calibration or Proj; xyz0 : (node, 3) [m]; d_px : (time, node, 2)
-    px, relative to the reference frame; phi : (node, 3, K), K ≤ 2·node.
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    xyz0 : array_like, shape (node, 3)
+        The sensors' nominal coordinates [m].
+    d_px : array_like, shape (time, node, 2)
+        Pixel displacements relative to the reference frame [px].
+    phi : array_like, shape (node, 3, K)
+        Mode shapes at the sensors (x, y, z), K ≤ 2·node, any unit (each
+        mode is scaled to unit norm).
+    ridge : float, optional
+        Ridge factor [1], ≥ 0 (0: plain least squares).
+
+    Returns
+    -------
+    expansion : ModalExpansion
+        Displacement [m], modal coordinates, residuals [px] and condition.
+
+    Raises
+    ------
+    ValueError
+        Shapes do not match, K is not in 1 … 2·node, ``phi`` is not finite or
+        has a mode that is zero at every sensor, ``ridge`` is negative or not
+        finite, or Proj or ``xyz0`` fails :func:`pixel_jacobian`.
     """
     X0 = np.asarray(xyz0, float)
     d = np.asarray(d_px, float)
@@ -237,12 +324,33 @@ def out_of_plane_corrected(cal: Calibration | np.ndarray, uv0: np.ndarray, d_px:
     """MX-PC: x, z of each node from its own pixels, given an estimated y(t).
 
     Each ray is intersected with the plane Y = plane_y + y_est(t, node)
-    (:func:`plane_back_project`); returns (time, node, 3) [m] relative to
-    frame 0, with y = y_est − y_est(0).
+    (:func:`plane_back_project`).
 
-    y_est : (time, node) out-of-plane displacement [m], e.g. the y component
-    of :func:`modal_expansion`. plane_y : the nodes' nominal Y, scalar or
-    (node,).
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    uv0 : array_like, shape (node, 2)
+        Reference pixels [px], (u column, v row).
+    d_px : array_like, shape (time, node, 2)
+        Pixel displacements relative to ``uv0`` [px].
+    y_est : array_like, shape (time, node)
+        Out-of-plane displacement [m], e.g. the y component of
+        :func:`modal_expansion`.
+    plane_y : float or ndarray, shape (node,), optional
+        The nodes' nominal Y [m].
+
+    Returns
+    -------
+    displacement : ndarray, shape (time, node, 3)
+        (x, y, z) displacement [m] relative to frame 0, with
+        y = y_est − y_est(0).
+
+    Raises
+    ------
+    ValueError
+        ``uv0``, ``d_px`` or ``y_est`` has the wrong shape, or
+        :func:`plane_back_project` fails.
     """
     uv0, d_px = _check_tracks(uv0, d_px)
     y = np.asarray(y_est, float)
@@ -265,6 +373,37 @@ def expansion_displacement(cal: Calibration | np.ndarray, uv0: np.ndarray, xyz0:
     Eq. 10's scale factors are fitted) and frozen; y is scaled before it
     enters the MX-PC correction. A node whose pixels are NaN in a frame
     gets NaN there (the fit uses the other sensors).
+
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    uv0 : array_like, shape (node, 2)
+        Reference pixels [px], (u column, v row).
+    xyz0 : array_like, shape (node, 3)
+        The sensors' nominal coordinates [m].
+    d_px : array_like, shape (time, node, 2)
+        Pixel displacements relative to ``uv0`` [px].
+    phi : array_like, shape (node, 3, K)
+        Mode shapes at the sensors, any unit (see :func:`modal_expansion`).
+    ridge : float, optional
+        Ridge factor [1] of :func:`modal_expansion`.
+    in_plane : {"modal", "pixels"}, optional
+        Where x and z come from (:data:`IN_PLANE`).
+    factors : sequence of float, length 3, optional
+        Positive factors on x, y and z [1].
+
+    Returns
+    -------
+    displacement : ndarray, shape (time, node, 3)
+        (x, y, z) displacement [m] relative to frame 0.
+
+    Raises
+    ------
+    ValueError
+        ``in_plane`` is not one of :data:`IN_PLANE`, ``factors`` are not three
+        positive numbers, or the shapes do not match (see
+        :func:`modal_expansion`).
     """
     if in_plane not in IN_PLANE:
         raise ValueError(f"in_plane must be one of {IN_PLANE}, got {in_plane!r}")
@@ -288,12 +427,43 @@ def fit_expansion_factors(cal: Calibration | np.ndarray, uv0: np.ndarray, xyz0: 
     """Factors (x, y, z) for :func:`expansion_displacement`, fitted to measured motion.
 
     The analogue of OPTTR's correction and of Eq. 10's scale factors: on
-    the undamaged case, whose sensors' displacements ``ref`` (time, node, 3)
-    [m] were measured, the factors minimising Σ (c·est − ref)² per
-    component (:func:`trussnb.method.conversion.correction_factors`), then frozen for the other cases. They
-    absorb what a per-axis scale can: the as-built versus nominal
-    dimensions and the tracker's gain. For "pixels" (MX-PC) the y factor is
-    fitted on the expansion first, then x and z on the corrected output.
+    the undamaged case, whose sensors' displacements ``ref`` were measured,
+    the factors minimising Σ (c·est − ref)² per component
+    (:func:`trussnb.method.conversion.correction_factors`), then frozen for
+    the other cases. They absorb what a per-axis scale can: the as-built
+    versus nominal dimensions and the tracker's gain. For "pixels" (MX-PC)
+    the y factor is fitted on the expansion first, then x and z on the
+    corrected output.
+
+    Parameters
+    ----------
+    cal : Calibration or ndarray, shape (3, 4)
+        The calibration or its projection matrix Proj.
+    uv0 : array_like, shape (node, 2)
+        Reference pixels [px], (u column, v row).
+    xyz0 : array_like, shape (node, 3)
+        The sensors' nominal coordinates [m].
+    d_px : array_like, shape (time, node, 2)
+        Pixel displacements relative to ``uv0`` [px].
+    phi : array_like, shape (node, 3, K)
+        Mode shapes at the sensors, any unit (see :func:`modal_expansion`).
+    ref : array_like, shape (time, node, 3)
+        The sensors' measured displacements [m].
+    ridge : float, optional
+        Ridge factor [1] of :func:`modal_expansion`.
+    in_plane : {"modal", "pixels"}, optional
+        The variant the factors are for (:data:`IN_PLANE`).
+
+    Returns
+    -------
+    factors : ndarray, shape (3,)
+        Factors on x, y and z [1].
+
+    Raises
+    ------
+    ValueError
+        ``in_plane`` is not one of :data:`IN_PLANE`, the shapes do not match,
+        or a component has no motion to fit.
     """
     u = expansion_displacement(cal, uv0, xyz0, d_px, phi, ridge=ridge, in_plane="modal")
     c = correction_factors(u, ref, (0, 1, 2))

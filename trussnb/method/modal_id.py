@@ -52,8 +52,9 @@ Two pickers and two EFDD variants are kept (``method`` of
     6. *Bias correction* (:func:`sdof_model_spectrum`): the same bell and
        fit are applied to the expected Welch spectrum of an SDOF with the
        current (f, ζ); the difference from the record's estimate is added and
-       the step repeated. This removes the bias of truncating the bell (−0.7 % for V3, whose bell meets the Nyquist
-       frequency and folds) and of the window.
+       the step repeated. This removes the bias of truncating the bell
+       (−0.7 % for V3, whose bell meets the Nyquist frequency and folds)
+       and of the window.
 
 MAC (Pastor et al. 2012) and the correlation coefficient of Eq. 12.
 """
@@ -95,7 +96,31 @@ def _check(y: np.ndarray, nperseg: int) -> np.ndarray:
 
 def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
                           ) -> tuple[np.ndarray, np.ndarray]:
-    """Welch CSD matrix G (n_freq, ch, ch) of a record y (time, ch); Hann, 50 % overlap."""
+    """Welch CSD matrix G of a record; Hann window, 50 % overlap.
+
+    Parameters
+    ----------
+    y : array_like, shape (time, ch) or (time,)
+        The record, one column per channel, in any unit (here displacements
+        [m]); a 1-D record is one channel.
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int, optional
+        Welch segment length [samples].
+
+    Returns
+    -------
+    f : ndarray, shape (n_freq,)
+        Frequency lines k fs / nperseg [Hz], n_freq = nperseg // 2 + 1.
+    G : ndarray of complex, shape (n_freq, ch, ch)
+        One-sided cross-spectral density [(unit of y)²/Hz].
+
+    Raises
+    ------
+    ModalIDError
+        The record is not (time, ch), has NaN or infinite samples, or is
+        shorter than ``nperseg``.
+    """
     y = _check(y, nperseg)
     x = y.T
     f, G = signal.csd(x[:, None, :], x[None, :, :], fs=fs, window="hann", nperseg=nperseg,
@@ -105,8 +130,33 @@ def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
 
 def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int = 512
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """FDD in full: frequencies (n_freq,), singular values S (n_freq, ch), singular
-    vectors U (n_freq, ch, ch) (column j the j-th) and the CSD matrix G."""
+    """FDD in full: the SVD G = U S Uᴴ of the CSD matrix at every line.
+
+    Parameters
+    ----------
+    y : array_like, shape (time, ch) or (time,)
+        The record, in any unit (here displacements [m]).
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int, optional
+        Welch segment length [samples].
+
+    Returns
+    -------
+    f : ndarray, shape (n_freq,)
+        Frequencies [Hz].
+    S : ndarray, shape (n_freq, ch)
+        Singular values, descending [(unit of y)²/Hz].
+    U : ndarray of complex, shape (n_freq, ch, ch)
+        Singular vectors [1] (column j the j-th).
+    G : ndarray of complex, shape (n_freq, ch, ch)
+        The CSD matrix [(unit of y)²/Hz] (:func:`cross_spectral_matrix`).
+
+    Raises
+    ------
+    ModalIDError
+        As :func:`cross_spectral_matrix`.
+    """
     f, G = cross_spectral_matrix(y, fs, nperseg=nperseg)
     U, S, _ = np.linalg.svd(G)
     return f, S, U, G
@@ -114,13 +164,48 @@ def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int = 512
 
 def fdd(y: np.ndarray, fs: float, *, nperseg: int = 512
         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Frequencies, singular values (n_freq, ch) and first singular vectors (n_freq, ch)."""
+    """Frequencies, singular values and first singular vectors (FDD).
+
+    Parameters
+    ----------
+    y : array_like, shape (time, ch) or (time,)
+        The record, in any unit (here displacements [m]).
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int, optional
+        Welch segment length [samples].
+
+    Returns
+    -------
+    f : ndarray, shape (n_freq,)
+        Frequencies [Hz].
+    S : ndarray, shape (n_freq, ch)
+        Singular values, descending [(unit of y)²/Hz].
+    u1 : ndarray of complex, shape (n_freq, ch)
+        First singular vectors [1].
+
+    Raises
+    ------
+    ModalIDError
+        As :func:`cross_spectral_matrix`.
+    """
     f, S, U, _ = svd_spectrum(y, fs, nperseg=nperseg)
     return f, S, U[:, :, 0]
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> float:
-    """Modal assurance criterion |aᴴb|² / ((aᴴa)(bᴴb)) of two shapes."""
+    """Modal assurance criterion |aᴴb|² / ((aᴴa)(bᴴb)) of two shapes.
+
+    Parameters
+    ----------
+    a, b : array_like
+        The shapes, real or complex, any unit; flattened, of equal size.
+
+    Returns
+    -------
+    mac : float
+        MAC [1], in [0, 1].
+    """
     a, b = np.asarray(a).ravel(), np.asarray(b).ravel()
     return float(np.abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real))
 
@@ -133,7 +218,19 @@ def _mac_rows(U: np.ndarray, ref: np.ndarray) -> np.ndarray:
 
 
 def correlation_coefficient(exact: np.ndarray, est: np.ndarray) -> float:
-    """Eq. 12: ρ = 1/(n−1) Σ ((y_exact − μ)/σ)((y_est − μ)/σ), σ with n − 1."""
+    """Eq. 12: ρ = 1/(n−1) Σ ((y_exact − μ)/σ)((y_est − μ)/σ), σ with n − 1.
+
+    Parameters
+    ----------
+    exact, est : array_like
+        The exact and the estimated series, any (same) unit; flattened, of
+        equal size n.
+
+    Returns
+    -------
+    rho : float
+        The correlation coefficient [1], in [−1, 1].
+    """
     a, b = np.asarray(exact, float).ravel(), np.asarray(est, float).ravel()
     n = len(a)
     za = (a - a.mean()) / a.std(ddof=1)
@@ -167,6 +264,36 @@ def pick_peak(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, band: tuple[float, 
     Local maxima of s₁ in the band are candidates; with a ``reference_shape``
     (e.g. the FE model's vertical mode at the channels) a candidate must
     reach ``min_mac`` with it, and the highest s₁ among those wins.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_freq,)
+        Frequencies [Hz].
+    s1 : ndarray, shape (n_freq,)
+        First singular value [(unit of y)²/Hz].
+    u1 : ndarray, shape (n_freq, ch)
+        First singular vectors [1].
+    band : tuple of float
+        (lo, hi) [Hz], both included.
+    reference_shape : ndarray, shape (ch,), optional
+        Expected shape [1].
+    min_mac : float, optional
+        MAC a candidate must reach with ``reference_shape`` [1].
+
+    Returns
+    -------
+    k : int
+        Index of the peak into ``f``.
+
+    Raises
+    ------
+    ModalIDError
+        No frequency line in the band.
+
+    Warns
+    -----
+    UserWarning
+        No peak reaches ``min_mac``; the highest peak is taken.
     """
     inb = np.flatnonzero((f >= band[0]) & (f <= band[1]))
     if len(inb) == 0:
@@ -191,18 +318,31 @@ def tracked_spectrum(S: np.ndarray, U: np.ndarray, reference_shape: np.ndarray, 
 
     Parameters
     ----------
-    S : ndarray of shape (n_freq, ch)
-    U : ndarray of shape (n_freq, ch, ch)
-        From :func:`svd_spectrum`.
-    reference_shape : ndarray of shape (ch,)
-    n_sv : int
+    S : ndarray, shape (n_freq, ch)
+        Singular values [(unit of y)²/Hz].
+    U : ndarray, shape (n_freq, ch, ch)
+        Singular vectors [1]. Both from :func:`svd_spectrum`.
+    reference_shape : array_like, shape (ch,)
+        Expected shape [1], finite and not all zero.
+    n_sv : int, optional
         How many singular vectors are compared at each line (1: s₁ alone).
 
     Returns
     -------
-    s, u, mac_ref, j : the tracked singular value (n_freq,), its vector
-    (n_freq, ch), its MAC with the reference (n_freq,) and its index j (0 for
-    s₁).
+    s : ndarray, shape (n_freq,)
+        The tracked singular value [(unit of y)²/Hz].
+    u : ndarray, shape (n_freq, ch)
+        Its vector [1].
+    mac_ref : ndarray, shape (n_freq,)
+        Its MAC with the reference [1].
+    j : ndarray of int, shape (n_freq,)
+        Its index (0 for s₁).
+
+    Raises
+    ------
+    ModalIDError
+        ``n_sv`` below 1, or ``reference_shape`` of the wrong length, not
+        finite or all zero.
     """
     if n_sv < 1:
         raise ModalIDError(f"n_sv must be at least 1, got {n_sv}")
@@ -225,6 +365,36 @@ def pick_mode(f: np.ndarray, s: np.ndarray, mac_ref: np.ndarray, band: tuple[flo
     A neighbouring mode of another shape is passed over even when its peak
     is higher, and its flank cannot swallow the mode's own peak; if no line
     qualifies, the local maximum with the best MAC is taken, with a warning.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_freq,)
+        Frequencies [Hz].
+    s : ndarray, shape (n_freq,)
+        Tracked spectrum [(unit of y)²/Hz].
+    mac_ref : ndarray, shape (n_freq,)
+        Its MAC with the FE prior [1].
+    band : tuple of float
+        (lo, hi) [Hz], lo < hi; the first and the last line are never picked.
+    min_mac : float, optional
+        Least MAC of a line that may be picked [1].
+    smooth : bool, optional
+        Smooth over three lines before picking.
+
+    Returns
+    -------
+    k : int
+        Index of the peak into ``f``.
+
+    Raises
+    ------
+    ModalIDError
+        The band is empty or holds no frequency line.
+
+    Warns
+    -----
+    UserWarning
+        No line qualifies; the best match is taken.
     """
     if band[0] >= band[1]:
         raise ModalIDError(f"empty band {band} Hz")
@@ -249,13 +419,32 @@ def pick_mode(f: np.ndarray, s: np.ndarray, mac_ref: np.ndarray, band: tuple[flo
 
 
 def projected_spectrum(G: np.ndarray, shape: np.ndarray, *, neighbours=()) -> np.ndarray:
-    """Enhanced (FSDD) spectrum of a mode, shape (n_freq,).
+    """Enhanced (FSDD) spectrum of a mode.
 
     Without ``neighbours``: φᴴ G(f) φ / (φᴴφ)² (Zhang, Wang & Tamura 2010).
     With the shapes of neighbouring modes: the modal filter ψ, the first
     row of the pseudo-inverse of [φ, φ_n1, …], so ψᴴφ = 1 and ψᴴφ_n = 0,
     and the spectrum ψᴴ G ψ — a neighbour of similar shape, which a plain
     projection keeps MAC(φ, φ_n) of, is removed.
+
+    Parameters
+    ----------
+    G : ndarray, shape (n_freq, ch, ch)
+        CSD matrix [(unit of y)²/Hz] (:func:`cross_spectral_matrix`).
+    shape : array_like, shape (ch,)
+        The mode's shape φ [1].
+    neighbours : sequence of array_like, shape (ch,), optional
+        Shapes of neighbouring modes [1].
+
+    Returns
+    -------
+    spectrum : ndarray, shape (n_freq,)
+        The enhanced spectrum [(unit of y)²/Hz] (for a unit-norm φ).
+
+    Raises
+    ------
+    ModalIDError
+        ``shape`` does not have one entry per channel of ``G``.
     """
     phi = np.asarray(shape).ravel()
     if G.shape[1] != len(phi):
@@ -289,12 +478,35 @@ def _lag_window(n: int) -> np.ndarray:
 
 
 def sdof_model_spectrum(fn: float, zeta: float, fs: float, nperseg: int) -> np.ndarray:
-    """Expected Welch (Hann, ``nperseg``) spectrum of the sampled displacement of an
-    SDOF oscillator under white force, on the lines k fs / nperseg, up to a factor.
+    """Expected Welch spectrum of an SDOF oscillator's sampled displacement, up to a factor.
 
-    The displacement correlation R(τ) = e^{−ζω|τ|}(cos ω_d τ + ζ/√(1−ζ²) sin ω_d|τ|)
-    is sampled at 1/fs (so the spectrum folds at fs/2 as the record's does)
-    and multiplied by the window's lag weights; the spectrum is its DTFT.
+    The spectrum is the Welch (Hann, ``nperseg``) estimate's expectation for
+    the sampled displacement of an SDOF oscillator under white force, on the
+    lines k fs / nperseg. The displacement correlation
+    R(τ) = e^{−ζω|τ|}(cos ω_d τ + ζ/√(1−ζ²) sin ω_d|τ|) is sampled at 1/fs (so
+    the spectrum folds at fs/2 as the record's does) and multiplied by the
+    window's lag weights; the spectrum is its DTFT.
+
+    Parameters
+    ----------
+    fn : float
+        Natural frequency [Hz], > 0.
+    zeta : float
+        Damping ratio [1], in (0, 1).
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int
+        Welch segment length [samples].
+
+    Returns
+    -------
+    spectrum : ndarray, shape (nperseg // 2 + 1,)
+        The spectrum on the lines k fs / nperseg [arbitrary unit].
+
+    Raises
+    ------
+    ModalIDError
+        ``fn`` ≤ 0 or ``zeta`` outside (0, 1).
     """
     if not (fn > 0 and 0 < zeta < 1):
         raise ModalIDError(f"SDOF model needs fn > 0 and 0 < zeta < 1, got {fn}, {zeta}")
@@ -381,30 +593,31 @@ def efdd(f: np.ndarray, s1: np.ndarray, u1: np.ndarray | None, k_peak: int, fs: 
 
     Parameters
     ----------
-    f : ndarray of shape (n_freq,)
-        Lines k fs / nperseg of a Welch spectrum (DC to Nyquist).
-    s1 : ndarray of shape (n_freq,)
+    f : ndarray, shape (n_freq,)
+        Lines k fs / nperseg of a Welch spectrum (DC to Nyquist) [Hz].
+    s1 : array_like, shape (n_freq,)
         The mode's spectrum: a singular value, a tracked one or the
-        projected (FSDD) spectrum.
-    u1 : ndarray of shape (n_freq, ch), optional
-        The singular vectors (needed only with ``mac_bell``).
+        projected (FSDD) spectrum [(unit of y)²/Hz].
+    u1 : ndarray, shape (n_freq, ch), optional
+        The singular vectors [1] (needed only with ``mac_bell``).
     k_peak : int
+        Index of the peak into ``f``, not the first or last line.
     fs : float
-        Sampling rate [1/s].
+        Sampling rate [Hz].
     mac_bell : float, optional
         Keep only lines whose vector has at least this MAC with the peak's
-        (Brincker's criterion; 0.8 in the classic EFDD).
-    level : float
-        Keep only lines with s ≥ level · s(peak) (0: no limit).
-    max_half_width : float
-        The bell ends at most this fraction of f(peak) from the peak.
-    amp_range : (float, float)
+        [1] (Brincker's criterion; 0.8 in the classic EFDD).
+    level : float, optional
+        Keep only lines with s ≥ level · s(peak) [1] (0: no limit).
+    max_half_width : float, optional
+        The bell ends at most this fraction of f(peak) from the peak [1].
+    amp_range : tuple of float, optional
         Extremes of the correlation function between these fractions of the
-        first are fitted.
-    fit : {"ar", "zc"}
+        first are fitted [1].
+    fit : {"ar", "zc"}, optional
         AR(2) pole or zero crossings + log decrement (see
         :func:`_fit_correlation`).
-    correct : bool
+    correct : bool, optional
         Remove the estimator's bias for an SDOF (bell truncation, window,
         folding at fs/2): shift (f, ζ) by the bias that the expected spectrum
         of an SDOF with the current (f, ζ) (:func:`sdof_model_spectrum`), cut
@@ -413,12 +626,28 @@ def efdd(f: np.ndarray, s1: np.ndarray, u1: np.ndarray | None, k_peak: int, fs: 
         sensitivity to ζ, amplifies the difference between two nearly equal
         records: measured, camera-vs-truth EFDD within 0.1 % in 55 instead of
         64 of 66). At most 2 %.
-    return_bell : bool
+    n_iter : int, optional
+        Most fixed-point steps of the bias correction [1].
+    return_bell : bool, optional
         Also return the bell's first and last line indices.
 
     Returns
     -------
-    fn, zeta (and (lo, hi) with ``return_bell``)
+    fn : float
+        Natural frequency [Hz].
+    zeta : float
+        Damping ratio [1].
+    bell : tuple of int
+        (lo, hi), the bell's first and last line indices into ``f``; only with
+        ``return_bell``.
+
+    Raises
+    ------
+    ModalIDError
+        ``k_peak`` is at the edge of the spectrum, ``mac_bell`` is given
+        without ``u1``, ``fit`` is not "ar" or "zc", or the SDOF correlation
+        function cannot be fitted (too few zero crossings, no damped
+        oscillating pole).
     """
     if not 0 < k_peak < len(f) - 1:
         raise ModalIDError(f"peak index {k_peak} is at the edge of the spectrum")
@@ -456,7 +685,29 @@ def efdd(f: np.ndarray, s1: np.ndarray, u1: np.ndarray | None, k_peak: int, fs: 
 # ----- the whole identification ----------------------------------------------------
 @dataclass(frozen=True)
 class ModeEstimate:
-    """One identified mode."""
+    """One identified mode.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    frequency_fdd : float
+        FDD peak frequency [Hz].
+    frequency_efdd : float
+        EFDD natural frequency [Hz].
+    damping_efdd : float
+        EFDD damping ratio [1].
+    shape : ndarray, shape (ch,)
+        The mode shape [1], real, unit norm, largest entry positive.
+    peak_index : int
+        Index of the peak line.
+    mac_reference : float, optional
+        MAC of the shape with the FE prior's [1] (NaN without a prior).
+    singular_index : int, optional
+        Singular value of the shape (0: s₁ at the peak, 1: s₂ …).
+    bell_hz : tuple of float, optional
+        EFDD bell's first and last line [Hz].
+    """
 
     frequency_fdd: float
     frequency_efdd: float
@@ -476,31 +727,50 @@ def identify_modes(y: np.ndarray, fs: float, bands, *, nperseg: int = 512,
 
     Parameters
     ----------
-    y : ndarray of shape (n_time, ch)
+    y : array_like, shape (n_time, ch)
+        The record, in any unit (here displacements [m]).
     fs : float
-        Sampling rate [1/s].
-    bands : sequence of (float, float)
-    nperseg : int
-        Welch segment length (resolution fs / nperseg).
-    reference_shapes : sequence of ndarray of shape (ch,), optional
-        The FE prior's shapes, one per band. Without them the robust picker
-        takes the highest smoothed s₁ peak of each band.
-    method : {"robust", "classic"}
+        Sampling rate [Hz].
+    bands : sequence of tuple of float
+        (lo, hi) of each mode [Hz].
+    nperseg : int, optional
+        Welch segment length [samples] (resolution fs / nperseg).
+    reference_shapes : sequence of ndarray, shape (ch,), optional
+        The FE prior's shapes [1], one per band. Without them the robust
+        picker takes the highest smoothed s₁ peak of each band.
+    method : {"robust", "classic"}, optional
         See the module docstring.
     min_mac : float, optional
-        MAC a peak must reach with its reference: default 0.8 (robust) or
+        MAC a peak must reach with its reference [1]: default 0.8 (robust) or
         0.5 (classic).
-    n_sv : int
+    n_sv : int, optional
         Singular vectors tracked by the robust picker.
-    level : float
-        EFDD bell level of the robust method.
-    decouple : bool
+    level : float, optional
+        EFDD bell level of the robust method [1].
+    decouple : bool, optional
         Robust method: filter out the shapes of the other peaks near the
         mode (:func:`projected_spectrum` with ``neighbours``). Off by
         default — on the truss's records the neighbours' shapes, read from
         s₁'s other peaks, still hold part of the mode itself (measured on the
         22 full-profile records: EFDD camera-vs-truth within 0.1 % in 61
         instead of 64 of 66, V2 mean error vs the FE 0.66 % instead of 0.33 %).
+
+    Returns
+    -------
+    modes : list of ModeEstimate
+        One per band, in the order of ``bands``.
+
+    Raises
+    ------
+    ModalIDError
+        ``method`` is unknown, ``reference_shapes`` and ``bands`` differ in
+        length, the record cannot be analysed, or a mode cannot be picked or
+        fitted.
+
+    Warns
+    -----
+    UserWarning
+        A band has no peak of the expected shape (the best match is taken).
     """
     if method not in METHODS:
         raise ModalIDError(f"method must be one of {METHODS}, got {method!r}")

@@ -29,7 +29,22 @@ __all__ = ["eq5_objective", "RefineResult", "refine_points"]
 
 
 def eq5_objective(uv: np.ndarray, xyz: np.ndarray) -> float:
-    """Eq. 5: RMS physical error of the inverse projection from (uv, xyz) [m]."""
+    """Eq. 5: RMS physical error of the inverse projection from (uv, xyz) [m].
+
+    S is the DLT of (uv, xyz) themselves (:func:`backprojection_error`).
+
+    Parameters
+    ----------
+    uv : array_like, shape (n, 2)
+        Pixel positions [px], (u column, v row), n ≥ 6.
+    xyz : array_like, shape (n, 3)
+        Nominal physical coordinates P_i [m].
+
+    Returns
+    -------
+    f : float
+        The RMS error sqrt(1/N Σ_i ‖P_i − P_est,i‖²) [m].
+    """
     e = backprojection_error(uv, xyz)
     return float(np.sqrt(np.mean(e**2)))
 
@@ -61,9 +76,20 @@ class _Recorder(Callback):
 class RefineResult:
     """Refined points and the GA's record.
 
-    uv : (n, 2) refined pixel coordinates; offset : uv − picked (px);
-    history : best Eq. 5 value per generation [m]; initial, final : Eq. 5 of
-    the picked and of the refined points [m]; settings : the GA's settings.
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    uv : ndarray, shape (n, 2)
+        Refined pixel coordinates [px], (u column, v row).
+    offset : ndarray, shape (n, 2)
+        Offset uv − picked [px].
+    history : ndarray, shape (n_gen,)
+        Best Eq. 5 value per generation [m].
+    initial, final : float
+        Eq. 5 of the picked and of the refined points [m].
+    settings : dict
+        The GA's settings.
     """
 
     uv: np.ndarray
@@ -79,16 +105,43 @@ def refine_points(uv: np.ndarray, xyz: np.ndarray, *, pop_size: int = 200, n_gen
                   labels=None, image_size=None, progress: bool = True) -> RefineResult:
     """Refine picked points by the GA on Eq. 5.
 
-    Parameters
-    ----------
-    uv : (n, 2) picked pixel coordinates; xyz : (n, 3) nominal coordinates [m].
-    pop_size, n_gen, crossover_prob : GA settings (the paper: 200, –, 0.8).
-    bound_px : every coordinate may move within ±bound_px.
-    seed : the GA's seed (same seed, same result).
-
     The initial population holds the picked points themselves (offset 0) and
     uniform samples in the bounds, so the result is never worse than the
     picked points.
+
+    Parameters
+    ----------
+    uv : array_like, shape (n, 2)
+        Picked pixel coordinates [px], (u column, v row).
+    xyz : array_like, shape (n, 3)
+        Nominal coordinates [m].
+    pop_size : int, optional
+        GA population size [1] (the paper: 200).
+    n_gen : int, optional
+        Number of GA generations [1] (the paper: –).
+    crossover_prob : float, optional
+        Simulated-binary crossover probability [1] (the paper: 0.8).
+    bound_px : float, optional
+        Every coordinate may move within ±bound_px [px].
+    seed : int, optional
+        The GA's seed (same seed, same result).
+    labels : sequence of str, optional
+        Point names for the error messages of :func:`check_points`.
+    image_size : tuple of int, optional
+        (width, height) [px]; if given, picked points outside the image are an
+        error.
+    progress : bool, optional
+        Show a progress bar over the generations.
+
+    Returns
+    -------
+    result : RefineResult
+        Refined points, offsets, Eq. 5 history [m] and the GA's settings.
+
+    Raises
+    ------
+    CalibrationError
+        The picked point set fails :func:`check_points`.
     """
     uv, xyz = check_points(uv, xyz, labels=labels, image_size=image_size)
     problem = _Eq5(uv, xyz, float(bound_px))

@@ -48,17 +48,45 @@ class TrackingError(ValueError):
 class TrackingSettings:
     """KLT and filter settings (pixels of the video being tracked).
 
-    roi_size : ROI width and height [px] (odd); detector : "ME" or "HA";
-    max_features : per ROI; quality_level, min_distance : for the detector;
-    win_size : LK window [px]; levels : pyramid levels; fb_max_px : largest
-    forward–backward error of a kept track [px]; rmse_filter, svd_filter :
-    switch the filters; rmse_two_sided : Eq. 7 with its lower bound (see
-    :func:`rmse_band_filter`); svd_min : least |Γ| kept.
-
     No defaults here: they live in the parameter schema (``tracking.*`` of
     ``params/defaults.yaml``, in px of a 1920-wide image) and reach this
     class scaled to the video through
     :func:`trussnb.stages.track.tracking_settings`.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    roi_size : int
+        ROI width and height [px] (odd), at least 5.
+    detector : {"ME", "HA"}
+        Feature detector: minimum eigenvalue (Shi & Tomasi) or Harris.
+    max_features : int
+        Most features detected per ROI [1].
+    quality_level : float
+        For the detector [1]: OpenCV's ``qualityLevel``, the least corner
+        measure kept as a fraction of the ROI's best.
+    min_distance : float
+        For the detector: least distance between two features [px].
+    win_size : int
+        LK window [px] (width and height).
+    levels : int
+        Pyramid levels [1] (OpenCV's ``maxLevel``).
+    fb_max_px : float
+        Largest forward–backward error of a kept track [px].
+    rmse_filter : bool
+        Switch the RMSE band filter (Eq. 6–7) on.
+    rmse_two_sided : bool
+        Eq. 7 with its lower bound (see :func:`rmse_band_filter`).
+    svd_filter : bool
+        Switch the SVD similarity filter (Eq. 8–9) on.
+    svd_min : float
+        Least |Γ| kept [1].
+
+    Raises
+    ------
+    TrackingError
+        ``detector`` is not "ME" or "HA", or ``roi_size`` is below 5 px.
     """
 
     roi_size: int
@@ -166,13 +194,27 @@ class _Prefetch:
 
 
 def rmse_band_filter(d: np.ndarray, *, two_sided: bool = False) -> np.ndarray:
-    """Eq. 6–7 keep mask for tracks d (t, N, 2) of one ROI.
+    """Eq. 6–7 keep mask for the tracks of one ROI.
 
     R_i (Eq. 6) is the RMS distance of track i from the ROI's mean track.
     ``two_sided=True`` is Eq. 7 as printed, E[R] − σ_R < R_i < E[R] + σ_R;
     its lower bound drops the tracks *closest* to the mean, which are the
     best ones whenever the outliers are few and far (they inflate E[R] and
-    σ_R), so by default only the upper bound is applied.
+    σ_R), so by default only the upper bound is applied. With fewer than
+    three tracks all are kept.
+
+    Parameters
+    ----------
+    d : ndarray, shape (t, N, 2)
+        Tracks d_i(t) of the ROI's N features [px], (u column, v row), e.g.
+        their displacements relative to frame 0.
+    two_sided : bool, optional
+        Apply Eq. 7's lower bound too.
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (N,)
+        True for the tracks kept.
     """
     mean = d.mean(axis=1, keepdims=True)
     R = np.sqrt(np.mean(np.sum((d - mean) ** 2, axis=2), axis=0))
@@ -186,7 +228,19 @@ def rmse_band_filter(d: np.ndarray, *, two_sided: bool = False) -> np.ndarray:
 
 
 def svd_similarity(d: np.ndarray) -> np.ndarray:
-    """Eq. 8–9: Γ_i of tracks d (t, N, 2); both axes stacked in time."""
+    """Eq. 8–9: Γ_i of tracks d (t, N, 2); both axes stacked in time.
+
+    Parameters
+    ----------
+    d : ndarray, shape (t, N, 2)
+        Displacements of the ROI's N tracks [px], (u column, v row).
+
+    Returns
+    -------
+    gamma : ndarray, shape (N,)
+        Γ_i = d_iᵀ U_m / ‖d_i‖ [1], in [−1, 1] (0 for a track that does not
+        move); its sign is that of U_m, which the SVD leaves open.
+    """
     t, n, _ = d.shape
     D = np.concatenate([d[:, :, 0], d[:, :, 1]], axis=0)  # (2t, N)
     U, _, _ = np.linalg.svd(D, full_matrices=False)
@@ -201,7 +255,17 @@ def rotation_factor(bottom_uv: np.ndarray, top_uv: np.ndarray) -> np.ndarray:
     The image height of the member between them in each frame over its
     height in the first frame (≈ 1 − H tanθ / Z); divide a measured pixel
     response by it to remove the out-of-plane rotation.
-    bottom_uv, top_uv : (t, 2).
+
+    Parameters
+    ----------
+    bottom_uv, top_uv : array_like, shape (t, 2)
+        Tracked pixel positions of the bottom and the top point [px],
+        (u column, v row).
+
+    Returns
+    -------
+    factor : ndarray, shape (t,)
+        The factor y′/y [1], 1 in the first frame.
     """
     h = np.linalg.norm(np.asarray(top_uv) - np.asarray(bottom_uv), axis=1)
     return h / h[0]
@@ -210,7 +274,7 @@ def rotation_factor(bottom_uv: np.ndarray, top_uv: np.ndarray) -> np.ndarray:
 def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
                 settings: TrackingSettings, progress: bool = True,
                 max_frames: int | None = None, allow_short: bool = False) -> xr.Dataset:
-    """Track ROIs around ``points_uv`` (n, 2) [px] through ``video`` (§2.2, Eq. 6–9).
+    """Track ROIs around ``points_uv`` through ``video`` (§2.2, Eq. 6–9).
 
     Frames are streamed (one in memory besides the reference); the result
     grows only by the tracks themselves. A video that decodes fewer frames
@@ -220,15 +284,52 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
     counts are kept as the attributes ``frames_declared`` and
     ``frames_decoded``.
 
+    Parameters
+    ----------
+    video : str or Path
+        The video file.
+    points_uv : array_like, shape (n, 2)
+        ROI centres in the first frame [px], (u column, v row).
+    labels : list of str, length n
+        The points' names.
+    settings : TrackingSettings
+        KLT and filter settings, in px of this video.
+    progress : bool, optional
+        Show a progress bar over the frames.
+    max_frames : int, optional
+        Track at most this many frames [1], the first included (default: all).
+    allow_short : bool, optional
+        Track a video that decodes fewer frames than it declares (with a
+        warning) instead of refusing it.
+
     Returns
     -------
     xarray.Dataset
         ``track`` (time, feature, axis) [px]: feature positions;
         ``feature_point`` (feature): the point whose ROI holds it;
         ``kept`` (feature); ``dropped_by`` (feature): '', 'lost', 'rmse' or
-        'svd'; ``similarity`` (feature): Γ of Eq. 9; ``displacement_px``
-        (time, point, axis): mean of the kept tracks relative to frame 0
-        (NaN, with a warning, where a point has none).
+        'svd'; ``similarity`` (feature): Γ of Eq. 9 [1]; ``reference_uv``
+        (point, axis) [px]: the ROI centres; ``displacement_px``
+        (time, point, axis) [px]: mean of the kept tracks relative to frame 0
+        (NaN, with a warning, where a point has none). Coordinate ``time`` [s]
+        from the video's frame rate; attributes ``video``, ``fps``,
+        ``frames_declared``, ``frames_decoded`` and ``tracking_settings``.
+
+    Raises
+    ------
+    TrackingError
+        ``labels`` and ``points_uv`` differ in length, or a point or its ROI
+        lies (partly) outside the frame.
+    VideoError
+        The video has no frame or only one, or it decodes fewer frames than it
+        declares and ``allow_short`` is not set.
+
+    Warns
+    -----
+    UserWarning
+        A point's ROI has no feature, or every track of a point was lost or
+        filtered out (its displacement is NaN); a short video is tracked with
+        ``allow_short``.
     """
     s = settings
     pts = np.asarray(points_uv, float).reshape(-1, 2)
@@ -333,10 +434,37 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
 def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Dataset:
     """Eq. 1: divide each point's pixel response by its station's y′/y factor.
 
-    pairs : (bottom, top) point labels of one station each (e.g. S1 and S9);
-    the factor is :func:`rotation_factor` of their tracked positions and
-    applies to both. The measured response is kept as
-    ``displacement_px_measured``; ``rotation_factor`` (time, point) is added.
+    The factor is :func:`rotation_factor` of the tracked positions of a
+    station's bottom and top point and applies to both. The measured
+    response is kept as ``displacement_px_measured``; ``rotation_factor``
+    (time, point) is added.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Output of :func:`track_video` (``reference_uv`` and
+        ``displacement_px`` [px] are used).
+    pairs : list of tuple of str
+        (bottom, top) point labels of one station each (e.g. S1 and S9).
+
+    Returns
+    -------
+    xarray.Dataset
+        A copy of ``ds`` whose ``displacement_px`` (time, point, axis) [px] is
+        divided by the factor, with ``displacement_px_measured`` (time, point,
+        axis) [px] and ``rotation_factor`` (time, point) [1] (1 for points in
+        no pair or left uncorrected).
+
+    Raises
+    ------
+    ValueError
+        A label of ``pairs`` is not a point of ``ds``.
+
+    Warns
+    -----
+    UserWarning
+        A pair with a point without a measurement (NaN) in some frame: both
+        are left uncorrected.
     """
     ds = ds.copy()
     pos = ds.reference_uv.values[None] + ds.displacement_px.values

@@ -41,11 +41,42 @@ GRID = np.round(np.arange(950, 1201) * 1e-3, 3)
 def vertical_modes_at(model: FEModel, sensors: np.ndarray, *, E: float, G: float,
                       density: float, e_factors=None, matrices=None, n_vertical: int = 3,
                       n_modes: int = 24, previous: np.ndarray | None = None):
-    """Frequencies (n_vertical,) [Hz] and sensor vertical shapes (n_vertical, 16).
+    """Frequencies and sensor vertical shapes of the model's first vertical modes.
 
     With ``previous`` shapes, each is matched to the vertical mode of highest
     MAC among all computed modes (following modes along a sweep); otherwise
     the FE's own vertical classification is used.
+
+    Parameters
+    ----------
+    model : FEModel
+        The frame model.
+    sensors : ndarray of int, shape (n_sensors,)
+        Node numbers of the sensors (16 for the truss).
+    E : float
+        Young's modulus [Pa].
+    G : float
+        Shear modulus [Pa].
+    density : float
+        Density [kg/m³].
+    e_factors : ndarray, shape (n_members,), optional
+        Per-member E factors [1] (damage).
+    matrices : tuple of ndarray, optional
+        Pre-assembled (K_E, K_G, M₀) of :meth:`FEModel.matrices`.
+    n_vertical : int, optional
+        Number of vertical modes without ``previous``.
+    n_modes : int, optional
+        Number of lowest modes computed.
+    previous : ndarray, shape (n_prev, n_sensors), optional
+        Shapes [1] to follow, one per mode returned; the returned shapes take
+        their signs.
+
+    Returns
+    -------
+    freqs : ndarray, shape (n_vertical,)
+        Natural frequencies [Hz] (n_prev of them with ``previous``).
+    shapes : ndarray, shape (n_vertical, n_sensors)
+        Vertical (uz) shapes at the sensors [1], unit norm.
     """
     m = modal_analysis(model, n_modes=n_modes, E=E, G=G, density=density,
                        e_factors=e_factors, matrices=matrices)
@@ -64,7 +95,19 @@ def vertical_modes_at(model: FEModel, sensors: np.ndarray, *, E: float, G: float
 
 @dataclass
 class RatioSweep:
-    """Frequencies and shapes of the vertical modes along r = (G factor)/(E factor)."""
+    """Frequencies and shapes of the vertical modes along r = (G factor)/(E factor).
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    r : ndarray, shape (n_r,)
+        Ratios r [1], increasing.
+    freq : ndarray, shape (n_r, n_modes)
+        Frequencies [Hz] at E, r·G, ρ.
+    shapes : ndarray, shape (n_r, n_modes, n_sensors)
+        Sensor vertical shapes [1], unit norm.
+    """
 
     r: np.ndarray
     freq: np.ndarray      # (n_r, n_modes) at E, r·G, ρ
@@ -75,10 +118,33 @@ class RatioSweep:
         self._s = CubicSpline(self.r, self.shapes, axis=0)
 
     def frequencies(self, r):
-        """Cubic-spline frequencies at ratios r (…,) → (…, n_modes) [Hz]."""
+        """Cubic-spline frequencies at ratios r (…,) → (…, n_modes) [Hz].
+
+        Parameters
+        ----------
+        r : float or ndarray, shape (…)
+            Ratios (G factor)/(E factor) [1].
+
+        Returns
+        -------
+        freq : ndarray, shape (…, n_modes)
+            Frequencies at E, r·G, ρ [Hz].
+        """
         return self._f(r)
 
     def mode_shapes(self, r):
+        """Cubic-spline sensor vertical shapes at ratios r, renormalised.
+
+        Parameters
+        ----------
+        r : float or ndarray, shape (…)
+            Ratios (G factor)/(E factor) [1].
+
+        Returns
+        -------
+        shapes : ndarray, shape (…, n_modes, n_sensors)
+            Shapes [1], unit norm.
+        """
         s = self._s(r)
         return s / np.linalg.norm(s, axis=-1, keepdims=True)
 
@@ -87,7 +153,35 @@ def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_
                       G: float = SHEAR_MODULUS, density: float = DENSITY, e_factors=None,
                       r_range=(GRID[0] / GRID[-1], GRID[-1] / GRID[0]), n_r: int = 41
                       ) -> RatioSweep:
-    """Eigen-solve the model along r ∈ ``r_range`` (Chebyshev points, both ends)."""
+    """Eigen-solve the model along r ∈ ``r_range`` (Chebyshev points, both ends).
+
+    The first three vertical modes are followed by MAC from the point
+    nearest r = 1 (where the FE classification picks them) outwards.
+
+    Parameters
+    ----------
+    model : FEModel
+        The frame model.
+    sensors : ndarray of int, shape (n_sensors,)
+        Node numbers of the sensors.
+    E : float, optional
+        Young's modulus [Pa].
+    G : float, optional
+        Shear modulus at r = 1 [Pa].
+    density : float, optional
+        Density [kg/m³].
+    e_factors : ndarray, shape (n_members,), optional
+        Per-member E factors [1] (damage).
+    r_range : tuple of float, optional
+        (lowest, highest) r [1]; default the extremes of c/a on :data:`GRID`.
+    n_r : int, optional
+        Number of ratios.
+
+    Returns
+    -------
+    sweep : RatioSweep
+        Frequencies [Hz] and shapes [1] of the three modes at each r.
+    """
     k = np.arange(n_r)
     r = 0.5 * (r_range[0] + r_range[1]) - 0.5 * (r_range[1] - r_range[0]) * np.cos(
         np.pi * k / (n_r - 1))
@@ -115,7 +209,24 @@ def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_
 
 def objective(freq: np.ndarray, shapes: np.ndarray, f_exp: np.ndarray, phi_exp: np.ndarray
               ) -> np.ndarray:
-    """Eq. 13 with equal weights; freq (…, k), shapes (…, k, n) → J (…)."""
+    """Eq. 13 with equal weights; freq (…, k), shapes (…, k, n) → J (…).
+
+    Parameters
+    ----------
+    freq : ndarray, shape (…, k)
+        Model frequencies [Hz].
+    shapes : ndarray, shape (…, k, n)
+        Model shapes at the n sensors [1].
+    f_exp : ndarray, shape (k,)
+        Identified frequencies [Hz].
+    phi_exp : ndarray, shape (k, n)
+        Identified shapes [1].
+
+    Returns
+    -------
+    J : ndarray, shape (…)
+        Σ_k ((ω_k − ω_exp,k) / ω_exp,k)² + Σ_k (1 − MAC(φ_k, φ_exp,k)) [1].
+    """
     df = ((freq - f_exp) / f_exp) ** 2
     num = np.einsum("...kn,kn->...k", shapes, phi_exp) ** 2
     den = np.einsum("...kn,...kn->...k", shapes, shapes) * np.sum(phi_exp**2, axis=1)
@@ -124,7 +235,27 @@ def objective(freq: np.ndarray, shapes: np.ndarray, f_exp: np.ndarray, phi_exp: 
 
 @dataclass
 class SearchResult:
-    """The exhaustive search's optimum and its tie set."""
+    """The exhaustive search's optimum and its tie set.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    J : float
+        Eq. 13 at the optimum [1].
+    ratio_E_rho : float
+        Ratio a / b at the optimum [1].
+    ratio_G_E : float
+        Ratio c / a at the optimum [1].
+    ties : ndarray, shape (n, 3)
+        Grid factors (E, rho, G) [1] with the optimal J.
+    frequencies : ndarray, shape (k,)
+        Tuned twin's frequencies [Hz].
+    shapes : ndarray, shape (k, n_sensors)
+        Tuned twin's sensor vertical shapes [1], unit norm.
+    J_grid_min_per_c : ndarray, shape (n_grid,)
+        Min over (a, b) of J for each G factor [1].
+    """
 
     J: float
     ratio_E_rho: float          # a / b at the optimum
@@ -141,6 +272,24 @@ def exhaustive_search(sweep: RatioSweep, f_exp: np.ndarray, phi_exp: np.ndarray,
 
     J(a, b, c) = F(sqrt(a/b) · f(c/a), φ(c/a)): the spline gives f and φ on
     the 251² (a, c) pairs, then all b at once.
+
+    Parameters
+    ----------
+    sweep : RatioSweep
+        The model's modes along r (:func:`sweep_shear_ratio`).
+    f_exp : ndarray, shape (k,)
+        Identified frequencies [Hz], k the sweep's modes.
+    phi_exp : ndarray, shape (k, n_sensors)
+        Identified sensor vertical shapes [1].
+    grid : ndarray, shape (n_grid,), optional
+        Factor values [1] for a, b and c; default :data:`GRID`.
+    tie_rtol : float, optional
+        Relative tolerance on J of a tie [1].
+
+    Returns
+    -------
+    result : SearchResult
+        Optimum, tie set and tuned twin.
     """
     A, C = np.meshgrid(grid, grid, indexing="ij")          # (a, c)
     R = C / A
@@ -167,7 +316,33 @@ def exhaustive_search(sweep: RatioSweep, f_exp: np.ndarray, phi_exp: np.ndarray,
 
 def brute_force_objective(model: FEModel, sensors, f_exp, phi_exp, a: float, b: float,
                           c: float, *, matrices=None, reference_shapes=None):
-    """Eq. 13 and the frequencies from a direct eigen solve at one grid point."""
+    """Eq. 13 and the frequencies from a direct eigen solve at one grid point.
+
+    Parameters
+    ----------
+    model : FEModel
+        The frame model.
+    sensors : ndarray of int, shape (n_sensors,)
+        Node numbers of the sensors.
+    f_exp : ndarray, shape (k,)
+        Identified frequencies [Hz].
+    phi_exp : ndarray, shape (k, n_sensors)
+        Identified sensor vertical shapes [1].
+    a, b, c : float
+        Factors on E, ρ and G [1].
+    matrices : tuple of ndarray, optional
+        Pre-assembled (K_E, K_G, M₀) of :meth:`FEModel.matrices`.
+    reference_shapes : ndarray, shape (k, n_sensors), optional
+        Shapes [1] to match the modes to (:func:`vertical_modes_at`'s
+        ``previous``); default the FE classification.
+
+    Returns
+    -------
+    J : float
+        Eq. 13 [1].
+    freqs : ndarray, shape (k,)
+        The model's frequencies [Hz].
+    """
     f, s = vertical_modes_at(model, sensors, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
                              density=b * DENSITY, matrices=matrices,
                              previous=reference_shapes)

@@ -56,15 +56,29 @@ def frame_element_matrices(length: np.ndarray, area: float, inertia: float,
 
     Parameters
     ----------
-    length : ndarray of shape (n,)
+    length : array_like, shape (n,)
         Element lengths [m].
-    area, inertia, torsion : float
-        A [m²], I = Iy = Iz [m⁴] and J [m⁴] (polar moment Ip = J for a tube).
+    area : float
+        A [m²].
+    inertia : float
+        I = Iy = Iz [m⁴].
+    torsion : float
+        J [m⁴] (polar moment Ip = J for a tube).
 
     Returns
     -------
-    ke, kg, m0 : ndarrays of shape (n, 12, 12)
-        Local DOF order (u, v, w, θx, θy, θz) at node i then node j.
+    ke : ndarray, shape (n, 12, 12)
+        Axial and bending stiffness per unit E: [m] translation–translation,
+        [m²] translation–rotation, [m³] rotation–rotation entries.
+    kg : ndarray, shape (n, 12, 12)
+        Torsional stiffness per unit G [m³].
+    m0 : ndarray, shape (n, 12, 12)
+        Consistent mass per unit ρ: [m³] translation–translation, [m⁴]
+        translation–rotation, [m⁵] rotation–rotation entries.
+
+    Notes
+    -----
+    Local DOF order (u, v, w, θx, θy, θz) at node i then node j.
     """
     L = np.asarray(length, dtype=float)
     n = len(L)
@@ -111,15 +125,27 @@ def frame_element_matrices(length: np.ndarray, area: float, inertia: float,
 class FEModel:
     """Assembled frame model of a truss geometry.
 
-    Attributes
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
     ----------
-    truss : Truss or None (a plain node set, e.g. a test beam)
-    ke_el, kg_el, m0_el : ndarrays of shape (n_members, 12, 12)
-        Element matrices in global axes, per unit E, G and ρ.
-    dof_index : ndarray of shape (n_members, 12)
+    truss : Truss or None
+        The truss, or None for a plain node set (e.g. a test beam).
+    ke_el, kg_el, m0_el : ndarray, shape (n_members, 12, 12)
+        Element matrices in global axes, per unit E, G and ρ (units as
+        :func:`frame_element_matrices`).
+    dof_index : ndarray of int, shape (n_members, 12)
         Global DOF numbers of each element.
     fixed : ndarray of bool, shape (n_dof,)
         Constrained DOFs (supports).
+    rotations : ndarray, shape (n_members, 3, 3)
+        Rotation matrices global → local of each element [1].
+    lengths : ndarray, shape (n_members,)
+        Element lengths [m].
+    n_nodes : int
+        Number of nodes (n_dof = 6 n_nodes).
+    section : Section
+        The members' cross-section.
     """
 
     truss: Truss | None
@@ -138,8 +164,23 @@ class FEModel:
                       fixed: np.ndarray, truss: Truss | None = None) -> "FEModel":
         """Frame model of any node set (numbers 1..n) and member list.
 
-        xyz : (n_nodes, 3) [m]; connectivity : (n_el, 2) node numbers;
-        section : :class:`~trussnb.model.structure.Section`; fixed : (6 n_nodes,) bool.
+        Parameters
+        ----------
+        xyz : ndarray, shape (n_nodes, 3)
+            Node coordinates [m]; row ``n - 1`` is node ``n``.
+        connectivity : array_like of int, shape (n_el, 2)
+            Node numbers of each element's ends.
+        section : Section
+            :class:`~trussnb.model.structure.Section` of every element.
+        fixed : array_like of bool, shape (6 n_nodes,)
+            Constrained DOFs.
+        truss : Truss, optional
+            The truss the geometry belongs to.
+
+        Returns
+        -------
+        model : FEModel
+            The assembled element matrices and supports.
         """
         conn = np.asarray(connectivity) - 1
         xi, xj = xyz[conn[:, 0]], xyz[conn[:, 1]]
@@ -162,6 +203,18 @@ class FEModel:
 
         Supports (SPEC §1): bottom nodes at s = 0, both planes, ux uy uz
         fixed; bottom nodes at s = 14: uy uz fixed, ux free; rotations free.
+
+        Parameters
+        ----------
+        truss : Truss
+            The truss geometry.
+        supported : bool, optional
+            Apply the supports (False: every DOF free).
+
+        Returns
+        -------
+        model : FEModel
+            The frame model of ``truss``.
         """
         fixed = np.zeros(6 * truss.n_nodes, dtype=bool)
         if supported:
@@ -174,6 +227,13 @@ class FEModel:
 
     @property
     def n_dof(self) -> int:
+        """Number of DOFs, 6 per node.
+
+        Returns
+        -------
+        n_dof : int
+            6 n_nodes.
+        """
         return 6 * self.n_nodes
 
     def _assemble(self, el: np.ndarray, factors: np.ndarray | None = None) -> np.ndarray:
@@ -190,14 +250,44 @@ class FEModel:
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Global (K_E, K_G, M₀), full size (all 336 DOF, supports not removed).
 
-        e_factors : ndarray of shape (n_members,), optional
-            Per-member factor on E (damage); 1 everywhere by default.
+        Parameters
+        ----------
+        e_factors : ndarray, shape (n_members,), optional
+            Per-member factor on E (damage) [1]; 1 everywhere by default.
+
+        Returns
+        -------
+        K_E : ndarray, shape (n_dof, n_dof)
+            Stiffness per unit E (units as :func:`frame_element_matrices`).
+        K_G : ndarray, shape (n_dof, n_dof)
+            Stiffness per unit G.
+        M0 : ndarray, shape (n_dof, n_dof)
+            Mass per unit ρ.
         """
         return (self._assemble(self.ke_el, e_factors), self._assemble(self.kg_el),
                 self._assemble(self.m0_el))
 
     def damage_factors(self, member_index: int | None, reduction: float) -> np.ndarray:
-        """Per-member E factors for a reduction of E in captured member ``member_index``."""
+        """Per-member E factors for a reduction of E in captured member ``member_index``.
+
+        Parameters
+        ----------
+        member_index : int or None
+            Captured-region member index (1..29); 0 or None: no damage.
+        reduction : float
+            Relative reduction of E in that member [1], in [0, 1).
+
+        Returns
+        -------
+        factors : ndarray, shape (n_members,)
+            1 − ``reduction`` for the member, 1 elsewhere [1].
+
+        Raises
+        ------
+        ValueError
+            ``reduction`` outside [0, 1), or ``member_index`` not in the captured
+            region.
+        """
         f = np.ones(len(self.lengths))
         if member_index:
             if not 0.0 <= reduction < 1.0:
@@ -206,7 +296,18 @@ class FEModel:
         return f
 
     def total_mass(self, density: float = DENSITY) -> float:
-        """Σ ρ A L over the members [kg]."""
+        """Σ ρ A L over the members [kg].
+
+        Parameters
+        ----------
+        density : float, optional
+            Density ρ [kg/m³].
+
+        Returns
+        -------
+        mass : float
+            Total mass of the members [kg].
+        """
         return density * self.section.area * float(self.lengths.sum())
 
 
@@ -224,7 +325,22 @@ def classify_vertical_modes(shapes: np.ndarray, truss: Truss, *,
     the second vertical mode with its lateral–torsional neighbour keeps the
     dominant character in each.
 
-    shapes : ndarray of shape (n_modes, n_nodes, 6)
+    Parameters
+    ----------
+    shapes : ndarray, shape (n_modes, n_nodes, 6)
+        Mode shapes, DOFs (ux, uy, uz, rx, ry, rz), any scaling.
+    truss : Truss
+        The truss the nodes belong to.
+    min_vertical_fraction : float, optional
+        Least share of the translational amplitude in z [1].
+    min_symmetric_fraction : float, optional
+        Least share of the bottom chords' vertical motion common to both
+        planes [1].
+
+    Returns
+    -------
+    is_vertical : ndarray of bool, shape (n_modes,)
+        True for the vertical bending modes.
     """
     u = shapes[:, :, :3]
     frac = (u[:, :, 2] ** 2).sum(1) / np.maximum((u**2).sum((1, 2)), 1e-300)
@@ -249,23 +365,25 @@ def modal_analysis(model: FEModel, *, n_modes: int = 20, E: float = YOUNGS_MODUL
     Parameters
     ----------
     model : FEModel
-    n_modes : int
+        The frame model.
+    n_modes : int, optional
         Number of lowest modes returned.
-    E, G, density : float
+    E, G, density : float, optional
         Young's modulus [Pa], shear modulus [Pa], density [kg/m³].
-    e_factors : ndarray of shape (n_members,), optional
-        Per-member E factors (damage).
-    matrices : (K_E, K_G, M₀), optional
-        Pre-assembled matrices (skips assembly when called repeatedly).
+    e_factors : ndarray, shape (n_members,), optional
+        Per-member E factors (damage) [1].
+    matrices : tuple of ndarray, optional
+        Pre-assembled (K_E, K_G, M₀), each (n_dof, n_dof) (skips assembly
+        when called repeatedly).
 
     Returns
     -------
     xarray.Dataset
         ``frequency`` (mode) [Hz], ``shape`` (mode, node, dof) mass-normalised
-        (φᵀMφ = 1, supports included as zeros), ``is_vertical`` (mode) and
-        ``vertical_order`` (mode): 1, 2, 3 … for the vertical bending modes
-        in order of frequency, 0 for the others. Sign: the largest
-        translational component of each mode is positive.
+        (φᵀMφ = 1, supports included as zeros) [m or rad per sqrt(kg)],
+        ``is_vertical`` (mode) and ``vertical_order`` (mode): 1, 2, 3 … for the
+        vertical bending modes in order of frequency, 0 for the others. Sign:
+        the largest translational component of each mode is positive.
     """
     KE, KG, M0 = matrices if matrices is not None else model.matrices(e_factors=e_factors)
     free = ~model.fixed

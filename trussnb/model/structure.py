@@ -56,33 +56,74 @@ PLANE_Y = {"near": 0.0, "far": 1.0}  # multiples of the bay width
 
 @dataclass(frozen=True)
 class Section:
-    """Hollow circular tube: area, second moments and torsion constant."""
+    """Hollow circular tube: area, second moments and torsion constant.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    outer_diameter : float
+        Outer diameter D [m].
+    inner_diameter : float
+        Inner diameter d [m].
+    """
 
     outer_diameter: float
     inner_diameter: float
 
     @property
     def area(self) -> float:
-        """Cross-section area A [m^2]."""
+        """Cross-section area A [m^2].
+
+        Returns
+        -------
+        area : float
+            π/4 (D² − d²) [m^2].
+        """
         return np.pi / 4 * (self.outer_diameter**2 - self.inner_diameter**2)
 
     @property
     def second_moment(self) -> float:
-        """Second moment of area I = Iy = Iz [m^4]."""
+        """Second moment of area I = Iy = Iz [m^4].
+
+        Returns
+        -------
+        inertia : float
+            π/64 (D⁴ − d⁴) [m^4].
+        """
         return np.pi / 64 * (self.outer_diameter**4 - self.inner_diameter**4)
 
     @property
     def torsion_constant(self) -> float:
-        """Torsion constant J = 2 I for a circular tube [m^4]."""
+        """Torsion constant J = 2 I for a circular tube [m^4].
+
+        Returns
+        -------
+        torsion : float
+            J [m^4].
+        """
         return 2 * self.second_moment
 
     @property
     def outer_radius(self) -> float:
+        """Outer radius D / 2 [m].
+
+        Returns
+        -------
+        radius : float
+            D / 2 [m].
+        """
         return self.outer_diameter / 2
 
 
 def tube_section() -> Section:
-    """The SPEC's tube: D = 0.01554 m, d = 0.01087 m."""
+    """The SPEC's tube: D = 0.01554 m, d = 0.01087 m.
+
+    Returns
+    -------
+    section : Section
+        The tube of :data:`OUTER_DIAMETER` and :data:`INNER_DIAMETER`.
+    """
     return Section(OUTER_DIAMETER, INNER_DIAMETER)
 
 
@@ -90,13 +131,23 @@ def tube_section() -> Section:
 class Member:
     """One member between two nodes (numbers 1..56).
 
-    kind : bottom_chord, top_chord, vertical, end_post, diagonal,
-        bottom_transverse, top_transverse, bottom_bracing, top_bracing
-    plane : near / far for the two main trusses, bottom / top for the
-        cross members and bracing
-    station : the bay (chords, diagonals, bracing) or station (verticals,
-        transverse members) the member belongs to
-    index : captured-region index 1..29 (SPEC §1), 0 outside it
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    i, j : int
+        Node numbers (1..56) of the member's ends.
+    kind : str
+        One of bottom_chord, top_chord, vertical, end_post, diagonal,
+        bottom_transverse, top_transverse, bottom_bracing, top_bracing.
+    plane : str
+        The plane: near / far for the two main trusses, bottom / top for
+        the cross members and bracing.
+    station : int
+        The bay (chords, diagonals, bracing) or station (verticals,
+        transverse members) the member belongs to.
+    index : int, optional
+        Captured-region index 1..29 (SPEC §1), 0 outside it.
     """
 
     i: int
@@ -111,15 +162,21 @@ class Member:
 class Truss:
     """Nodes, members and sensors of one truss geometry.
 
-    Attributes
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
     ----------
-    xyz : ndarray of shape (56, 3)
+    xyz : ndarray, shape (56, 3)
         Node coordinates [m]; row ``n - 1`` is node ``n``.
     members : list of Member
-    labels : list of str
+        The members.
+    labels : list of str, length 56
         ``B``/``T`` (bottom/top), ``N``/``F`` (near/far), two-digit station.
-    scale : tuple of 3 floats
-        (longitudinal, lateral, vertical) factors applied to the nominal bay.
+    scale : tuple of float, length 3
+        (longitudinal, lateral, vertical) factors applied to the nominal bay
+        [1].
+    section : Section, optional
+        The members' cross-section; default :func:`tube_section`.
     """
 
     xyz: np.ndarray
@@ -131,23 +188,79 @@ class Truss:
     # ----- lookups -----------------------------------------------------------
     @property
     def n_nodes(self) -> int:
+        """Number of nodes.
+
+        Returns
+        -------
+        n_nodes : int
+            Rows of ``xyz`` (56 for the truss).
+        """
         return len(self.xyz)
 
     @property
     def node_numbers(self) -> np.ndarray:
+        """Node numbers 1 … n_nodes.
+
+        Returns
+        -------
+        numbers : ndarray of int, shape (n_nodes,)
+            1, 2, …, n_nodes.
+        """
         return np.arange(1, self.n_nodes + 1)
 
     def node(self, chord: str, plane: str, station: int) -> int:
-        """Node number of chord ('bottom'/'top'), plane ('near'/'far'), station."""
+        """Node number of chord ('bottom'/'top'), plane ('near'/'far'), station.
+
+        Parameters
+        ----------
+        chord : {"bottom", "top"}
+            The chord.
+        plane : {"near", "far"}
+            The truss plane.
+        station : int
+            The station, 0..14 (bottom) or 1..13 (top).
+
+        Returns
+        -------
+        number : int
+            The node number (1..56), as :func:`node_number`.
+
+        Raises
+        ------
+        ValueError
+            As :func:`node_number`.
+        """
         return node_number(chord, plane, station)
 
     @property
     def connectivity(self) -> np.ndarray:
-        """(n_members, 2) node numbers of each member's ends."""
+        """(n_members, 2) node numbers of each member's ends.
+
+        Returns
+        -------
+        connectivity : ndarray of int, shape (n_members, 2)
+            (i, j) node numbers (1..56) of each member.
+        """
         return np.array([(m.i, m.j) for m in self.members])
 
     def member_by_index(self, index: int) -> int:
-        """Position in ``members`` of captured-region member ``index`` (1..29)."""
+        """Position in ``members`` of captured-region member ``index`` (1..29).
+
+        Parameters
+        ----------
+        index : int
+            Captured-region member index (1..29).
+
+        Returns
+        -------
+        position : int
+            Index into ``members``.
+
+        Raises
+        ------
+        ValueError
+            ``index`` is not in the captured region (1..29).
+        """
         for k, m in enumerate(self.members):
             if m.index == index:
                 return k
@@ -155,16 +268,50 @@ class Truss:
 
     @property
     def sensor_nodes(self) -> np.ndarray:
-        """Node numbers of sensors 1..16 (sensor k is element k - 1)."""
+        """Node numbers of sensors 1..16 (sensor k is element k - 1).
+
+        Returns
+        -------
+        nodes : ndarray of int, shape (16,)
+            Near bottom nodes at s = 3..10, then near top nodes at s = 3..10.
+        """
         return np.array(SENSOR_NODES)
 
     def lengths(self) -> np.ndarray:
+        """Member lengths.
+
+        Returns
+        -------
+        lengths : ndarray, shape (n_members,)
+            Distance between each member's end nodes [m].
+        """
         c = self.connectivity - 1
         return np.linalg.norm(self.xyz[c[:, 1]] - self.xyz[c[:, 0]], axis=1)
 
 
 def node_number(chord: str, plane: str, station: int) -> int:
-    """Node number (1..56) of a node given by chord, plane and station."""
+    """Node number (1..56) of a node given by chord, plane and station.
+
+    Parameters
+    ----------
+    chord : {"bottom", "top"}
+        The chord.
+    plane : {"near", "far"}
+        The truss plane (anything but "near" is taken as far).
+    station : int
+        The station, 0..14 (bottom) or 1..13 (top).
+
+    Returns
+    -------
+    number : int
+        The node number (1..56).
+
+    Raises
+    ------
+    ValueError
+        ``chord`` is neither "bottom" nor "top", or ``station`` is outside the
+        chord's stations.
+    """
     if chord == "bottom":
         if not 0 <= station <= N_BAYS:
             raise ValueError(f"bottom stations are 0..{N_BAYS}, not {station}")
@@ -232,11 +379,21 @@ def build_truss(scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> Truss:
 
     Parameters
     ----------
-    scale : (longitudinal, lateral, vertical)
-        Factors on the nominal bay length, width and height. ``(1, 1, 1)``
-        is the drawing (nominal); the PBGM's as-built structure uses the
-        factors of ``params/defaults.yaml`` (SPEC §1, 'As built versus
-        nominal').
+    scale : tuple of float, length 3, optional
+        (longitudinal, lateral, vertical) factors [1] on the nominal bay
+        length, width and height. ``(1, 1, 1)`` is the drawing (nominal); the
+        PBGM's as-built structure uses the factors of ``params/defaults.yaml``
+        (SPEC §1, 'As built versus nominal').
+
+    Returns
+    -------
+    truss : Truss
+        Nodes [m], members and labels of the scaled truss.
+
+    Raises
+    ------
+    ValueError
+        A scale factor is not positive.
     """
     sx, sy, sz = (float(v) for v in scale)
     if min(sx, sy, sz) <= 0:
