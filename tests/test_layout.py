@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from trussnb.io.case import FILES
+from trussnb.io.case import FILES, USER_INPUTS
 from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT
 from trussnb.stages import table as st
 
@@ -62,7 +62,8 @@ def test_every_dataset_a_stage_reads_is_written_by_exactly_one_earlier_stage(cas
             assert st.stage(writers[0]).notebook <= row.notebook
     for key in FILES:
         writers = [s.name for s in st.STAGES if key in s.writes + s.reference_writes]
-        assert len(writers) == 1, (key, writers)
+        assert len(writers) == (0 if key in USER_INPUTS else 1), (key, writers)
+    assert all(k in USER_INPUTS for s in st.STAGES for k in s.optional_reads)
 
 
 def test_every_row_names_a_function_of_its_layer_taking_params_and_folder():

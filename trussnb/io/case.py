@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["FILES", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points",
+__all__ = ["FILES", "USER_INPUTS", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points",
            "PointsTable"]
 
 #: Dataset key -> file name in the case folder.
@@ -24,6 +24,7 @@ FILES: dict[str, str] = {
     # stage 00 (the synthetic world) or the user
     "picked_points": "picked_points.csv",      # calibration nodes as clicked, nominal X, Y, Z
     "sensor_points": "sensor_points.csv",      # sensors S1-S16 as clicked, nominal X, Y, Z
+    "fixed_points": "fixed_points.csv",        # optional, the user's: static scene points
     "reference_displacement": "reference_displacement.nc",  # the reference case's sensors
     "truth": "truth.nc",                       # evaluation only
     "truth_camera": "truth_camera.json",       # evaluation only
@@ -45,6 +46,8 @@ FILES: dict[str, str] = {
     "table4_mx": "table4_mx.nc",
     "twin_damaged": "twin_damaged.nc",
 }
+#: Optional inputs a user puts in the case folder; no stage writes them.
+USER_INPUTS = ("fixed_points",)
 #: The keys only evaluation code may open.
 EVALUATION_ONLY = ("truth", "truth_camera")
 #: The video's stem; its suffix follows the codec (``video.avi`` for MJPG).

@@ -102,6 +102,7 @@ def _batch(args: argparse.Namespace) -> int:
 def _track(args: argparse.Namespace) -> int:
     from trussnb.io.case import CaseError
     from trussnb.io.video import VideoError, VideoReader
+    from trussnb.method.ego_motion import EgoMotionError
     from trussnb.method.tracking import TrackingError
     from trussnb.stages.track import track_points_file, tracking_settings
 
@@ -116,8 +117,9 @@ def _track(args: argparse.Namespace) -> int:
         with VideoReader(args.video) as v:
             s = tracking_settings(None, v.width, **given)
         ds = track_points_file(args.video, args.points, args.out, settings=s,
-                               progress=not args.quiet, allow_short=args.allow_short)
-    except (TrackingError, VideoError, CaseError) as exc:
+                               progress=not args.quiet, allow_short=args.allow_short,
+                               fixed=args.fixed)
+    except (TrackingError, VideoError, CaseError, EgoMotionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     kept = ds.kept.values.astype(bool)
@@ -199,6 +201,10 @@ def build_parser() -> argparse.ArgumentParser:
                         f"{t_def['fb_max_px']:g})")
     t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")
     t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
+    t.add_argument("--fixed", metavar="FIXED.csv", default=None,
+                   help="CSV (label,u,v) of at least 4 static scene points: the camera's "
+                        "motion is estimated from them and removed, so displacement_px is "
+                        "relative to the static scene")
     t.add_argument("--allow-short", action="store_true",
                    help="track the frames that decode when the video has fewer than its "
                         "container declares (a warning; the counts go in the dataset) "

@@ -67,6 +67,8 @@ class Stage:
         Dataset keys read from the reference case's folder.
     reference_writes : tuple of str
         Dataset keys written only when the case is the reference case.
+    optional_reads : tuple of str
+        User inputs (:data:`trussnb.io.case.USER_INPUTS`) used when present.
     cases : {"all", "reference", "damaged"}
         Which cases the row runs on.
     """
@@ -80,6 +82,7 @@ class Stage:
     reference_reads: tuple[str, ...] = ()
     reference_writes: tuple[str, ...] = ()
     cases: str = "all"
+    optional_reads: tuple[str, ...] = ()
 
     def load(self) -> Callable:
         """The row's function (imported on demand)."""
@@ -102,13 +105,16 @@ STAGES: tuple[Stage, ...] = (
     Stage("ga_refinement", "02_ga_refinement", "measure", "trussnb.stages.refine:refine_case",
           reads=("calibration",), writes=("ga_refinement",)),
     Stage("tracking", "03_tracking", "measure", "trussnb.stages.track:track_case",
-          reads=("video", "ga_refinement"), writes=("tracking",)),
+          reads=("video", "ga_refinement"), writes=("tracking",),
+          optional_reads=("fixed_points",)),
     Stage("tracking_variants", "03_tracking", "measure",
           "trussnb.stages.track:track_variants",
           reads=("video", "ga_refinement"),
-          writes=("tracking_picked_all", "tracking_refined_all")),
+          writes=("tracking_picked_all", "tracking_refined_all"),
+          optional_reads=("fixed_points",)),
     Stage("tracking_ha", "03_tracking", "measure", "trussnb.stages.track:track_tutorial_ha",
-          reads=("video", "ga_refinement"), writes=("tracking_ha_picked",)),
+          reads=("video", "ga_refinement"), writes=("tracking_ha_picked",),
+          optional_reads=("fixed_points",)),
     Stage("geometry_optimisation", "04_geometry_optimisation", "measure",
           "trussnb.stages.convert:geometry_optimisation",
           reads=("ga_refinement", "tracking", "tracking_ha_picked", "reference_displacement"),

@@ -17,12 +17,13 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file, read_points
 from trussnb.io.params import schema_defaults
 from trussnb.io.video import VideoReader
+from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
 from trussnb.stages.calibrate import folder_of, video_of
 from trussnb.stages.table import open_input
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
-           "track_points_file", "STATION_PAIRS"]
+           "track_points_file", "remove_camera_motion", "STATION_PAIRS"]
 
 #: (bottom, top) sensors of one station each: the pairs of Eq. 1's factor.
 STATION_PAIRS = tuple((f"S{k}", f"S{k + 8}") for k in range(1, 9))
@@ -64,6 +65,72 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
     return TrackingSettings(**kw)
 
 
+def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Path, *,
+                         settings: TrackingSettings, progress: bool = False,
+                         allow_short: bool = False) -> xr.Dataset:
+    """Track the static points of ``fixed_csv`` and remove the camera's motion from ``ds``.
+
+    The static points (a ``label,u,v`` CSV, at least 4) are tracked with the
+    same settings; :func:`trussnb.method.ego_motion.estimate_camera_motion`
+    fits the frame-to-frame-0 homography of the static scene (RANSAC) and
+    :func:`trussnb.method.ego_motion.compensate` maps every measurement
+    point back through it. A static point that moves is named in a warning
+    and in the dataset, and left out of the fit.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tracking of the measurement points (:func:`track_video`).
+    video : path
+    fixed_csv : path
+    settings : TrackingSettings
+
+    Returns
+    -------
+    xarray.Dataset
+        ``ds`` with ``displacement_px`` relative to the static scene [px]; the
+        tracked one kept as ``displacement_px_camera``; ``camera_homography``
+        (time, row, col); ``fixed_residual_px`` and ``fixed_inlier`` (time,
+        fixed_point); attribute ``fixed_moving`` (names, comma-separated).
+    """
+    import warnings
+
+    pts = read_points(fixed_csv)
+    clash = sorted(set(pts.labels) & {str(x) for x in ds.point.values})
+    if clash:
+        raise ValueError(f"{fixed_csv}: static points share labels with the measurement "
+                         f"points: {', '.join(clash)}")
+    fx = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
+                     allow_short=allow_short)
+    n = min(fx.sizes["time"], ds.sizes["time"])
+    uv = fx.reference_uv.values[None] + fx.displacement_px.values[:n]
+    motion = estimate_camera_motion(uv, pts.labels)
+    if motion.moving:
+        warnings.warn(f"static point(s) {', '.join(motion.moving)} move with respect to the "
+                      f"others; left out of the camera-motion fit", stacklevel=2)
+    out = ds.isel(time=slice(0, n)).copy()
+    out["displacement_px_camera"] = out.displacement_px.copy()
+    out["displacement_px_camera"].attrs = cv.attrs(
+        "px", "mean displacement of the kept tracks, camera motion included")
+    out["displacement_px"] = (("time", "point", "axis"),
+                              compensate(motion, out.reference_uv.values,
+                                         out.displacement_px.values),
+                              cv.attrs("px", "displacement relative to the static scene"))
+    out = out.assign_coords(fixed_point=("fixed_point", pts.labels,
+                                         cv.attrs("1", "static scene point")))
+    out["fixed_uv"] = (("fixed_point", "axis"), pts.uv, cv.attrs("px", "static point, frame 0"))
+    out["camera_homography"] = (("time", "row", "col"), motion.homography,
+                                cv.attrs("1", "homography mapping frame-t px to frame-0 px"))
+    out["fixed_residual_px"] = (("time", "fixed_point"), motion.residual_px,
+                                cv.attrs("px", "static point's distance from frame 0 after "
+                                               "the camera motion is removed"))
+    out["fixed_inlier"] = (("time", "fixed_point"), motion.inlier,
+                           cv.attrs("1", "counted as static by RANSAC"))
+    out.attrs["fixed_moving"] = ",".join(motion.moving)
+    out.attrs["fixed_points"] = str(fixed_csv)
+    return out
+
+
 def track_case(params, folder: str | Path | None = None, *, progress: bool = True,
                points: str = "refined", key: str = "tracking", write: bool = True,
                **overrides) -> xr.Dataset:
@@ -90,7 +157,9 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     -------
     xarray.Dataset
         ``displacement_px`` (time, point, axis) [px] and the tracks; with
-        ``tracking.rotation_correction``, divided by Eq. 1's factor.
+        ``tracking.rotation_correction``, divided by Eq. 1's factor; with a
+        ``fixed_points`` CSV in the case folder, relative to the static scene
+        (:func:`remove_camera_motion`).
     """
     folder = folder_of(params, folder)
     ref = open_input(folder, "ga_refinement")
@@ -98,8 +167,13 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     uv = ref[f"{points}_uv"].values[sensor]
     labels = [str(x) for x in ref.point.values[sensor]]
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
-    ds = track_video(video_of(params, folder), uv, labels, settings=settings,
-                     progress=progress, allow_short=params["video.allow_short"])
+    video = video_of(params, folder)
+    ds = track_video(video, uv, labels, settings=settings, progress=progress,
+                     allow_short=params["video.allow_short"])
+    fixed = case_file(folder, "fixed_points")
+    if fixed.exists():  # the user's static scene points: remove the camera's motion
+        ds = remove_camera_motion(ds, video, fixed, settings=settings,
+                                  allow_short=params["video.allow_short"])
     ds = ds.assign_coords(node=("point", ref.node.values[sensor],
                                 cv.attrs("1", "node number")))
     if params["tracking.rotation_correction"]:
@@ -139,7 +213,8 @@ def track_tutorial_ha(params, folder: str | Path | None = None) -> xr.Dataset:
 
 def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path | None = None,
                       *, settings: TrackingSettings | None = None, progress: bool = True,
-                      allow_short: bool = False) -> xr.Dataset:
+                      allow_short: bool = False, fixed: str | Path | None = None
+                      ) -> xr.Dataset:
     """Track the points of a ``label,u,v`` CSV through a video of your own, in one call.
 
     Parameters
@@ -155,6 +230,9 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     allow_short : bool
         Track the frames that decode when a video has fewer than its
         container declares (a warning) instead of refusing it.
+    fixed : path, optional
+        A ``label,u,v`` CSV of static scene points (at least 4): the
+        camera's motion is removed (:func:`remove_camera_motion`).
 
     Returns
     -------
@@ -168,8 +246,11 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
             settings = tracking_settings(None, v.width)
     ds = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
                      allow_short=allow_short)
+    if fixed is not None:
+        ds = remove_camera_motion(ds, video, fixed, settings=settings, allow_short=allow_short)
     if out is not None:
         cv.write_dataset(ds, out, settings={"tracking": asdict(settings),
-                                            "video": str(video), "points": str(points_csv)})
+                                            "video": str(video), "points": str(points_csv),
+                                            "fixed": str(fixed or "")})
     return ds
 
