@@ -117,3 +117,31 @@ def test_error_measure_is_mean_std_of_x_and_z():
     e, per = error_std(est, true)
     np.testing.assert_allclose(per[:, 1], 0.0, atol=1e-12)
     assert e == pytest.approx(np.mean(np.std(est[:, :, 0] - true[:, :, 0], axis=0)) / 2)
+
+
+def test_the_reference_clock_offset_of_a_known_shift_is_found_to_one_sample():
+    from trussnb.method.conversion import align_reference, reference_clock_offset
+
+    fs, n = 120.0, 600
+    rng = np.random.default_rng(4)
+    t = np.arange(n) / fs
+    modes = np.sin(2 * np.pi * 8.0 * t)[:, None] * rng.normal(size=16) \
+        + 0.3 * np.sin(2 * np.pi * 27.0 * t + 1)[:, None] * rng.normal(size=16)
+    true = np.zeros((n, 16, 3))
+    true[..., 2] = 1e-3 * modes
+    true[..., 0] = 2e-4 * modes[:, ::-1]
+    est = true + rng.normal(0, 5e-5, true.shape)          # the video's noisy estimate
+    for lag in (0, 1, 4, -7):
+        ref = np.full_like(true, np.nan)                  # a sensor late by `lag` samples
+        if lag >= 0:
+            ref[lag:] = true[:n - lag]
+        else:
+            ref[:lag] = true[-lag:]
+        ref[..., 1] = np.nan                              # it does not measure y
+        off, c = reference_clock_offset(est, ref, fs)
+        assert off * fs == lag and c > 0.9
+        back = align_reference(ref, fs, off)
+        ok = np.isfinite(back[..., [0, 2]])
+        np.testing.assert_allclose(back[..., [0, 2]][ok], true[..., [0, 2]][ok], atol=1e-15)
+    same = align_reference(true, fs, 0.0)
+    assert np.array_equal(same, true)                     # the exact reference: unchanged

@@ -47,7 +47,7 @@ from trussnb.io.progress import bar as progress_bar
 from trussnb.method.calibration import Calibration, dlt
 from trussnb.model.structure import node_number
 
-__all__ = ["error_std", "homography_tr", "tr_displacement", "correction_factors",
+__all__ = ["reference_clock_offset", "align_reference", "error_std", "homography_tr", "tr_displacement", "correction_factors",
            "inv_displacement", "depth_interpolated_calibration", "eq10_objective",
            "optimise_inverse_projection", "GeometryOptimum", "DEPTH_BARS"]
 
@@ -209,6 +209,88 @@ def correction_factors(est: np.ndarray, ref: np.ndarray, components=EVAL_COMPONE
             raise ValueError(f"component(s) {g}: no motion to fit a factor to")
         out[g] = a[ok] @ b[ok] / (a[ok] @ a[ok])
     return out
+
+
+# ----- the reference's clock --------------------------------------------------
+def reference_clock_offset(est: np.ndarray, ref: np.ndarray, fs: float, *,
+                           max_lag_s: float = 0.5) -> tuple[float, float]:
+    """Clock offset of a reference record against the video, by cross-correlation.
+
+    A reference sensor (contact accelerometer, LVDT, total station) keeps its
+    own clock; Eq. 10 fits the video's displacements to it sample by sample,
+    so an offset of even a few milliseconds biases the fit. The offset is the
+    lag that maximises the correlation of the demeaned records, summed over
+    sensors and components (to one sample).
+
+    Parameters
+    ----------
+    est : ndarray, shape (time, node, 3)
+        A displacement estimate from the video [m] (e.g. plain INV), on the
+        video's clock.
+    ref : ndarray, shape (time, node, 3)
+        The reference record [m] on the same nominal sample times; NaN for
+        components the sensors do not measure.
+    fs : float
+        Sampling rate [Hz] of both.
+    max_lag_s : float
+        Largest offset searched [s].
+
+    Returns
+    -------
+    offset_s : float
+        Time [s] to add to the reference's clock to put it on the video's
+        (a positive offset: the reference is late).
+    correlation : float
+        Normalised correlation at that lag, in [-1, 1].
+    """
+    e, r = np.asarray(est, float), np.asarray(ref, float)
+    if e.shape != r.shape:
+        raise ValueError(f"est and ref must have one shape, got {e.shape} and {r.shape}")
+    ok = np.isfinite(e).any(0) & np.isfinite(r).any(0)     # channels with data
+    if not ok.any():
+        raise ValueError("no channel has both a video estimate and a reference")
+    e = np.nan_to_num(_demean(e[:, ok]))                     # a missing sample counts 0
+    r = np.nan_to_num(_demean(r[:, ok]))
+    n = len(e)
+    max_lag = int(min(round(max_lag_s * fs), n // 2))
+    best, best_c = 0, -np.inf
+    for lag in range(-max_lag, max_lag + 1):   # ref(t + lag) against est(t)
+        a = e[max(0, -lag):n - max(0, lag)]
+        b = r[max(0, lag):n - max(0, -lag)]
+        norm = np.sqrt(np.sum(a * a) * np.sum(b * b))
+        c = float(np.sum(a * b) / norm) if norm > 0 else -np.inf
+        if c > best_c:
+            best, best_c = lag, c
+    return best / fs, best_c
+
+
+def align_reference(ref: np.ndarray, fs: float, offset_s: float) -> np.ndarray:
+    """The reference record moved onto the video's clock by ``offset_s`` [s].
+
+    Linear interpolation per channel; samples outside the reference's span
+    are NaN (left out of the fits). An offset of 0 returns ``ref`` unchanged.
+
+    Parameters
+    ----------
+    ref : ndarray, shape (time, node, 3)
+        Reference displacements [m].
+    fs : float
+        Sampling rate [Hz].
+    offset_s : float
+        From :func:`reference_clock_offset`.
+
+    Returns
+    -------
+    ndarray, shape (time, node, 3) [m]
+    """
+    ref = np.asarray(ref, float)
+    if offset_s == 0:
+        return ref
+    t = np.arange(len(ref)) / fs
+    flat = ref.reshape(len(ref), -1)
+    out = np.stack([np.interp(t + offset_s, t, flat[:, k], left=np.nan, right=np.nan)
+                    for k in range(flat.shape[1])], axis=1)
+    return out.reshape(ref.shape)
 
 
 # ----- INV --------------------------------------------------------------------

@@ -14,9 +14,11 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
-from trussnb.method.conversion import (correction_factors, depth_interpolated_calibration,
-                                       error_std, homography_tr, inv_displacement,
-                                       optimise_inverse_projection, tr_displacement)
+from trussnb.method.conversion import (align_reference, correction_factors,
+                                       depth_interpolated_calibration, error_std,
+                                       homography_tr, inv_displacement,
+                                       optimise_inverse_projection, reference_clock_offset,
+                                       tr_displacement)
 from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
 from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
 from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
@@ -72,7 +74,10 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     the modal expansion's factors.
 
     Uses only what the paper had: the video's measurements and the
-    reference case's measured sensor displacements.
+    reference case's measured sensor displacements — first put on the
+    video's clock (:func:`trussnb.method.conversion.reference_clock_offset`,
+    found by cross-correlation with plain INV; 0 for the paper world's exact
+    reference, which then is used unchanged).
 
     Returns
     -------
@@ -88,14 +93,18 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     folder = folder_of(params, folder)
     inp = _inputs(folder)
     ref = measured_reference(folder, inp["nodes"], len(inp["time"]))
+    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
+    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
+    # the reference keeps its own clock: find its offset against the video, then align
+    fs = 1.0 / float(np.median(np.diff(inp["time"])))
+    offset_s, offset_corr = reference_clock_offset(before, ref, fs)
+    ref = align_reference(ref, fs, offset_s)
     g = params.section("conversion")
     opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                       inp["uv0"], inp["xyz0"], inp["d_px"], ref,
                                       pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
                                       n_int_max=g["n_int_max"], seed=params["case.seed"],
                                       progress=progress)
-    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
-    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
     cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                          scale=opt.scale, n_int=opt.n_int)
     after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
@@ -141,7 +150,9 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                                     cv.attrs("1", "component of the error measure")),
                 "component": ("component", ["x", "y", "z"],
                               cv.attrs("1", "displacement component"))},
-        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final})
+        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
+               "reference_clock_offset_s": offset_s,
+               "reference_clock_correlation": offset_corr})
     cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
                      settings={**params.to_dict(), "ga": opt.settings})
     return ds
