@@ -1,0 +1,66 @@
+"""The subset tracker (issue 16, item 6): IC-GN on ZNSSD against known warps of a real texture."""
+import numpy as np
+import pytest
+from scipy import ndimage
+from skimage import data
+
+from trussnb.method.dic import DICError, ReferenceSubset, match_subset
+
+# a real photograph, 512 x 512, band-limited as a camera's optics would (σ = 1 px)
+IMG = ndimage.gaussian_filter(data.camera().astype(float), 1.0)
+C = np.array([250.0, 260.0])               # subset centre (u, v)
+
+
+def _affine(img, p, c):
+    """``img`` deformed by the warp p about c: a reference point x goes to W(x)."""
+    u, ux, uy, v, vx, vy = p
+    A = np.array([[1 + vy, vx], [uy, 1 + ux]])          # (row, col) order
+    t = np.array([v, u])
+    cc = c[::-1]
+    Ai = np.linalg.inv(A)
+    # output pixel y comes from input x = c + A^-1 (y - c - t)
+    return ndimage.affine_transform(img, Ai, offset=cc - Ai @ (cc + t), order=5,
+                                    mode="reflect")
+
+
+def test_icgn_recovers_a_known_affine_warp_to_a_hundredth_of_a_pixel():
+    p_true = np.array([0.37, 0.004, -0.002, -0.21, 0.003, 0.005])
+    g = _affine(IMG, p_true, C)
+    ref = ReferenceSubset(IMG, C, 41)
+    m = match_subset(ref, ndimage.spline_filter(g, order=3))
+    assert m.converged and m.zncc > 0.999
+    assert abs(m.p[0] - p_true[0]) < 0.01 and abs(m.p[3] - p_true[3]) < 0.01, m.p
+    np.testing.assert_allclose(m.p[[1, 2, 4, 5]], p_true[[1, 2, 4, 5]], atol=5e-4)
+
+
+def test_a_sinusoidal_subpixel_motion_is_measured_with_unit_gain():
+    """No interpolation gain bias: the least-squares gain of the measured against
+    the imposed motion is 1.00 ± 0.01 (KLT's was 0.85–1.10 per sensor)."""
+    t = np.arange(30) / 120.0
+    du = 0.3 * np.sin(2 * np.pi * 6 * t)
+    dv = 0.2 * np.sin(2 * np.pi * 9 * t + 0.5)
+    ref = ReferenceSubset(IMG, C, 31)
+    got, p = [], None
+    F = np.fft.fft2(IMG)
+    for a, b in zip(du, dv):
+        frame = np.real(np.fft.ifft2(ndimage.fourier_shift(F, (b, a))))
+        frame = np.round(frame)                     # 8-bit quantisation, as a camera
+        m = match_subset(ref, ndimage.spline_filter(frame, order=3), p)
+        p = m.p
+        got.append((m.p[0], m.p[3]))
+    got = np.array(got)
+    for k, true in enumerate((du, dv)):
+        gain = float(got[:, k] @ true / (true @ true))
+        assert abs(gain - 1) < 0.01, (k, gain)
+        assert np.sqrt(np.mean((got[:, k] - true) ** 2)) < 0.01
+
+
+def test_a_flat_or_outside_subset_is_a_clear_error():
+    flat = np.full((100, 100), 128.0)
+    with pytest.raises(DICError, match="no texture"):
+        ReferenceSubset(flat, (50, 50), 21)
+    with pytest.raises(DICError, match="leaves the"):
+        ReferenceSubset(IMG, (5, 250), 21)
+    ref = ReferenceSubset(IMG, (30, 250), 41)
+    with pytest.raises(DICError, match="leaves the frame"):
+        match_subset(ref, ndimage.spline_filter(IMG, order=3), np.array([-20.0, 0, 0, 0, 0, 0]))

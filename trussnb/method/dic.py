@@ -1,0 +1,167 @@
+"""Subset matching without KLT's gain bias: ZNSSD with inverse-compositional Gauss–Newton.
+
+Digital image correlation's workhorse (Pan et al. 2013; the solver of DICe,
+Ncorr and AL-DIC): a square subset of the reference frame is matched in a
+later frame under a first-order (affine) shape function, minimising the
+zero-normalised sum of squared differences (ZNSSD), which is insensitive to
+a change of brightness and contrast. The inverse-compositional Gauss–Newton
+(IC-GN) update keeps the Hessian of the *reference* subset constant, and the
+deformed frame is sampled by a bicubic B-spline, whose sub-pixel
+interpolation bias is far below a pyramidal KLT's on small windows — the
+gain bias that issue 16 measured at 0.85–1.10 per sensor.
+
+Warp parameters p = (u, u_x, u_y, v, v_x, v_y): a reference pixel at offset
+(dx, dy) from the subset centre maps to (x + u + u_x dx + u_y dy,
+y + v + v_x dx + v_y dy).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset"]
+
+
+class DICError(ValueError):
+    """A subset cannot be matched (no texture, or it leaves the frame)."""
+
+
+def _warp_matrix(p: np.ndarray) -> np.ndarray:
+    u, ux, uy, v, vx, vy = p
+    return np.array([[1 + ux, uy, u], [vx, 1 + vy, v], [0.0, 0.0, 1.0]])
+
+
+def _params(W: np.ndarray) -> np.ndarray:
+    return np.array([W[0, 2], W[0, 0] - 1, W[0, 1], W[1, 2], W[1, 0], W[1, 1] - 1])
+
+
+@dataclass(frozen=True)
+class SubsetMatch:
+    """One subset matched in one frame.
+
+    Parameters
+    ----------
+    p : ndarray, shape (6,)
+        Warp (u [px], u_x [1], u_y [1], v [px], v_x [1], v_y [1]).
+    zncc : float
+        Zero-normalised cross-correlation of the matched subsets, 1 - ZNSSD/2.
+    iterations : int
+    converged : bool
+    """
+
+    p: np.ndarray
+    zncc: float
+    iterations: int
+    converged: bool
+
+
+class ReferenceSubset:
+    """The reference subset and everything IC-GN precomputes on it.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        The reference frame (grey levels).
+    center : (float, float)
+        Subset centre (u column, v row) [px]; rounded to the nearest pixel.
+    size : int
+        Subset width and height [px] (odd).
+
+    Raises
+    ------
+    DICError
+        The subset leaves the frame, or has no texture (flat).
+    """
+
+    def __init__(self, image: np.ndarray, center, size: int):
+        if size % 2 == 0 or size < 7:
+            raise DICError(f"subset size must be odd and at least 7, got {size}")
+        img = np.asarray(image, float)
+        half = size // 2
+        cu, cv = int(round(center[0])), int(round(center[1]))
+        if cu - half - 1 < 0 or cv - half - 1 < 0 or cu + half + 2 > img.shape[1] \
+                or cv + half + 2 > img.shape[0]:
+            raise DICError(f"the {size}×{size} subset at ({center[0]:.1f}, {center[1]:.1f}) "
+                           f"leaves the {img.shape[1]}×{img.shape[0]} frame")
+        self.center = np.array([cu, cv], float)
+        self.offset = np.asarray(center, float) - self.center  # point inside the subset
+        d = np.arange(-half, half + 1, dtype=float)
+        self.dx, self.dy = np.meshgrid(d, d)
+        f = img[cv - half:cv + half + 1, cu - half:cu + half + 1]
+        # gradients of the same bicubic B-spline the deformed frames are sampled with
+        # (a finite difference of the interpolant, not of the pixels: accurate on fine
+        # texture, which sets IC-GN's fixed point)
+        pad = half + 4
+        win = img[cv - pad:cv + pad + 1, cu - pad:cu + pad + 1] if (
+            cv - pad >= 0 and cu - pad >= 0 and cv + pad < img.shape[0]
+            and cu + pad < img.shape[1]) else None
+        if win is None:
+            win = np.pad(img, pad, mode="reflect")[cv:cv + 2 * pad + 1, cu:cu + 2 * pad + 1]
+        cw = ndimage.spline_filter(win, order=3)
+        yy, xx = self.dy + pad, self.dx + pad
+        h = 1e-3
+        at = lambda y, x: ndimage.map_coordinates(cw, [y, x], order=3,  # noqa: E731
+                                                  prefilter=False)
+        gx = (at(yy, xx + h) - at(yy, xx - h)) / (2 * h)
+        gy = (at(yy + h, xx) - at(yy - h, xx)) / (2 * h)
+        self.f = f - f.mean()
+        self.f_norm = float(np.sqrt(np.sum(self.f ** 2)))
+        if self.f_norm < 1e-6 * size:
+            raise DICError(f"the subset at ({center[0]:.1f}, {center[1]:.1f}) has no texture")
+        # steepest-descent images ∇f · ∂W/∂p, and the constant Gauss-Newton Hessian
+        self.J = np.stack([gx, gx * self.dx, gx * self.dy, gy, gy * self.dx, gy * self.dy],
+                          axis=-1).reshape(-1, 6)
+        self.H_inv = np.linalg.inv(self.J.T @ self.J)
+
+
+def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter: int = 40,
+                 tol: float = 1e-5) -> SubsetMatch:
+    """Match a reference subset in a deformed frame by IC-GN on ZNSSD.
+
+    Parameters
+    ----------
+    ref : ReferenceSubset
+    coeffs : ndarray, shape (H, W)
+        The deformed frame's bicubic B-spline coefficients
+        (``scipy.ndimage.spline_filter(frame, order=3)``).
+    p0 : ndarray, shape (6,), optional
+        Initial warp (e.g. the previous frame's); zero by default.
+    max_iter : int
+    tol : float
+        Convergence when the update's norm (translations [px] and gradients
+        [1] alike) falls below it.
+
+    Returns
+    -------
+    SubsetMatch
+
+    Raises
+    ------
+    DICError
+        The warped subset leaves the frame.
+    """
+    p = np.zeros(6) if p0 is None else np.asarray(p0, float).copy()
+    H, Wd = coeffs.shape
+    converged = False
+    k = 0
+    for k in range(1, max_iter + 1):
+        x = ref.center[0] + p[0] + (1 + p[1]) * ref.dx + p[2] * ref.dy
+        y = ref.center[1] + p[3] + p[4] * ref.dx + (1 + p[5]) * ref.dy
+        if x.min() < 1 or y.min() < 1 or x.max() > Wd - 2 or y.max() > H - 2:
+            raise DICError("the warped subset leaves the frame")
+        g = ndimage.map_coordinates(coeffs, [y, x], order=3, prefilter=False)
+        g = g - g.mean()
+        g_norm = float(np.sqrt(np.sum(g ** 2)))
+        if g_norm == 0:
+            raise DICError("the deformed subset is flat")
+        r = (ref.f - (ref.f_norm / g_norm) * g).ravel()
+        dp = -ref.H_inv @ (ref.J.T @ r)
+        # inverse composition: W(p) <- W(p) ∘ W(dp)^-1
+        p = _params(_warp_matrix(p) @ np.linalg.inv(_warp_matrix(dp)))
+        if np.linalg.norm(dp) < tol:
+            converged = True
+            break
+    znssd = float(np.sum((ref.f / ref.f_norm - g / g_norm) ** 2))
+    return SubsetMatch(p, 1 - znssd / 2, k, converged)
