@@ -64,3 +64,24 @@ def test_a_flat_or_outside_subset_is_a_clear_error():
     ref = ReferenceSubset(IMG, (30, 250), 41)
     with pytest.raises(DICError, match="leaves the frame"):
         match_subset(ref, ndimage.spline_filter(IMG, order=3), np.array([-20.0, 0, 0, 0, 0, 0]))
+
+
+def test_track_subsets_follows_a_known_motion_through_a_video(tmp_path):
+    from trussnb.io.video import VideoWriter
+    from trussnb.method.dic import track_subsets
+
+    t = np.arange(24) / 120.0
+    du, dv = 0.4 * np.sin(2 * np.pi * 5 * t), -0.25 * np.sin(2 * np.pi * 8 * t)
+    F = np.fft.fft2(IMG)                     # shift the whole photograph, then crop: no wrap
+    with VideoWriter(tmp_path / "v.avi", 120.0, (200, 160), codec="ffv1") as vw:
+        for a, b in zip(du, dv):
+            fr = np.real(np.fft.ifft2(ndimage.fourier_shift(F, (b, a))))[180:340, 160:360]
+            vw.write(np.clip(np.round(fr), 0, 255).astype(np.uint8))
+    ds = track_subsets(tmp_path / "v.avi", np.array([[100.3, 80.6], [60.0, 50.0]]), ["A", "B"],
+                       subset=31, progress=False)
+    assert bool(ds.converged.all()) and float(ds.zncc.min()) > 0.99
+    # 8-bit frames: the quantisation-noise limit of a 31 px subset of this texture is
+    # a few thousandths of a px per axis; allow a few times that
+    for k in range(2):
+        d = ds.displacement_px.values[:, k]
+        assert np.sqrt(np.mean((d - np.c_[du, dv] + [du[0], dv[0]]) ** 2)) < 0.02

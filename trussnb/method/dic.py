@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset"]
+__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "track_subsets"]
 
 
 class DICError(ValueError):
@@ -165,3 +165,85 @@ def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter:
             break
     znssd = float(np.sum((ref.f / ref.f_norm - g / g_norm) ** 2))
     return SubsetMatch(p, 1 - znssd / 2, k, converged)
+
+
+def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
+                  max_iter: int = 40, tol: float = 1e-5, progress: bool = True):
+    """Track points through a video by subset matching, always against frame 0.
+
+    Each frame's warp starts from the previous frame's (the motion between
+    frames is small), so no integer-pixel search is needed for structural
+    vibration; a subset that stops converging is reported per frame.
+
+    Parameters
+    ----------
+    video : path
+    points_uv : ndarray, shape (point, 2)
+        Points [px] (u column, v row) in frame 0.
+    labels : sequence of str, (point,)
+    subset : int
+        Subset size [px] (odd).
+    max_iter, tol : see :func:`match_subset`.
+    progress : bool
+
+    Returns
+    -------
+    xarray.Dataset
+        ``displacement_px`` (time, point, axis) [px] of each point relative to
+        frame 0 (NaN where a match failed); ``zncc``, ``iterations`` and
+        ``converged`` (time, point); ``reference_uv`` (point, axis) [px].
+
+    Raises
+    ------
+    DICError
+        A subset has no texture or leaves the first frame.
+    """
+    import xarray as xr
+
+    from trussnb.io import conventions as cv
+    from trussnb.io.progress import bar as progress_bar
+    from trussnb.io.video import VideoReader
+
+    pts = np.asarray(points_uv, float).reshape(-1, 2)
+    labels = [str(x) for x in labels]
+    with VideoReader(video) as reader:
+        frames = iter(reader)
+        first = next(frames).astype(float)
+        refs = [ReferenceSubset(first, c, subset) for c in pts]
+        disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
+            [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
+        prev = [np.zeros(6) for _ in pts]
+        bar = progress_bar(total=reader.n_frames, desc=f"DIC {len(pts)} subsets",
+                           unit="frame", progress=progress, initial=1)
+        for frame in frames:
+            coeffs = ndimage.spline_filter(frame.astype(float), order=3)
+            d, z, n, c = (np.full((len(pts), 2), np.nan), np.full(len(pts), np.nan),
+                          np.zeros(len(pts), int), np.zeros(len(pts), bool))
+            for k, ref in enumerate(refs):
+                try:
+                    m = match_subset(ref, coeffs, prev[k], max_iter=max_iter, tol=tol)
+                except DICError:
+                    continue
+                ox, oy = ref.offset
+                d[k] = (m.p[0] + m.p[1] * ox + m.p[2] * oy, m.p[3] + m.p[4] * ox + m.p[5] * oy)
+                z[k], n[k], c[k] = m.zncc, m.iterations, m.converged
+                prev[k] = m.p
+            disp.append(d)
+            zncc.append(z)
+            its.append(n)
+            conv.append(c)
+            bar.update(1)
+        bar.close()
+        fps = reader.fps
+    time = np.arange(len(disp)) / fps
+    return xr.Dataset(
+        {"displacement_px": (("time", "point", "axis"), np.stack(disp),
+                             cv.attrs("px", "subset displacement (IC-GN, ZNSSD)")),
+         "zncc": (("time", "point"), np.stack(zncc), cv.attrs("1", "ZNCC of the match")),
+         "iterations": (("time", "point"), np.stack(its), cv.attrs("1", "IC-GN iterations")),
+         "converged": (("time", "point"), np.stack(conv), cv.attrs("1", "IC-GN converged")),
+         "reference_uv": (("point", "axis"), pts, cv.attrs("px", "point in frame 0"))},
+        coords={"time": ("time", time, cv.attrs("s", "time from the video's frame rate")),
+                "point": ("point", labels, cv.attrs("1", "tracked point")),
+                "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
+        attrs={"video": str(video), "fps": fps, "subset": subset, "tracker": "IC-GN ZNSSD"})
