@@ -51,7 +51,11 @@ folder = case_dir(case, profile)
 ds = track_case(params)  # the settings are the params' tracking section
 print(f"detector {params['tracking.detector']}, RMSE-band filter {params['tracking.rmse_filter']}, "
       f"SVD filter {params['tracking.svd_filter']}")
-print(ds.dropped_by.to_series().replace('', 'kept').value_counts().to_string())
+if 'dropped_by' in ds:  # KLT features (ME, HA): which were kept, which dropped and why
+    print(ds.dropped_by.to_series().replace('', 'kept').value_counts().to_string())
+else:  # DIC subset matching: one subset per sensor, its match quality
+    print(f"{int(ds.converged.sum())} of {ds.converged.size} matches converged; "
+          f"median ZNCC {float(ds.zncc.median()):.4f}")
 
 # %% [markdown]
 # ## Features of one ROI (Fig. 5b)
@@ -59,7 +63,10 @@ print(ds.dropped_by.to_series().replace('', 'kept').value_counts().to_string())
 # %%
 with VideoReader(video_of(params, folder)) as v:
     frame0 = v.read(0)
-plots.plot_roi_features(frame0, ds, 'S5');
+if 'track' in ds:
+    plots.plot_roi_features(frame0, ds, 'S5');
+else:
+    print('tracking.detector = DIC: one subset per sensor, no features to show')
 
 # %% [markdown]
 # ## Three settings against the truth (Fig. 5c; evaluation only)

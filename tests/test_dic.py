@@ -85,3 +85,40 @@ def test_track_subsets_follows_a_known_motion_through_a_video(tmp_path):
     for k in range(2):
         d = ds.displacement_px.values[:, k]
         assert np.sqrt(np.mean((d - np.c_[du, dv] + [du[0], dv[0]]) ** 2)) < 0.02
+
+
+def test_stage_03_and_the_track_command_use_dic_when_asked(tmp_path, capsys):
+    import xarray as xr
+
+    from trussnb.io import conventions as cv
+    from trussnb.io.case import case_file
+    from trussnb.io.params import load_params
+    from trussnb.io.video import VideoWriter
+    from trussnb.run.cli import main
+    from trussnb.stages.track import track_case
+
+    t = np.arange(16) / 120.0
+    du, dv = 0.3 * np.sin(2 * np.pi * 6 * t), 0.2 * np.sin(2 * np.pi * 9 * t)
+    F = np.fft.fft2(IMG)
+    folder = tmp_path / "undamaged"
+    with VideoWriter(folder / "video.avi", 120.0, (200, 160), codec="ffv1") as vw:
+        for a, b in zip(du, dv):
+            fr = np.real(np.fft.ifft2(ndimage.fourier_shift(F, (b, a))))[180:340, 160:360]
+            vw.write(np.clip(np.round(fr), 0, 255).astype(np.uint8))
+    at = lambda u: cv.attrs(u, "test")  # noqa: E731
+    cv.write_dataset(xr.Dataset(
+        {"refined_uv": (("point", "axis"), [[90.0, 80.0]], at("px"))},
+        coords={"point": ("point", ["S1"], at("1")), "role": ("point", ["sensor"], at("1")),
+                "node": ("point", [4], at("1")), "axis": ("axis", ["u", "v"], at("1"))},
+        attrs={"image_width": 1920}), case_file(folder, "ga_refinement"))
+    p = load_params("undamaged", "quick").replace(**{"tracking.detector": "DIC",
+                                                     "tracking.roi_size_px": 31.0})
+    ds = track_case(p, folder, progress=False)
+    assert "zncc" in ds and "track" not in ds                 # subsets, not features
+    d = ds.displacement_px.sel(point="S1").values
+    assert np.sqrt(np.mean((d - np.c_[du, dv] + [du[0], dv[0]]) ** 2)) < 0.02
+    pts = tmp_path / "p.csv"
+    pts.write_text("label,u,v\nA,90,80\n")
+    assert main(["track", str(folder / "video.avi"), str(pts), "--out", str(tmp_path / "o.nc"),
+                 "--detector", "DIC", "--roi", "31", "--quiet"]) == 0
+    assert "subset matching, 16 of 16 matches converged" in capsys.readouterr().out

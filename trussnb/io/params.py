@@ -177,8 +177,9 @@ SCHEMA: dict[str, Spec] = {
                                     "a 1920-wide image] (the paper: 10)", 0.0, 100.0),
     # tracking (§2.2, Eq. 1, 6-9); sizes in px of a 1920-wide image, scaled to the video
     "tracking.roi_size_px": Spec("float", "ROI width and height", 5.0, 400.0),
-    "tracking.detector": Spec("str", "feature detector: minimum eigenvalue or Harris",
-                              choices=("ME", "HA")),
+    "tracking.detector": Spec("str", "feature detector: minimum eigenvalue or Harris; or "
+                              "DIC, subset matching (IC-GN on ZNSSD, the ROI as subset)",
+                              choices=("ME", "HA", "DIC")),
     "tracking.max_features": Spec("int", "features per ROI at most", 1, 1000),
     "tracking.quality_level": Spec("float", "detector quality level (relative)", 1e-4, 1.0),
     "tracking.min_distance_px": Spec("float", "least distance between features", 0.5, 50.0),

@@ -59,7 +59,7 @@ class TrackingSettings:
     ----------
     roi_size : int
         ROI width and height [px] (odd), at least 5.
-    detector : {"ME", "HA"}
+    detector : {"ME", "HA", "DIC"}
         Feature detector: minimum eigenvalue (Shi & Tomasi) or Harris.
     max_features : int
         Most features detected per ROI [1].
@@ -103,8 +103,8 @@ class TrackingSettings:
     svd_min: float
 
     def __post_init__(self):
-        if self.detector not in ("ME", "HA"):
-            raise TrackingError(f"detector must be 'ME' or 'HA', not {self.detector!r}")
+        if self.detector not in ("ME", "HA", "DIC"):
+            raise TrackingError(f"detector must be 'ME', 'HA' or 'DIC', not {self.detector!r}")
         if self.roi_size < 5:
             raise TrackingError(f"roi_size must be at least 5 px, got {self.roi_size}")
 
@@ -332,6 +332,9 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
         ``allow_short``.
     """
     s = settings
+    if s.detector == "DIC":
+        raise TrackingError("detector 'DIC' is subset matching, not features: use "
+                            "trussnb.method.dic.track_subsets (the stages choose for you)")
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
     if len(labels) != len(pts):

@@ -122,10 +122,14 @@ def _track(args: argparse.Namespace) -> int:
     except (TrackingError, VideoError, CaseError, EgoMotionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    kept = ds.kept.values.astype(bool)
+    if "kept" in ds:
+        how = (f"{int(ds.kept.values.astype(bool).sum())} of {ds.sizes['feature']} features "
+               f"kept")
+    else:
+        how = (f"subset matching, {int(ds.converged.values.sum())} of {ds.converged.size} "
+               f"matches converged, smallest ZNCC {float(ds.zncc.min()):.3f}")
     print(f"tracked {ds.sizes['point']} points over {ds.sizes['time']} frames "
-          f"({ds.attrs['fps']:g} fps): {int(kept.sum())} of {ds.sizes['feature']} features "
-          f"kept; wrote {args.out}")
+          f"({ds.attrs['fps']:g} fps): {how}; wrote {args.out}")
     for p in ds.point.values:
         d = ds.displacement_px.sel(point=p)
         print(f"  {p}: std u {float(d.sel(axis='u').std()):.3f} px, "
@@ -188,9 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--roi", type=_positive_int, default=None,
                    help=f"ROI size [px of this video] (default: the params' "
                         f"{t_def['roi_size_px']:g} {scaled})")
-    t.add_argument("--detector", choices=("ME", "HA"), default=None,
-                   help=f"minimum eigenvalue (Shi-Tomasi) or Harris (default "
-                        f"{t_def['detector']})")
+    t.add_argument("--detector", choices=("ME", "HA", "DIC"), default=None,
+                   help=f"minimum eigenvalue (Shi-Tomasi) or Harris features, or DIC subset "
+                        f"matching with the ROI as subset (default {t_def['detector']})")
     t.add_argument("--max-features", type=_positive_int, default=None,
                    help=f"features per ROI (default {t_def['max_features']})")
     t.add_argument("--win", type=_positive_int, default=None,

@@ -17,6 +17,7 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file, read_points
 from trussnb.io.params import schema_defaults
 from trussnb.io.video import VideoReader
+from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
 from trussnb.stages.calibrate import folder_of, video_of
@@ -65,6 +66,19 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
     return TrackingSettings(**kw)
 
 
+def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
+           allow_short: bool) -> xr.Dataset:
+    """The tracker ``settings.detector`` names: KLT features (ME, HA) or DIC subsets."""
+    if settings.detector == "DIC":
+        import json
+
+        ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress)
+        ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
+        return ds
+    return track_video(video, uv, labels, settings=settings, progress=progress,
+                       allow_short=allow_short)
+
+
 def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Path, *,
                          settings: TrackingSettings, progress: bool = False,
                          allow_short: bool = False) -> xr.Dataset:
@@ -100,6 +114,10 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     if clash:
         raise ValueError(f"{fixed_csv}: static points share labels with the measurement "
                          f"points: {', '.join(clash)}")
+    from dataclasses import replace
+
+    if settings.detector == "DIC":  # the static scene: features suffice
+        settings = replace(settings, detector="ME")
     fx = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
                      allow_short=allow_short)
     n = min(fx.sizes["time"], ds.sizes["time"])
@@ -168,8 +186,8 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     labels = [str(x) for x in ref.point.values[sensor]]
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
     video = video_of(params, folder)
-    ds = track_video(video, uv, labels, settings=settings, progress=progress,
-                     allow_short=params["video.allow_short"])
+    ds = _track(video, uv, labels, settings, progress=progress,
+                allow_short=params["video.allow_short"])
     fixed = case_file(folder, "fixed_points")
     if fixed.exists():  # the user's static scene points: remove the camera's motion
         ds = remove_camera_motion(ds, video, fixed, settings=settings,
@@ -244,8 +262,7 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     if settings is None:
         with VideoReader(video) as v:
             settings = tracking_settings(None, v.width)
-    ds = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
-                     allow_short=allow_short)
+    ds = _track(video, pts.uv, pts.labels, settings, progress=progress, allow_short=allow_short)
     if fixed is not None:
         ds = remove_camera_motion(ds, video, fixed, settings=settings, allow_short=allow_short)
     if out is not None:
