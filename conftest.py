@@ -15,8 +15,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import pytest
-
 _made = None
 _NOTEBOOK = re.compile(r"\d\d_\w+\.py$")
 
@@ -43,15 +41,14 @@ def pytest_collect_file(file_path, parent):
         return None
     if file_path.parent.name != "notebooks" or not _NOTEBOOK.match(file_path.name):
         return None
-    import jupytext
     import nbformat
     from nbval.plugin import IPyNbFile
 
+    from trussnb.run.batch import read_notebook
+
     folder = Path(os.environ["TRUSSNB_OUTPUTS"]) / ".nbval"
     folder.mkdir(parents=True, exist_ok=True)
-    nb = jupytext.read(file_path)
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                 "language": "python"}
+    nb = read_notebook(file_path.stem)   # the batch's conversion, so both run the same
     out = folder / f"{file_path.stem}.ipynb"
     nbformat.write(nb, out)
     return IPyNbFile.from_parent(parent, path=out)

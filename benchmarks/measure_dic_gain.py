@@ -26,7 +26,7 @@ from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.method.dic import track_subsets
-from trussnb.stages.calibrate import video_of
+from trussnb.stages.table import video_of
 from trussnb.stages.track import track_case, tracking_settings
 
 

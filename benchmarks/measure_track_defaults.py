@@ -24,7 +24,7 @@ from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
 from trussnb.method.tracking import TrackingSettings, track_video
-from trussnb.stages.calibrate import video_of
+from trussnb.stages.table import video_of
 from trussnb.stages.track import tracking_settings
 
 #: The command's own defaults before issue 13 (px of the video, not scaled).

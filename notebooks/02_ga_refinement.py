@@ -42,7 +42,7 @@ from trussnb.evaluate import truth
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
-from trussnb.stages.calibrate import video_of
+from trussnb.stages.table import video_of
 from trussnb.stages.refine import refine_case
 
 params = load_params(case, profile, overrides=overrides)

@@ -43,7 +43,7 @@ from trussnb.evaluate import truth
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
-from trussnb.stages.calibrate import video_of
+from trussnb.stages.table import video_of
 from trussnb.stages.track import track_case, track_tutorial_ha, track_variants
 
 params = load_params(case, profile, overrides=overrides)

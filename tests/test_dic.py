@@ -88,10 +88,7 @@ def test_track_subsets_follows_a_known_motion_through_a_video(tmp_path):
 
 
 def test_stage_03_and_the_track_command_use_dic_when_asked(tmp_path, capsys):
-    import xarray as xr
-
-    from trussnb.io import conventions as cv
-    from trussnb.io.case import case_file
+    from _case_folder import minimal_case
     from trussnb.io.params import load_params
     from trussnb.io.video import VideoWriter
     from trussnb.run.cli import main
@@ -105,12 +102,7 @@ def test_stage_03_and_the_track_command_use_dic_when_asked(tmp_path, capsys):
         for a, b in zip(du, dv):
             fr = np.real(np.fft.ifft2(ndimage.fourier_shift(F, (b, a))))[180:340, 160:360]
             vw.write(np.clip(np.round(fr), 0, 255).astype(np.uint8))
-    at = lambda u: cv.attrs(u, "test")  # noqa: E731
-    cv.write_dataset(xr.Dataset(
-        {"refined_uv": (("point", "axis"), [[90.0, 80.0]], at("px"))},
-        coords={"point": ("point", ["S1"], at("1")), "role": ("point", ["sensor"], at("1")),
-                "node": ("point", [4], at("1")), "axis": ("axis", ["u", "v"], at("1"))},
-        attrs={"image_width": 1920}), case_file(folder, "ga_refinement"))
+    minimal_case(folder, {"S1": (90.0, 80.0)}, 1920)
     p = load_params("undamaged", "quick").replace(**{"tracking.detector": "DIC",
                                                      "tracking.roi_size_px": 31.0})
     ds = track_case(p, folder, progress=False)

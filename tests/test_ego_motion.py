@@ -111,8 +111,7 @@ def test_too_few_static_points_is_a_clear_error(scene, capsys):
 def test_stage_03_uses_a_fixed_points_file_in_the_case_folder(scene, tmp_path):
     import shutil
 
-    import xarray as xr
-
+    from _case_folder import minimal_case
     from trussnb.io.case import case_file
     from trussnb.io.params import load_params
     from trussnb.stages.track import track_case
@@ -120,12 +119,7 @@ def test_stage_03_uses_a_fixed_points_file_in_the_case_folder(scene, tmp_path):
     folder = tmp_path / "undamaged"
     folder.mkdir()
     shutil.copy(scene / "shake.avi", folder / "video.avi")
-    a = lambda u: cv.attrs(u, "test")  # noqa: E731
-    cv.write_dataset(xr.Dataset(
-        {"refined_uv": (("point", "axis"), [[120.0, 80.0]], a("px"))},
-        coords={"point": ("point", ["P"], a("1")), "role": ("point", ["sensor"], a("1")),
-                "node": ("point", [8], a("1")), "axis": ("axis", ["u", "v"], a("1"))},
-        attrs={"image_width": W_}), case_file(folder, "ga_refinement"))
+    minimal_case(folder, {"P": (120.0, 80.0)}, W_)
     p = load_params("undamaged", "quick")
     kw = dict(roi_size=31, win_size=15, rmse_filter=False, svd_filter=False, progress=False)
     raw = track_case(p, folder, **kw)

@@ -43,7 +43,8 @@ def test_picked_points_are_clicks_near_truth_with_nominal_coordinates(undamaged)
     truth = cv.open_dataset(undamaged["truth"])
     built = build_truss((0.998, 0.96, 1.03))
     nominal = build_truss()
-    labels, uv, xyz = read_points(undamaged["picked_points"])
+    picked = read_points(undamaged["picked_points"])
+    labels, uv, xyz = picked.labels, picked.uv, picked.xyz
     nodes = [built.labels.index(lab) + 1 for lab in labels]
     assert {round(y, 4) for y in xyz[:, 1]} == {0.0, 0.3937}       # two depth levels
     np.testing.assert_allclose(xyz, nominal.xyz[np.array(nodes) - 1], atol=1e-5)
@@ -52,7 +53,8 @@ def test_picked_points_are_clicks_near_truth_with_nominal_coordinates(undamaged)
     err = np.linalg.norm(uv - true_uv, axis=1)
     sigma = 2.0 * 640 / 1920                                          # click σ, scaled
     assert 0.2 * sigma < np.sqrt(np.mean(err**2)) < 3 * sigma
-    s_labels, s_uv, s_xyz = read_points(undamaged["sensor_points"])
+    sensors = read_points(undamaged["sensor_points"])
+    s_labels, s_uv = sensors.labels, sensors.uv
     assert s_labels == [f"S{k}" for k in range(1, 17)]
     assert np.all((s_uv > 0) & (s_uv < [640, 360]))
 

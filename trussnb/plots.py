@@ -6,6 +6,8 @@ model's exact values grey.
 """
 from __future__ import annotations
 
+import json
+
 import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
@@ -274,7 +276,7 @@ def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
 
 def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
     """The paper's Fig. 5(b): features of one ROI, kept and dropped (by which filter)."""
-    settings = __import__("json").loads(tracking.attrs["tracking_settings"])
+    settings = json.loads(tracking.attrs["tracking_settings"])
     half = settings["roi_size"] / 2
     c = tracking.reference_uv.sel(point=point).values
     sel = tracking.feature_point.values == point

@@ -20,11 +20,14 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.conversion import error_std
 from trussnb.method.modal_id import correlation_coefficient, identify_modes, mac
+from trussnb.method.twin import vertical_modes_at
+from trussnb.model.fe import FEModel
 from trussnb.model.prior import fe_prior
+from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
+from trussnb.stages.identify import identify_case
+from trussnb.stages.table import folder_of, open_input, reference_dataset
 from trussnb.synth.camera import Camera
 from trussnb.synth.world import as_built_scale, case_model
-from trussnb.model.structure import build_truss
-from trussnb.stages.table import open_input
 
 __all__ = ["true_camera", "true_point_pixels", "point_errors", "true_pixel_displacement",
            "tracking_errors", "table3", "table4", "damaged_twin", "write_table3",
@@ -200,10 +203,6 @@ def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
         ``frequency`` (mode,) [Hz] and ``shape`` (mode, point) of the first
         three vertical modes at the sensors.
     """
-    from trussnb.method.twin import vertical_modes_at
-    from trussnb.model.fe import FEModel
-    from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
-
     truss = build_truss()
     model = FEModel.from_truss(truss)
     a, b, c = twin.ties.values[0]
@@ -217,16 +216,10 @@ def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
 
 
 # ----- the evaluation rows of the stage table ------------------------------------
-def _folder(params, folder) -> Path:
-    from trussnb.io.paths import case_dir
-
-    return Path(folder) if folder is not None else case_dir(params.case, params.profile)
-
-
 def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
     """This case's row of Table 3 (:func:`table3` of its ``displacement``),
     written as ``table3``."""
-    folder = _folder(params, folder)
+    folder = folder_of(params, folder)
     t3 = table3(open_input(folder, "displacement"), folder)
     cv.write_dataset(t3, case_file(folder, "table3"))
     return t3
@@ -234,7 +227,7 @@ def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
 
 def write_table4(params, folder: str | Path | None = None) -> xr.Dataset:
     """Table 4 of this case (:func:`table4` of its ``modal_id``), written as ``table4``."""
-    folder = _folder(params, folder)
+    folder = folder_of(params, folder)
     t4 = table4(params, folder, open_input(folder, "modal_id"))
     cv.write_dataset(t4, case_file(folder, "table4"))
     return t4
@@ -243,9 +236,7 @@ def write_table4(params, folder: str | Path | None = None) -> xr.Dataset:
 def write_table4_mx(params, folder: str | Path | None = None) -> xr.Dataset:
     """Table 4 of the modal expansion's displacements (OPTME_MX identified the
     same way, not stored), written as ``table4_mx``."""
-    from trussnb.stages.identify import identify_case
-
-    folder = _folder(params, folder)
+    folder = folder_of(params, folder)
     modal = identify_case(params, folder, conversion="OPTME_MX", write=False)
     t4 = table4(params, folder, modal)
     cv.write_dataset(t4, case_file(folder, "table4_mx"))
@@ -255,9 +246,7 @@ def write_table4_mx(params, folder: str | Path | None = None) -> xr.Dataset:
 def write_damaged_twin(params, folder: str | Path | None = None) -> xr.Dataset:
     """:func:`damaged_twin` of the reference case's tuned twin, written as
     ``twin_damaged``."""
-    from trussnb.stages.table import reference_dataset
-
-    folder = _folder(params, folder)
+    folder = folder_of(params, folder)
     dt = damaged_twin(params, reference_dataset(folder, "twin"))
     cv.write_dataset(dt, case_file(folder, "twin_damaged"), settings=params.to_dict())
     return dt

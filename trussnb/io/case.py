@@ -75,7 +75,7 @@ def case_file(folder: str | os.PathLike, key: str) -> Path:
 
 
 def case_video(folder: str | os.PathLike, video_file: str = "", *,
-               root: str | os.PathLike | None = None) -> Path:
+               root: str | os.PathLike | None = None, case: str | None = None) -> Path:
     """The video a case's stages read.
 
     Parameters
@@ -88,6 +88,8 @@ def case_video(folder: str | os.PathLike, video_file: str = "", *,
         same scene, which must exist.
     root : path, optional
         Base of a relative ``video_file`` (the project folder by default).
+    case : str, optional
+        The case's name, to start the error message with.
 
     Raises
     ------
@@ -97,15 +99,17 @@ def case_video(folder: str | os.PathLike, video_file: str = "", *,
     from trussnb.io.paths import PROJ_ROOT
     from trussnb.io.video import VideoError
 
+    who = f"{case}: " if case else ""
     if video_file:
         path = Path(video_file).expanduser()
         path = path if path.is_absolute() else Path(root or PROJ_ROOT) / path
         if not path.is_file():
-            raise VideoError(f"video.file {video_file!r} does not exist (looked for {path})")
+            raise VideoError(f"{who}video.file {video_file!r} does not exist (looked for "
+                             f"{path})")
         return path
     vids = sorted(Path(folder).glob(f"{VIDEO_STEM}.*"))
     if not vids:
-        raise VideoError(f"no video in {folder}: run stage 00 (notebook 00_pbgm) first")
+        raise VideoError(f"{who}no video in {folder}: run stage 00 (notebook 00_pbgm) first")
     return vids[0]
 
 
@@ -126,9 +130,6 @@ class PointsTable:
 
     def __len__(self) -> int:
         return len(self.labels)
-
-    def __iter__(self):  # labels, uv, xyz: the old three-tuple
-        return iter((self.labels, self.uv, self.xyz))
 
 
 def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "u", "v")

@@ -19,7 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import xarray as xr
 from scipy import ndimage
+
+from trussnb.io import conventions as cv
+from trussnb.io.progress import bar as progress_bar
+from trussnb.io.video import VideoReader
 
 __all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "track_subsets"]
 
@@ -198,12 +203,6 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
     DICError
         A subset has no texture or leaves the first frame.
     """
-    import xarray as xr
-
-    from trussnb.io import conventions as cv
-    from trussnb.io.progress import bar as progress_bar
-    from trussnb.io.video import VideoReader
-
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
     with VideoReader(video) as reader:

@@ -59,7 +59,7 @@ from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datase
 __all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "BatchError", "NotebookTask",
            "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
            "code_fingerprint", "case_outputs", "format_summary", "report_inputs",
-           "notebook_source", "executable_notebook", "executed_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
+           "notebook_source", "read_notebook", "executable_notebook", "executed_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
            "read_stamp", "write_stamp"]
 
 #: Parameters the batch sets itself (one value per case; ``overrides`` are the
@@ -83,7 +83,7 @@ def notebook_source(name: str) -> Path:
     return NOTEBOOKS_DIR / f"{name}.py"
 
 
-def _notebook_node(name: str):
+def read_notebook(name: str):
     """Notebook ``name`` read from its text source, with the kernel the batch runs."""
     import jupytext
 
@@ -105,7 +105,7 @@ def executable_notebook(name: str) -> Path:
     """
     import nbformat
 
-    text = nbformat.writes(_notebook_node(name))
+    text = nbformat.writes(read_notebook(name))
     out = outputs_dir() / EXECUTABLE_DIR / f"{name}.ipynb"
     if not out.exists() or out.read_text() != text:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -144,7 +144,7 @@ def declared_parameters(names: Iterable[str]) -> dict[str, dict[str, Any]]:
 
     out = {}
     for name in names:
-        nb = _notebook_node(name)
+        nb = read_notebook(name)
         cells = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
         if not cells:
             raise BatchError(f"{notebook_source(name)}: no cell tagged 'parameters'")

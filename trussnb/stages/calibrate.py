@@ -7,29 +7,13 @@ import numpy as np
 import xarray as xr
 
 from trussnb.io import conventions as cv
-from trussnb.io.case import case_file, case_video, read_points
-from trussnb.io.paths import case_dir
+from trussnb.io.case import case_file, read_points
 from trussnb.io.video import VideoReader
 from trussnb.method.calibration import Calibration, backprojection_error, dlt
-from trussnb.stages.table import stage_input
+from trussnb.stages.table import folder_of, stage_input, video_of
 
 __all__ = ["picked_point_set", "calibrate_case", "calibration_of", "calibration_variables",
-           "point_coords", "folder_of", "video_of"]
-
-
-def folder_of(params, folder: str | Path | None) -> Path:
-    """``folder``, or the case folder of ``params`` (its case and profile)."""
-    return Path(folder) if folder is not None else case_dir(params.case, params.profile)
-
-
-def video_of(params, folder: str | Path) -> Path:
-    """The video the stages track: the case folder's, or ``video.file``."""
-    from trussnb.io.video import VideoError
-
-    try:
-        return case_video(folder, params["video.file"])
-    except VideoError as exc:
-        raise VideoError(f"{params.case}: {exc}") from None
+           "point_coords"]
 
 
 def picked_point_set(folder: str | Path) -> dict:

@@ -22,8 +22,7 @@ from trussnb.method.conversion import (align_reference, correction_factors,
 from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
 from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
 from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
-from trussnb.stages.calibrate import folder_of
-from trussnb.stages.table import is_reference, reference_dataset, open_input
+from trussnb.stages.table import folder_of, is_reference, open_input, reference_dataset
 
 __all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
            "measured_reference"]

@@ -10,8 +10,7 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.modal_id import identify_modes
 from trussnb.model.prior import fe_prior
-from trussnb.stages.calibrate import folder_of
-from trussnb.stages.table import open_input
+from trussnb.stages.table import folder_of, open_input
 
 __all__ = ["identify_case", "records_of"]
 

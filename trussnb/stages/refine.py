@@ -10,8 +10,8 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
 from trussnb.method.refine import refine_points
-from trussnb.stages.calibrate import calibration_variables, folder_of, point_coords
-from trussnb.stages.table import open_input
+from trussnb.stages.calibrate import calibration_variables, point_coords
+from trussnb.stages.table import folder_of, open_input
 
 __all__ = ["refine_case"]
 

@@ -33,12 +33,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from trussnb.io.case import FILES
+from trussnb.io.case import FILES, case_file, case_video
+from trussnb.io.conventions import open_dataset
+from trussnb.io.paths import case_dir
 
 __all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage", "stages_of",
            "is_reference", "reference_folder", "writes_of", "case_datasets",
            "notebook_needs_reference", "reference_dataset", "notebook_table",
-           "writer_of", "stage_input", "open_input"]
+           "writer_of", "stage_input", "open_input", "folder_of", "video_of"]
 
 #: The case whose geometry optimum and twin the damaged cases reuse.
 REFERENCE_CASE = "undamaged"
@@ -203,10 +205,19 @@ def notebook_table(notebook: str, case: str | None = None):
         index=pd.Index([s.name for s in rows], name="stage"))
 
 
-def reference_folder(folder: str | Path, profile_folder: str | Path | None = None) -> Path:
+def reference_folder(folder: str | Path) -> Path:
     """The reference case's folder beside a case folder (the same profile)."""
-    base = Path(profile_folder) if profile_folder is not None else Path(folder).parent
-    return base / REFERENCE_CASE
+    return Path(folder).parent / REFERENCE_CASE
+
+
+def folder_of(params, folder: str | Path | None) -> Path:
+    """``folder``, or the case folder of ``params`` (its case and profile)."""
+    return Path(folder) if folder is not None else case_dir(params.case, params.profile)
+
+
+def video_of(params, folder: str | Path) -> Path:
+    """The video the stages track: the case folder's, or the params' ``video.file``."""
+    return case_video(folder, params["video.file"], case=params.case)
 
 
 def writer_of(key: str) -> Stage:
@@ -225,8 +236,6 @@ def stage_input(folder: str | Path, key: str) -> Path:
     FileNotFoundError
         It is not there: names the notebook to run first.
     """
-    from trussnb.io.case import case_file
-
     path = case_file(folder, key)
     if not path.exists():
         w = writer_of(key)
@@ -237,8 +246,6 @@ def stage_input(folder: str | Path, key: str) -> Path:
 
 def open_input(folder: str | Path, key: str):
     """:func:`stage_input`, opened (:func:`trussnb.io.conventions.open_dataset`)."""
-    from trussnb.io.conventions import open_dataset
-
     return open_dataset(stage_input(folder, key))
 
 
@@ -251,8 +258,6 @@ def reference_dataset(folder: str | Path, key: str):
         The reference case has not run the stage that writes it (names the
         notebook to run first).
     """
-    from trussnb.io.conventions import open_dataset
-
     path = reference_folder(folder) / FILES[key]
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: run notebook {writer_of(key).notebook} on "

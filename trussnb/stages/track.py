@@ -7,7 +7,9 @@ Also the two calls a user makes on a video of their own,
 """
 from __future__ import annotations
 
-from dataclasses import asdict
+import json
+import warnings
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -20,8 +22,7 @@ from trussnb.io.video import VideoReader
 from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
-from trussnb.stages.calibrate import folder_of, video_of
-from trussnb.stages.table import open_input
+from trussnb.stages.table import folder_of, open_input, video_of
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
            "track_points_file", "remove_camera_motion", "STATION_PAIRS"]
@@ -70,8 +71,6 @@ def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
            allow_short: bool) -> xr.Dataset:
     """The tracker ``settings.detector`` names: KLT features (ME, HA) or DIC subsets."""
     if settings.detector == "DIC":
-        import json
-
         ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
         return ds
@@ -107,15 +106,11 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
         (time, row, col); ``fixed_residual_px`` and ``fixed_inlier`` (time,
         fixed_point); attribute ``fixed_moving`` (names, comma-separated).
     """
-    import warnings
-
     pts = read_points(fixed_csv)
     clash = sorted(set(pts.labels) & {str(x) for x in ds.point.values})
     if clash:
         raise ValueError(f"{fixed_csv}: static points share labels with the measurement "
                          f"points: {', '.join(clash)}")
-    from dataclasses import replace
-
     if settings.detector == "DIC":  # the static scene: features suffice
         settings = replace(settings, detector="ME")
     fx = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,

@@ -12,8 +12,7 @@ from trussnb.method.modal_id import mac
 from trussnb.method.twin import GRID, exhaustive_search, sweep_shear_ratio
 from trussnb.model.fe import FEModel
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
-from trussnb.stages.calibrate import folder_of
-from trussnb.stages.table import is_reference, open_input
+from trussnb.stages.table import folder_of, is_reference, open_input
 
 __all__ = ["tune_twin"]
 

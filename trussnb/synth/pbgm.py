@@ -234,12 +234,7 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
     does not re-render the video)."""
     out = Path(folder) if folder is not None else case_dir(params.case, params.profile)
     if params["video.file"]:  # fail before rendering anything if the named video is missing
-        from trussnb.io.video import VideoError
-
-        try:
-            case_video(out, params["video.file"])
-        except VideoError as exc:
-            raise VideoError(f"{params.case}: {exc}") from None
+        case_video(out, params["video.file"], case=params.case)
     files = {k: case_file(out, k) for k in _WRITES}
     if not force and files["manifest"].exists():
         manifest = json.loads(files["manifest"].read_text())
