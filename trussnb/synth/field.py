@@ -101,7 +101,7 @@ def field_truth(params, built: CaseModel) -> tuple[xr.Dataset, SampledMotion, xr
                 "rotation": ("rotation", ["rx", "ry", "rz"],
                              cv.attrs("1", "rotation component"))},
         attrs={"seed": params.seed, "fps": fps, "integration_rate_hz": rate,
-               "lateral_forces": bool(record.attrs.get("amplitude_lateral", 1.0) != 0.0),
+               "lateral_forces": int(record.attrs.get("amplitude_lateral", 1.0) != 0.0),
                "method": record.attrs.get("method", "OpenSeesPy"),
                "frames_dropped": int(np.sum(np.round(np.diff(times) * fps) > 1)),
                "world": "field"})
