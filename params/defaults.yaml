@@ -104,6 +104,12 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   svd_min: 0.95
   rotation_correction: false   # Eq. 1; see the issue notes for its measured effect
 
+compensation:            # measuring on a site (issue 16); each switchable (the ablation)
+  camera_motion: true    # with the case's fixed_points.csv (none: nothing is done)
+  camera_model: similarity
+  readout_s: 0.0         # the camera's rolling-shutter readout [s]; 0: a global shutter
+  reference_clock: true  # the reference's clock offset and drift, found before Eq. 10
+
 conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
   ga_pop_size: 40
   ga_generations: 60

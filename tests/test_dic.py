@@ -114,3 +114,20 @@ def test_stage_03_and_the_track_command_use_dic_when_asked(tmp_path, capsys):
     assert main(["track", str(folder / "video.avi"), str(pts), "--out", str(tmp_path / "o.nc"),
                  "--detector", "DIC", "--roi", "31", "--quiet"]) == 0
     assert "subset matching, 16 of 16 matches converged" in capsys.readouterr().out
+
+
+def test_local_coefficients_match_as_the_whole_frames_do():
+    """The B-spline prefilter of a window around the subset instead of the whole frame
+    (what makes the tracker fast) moves the match by < 1e-4 px."""
+    from trussnb.method.dic import local_coefficients
+
+    p_true = np.array([1.37, 0.002, -0.001, -0.61, 0.001, 0.003])
+    g = np.round(_affine(IMG, p_true, C))
+    ref = ReferenceSubset(IMG, C, 41)
+    whole = match_subset(ref, ndimage.spline_filter(g, order=3))
+    p0 = np.array([1.0, 0, 0, -0.5, 0, 0])              # the previous frame's warp
+    coeffs, origin = local_coefficients(g, ref, p0)
+    assert coeffs.shape[0] < 100 and coeffs.shape[1] < 100
+    local = match_subset(ref, coeffs, p0, origin=origin)
+    assert local.converged and whole.converged
+    np.testing.assert_allclose(local.p[[0, 3]], whole.p[[0, 3]], atol=1e-4)

@@ -101,11 +101,43 @@ def test_too_few_static_points_is_a_clear_error(scene, capsys):
     few = scene / "few.csv"
     few.write_text("label,u,v\nF0,30,28\nF1,210,28\nF2,30,132\n")
     with pytest.raises(EgoMotionError, match="at least 4 static points, got 3"):
-        estimate_camera_motion(np.zeros((5, 3, 2)), ["a", "b", "c"])
+        estimate_camera_motion(np.zeros((5, 3, 2)), ["a", "b", "c"], model="homography")
+    with pytest.raises(EgoMotionError, match=r"\(similarity\) needs at least 2 static points"):
+        estimate_camera_motion(np.zeros((5, 1, 2)), ["a"], model="similarity")
     assert main(["track", str(scene / "shake.avi"), str(scene / "points.csv"), "--out",
-                 str(scene / "o2.nc"), "--fixed", str(few), "--quiet"]) == 2
+                 str(scene / "o2.nc"), "--fixed", str(few), "--camera-model", "homography",
+                 "--quiet"]) == 2
     assert "at least 4 static points" in capsys.readouterr().err
     assert not (scene / "o2.nc").exists()
+
+
+@pytest.mark.parametrize("model", ["homography", "similarity"])
+def test_each_model_recovers_the_known_camera_motion(scene, model):
+    """The camera of the scene rotates about the image centre and shifts (a similarity):
+    both models that contain it bring the patch back to its own motion."""
+    comp = track_points_file(scene / "shake.avi", scene / "points.csv", settings=SET,
+                             progress=False, fixed=scene / "fixed.csv", camera_model=model)
+    assert comp.attrs["camera_model"] == model
+    assert _err(comp) < 0.05, _err(comp)
+
+
+def test_a_shift_alone_leaves_the_roll_in():
+    """A pure shift cannot undo a roll: with a known roll of 4 mrad, a point 100 px from
+    the centre keeps ~0.4 px of it (the model is what the user chose, not silently more)."""
+    ref = np.array([[20.0, 20.0], [220.0, 20.0], [20.0, 140.0], [220.0, 140.0]])
+    th = 0.004
+    R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    c = np.array([120.0, 80.0])
+    moved = (ref - c) @ R.T + c
+    uv = np.stack([ref, moved])
+    for model, bound in (("similarity", 1e-6), ("translation", None)):
+        m = estimate_camera_motion(uv, list("abcd"), model=model, threshold_px=1.0)
+        p = np.array([[220.0, 80.0]])                   # 100 px right of the centre
+        back = _apply(m.homography[1], (p - c) @ R.T + c) - p
+        if bound:
+            assert np.abs(back).max() < bound
+        else:
+            assert 0.3 < np.linalg.norm(back) < 0.5, back
 
 
 def test_stage_03_uses_a_fixed_points_file_in_the_case_folder(scene, tmp_path):

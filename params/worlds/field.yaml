@@ -44,3 +44,9 @@ reference:
   noise: 5.0e-6                # m RMS
   clock_offset_s: 0.012        # within the 20 ms of an unsynchronised logger
   clock_drift_ppm: 20.0
+
+# What the user tells the pipeline about their camera (not the world: the pipeline's input,
+# issue 16). The phone's readout time, as its data sheet or a one-off measurement gives it
+# (trussnb.method.timing's docstring says how to measure it).
+compensation:
+  readout_s: 0.006

@@ -25,6 +25,7 @@ FILES: dict[str, str] = {
     "picked_points": "picked_points.csv",      # calibration nodes as clicked, nominal X, Y, Z
     "sensor_points": "sensor_points.csv",      # sensors S1-S16 as clicked, nominal X, Y, Z
     "fixed_points": "fixed_points.csv",        # optional, the user's: static scene points
+                                               # (field world: clicked by stage 00)
     "reference_displacement": "reference_displacement.nc",  # the reference case's sensors
     "truth": "truth.nc",                       # evaluation only
     "truth_camera": "truth_camera.json",       # evaluation only
@@ -46,7 +47,8 @@ FILES: dict[str, str] = {
     "table4_mx": "table4_mx.nc",
     "twin_damaged": "twin_damaged.nc",
 }
-#: Optional inputs a user puts in the case folder; no stage writes them.
+#: Optional inputs a user puts in the case folder; no measurement stage writes them (in
+#: the field world, stage 00 writes the synthetic user's clicks on the static scene).
 USER_INPUTS = ("fixed_points",)
 #: The keys only evaluation code may open.
 EVALUATION_ONLY = ("truth", "truth_camera")

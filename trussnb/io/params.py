@@ -265,6 +265,18 @@ SCHEMA: dict[str, Spec] = {
     "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
     "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
                                          "factor (bottom/top sensor pairs)"),
+    # measuring on a site (issue 16): each compensation switchable for the ablation
+    "compensation.camera_motion": Spec("bool", "remove the camera's motion with the case's "
+                                       "fixed_points.csv, when there is one"),
+    "compensation.camera_model": Spec("str", "image motion of the static scene: a homography "
+                                      "(8 dof), a similarity (rotation, scale, shift: 4) or a "
+                                      "shift (2)",
+                                      choices=("homography", "similarity", "translation")),
+    "compensation.readout_s": Spec("float", "the camera's rolling-shutter readout time [s] "
+                                   "(data sheet, or measured: trussnb.method.timing); 0: a "
+                                   "global shutter, nothing is moved", 0.0, 0.1),
+    "compensation.reference_clock": Spec("bool", "find the reference sensors' clock offset "
+                                         "and drift against the video before Eq. 10"),
     # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA
     "conversion.ga_pop_size": Spec("int", "GA population", 4, 2000),
     "conversion.ga_generations": Spec("int", "GA generations", 1, 5000),

@@ -273,6 +273,124 @@ def reference_clock_offset(est: np.ndarray, ref: np.ndarray, fs: float, *,
     return best / fs, best_c
 
 
+@dataclass(frozen=True)
+class ReferenceClock:
+    """The reference sensors' clock against the video's: t_sensor = (t_video + offset) · (1 + drift).
+
+    ``offset_s`` [s] (positive: the reference is late), ``drift_ppm``,
+    their standard errors, the correlation reached and whether the drift was
+    applied (only when it is at least twice its standard error: a short
+    record cannot tell 20 ppm from 0)."""
+
+    offset_s: float
+    drift_ppm: float
+    offset_se_s: float
+    drift_se_ppm: float
+    correlation: float
+    drift_applied: bool
+    coarse_offset_s: float
+
+    @property
+    def drift_used_ppm(self) -> float:
+        """The drift the reference is read with: the estimate if applied, else 0."""
+        return float(self.drift_ppm) if self.drift_applied else 0.0
+
+
+def _correlation(e: np.ndarray, r: np.ndarray) -> float:
+    """Normalised correlation of two demeaned records over their common finite samples."""
+    ok = np.isfinite(e) & np.isfinite(r)
+    if ok.sum() < 8:
+        return -np.inf
+    a = e[ok] - e[ok].mean()
+    b = r[ok] - r[ok].mean()
+    norm = np.sqrt(np.sum(a * a) * np.sum(b * b))
+    return float(np.sum(a * b) / norm) if norm > 0 else -np.inf
+
+
+def fit_reference_clock(est: np.ndarray, reference_at, time: np.ndarray, *,
+                        max_lag_s: float = 0.5, windows: int = 4) -> ReferenceClock:
+    """The reference's clock offset to a fraction of a frame, and its drift (issue 16, item 4).
+
+    1. **Coarse**: :func:`reference_clock_offset` on the reference read with
+       both clocks taken to start together — the lag of the best
+       correlation, to one video sample.
+    2. **Fine**: the offset that maximises the correlation when the
+       reference is read *from its own record* at the shifted instants
+       (``reference_at(offset, 0)``: a contact sensor samples faster than
+       the video, so a sub-frame shift is an interpolation of its record,
+       not of the video-rate one), searched within ±1.5 samples of the
+       coarse lag (bounded Brent).
+    3. **Drift**: the fine offset in ``windows`` consecutive windows; a
+       straight line through them (offset + drift · t) gives the drift and
+       the standard errors. The drift is applied only when it is at least
+       twice its standard error.
+
+    Parameters
+    ----------
+    est : ndarray, shape (time, node, 3)
+        A displacement estimate from the video (e.g. plain INV), at the
+        frames' stamps [m].
+    reference_at : callable
+        ``reference_at(offset_s, drift_ppm) → (time, node, 3)``: the reference
+        read at t_sensor = (time + offset)(1 + drift), NaN where it has no
+        channel or no sample.
+    time : ndarray, shape (time,)
+        The video's sample times [s].
+    max_lag_s : float
+        Largest offset searched [s].
+    windows : int
+        Windows of the drift fit (≥ 2).
+
+    Returns
+    -------
+    ReferenceClock
+    """
+    from scipy.optimize import minimize_scalar
+
+    t = np.asarray(time, float)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    e = np.asarray(est, float)
+    coarse, _ = reference_clock_offset(e, reference_at(0.0, 0.0), fs, max_lag_s=max_lag_s)
+
+    def corr(offset, sl=slice(None)):
+        r = reference_at(float(offset), 0.0)
+        return _correlation(e[sl].ravel(), r[sl].ravel())
+
+    def fine(sl=slice(None), centre=coarse):
+        res = minimize_scalar(lambda o: -corr(o, sl), bounds=(centre - 1.5 / fs,
+                                                             centre + 1.5 / fs),
+                              method="bounded", options={"xatol": 1e-5})
+        return float(res.x), -float(res.fun)
+
+    offset, c = fine()
+    n = len(t)
+    edges = np.linspace(0, n, max(2, int(windows)) + 1).astype(int)
+    mids, offs = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b - a < 16:
+            continue
+        o_w, _ = fine(slice(a, b), offset)
+        mids.append(0.5 * (t[a] + t[b - 1]))
+        offs.append(o_w)
+    drift = drift_se = offset_se = np.nan
+    applied = False
+    if len(offs) >= 3:
+        A = np.c_[np.ones(len(mids)), mids]
+        coef, *_ = np.linalg.lstsq(A, np.asarray(offs), rcond=None)
+        resid = np.asarray(offs) - A @ coef
+        s2 = float(resid @ resid) / max(len(offs) - 2, 1)
+        cov = s2 * np.linalg.inv(A.T @ A)
+        drift, drift_se = float(coef[1]) * 1e6, float(np.sqrt(cov[1, 1])) * 1e6
+        offset_se = float(np.sqrt(s2 / len(offs)))
+        if abs(drift) >= 2 * drift_se and drift_se > 0:
+            applied = True
+            offset = float(coef[0])
+            c = _correlation(e.ravel(), reference_at(offset, drift).ravel())
+    return ReferenceClock(offset_s=offset, drift_ppm=drift,
+                          offset_se_s=offset_se, drift_se_ppm=drift_se, correlation=c,
+                          drift_applied=applied, coarse_offset_s=coarse)
+
+
 def align_reference(ref: np.ndarray, fs: float, offset_s: float) -> np.ndarray:
     """The reference record moved onto the video's clock by ``offset_s`` [s].
 

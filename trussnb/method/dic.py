@@ -26,7 +26,8 @@ from trussnb.io import conventions as cv
 from trussnb.io.progress import bar as progress_bar
 from trussnb.io.video import VideoReader
 
-__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "track_subsets"]
+__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "track_subsets",
+           "local_coefficients"]
 
 
 class DICError(ValueError):
@@ -122,7 +123,7 @@ class ReferenceSubset:
 
 
 def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter: int = 40,
-                 tol: float = 1e-5) -> SubsetMatch:
+                 tol: float = 1e-5, origin: tuple[int, int] = (0, 0)) -> SubsetMatch:
     """Match a reference subset in a deformed frame by IC-GN on ZNSSD.
 
     Parameters
@@ -137,6 +138,9 @@ def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter:
     tol : float
         Convergence when the update's norm (translations [px] and gradients
         [1] alike) falls below it.
+    origin : (int, int)
+        Frame pixel (column, row) of ``coeffs[0, 0]``: the coefficients of a
+        window of the frame (:func:`local_coefficients`) rather than of all of it.
 
     Returns
     -------
@@ -151,9 +155,10 @@ def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter:
     H, Wd = coeffs.shape
     converged = False
     k = 0
+    cx, cy = ref.center[0] - origin[0], ref.center[1] - origin[1]
     for k in range(1, max_iter + 1):
-        x = ref.center[0] + p[0] + (1 + p[1]) * ref.dx + p[2] * ref.dy
-        y = ref.center[1] + p[3] + p[4] * ref.dx + (1 + p[5]) * ref.dy
+        x = cx + p[0] + (1 + p[1]) * ref.dx + p[2] * ref.dy
+        y = cy + p[3] + p[4] * ref.dx + (1 + p[5]) * ref.dy
         if x.min() < 1 or y.min() < 1 or x.max() > Wd - 2 or y.max() > H - 2:
             raise DICError("the warped subset leaves the frame")
         g = ndimage.map_coordinates(coeffs, [y, x], order=3, prefilter=False)
@@ -170,6 +175,34 @@ def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter:
             break
     znssd = float(np.sum((ref.f / ref.f_norm - g / g_norm) ** 2))
     return SubsetMatch(p, 1 - znssd / 2, k, converged)
+
+
+#: Pixels of frame kept around a subset's warped extent when its B-spline coefficients
+#: are computed locally: a coefficient's dependence on a pixel k away decays as
+#: (2 - √3)^k = 0.268^k, so 12 px leave < 2e-7 of a grey level's influence.
+SPLINE_MARGIN = 12
+
+
+def local_coefficients(frame: np.ndarray, ref: ReferenceSubset, p: np.ndarray,
+                       margin: int = SPLINE_MARGIN) -> tuple[np.ndarray, tuple[int, int]]:
+    """Bicubic B-spline coefficients of the window of ``frame`` the subset, warped by
+    ``p`` (and a step), can reach, and the window's origin (column, row).
+
+    Prefiltering a window instead of the whole frame costs (subset + 2 margin)² per
+    point instead of the frame's 2 million pixels, and changes the coefficients
+    inside by less than :data:`SPLINE_MARGIN`'s bound.
+    """
+    half = ref.dx.shape[0] // 2
+    ext = half * (1 + np.abs(p[[1, 2, 4, 5]]).sum()) + 2   # the warped subset's half-extent
+    H, W = frame.shape
+    u = ref.center[0] + p[0]
+    v = ref.center[1] + p[3]
+    x0 = max(int(np.floor(u - ext)) - margin, 0)
+    x1 = min(int(np.ceil(u + ext)) + margin + 1, W)
+    y0 = max(int(np.floor(v - ext)) - margin, 0)
+    y1 = min(int(np.ceil(v + ext)) + margin + 1, H)
+    win = np.asarray(frame[y0:y1, x0:x1], float)
+    return ndimage.spline_filter(win, order=3), (x0, y0)
 
 
 def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
@@ -215,12 +248,13 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
         bar = progress_bar(total=reader.n_frames, desc=f"DIC {len(pts)} subsets",
                            unit="frame", progress=progress, initial=1)
         for frame in frames:
-            coeffs = ndimage.spline_filter(frame.astype(float), order=3)
             d, z, n, c = (np.full((len(pts), 2), np.nan), np.full(len(pts), np.nan),
                           np.zeros(len(pts), int), np.zeros(len(pts), bool))
             for k, ref in enumerate(refs):
+                coeffs, origin = local_coefficients(frame, ref, prev[k])
                 try:
-                    m = match_subset(ref, coeffs, prev[k], max_iter=max_iter, tol=tol)
+                    m = match_subset(ref, coeffs, prev[k], max_iter=max_iter, tol=tol,
+                                     origin=origin)
                 except DICError:
                     continue
                 ox, oy = ref.offset

@@ -10,6 +10,15 @@ rotating camera, and for any camera motion of a planar or distant scene),
 robustly (RANSAC, so a "static" point that is not static is outvoted and
 reported), and every measurement point's position is mapped back through it:
 its displacement is then relative to the static scene.
+
+Three models of that image motion (``model``): the full homography (8
+degrees of freedom, exact for a rotating camera), a similarity (rotation
+about the optical axis, scale and shift: 4) and a shift (2). A tripod's
+jitter is a rotation of ~1e-5 rad: its image motion is a shift and a roll
+to within ~1e-4 px over the frame, so the smaller models lose nothing
+exact and, with a few static points clustered at the image's edges (an
+abutment, a sign), extrapolate far less noise into the measurement points
+than the homography's perspective terms do.
 """
 from __future__ import annotations
 
@@ -56,8 +65,36 @@ def _apply(H: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return q[..., :2] / q[..., 2:]
 
 
+#: Least static points per model (what it needs; a moving one is outvoted only with more).
+MIN_POINTS = {"homography": 4, "similarity": 2, "translation": 1}
+
+
+def _fit_model(src: np.ndarray, dst: np.ndarray, model: str, threshold_px: float):
+    """One frame's map src → dst (3×3) and RANSAC's inlier mask, or (None, None)."""
+    if model == "homography":
+        H, mask = cv2.findHomography(src, dst, cv2.RANSAC, threshold_px)
+        return H, None if mask is None else mask.ravel().astype(bool)
+    if model == "similarity":
+        A, mask = cv2.estimateAffinePartial2D(src, dst, method=cv2.RANSAC,
+                                              ransacReprojThreshold=threshold_px,
+                                              maxIters=2000, confidence=0.999,
+                                              refineIters=20)
+        if A is None:
+            return None, None
+        return np.vstack([A, [0.0, 0.0, 1.0]]), mask.ravel().astype(bool)
+    # a shift: the median is its robust fit; the points within the threshold refine it
+    shift = np.median(dst - src, axis=0)
+    mask = np.linalg.norm(dst - src - shift, axis=1) <= threshold_px
+    if mask.sum() >= 1:
+        shift = np.mean((dst - src)[mask], axis=0)
+    H = np.eye(3)
+    H[:2, 2] = shift
+    return H, mask
+
+
 def estimate_camera_motion(fixed_uv: np.ndarray, labels, *, threshold_px: float = 0.3,
-                           max_outlier_share: float = 0.2) -> CameraMotion:
+                           max_outlier_share: float = 0.2, model: str = "homography"
+                           ) -> CameraMotion:
     """Fit the static scene's image motion, frame by frame (RANSAC homography).
 
     Parameters
@@ -71,6 +108,8 @@ def estimate_camera_motion(fixed_uv: np.ndarray, labels, *, threshold_px: float 
     max_outlier_share : float
         A static point that is an outlier in more than this share of the
         frames is reported as moving (and never trusted).
+    model : {"homography", "similarity", "translation"}
+        The image motion fitted (see the module docstring).
 
     Returns
     -------
@@ -79,14 +118,19 @@ def estimate_camera_motion(fixed_uv: np.ndarray, labels, *, threshold_px: float 
     Raises
     ------
     EgoMotionError
-        Fewer than 4 static points, or a frame in which fewer than 4 have a track.
+        Fewer static points than :data:`MIN_POINTS` of the model, or a frame
+        in which fewer have a track.
     """
+    if model not in MIN_POINTS:
+        raise ValueError(f"model must be one of {', '.join(MIN_POINTS)}, not {model!r}")
+    need = MIN_POINTS[model]
     uv = np.asarray(fixed_uv, float)
     if uv.ndim != 3 or uv.shape[2] != 2:
         raise EgoMotionError(f"fixed_uv must be (time, fixed, 2), got {uv.shape}")
     n_t, n_f, _ = uv.shape
-    if n_f < 4:
-        raise EgoMotionError(f"camera motion needs at least 4 static points, got {n_f}")
+    if n_f < need:
+        raise EgoMotionError(f"camera motion ({model}) needs at least {need} static points, "
+                             f"got {n_f}")
     ref = uv[0]
     H = np.repeat(np.eye(3)[None], n_t, axis=0)
     inlier = np.zeros((n_t, n_f), bool)
@@ -94,15 +138,15 @@ def estimate_camera_motion(fixed_uv: np.ndarray, labels, *, threshold_px: float 
 
     def fit(t, use):
         ok = use & np.isfinite(uv[t]).all(1) & np.isfinite(ref).all(1)
-        if ok.sum() < 4:
+        if ok.sum() < need:
             raise EgoMotionError(f"frame {t}: only {int(ok.sum())} static points have a "
-                                 f"track; camera motion needs 4")
-        Ht, mask = cv2.findHomography(uv[t, ok], ref[ok], cv2.RANSAC, threshold_px)
+                                 f"track; camera motion ({model}) needs {need}")
+        Ht, mask = _fit_model(uv[t, ok], ref[ok], model, threshold_px)
         if Ht is None:
-            raise EgoMotionError(f"frame {t}: no homography fits the static points")
+            raise EgoMotionError(f"frame {t}: no {model} fits the static points")
         idx = np.flatnonzero(ok)
         m = np.zeros(n_f, bool)
-        m[idx[mask.ravel().astype(bool)]] = True
+        m[idx[mask]] = True
         return Ht, m
 
     for t in range(1, n_t):

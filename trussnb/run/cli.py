@@ -126,7 +126,8 @@ def _track(args: argparse.Namespace) -> int:
             s = tracking_settings(None, v.width, **given)
         ds = track_points_file(args.video, args.points, args.out, settings=s,
                                progress=not args.quiet, allow_short=args.allow_short,
-                               fixed=args.fixed)
+                               fixed=args.fixed, camera_model=args.camera_model,
+                               readout_s=args.readout)
     except (TrackingError, VideoError, CaseError, EgoMotionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -162,6 +163,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not x > 0:
         raise argparse.ArgumentTypeError(f"must be positive, got {x}")
+    return x
+
+
+def _nonnegative_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not x >= 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {x}")
     return x
 
 
@@ -214,9 +225,16 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")
     t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
     t.add_argument("--fixed", metavar="FIXED.csv", default=None,
-                   help="CSV (label,u,v) of at least 4 static scene points: the camera's "
-                        "motion is estimated from them and removed, so displacement_px is "
-                        "relative to the static scene")
+                   help="CSV (label,u,v) of static scene points: the camera's motion is "
+                        "estimated from them and removed, so displacement_px is relative to "
+                        "the static scene")
+    c_def = schema_defaults("compensation")
+    t.add_argument("--camera-model", choices=("homography", "similarity", "translation"),
+                   default=None, help=f"with --fixed: the static scene's image motion "
+                                      f"(default {c_def['camera_model']})")
+    t.add_argument("--readout", type=_nonnegative_float, default=0.0, metavar="S",
+                   help="the camera's rolling-shutter readout time [s] (data sheet): every "
+                        "sample is moved to its frame's stamp (default 0: a global shutter)")
     t.add_argument("--allow-short", action="store_true",
                    help="track the frames that decode when the video has fewer than its "
                         "container declares (a warning; the counts go in the dataset) "

@@ -15,10 +15,10 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
-from trussnb.method.conversion import (align_reference, correction_factors,
+from trussnb.method.conversion import (correction_factors, fit_reference_clock,
                                        depth_interpolated_calibration, error_std,
                                        homography_tr, inv_displacement,
-                                       optimise_inverse_projection, reference_clock_offset,
+                                       optimise_inverse_projection,
                                        resample_reference,
                                        tr_displacement)
 from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
@@ -47,7 +47,14 @@ def _inputs(folder: Path, key: str = "tracking") -> dict:
             "picked_uv": g.picked_uv.values}
 
 
-def reference_record(folder: Path, nodes: np.ndarray, time: np.ndarray) -> np.ndarray:
+def is_exact_reference(folder: Path) -> bool:
+    """Whether the reference case's reference is the paper world's exact one (the video's
+    clock, every sensor's x, y, z) rather than contact sensors with their own clock."""
+    return "sensor_time" not in open_input(folder, "reference_displacement").dims
+
+
+def reference_record(folder: Path, nodes: np.ndarray, time: np.ndarray, *,
+                     offset_s: float = 0.0, drift_ppm: float = 0.0) -> np.ndarray:
     """The reference case's reference displacements (time, node, 3) [m] of ``nodes``,
     in that order, on the video's nominal sample times ``time`` [s].
 
@@ -61,8 +68,9 @@ def reference_record(folder: Path, nodes: np.ndarray, time: np.ndarray) -> np.nd
       :func:`trussnb.method.conversion.resample_reference` (anti-alias filter,
       then interpolation on the sensor's clock, taken to start with the video);
       channels no sensor measures are NaN and left out of every fit. The
-      clocks' offset is found afterwards (:func:`reference_clock_offset`); a
-      drift is not corrected.
+      record is read at t_sensor = (time + ``offset_s``) · (1 + ``drift_ppm`` · 1e-6),
+      the clock model :func:`trussnb.method.conversion.fit_reference_clock`
+      estimates.
     """
     ref = open_input(folder, "reference_displacement")
     nodes = np.asarray(nodes)
@@ -84,8 +92,9 @@ def reference_record(folder: Path, nodes: np.ndarray, time: np.ndarray) -> np.nd
         if node not in nodes:
             continue
         j = int(np.flatnonzero(nodes == node)[0])
+        t_s = (np.asarray(time, float) + offset_s) * (1.0 + drift_ppm * 1e-6)
         out[:, j, axis[str(ref.direction.values[k])]] = resample_reference(
-            ref.sensor_time.values, ref.displacement.values[:, k], np.asarray(time, float), fs)
+            ref.sensor_time.values, ref.displacement.values[:, k], t_s, fs)
         used += 1
     if not used:
         raise ValueError(f"no reference sensor is at a tracked sensor node (sensors at nodes "
@@ -113,10 +122,11 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     Uses only what the paper had: the video's measurements and the
     reference case's reference displacements (exact in the paper world, as
     in the paper; a few contact sensors in the field world,
-    :func:`reference_record`) — first put on the
-    video's clock (:func:`trussnb.method.conversion.reference_clock_offset`,
-    found by cross-correlation with plain INV; 0 for the paper world's exact
-    reference, which then is used unchanged).
+    :func:`reference_record`) — contact sensors first put on the video's
+    clock (:func:`trussnb.method.conversion.fit_reference_clock`: offset to
+    a fraction of a frame and drift, by cross-correlation with plain INV,
+    with ``compensation.reference_clock``); the paper world's exact
+    reference is on the video's clock and is used as stored.
 
     Returns
     -------
@@ -131,13 +141,24 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                          "(the one with reference displacements)")
     folder = folder_of(params, folder)
     inp = _inputs(folder)
-    ref = reference_record(folder, inp["nodes"], inp["time"])
     plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
     before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
-    # the reference keeps its own clock: find its offset against the video, then align
+    # the reference keeps its own clock: find its offset (and drift) against the video
     fs = 1.0 / float(np.median(np.diff(inp["time"])))
-    offset_s, offset_corr = reference_clock_offset(before, ref, fs)
-    ref = align_reference(ref, fs, offset_s)
+    clock = None
+    if is_exact_reference(folder):   # the paper world's: on the video's clock, as stored
+        ref = reference_record(folder, inp["nodes"], inp["time"])
+        offset_s, offset_corr = 0.0, 1.0
+    elif params["compensation.reference_clock"]:
+        clock = fit_reference_clock(
+            before, lambda o, d: reference_record(folder, inp["nodes"], inp["time"],
+                                                  offset_s=o, drift_ppm=d), inp["time"])
+        ref = reference_record(folder, inp["nodes"], inp["time"], offset_s=clock.offset_s,
+                               drift_ppm=clock.drift_used_ppm)
+        offset_s, offset_corr = clock.offset_s, clock.correlation
+    else:                            # the ablation: both clocks taken to start together
+        ref = reference_record(folder, inp["nodes"], inp["time"])
+        offset_s, offset_corr = 0.0, np.nan
     g = params.section("conversion")
     opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                       inp["uv0"], inp["xyz0"], inp["d_px"], ref,
@@ -191,7 +212,13 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                               cv.attrs("1", "displacement component"))},
         attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
                "reference_clock_offset_s": offset_s,
-               "reference_clock_correlation": offset_corr})
+               "reference_clock_correlation": offset_corr,
+               **({} if clock is None else {
+                   "reference_clock_coarse_offset_s": clock.coarse_offset_s,
+                   "reference_clock_offset_se_s": clock.offset_se_s,
+                   "reference_clock_drift_ppm": clock.drift_ppm,
+                   "reference_clock_drift_se_ppm": clock.drift_se_ppm,
+                   "reference_clock_drift_applied": int(clock.drift_applied)})})
     cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
                      settings={**params.to_dict(), "ga": opt.settings})
     return ds

@@ -13,6 +13,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
 import xarray as xr
 
 from trussnb.io import conventions as cv
@@ -21,11 +22,13 @@ from trussnb.io.params import schema_defaults
 from trussnb.io.video import VideoReader
 from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
+from trussnb.method.timing import to_frame_clock
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
 from trussnb.stages.table import folder_of, open_input, video_of
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
-           "track_points_file", "remove_camera_motion", "STATION_PAIRS"]
+           "track_points_file", "remove_camera_motion", "rolling_shutter_correction",
+           "STATION_PAIRS"]
 
 #: (bottom, top) sensors of one station each: the pairs of Eq. 1's factor.
 STATION_PAIRS = tuple((f"S{k}", f"S{k + 8}") for k in range(1, 9))
@@ -78,9 +81,39 @@ def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
                        allow_short=allow_short)
 
 
+def _frame_rate(ds: xr.Dataset) -> float:
+    return 1.0 / float(np.median(np.diff(ds.time.values)))
+
+
+def rolling_shutter_correction(ds: xr.Dataset, readout_s: float, height: int) -> xr.Dataset:
+    """Each point's ``displacement_px`` moved from its row's instant to its frames'
+    stamps (:func:`trussnb.method.timing.to_frame_clock`, Eq. RS).
+
+    The tracked series is kept as ``displacement_px_row_time``; ``sample_delay_s``
+    (point) is each point's delay after its frame's stamp; attribute
+    ``readout_s``. With ``readout_s`` 0, ``ds`` is returned unchanged.
+    """
+    if readout_s <= 0:
+        return ds
+    moved, delay = to_frame_clock(ds.displacement_px.values, ds.reference_uv.values,
+                                  _frame_rate(ds), readout_s, height)
+    out = ds.copy()
+    out["displacement_px_row_time"] = out.displacement_px.copy()
+    out["displacement_px_row_time"].attrs = cv.attrs(
+        "px", "tracked displacement, each sample at its row's instant")
+    out["displacement_px"] = (("time", "point", "axis"), moved,
+                              cv.attrs("px", "displacement at the frames' stamps "
+                                             "(rolling shutter's row delay removed)"))
+    out["sample_delay_s"] = ("point", delay,
+                             cv.attrs("s", "the point's row delay after its frame's stamp"))
+    out.attrs["readout_s"] = float(readout_s)
+    return out
+
+
 def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Path, *,
                          settings: TrackingSettings, progress: bool = False,
-                         allow_short: bool = False) -> xr.Dataset:
+                         allow_short: bool = False, model: str = "similarity",
+                         readout_s: float = 0.0) -> xr.Dataset:
     """Track the static points of ``fixed_csv`` and remove the camera's motion from ``ds``.
 
     The static points (a ``label,u,v`` CSV, at least 4) are tracked with the
@@ -88,7 +121,10 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     fits the frame-to-frame-0 homography of the static scene (RANSAC) and
     :func:`trussnb.method.ego_motion.compensate` maps every measurement
     point back through it. A static point that moves is named in a warning
-    and in the dataset, and left out of the fit.
+    and in the dataset, and left out of the fit. With a rolling shutter
+    (``readout_s``), the static points' tracks are first moved to their
+    frames' stamps like the measurement points' (:func:`rolling_shutter_correction`,
+    which ``ds`` must already have had), so both see the camera at one instant.
 
     Parameters
     ----------
@@ -97,6 +133,11 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     video : path
     fixed_csv : path
     settings : TrackingSettings
+    model : {"homography", "similarity", "translation"}
+        The static scene's image motion
+        (:func:`trussnb.method.ego_motion.estimate_camera_motion`).
+    readout_s : float
+        The camera's readout time [s]; 0: a global shutter.
 
     Returns
     -------
@@ -115,9 +156,12 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
         settings = replace(settings, detector="ME")
     fx = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
                      allow_short=allow_short)
+    if readout_s > 0:
+        with VideoReader(video) as v:
+            fx = rolling_shutter_correction(fx, readout_s, v.height)
     n = min(fx.sizes["time"], ds.sizes["time"])
     uv = fx.reference_uv.values[None] + fx.displacement_px.values[:n]
-    motion = estimate_camera_motion(uv, pts.labels)
+    motion = estimate_camera_motion(uv, pts.labels, model=model)
     if motion.moving:
         warnings.warn(f"static point(s) {', '.join(motion.moving)} move with respect to the "
                       f"others; left out of the camera-motion fit", stacklevel=2)
@@ -141,6 +185,7 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
                            cv.attrs("1", "counted as static by RANSAC"))
     out.attrs["fixed_moving"] = ",".join(motion.moving)
     out.attrs["fixed_points"] = str(fixed_csv)
+    out.attrs["camera_model"] = model
     return out
 
 
@@ -170,9 +215,11 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     -------
     xarray.Dataset
         ``displacement_px`` (time, point, axis) [px] and the tracks; with
-        ``tracking.rotation_correction``, divided by Eq. 1's factor; with a
-        ``fixed_points`` CSV in the case folder, relative to the static scene
-        (:func:`remove_camera_motion`).
+        ``tracking.rotation_correction``, divided by Eq. 1's factor; with
+        ``compensation.readout_s``, at the frames' stamps
+        (:func:`rolling_shutter_correction`); with a ``fixed_points`` CSV in
+        the case folder and ``compensation.camera_motion``, relative to the
+        static scene (:func:`remove_camera_motion`, ``compensation.camera_model``).
     """
     folder = folder_of(params, folder)
     ref = open_input(folder, "ga_refinement")
@@ -183,10 +230,16 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     video = video_of(params, folder)
     ds = _track(video, uv, labels, settings, progress=progress,
                 allow_short=params["video.allow_short"])
+    comp = params.section("compensation")
+    readout = float(comp["readout_s"])
+    if readout > 0:  # every sample onto its frame's stamp (the camera's rolling shutter)
+        with VideoReader(video) as v:
+            ds = rolling_shutter_correction(ds, readout, v.height)
     fixed = case_file(folder, "fixed_points")
-    if fixed.exists():  # the user's static scene points: remove the camera's motion
+    if fixed.exists() and comp["camera_motion"]:  # static scene points: the camera's motion
         ds = remove_camera_motion(ds, video, fixed, settings=settings,
-                                  allow_short=params["video.allow_short"])
+                                  allow_short=params["video.allow_short"],
+                                  model=comp["camera_model"], readout_s=readout)
     ds = ds.assign_coords(node=("point", ref.node.values[sensor],
                                 cv.attrs("1", "node number")))
     if params["tracking.rotation_correction"]:
@@ -226,7 +279,8 @@ def track_tutorial_ha(params, folder: str | Path | None = None) -> xr.Dataset:
 
 def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path | None = None,
                       *, settings: TrackingSettings | None = None, progress: bool = True,
-                      allow_short: bool = False, fixed: str | Path | None = None
+                      allow_short: bool = False, fixed: str | Path | None = None,
+                      camera_model: str | None = None, readout_s: float = 0.0
                       ) -> xr.Dataset:
     """Track the points of a ``label,u,v`` CSV through a video of your own, in one call.
 
@@ -244,8 +298,13 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
         Track the frames that decode when a video has fewer than its
         container declares (a warning) instead of refusing it.
     fixed : path, optional
-        A ``label,u,v`` CSV of static scene points (at least 4): the
-        camera's motion is removed (:func:`remove_camera_motion`).
+        A ``label,u,v`` CSV of static scene points: the camera's motion is
+        removed (:func:`remove_camera_motion`).
+    camera_model : str, optional
+        Its model (default the schema's ``compensation.camera_model``).
+    readout_s : float
+        The camera's rolling-shutter readout time [s]: every sample is moved
+        to its frame's stamp (:func:`rolling_shutter_correction`); 0: none.
 
     Returns
     -------
@@ -257,12 +316,19 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     if settings is None:
         with VideoReader(video) as v:
             settings = tracking_settings(None, v.width)
+    model = camera_model or schema_defaults("compensation")["camera_model"]
     ds = _track(video, pts.uv, pts.labels, settings, progress=progress, allow_short=allow_short)
+    if readout_s > 0:
+        with VideoReader(video) as v:
+            ds = rolling_shutter_correction(ds, readout_s, v.height)
     if fixed is not None:
-        ds = remove_camera_motion(ds, video, fixed, settings=settings, allow_short=allow_short)
+        ds = remove_camera_motion(ds, video, fixed, settings=settings, allow_short=allow_short,
+                                  model=model, readout_s=readout_s)
     if out is not None:
         cv.write_dataset(ds, out, settings={"tracking": asdict(settings),
                                             "video": str(video), "points": str(points_csv),
-                                            "fixed": str(fixed or "")})
+                                            "fixed": str(fixed or ""),
+                                            "compensation": {"camera_model": model,
+                                                             "readout_s": readout_s}})
     return ds
 

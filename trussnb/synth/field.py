@@ -151,11 +151,11 @@ def field_renderer(params, truss, camera, motion: SampledMotion,
     s = params.section("site")
     fx = _effects(params, camera, motion.duration)
     rng = np.random.default_rng(_stream(params, _SCENE))
-    background = None
+    background = static = None
     if s["background"] == "site":
         # at 4 × the frame's size: OpenCV's remap places samples to 1/32 of a source
         # pixel, 1/128 of a frame pixel here (< 0.01 px, measured in the tests)
-        background, _ = site.site_background(BG_SCALE * camera.width, BG_SCALE * camera.height,
+        background, static = site.site_background(BG_SCALE * camera.width, BG_SCALE * camera.height,
                                              rng, psf_sigma_px=BG_SCALE * 0.6)
     texture = None
     if s["surface"] == "painted":
@@ -185,7 +185,7 @@ def field_renderer(params, truss, camera, motion: SampledMotion,
         reach += ang * far
     return SiteRenderer(truss, camera, seed=params.seed, max_motion=reach, effects=fx,
                         background=background, background_scale=1 if background is None else BG_SCALE,
-                        texture=texture, stations=stations)
+                        texture=texture, stations=stations, static_points=static)
 
 
 def reference_nodes(params) -> np.ndarray:

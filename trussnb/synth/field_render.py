@@ -170,13 +170,22 @@ class SiteRenderer(Renderer):
     stations : ndarray of shape (n_members, n_stations, 3), optional
         Undeformed positions of the stations of :attr:`SampledMotion.chain`
         (an imperfect member is not straight); default evenly along the axis.
+    static_points : ndarray of shape (n, 2), optional
+        Corners of the static scene in ``background``'s own pixels (as
+        :func:`trussnb.synth.site.site_background` returns them), for
+        :meth:`static_image_points`.
     """
 
     def __init__(self, truss: Truss, camera: Camera, *, seed: int = 0,
                  max_motion: float = 0.01, effects: SiteEffects = SiteEffects(),
                  background: np.ndarray | None = None, background_scale: int = 1,
-                 texture=None, stations: np.ndarray | None = None):
+                 texture=None, stations: np.ndarray | None = None,
+                 static_points: np.ndarray | None = None):
         self.effects = effects
+        # background pixel centres x_s = s (x + 0.5) − 0.5 (see sample_background)
+        self.static_points = (None if static_points is None else
+                              (np.asarray(static_points, float) + 0.5) / int(background_scale)
+                              - 0.5)
         self._k = None if effects.distortion is None else np.asarray(effects.distortion, float)
         self._texture_fn = texture
         super().__init__(truss, camera, seed=seed, max_motion=max_motion,
@@ -293,6 +302,29 @@ class SiteRenderer(Renderer):
             X = self.center + (X - self.center) @ (R.T @ rotation_matrix(om) @ R).T
         uv, _ = self.camera.project(X)
         return uv if self._k is None else distort_pixels(uv, self.camera.K, self._k)
+
+    def static_image_points(self, t: float, points: np.ndarray | None = None) -> np.ndarray:
+        """Where the static scene's points appear in the frame at instant ``t`` [s].
+
+        The background is a far plane (the camera's rotation moves it, the
+        structure's motion does not): a point at undistorted position b seen
+        with the camera rotated by ω appears at K R(ω) K⁻¹ b, then through the
+        lens — the inverse of the mapping the background is sampled through.
+
+        points : (n, 2) undistorted frame pixels of the unrotated view;
+        default :attr:`static_points`.
+        """
+        b = self.static_points if points is None else np.asarray(points, float)
+        if b is None:
+            raise ValueError("this renderer has no static points (a site background)")
+        K = self.camera.K
+        Hm = np.eye(3)
+        if self.effects.ego is not None:
+            om = np.asarray(self.effects.ego(np.array([t])), float)[0]
+            Hm = K @ rotation_matrix(om) @ np.linalg.inv(K)
+        q = np.c_[b, np.ones(len(b))] @ Hm.T
+        uv = q[:, :2] / q[:, 2:]
+        return uv if self._k is None else distort_pixels(uv, K, self._k)
 
     def render_at(self, t: float, motion: SampledMotion, *, noise_sigma: float = 0.0,
                   rng: np.random.Generator | None = None) -> np.ndarray:

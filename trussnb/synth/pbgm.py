@@ -53,7 +53,7 @@ __all__ = ["CALIBRATION_NODES", "generate_case", "ensure_case", "render_video", 
 
 #: What stage 00 writes (keys of :data:`trussnb.io.case.FILES`; the video besides).
 _WRITES = ("truth", "truth_camera", "picked_points", "sensor_points", "reference_displacement",
-           "manifest")
+           "fixed_points", "manifest")
 
 #: Calibration nodes a user would pick: (chord, plane, station). Two depth
 #: levels, y = 0 (near) and y = 0.3937 (far), both chords: not coplanar.
@@ -65,14 +65,16 @@ CALIBRATION_NODES = (
 
 
 def _write_points(path: Path, labels, uv, xyz, extra: dict[str, list] | None = None) -> None:
+    """A points CSV: label, u, v [, X, Y, Z (None: static scene points, no coordinates)]."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     with tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
-        cols = ["label", "u", "v", "X", "Y", "Z"] + list(extra or {})
+        cols = ["label", "u", "v"] + (["X", "Y", "Z"] if xyz is not None else []) + list(extra or {})
         w.writerow(cols)
         for k, lab in enumerate(labels):
-            row = [lab, f"{uv[k, 0]:.3f}", f"{uv[k, 1]:.3f}"] + [f"{c:.5f}" for c in xyz[k]]
+            row = [lab, f"{uv[k, 0]:.3f}", f"{uv[k, 1]:.3f}"]
+            row += [] if xyz is None else [f"{c:.5f}" for c in xyz[k]]
             row += [str(v[k]) for v in (extra or {}).values()]
             w.writerow(row)
     os.replace(tmp, path)
@@ -205,6 +207,16 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
     uv_s = _click(project(truss.xyz[sens - 1] + u[0, sens - 1], t0), sigma, rng)
     _write_points(files["sensor_points"], [f"S{k}" for k in range(1, 17)], uv_s,
                   nominal.xyz[sens - 1], {"node": list(sens)})
+    if field and getattr(renderer, "static_points", None) is not None:
+        # the user's static scene points (abutments, a sign), clicked on the first
+        # frame: what stage 03 removes the camera's motion with
+        uv_f = _click(renderer.static_image_points(t0), sigma, np.random.default_rng([seed, 5]))
+        _write_points(files["fixed_points"], [f"F{k}" for k in range(1, len(uv_f) + 1)],
+                      uv_f, None)
+    else:  # the paper world's cases leave a user's own static points alone
+        if field:
+            files["fixed_points"].unlink(missing_ok=True)
+        del files["fixed_points"]
     if params["damage.member"] == 0:
         if field:
             ref_ds = field.field_reference(params, record)
