@@ -108,6 +108,7 @@ compensation:            # measuring on a site (issue 16); each switchable (the 
   camera_motion: true    # with the case's fixed_points.csv (none: nothing is done)
   camera_model: similarity
   readout_s: 0.0         # the camera's rolling-shutter readout [s]; 0: a global shutter
+  distortion: target     # the lens: from lens_target.avi when the case has one
   reference_clock: true  # the reference's clock offset and drift, found before Eq. 10
 
 conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)

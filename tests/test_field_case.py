@@ -91,3 +91,23 @@ def test_static_points_move_with_the_rendered_background_under_a_camera_rotation
         moved.append(np.hypot(*shift))
         assert m.converged and np.hypot(*(got - shift)) < 0.02, (k, got, shift)
     assert max(moved) > 0.5                     # the rotation moved the scene by > 0.5 px
+
+
+def test_stage_01_calibrates_the_lens_from_the_cases_target_and_says_the_points_cannot(case):
+    """The field case's lens_target (a checkerboard through the standard lens, k1 -0.03)
+    gives k1 within 20 % at 640 x 360; the 20 clicked control points alone leave k1's
+    standard error above a tenth of it (recorded: the reason the target is used); the
+    picked points are made ideal (moved by the lens's amount, ~0.1-1 px here)."""
+    from trussnb.stages.calibrate import calibrate_case
+
+    p = _short()
+    folder = case["manifest"].parent
+    ds = calibrate_case(p, folder)
+    assert ds.attrs["lens_source"] == "target" and ds.attrs["lens_views"] >= 8
+    assert float(ds.lens_coeffs[0]) == pytest.approx(-0.03, rel=0.2)
+    assert ds.attrs["points_k1_se"] > 0.1 * abs(ds.attrs["points_k1"])
+    moved = np.linalg.norm(ds.picked_uv.values - ds.clicked_uv.values, axis=1)
+    assert 0.01 < moved.max() < 3.0
+    off = calibrate_case(p.replace(**{"compensation.distortion": "off"}), folder)
+    assert off.attrs["lens_source"] == "none" and "lens_K" not in off
+    np.testing.assert_array_equal(off.picked_uv.values, off.clicked_uv.values)

@@ -26,6 +26,8 @@ FILES: dict[str, str] = {
     "sensor_points": "sensor_points.csv",      # sensors S1-S16 as clicked, nominal X, Y, Z
     "fixed_points": "fixed_points.csv",        # optional, the user's: static scene points
                                                # (field world: clicked by stage 00)
+    "lens_target": "lens_target.avi",          # optional, the user's: a checkerboard filmed
+                                               # with the case's camera (field: stage 00)
     "reference_displacement": "reference_displacement.nc",  # the reference case's sensors
     "truth": "truth.nc",                       # evaluation only
     "truth_camera": "truth_camera.json",       # evaluation only
@@ -49,7 +51,7 @@ FILES: dict[str, str] = {
 }
 #: Optional inputs a user puts in the case folder; no measurement stage writes them (in
 #: the field world, stage 00 writes the synthetic user's clicks on the static scene).
-USER_INPUTS = ("fixed_points",)
+USER_INPUTS = ("fixed_points", "lens_target")
 #: The keys only evaluation code may open.
 EVALUATION_ONLY = ("truth", "truth_camera")
 #: The video's stem; its suffix follows the codec (``video.avi`` for MJPG).

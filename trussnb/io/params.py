@@ -275,6 +275,11 @@ SCHEMA: dict[str, Spec] = {
     "compensation.readout_s": Spec("float", "the camera's rolling-shutter readout time [s] "
                                    "(data sheet, or measured: trussnb.method.timing); 0: a "
                                    "global shutter, nothing is moved", 0.0, 0.1),
+    "compensation.distortion": Spec("str", "lens distortion: calibrated from the case's "
+                                    "lens_target video ('target'), or fitted jointly with the "
+                                    "DLT from the control points where they determine k1 "
+                                    "('points', else the target), or not corrected ('off')",
+                                    choices=("target", "points", "off")),
     "compensation.reference_clock": Spec("bool", "find the reference sensors' clock offset "
                                          "and drift against the video before Eq. 10"),
     # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA

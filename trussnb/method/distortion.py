@@ -27,7 +27,8 @@ from scipy.optimize import least_squares
 from trussnb.method.calibration import dlt
 
 __all__ = ["DistortedCalibration", "intrinsics_of", "distort", "fit_distortion",
-           "undistort_points"]
+           "undistort_points", "LensCalibration", "LensCalibrationError", "calibrate_lens",
+           "undistort_pixels", "distort_pixels"]
 
 
 def intrinsics_of(P: np.ndarray) -> tuple[float, float, float]:
@@ -213,3 +214,122 @@ def undistort_points(uv: np.ndarray, cal: DistortedCalibration) -> np.ndarray:
                               criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS,
                                         50, 1e-9))
     return pts.reshape(uv.shape)
+
+
+@dataclass(frozen=True)
+class LensCalibration:
+    """A camera's lens from views of a checkerboard (issue 16, item 2a).
+
+    Parameters
+    ----------
+    K : ndarray (3, 3)
+        Intrinsic matrix [px].
+    coeffs : ndarray (5,)
+        OpenCV's (k1, k2, p1, p2, k3) [1] (k3 held at 0: a normal or
+        action-camera lens, not a fisheye).
+    rms_px : float
+        RMS reprojection error of the board corners [px].
+    n_views : int
+        Views in which the board was found.
+    image_size : (int, int)
+        (width, height) [px] of the views.
+    """
+
+    K: np.ndarray
+    coeffs: np.ndarray
+    rms_px: float
+    n_views: int
+    image_size: tuple[int, int]
+
+
+class LensCalibrationError(ValueError):
+    """The lens cannot be calibrated from the views given."""
+
+
+def calibrate_lens(frames, *, pattern: tuple[int, int] = (9, 6), square_m: float = 0.03,
+                   min_views: int = 6) -> LensCalibration:
+    """Calibrate the lens from frames of a checkerboard (OpenCV; Zhang 2000).
+
+    The board's inner corners are found (``findChessboardCorners``), refined
+    to sub-pixel (``cornerSubPix``, a window of a third of the smallest square,
+    at most 23 × 23) and the camera is fitted
+    by ``calibrateCamera`` with k3 held at 0.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray (H, W) uint8
+        Grey frames (e.g. a :class:`trussnb.io.video.VideoReader`).
+    pattern : (int, int)
+        Inner corners (columns, rows).
+    square_m : float
+        Square side [m] (sets the views' poses only; the lens does not depend on it).
+    min_views : int
+        Views with a found board needed.
+
+    Raises
+    ------
+    LensCalibrationError
+        Fewer views with the whole board than ``min_views``, or frames of different sizes.
+    """
+    obj = np.zeros((pattern[0] * pattern[1], 3), np.float32)
+    obj[:, :2] = np.mgrid[0:pattern[0], 0:pattern[1]].T.reshape(-1, 2) * square_m
+    objs, imgs, size, seen = [], [], None, 0
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
+    for im in frames:
+        seen += 1
+        im = np.asarray(im)
+        if size is None:
+            size = (im.shape[1], im.shape[0])
+        elif (im.shape[1], im.shape[0]) != size:
+            raise LensCalibrationError(f"the target frames differ in size: {size} and "
+                                       f"{(im.shape[1], im.shape[0])}")
+        ok, c = cv2.findChessboardCorners(im, pattern)
+        if not ok:
+            continue
+        # the sub-pixel window's half-size: a third of the smallest square seen, at most
+        # 11 (a window wider than a square converges to a neighbouring corner)
+        grid = c.reshape(pattern[1], pattern[0], 2)
+        side = min(np.linalg.norm(np.diff(grid, axis=0), axis=-1).min(),
+                   np.linalg.norm(np.diff(grid, axis=1), axis=-1).min())
+        half = int(np.clip(side / 3, 2, 11))
+        objs.append(obj)
+        imgs.append(cv2.cornerSubPix(im, c, (half, half), (-1, -1), crit))
+    if len(imgs) < min_views:
+        raise LensCalibrationError(f"the {pattern[0]}x{pattern[1]} checkerboard was found "
+                                   f"in {len(imgs)} of {seen} frames; {min_views} are needed")
+    rms, K, d, _, _ = cv2.calibrateCamera(objs, imgs, size, None, None,
+                                          flags=cv2.CALIB_FIX_K3)
+    return LensCalibration(np.asarray(K, float), np.asarray(d, float).ravel()[:5], float(rms),
+                           len(imgs), size)
+
+
+def distort_pixels(uv: np.ndarray, K: np.ndarray, coeffs) -> np.ndarray:
+    """Ideal (pinhole) pixel positions (…, 2) to where the lens of OpenCV's ``coeffs``
+    (k1, k2, p1, p2[, k3]) puts them, about ``K``'s principal point."""
+    uv = np.asarray(uv, float)
+    k = np.zeros(5)
+    c = np.asarray(coeffs, float).ravel()
+    k[:len(c)] = c[:5]
+    x = (uv[..., 0] - K[0, 2]) / K[0, 0]
+    y = (uv[..., 1] - K[1, 2]) / K[1, 1]
+    r2 = x * x + y * y
+    rad = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+    xd = x * rad + 2 * k[2] * x * y + k[3] * (r2 + 2 * x * x)
+    yd = y * rad + k[2] * (r2 + 2 * y * y) + 2 * k[3] * x * y
+    return np.stack([xd * K[0, 0] + K[0, 2], yd * K[1, 1] + K[1, 2]], -1)
+
+
+def undistort_pixels(uv: np.ndarray, K: np.ndarray, coeffs) -> np.ndarray:
+    """Distorted pixel positions (…, 2) to where a pinhole camera of ``K`` sees them
+    (OpenCV's iterative ``undistortPoints`` to 1e-12, NaN kept)."""
+    uv = np.asarray(uv, float)
+    flat = uv.reshape(-1, 2)
+    out = np.full_like(flat, np.nan)
+    ok = np.isfinite(flat).all(1)
+    if ok.any():
+        crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-12)
+        und = cv2.undistortPoints(flat[ok].reshape(-1, 1, 2), np.asarray(K, float),
+                                  np.asarray(coeffs, float), None, None,
+                                  np.asarray(K, float), crit)
+        out[ok] = und.reshape(-1, 2)
+    return out.reshape(uv.shape)

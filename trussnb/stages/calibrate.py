@@ -13,7 +13,7 @@ from trussnb.method.calibration import Calibration, backprojection_error, dlt
 from trussnb.stages.table import folder_of, stage_input, video_of
 
 __all__ = ["picked_point_set", "calibrate_case", "calibration_of", "calibration_variables",
-           "point_coords"]
+           "point_coords", "case_lens", "lens_of", "to_ideal", "to_image"]
 
 
 def picked_point_set(folder: str | Path) -> dict:
@@ -64,6 +64,90 @@ def point_coords(pts: dict) -> dict:
             "component": ("component", ["X", "Y", "Z"], cv.attrs("1", "physical axis"))}
 
 
+def case_lens(params, folder: Path, uv: np.ndarray, xyz: np.ndarray) -> tuple[dict, dict]:
+    """The case's lens, as ``compensation.distortion`` says (issue 16, item 2).
+
+    * ``target``: calibrated from the case's ``lens_target`` video (a
+      checkerboard filmed with the same camera,
+      :func:`trussnb.method.distortion.calibrate_lens`), when there is one;
+    * ``points``: fitted jointly with the DLT from the control points
+      (:func:`trussnb.method.distortion.fit_distortion`), used only when they
+      determine k1 to 10 % — else a warning with its standard error, and the
+      target as above;
+    * ``off``: none.
+
+    The target-free estimate's k1 and standard error are recorded whenever
+    there are enough points, so a case says with numbers whether its points
+    could have told the lens.
+
+    Returns
+    -------
+    variables : dict
+        ``lens_K`` (row3, col3) [px] and ``lens_coeffs`` (coefficient,) — empty
+        without a lens.
+    attrs : dict
+        ``lens_source`` (target | points | none) and the fits' figures.
+    """
+    import warnings
+
+    from trussnb.method.distortion import calibrate_lens, fit_distortion
+
+    how = params["compensation.distortion"]
+    attrs: dict = {"lens_source": "none"}
+    try:
+        free = fit_distortion(uv, xyz)
+        attrs.update(points_k1=float(free.coeffs[0]), points_k1_se=float(free.stderr[0]),
+                     points_rms_px=free.rms_px, points_dlt_rms_px=free.rms_dlt_px)
+    except ValueError:
+        free = None
+    if how == "off":
+        return {}, attrs
+    K = coeffs = None
+    if how == "points" and free is not None:
+        if free.k1_determined:
+            K = np.array([[free.f, 0.0, free.cx], [0.0, free.f, free.cy], [0.0, 0.0, 1.0]])
+            coeffs = np.r_[free.coeffs, 0.0]
+            attrs["lens_source"] = "points"
+        else:
+            warnings.warn(f"{params.case}: the control points do not determine the lens "
+                          f"(k1 = {free.coeffs[0]:.4f} ± {free.stderr[0]:.4f}); the "
+                          f"lens_target video is used if there is one", stacklevel=2)
+    target = case_file(folder, "lens_target")
+    if K is None and target.exists():
+        with VideoReader(target) as frames:
+            lens = calibrate_lens(frames)
+        K, coeffs = lens.K, lens.coeffs
+        attrs.update(lens_source="target", lens_rms_px=lens.rms_px, lens_views=lens.n_views)
+    if K is None:
+        return {}, attrs
+    return ({"lens_K": (("row3", "col3"), K, cv.attrs("px", "the lens calibration's camera "
+                                                              "matrix")),
+             "lens_coeffs": ("coefficient", np.asarray(coeffs, float),
+                             cv.attrs("1", "lens distortion (OpenCV k1, k2, p1, p2, k3)"))},
+            attrs)
+
+
+def lens_of(ds: xr.Dataset):
+    """(K, coeffs) of the lens stored in a calibration dataset, or None."""
+    if "lens_K" not in ds:
+        return None
+    return ds.lens_K.values, ds.lens_coeffs.values
+
+
+def to_ideal(uv: np.ndarray, lens) -> np.ndarray:
+    """Image pixel positions to ideal (pinhole) ones; unchanged without a lens."""
+    from trussnb.method.distortion import undistort_pixels
+
+    return np.asarray(uv, float) if lens is None else undistort_pixels(uv, *lens)
+
+
+def to_image(uv: np.ndarray, lens) -> np.ndarray:
+    """Ideal pixel positions to where the lens shows them; unchanged without a lens."""
+    from trussnb.method.distortion import distort_pixels
+
+    return np.asarray(uv, float) if lens is None else distort_pixels(uv, *lens)
+
+
 def calibrate_case(params, folder: str | Path | None = None) -> xr.Dataset:
     """Stage 01: DLT calibration from the picked points (Eq. 2–4).
 
@@ -85,14 +169,22 @@ def calibrate_case(params, folder: str | Path | None = None) -> xr.Dataset:
     pts = picked_point_set(folder)
     with VideoReader(video_of(params, folder)) as v:
         size = (v.width, v.height)
+    lens_vars, lens_attrs = case_lens(params, folder, pts["uv"], pts["xyz"])
+    clicked = pts["uv"]
+    if lens_vars:  # every later position is ideal (pinhole): the DLT's model
+        pts = {**pts, "uv": to_ideal(clicked, (lens_vars["lens_K"][1],
+                                               lens_vars["lens_coeffs"][1]))}
     cal = dlt(pts["uv"], pts["xyz"], labels=pts["labels"], image_size=size)
     ds = xr.Dataset(
-        {"picked_uv": (("point", "axis"), pts["uv"], cv.attrs("px", "picked pixel position")),
+        {"picked_uv": (("point", "axis"), pts["uv"],
+                       cv.attrs("px", "picked pixel position (ideal: the lens removed, "
+                                      "when there is one)")),
+         "clicked_uv": (("point", "axis"), clicked, cv.attrs("px", "as clicked on the image")),
          "nominal_xyz": (("point", "component"), pts["xyz"],
                          cv.attrs("m", "nominal physical coordinates")),
-         **calibration_variables(cal, pts, pts["uv"], "")},
+         **calibration_variables(cal, pts, pts["uv"], ""), **lens_vars},
         coords=point_coords(pts), attrs={"case": params.case, "image_width": size[0],
-                                         "image_height": size[1]})
+                                         "image_height": size[1], **lens_attrs})
     cv.write_dataset(ds, case_file(folder, "calibration"), settings=params.to_dict())
     return ds
 

@@ -51,11 +51,13 @@ def refine_case(params, folder: str | Path | None = None, *, progress: bool = Tr
          "refined_uv": (("point", "axis"), res.uv, cv.attrs("px", "GA-refined pixel position")),
          "eq5_best": ("generation", res.history,
                       cv.attrs("m", "best Eq. 5 objective of the generation")),
-         **calibration_variables(cal, pts, res.uv, "refined_")},
+         **calibration_variables(cal, pts, res.uv, "refined_"),
+         **{k: c[k] for k in ("lens_K", "lens_coeffs") if k in c}},   # for stage 03
         coords={**point_coords(pts), "generation": ("generation",
                                                     np.arange(1, len(res.history) + 1),
                                                     cv.attrs("1", "GA generation"))},
         attrs={"case": params.case, "eq5_initial_m": res.initial, "eq5_final_m": res.final,
+               "lens_source": c.attrs.get("lens_source", "none"),
                "image_width": c.attrs["image_width"], "image_height": c.attrs["image_height"]})
     cv.write_dataset(ds, case_file(folder, "ga_refinement"),
                      settings={**params.to_dict(), "ga": res.settings})

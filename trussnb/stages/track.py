@@ -24,6 +24,7 @@ from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.timing import to_frame_clock
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
+from trussnb.stages.calibrate import lens_of, to_ideal, to_image
 from trussnb.stages.table import folder_of, open_input, video_of
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
@@ -110,10 +111,28 @@ def rolling_shutter_correction(ds: xr.Dataset, readout_s: float, height: int) ->
     return out
 
 
+def ideal_positions(ds: xr.Dataset, lens) -> xr.Dataset:
+    """A tracking's positions through the lens's inverse (issue 16, item 2): ``reference_uv``
+    and ``displacement_px`` in the ideal (pinhole) image the DLT models; the image's
+    kept as ``reference_uv_image`` and ``displacement_px_image``."""
+    uv0 = ds.reference_uv.values
+    pos = uv0[None] + ds.displacement_px.values
+    ideal0 = to_ideal(uv0, lens)
+    out = ds.copy()
+    out["reference_uv_image"] = out.reference_uv.copy()
+    out["displacement_px_image"] = out.displacement_px.copy()
+    out["reference_uv"] = (("point", "axis"), ideal0,
+                           cv.attrs("px", "frame-0 position, ideal (the lens removed)"))
+    out["displacement_px"] = (("time", "point", "axis"), to_ideal(pos, lens) - ideal0[None],
+                              cv.attrs("px", "displacement in the ideal image"))
+    out.attrs["lens"] = "removed"
+    return out
+
+
 def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Path, *,
                          settings: TrackingSettings, progress: bool = False,
                          allow_short: bool = False, model: str = "similarity",
-                         readout_s: float = 0.0) -> xr.Dataset:
+                         readout_s: float = 0.0, lens=None) -> xr.Dataset:
     """Track the static points of ``fixed_csv`` and remove the camera's motion from ``ds``.
 
     The static points (a ``label,u,v`` CSV, at least 4) are tracked with the
@@ -138,6 +157,10 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
         (:func:`trussnb.method.ego_motion.estimate_camera_motion`).
     readout_s : float
         The camera's readout time [s]; 0: a global shutter.
+    lens : (K, coeffs), optional
+        The camera's lens: the static points are clicked on the image and
+        fitted in the ideal image, where a rotating camera's motion is a
+        homography (``ds`` must already be ideal, :func:`ideal_positions`).
 
     Returns
     -------
@@ -159,6 +182,8 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     if readout_s > 0:
         with VideoReader(video) as v:
             fx = rolling_shutter_correction(fx, readout_s, v.height)
+    if lens is not None:
+        fx = ideal_positions(fx, lens)
     n = min(fx.sizes["time"], ds.sizes["time"])
     uv = fx.reference_uv.values[None] + fx.displacement_px.values[:n]
     motion = estimate_camera_motion(uv, pts.labels, model=model)
@@ -175,7 +200,8 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
                               cv.attrs("px", "displacement relative to the static scene"))
     out = out.assign_coords(fixed_point=("fixed_point", pts.labels,
                                          cv.attrs("1", "static scene point")))
-    out["fixed_uv"] = (("fixed_point", "axis"), pts.uv, cv.attrs("px", "static point, frame 0"))
+    out["fixed_uv"] = (("fixed_point", "axis"), pts.uv,
+                       cv.attrs("px", "static point as clicked, frame 0"))
     out["camera_homography"] = (("time", "row", "col"), motion.homography,
                                 cv.attrs("1", "homography mapping frame-t px to frame-0 px"))
     out["fixed_residual_px"] = (("time", "fixed_point"), motion.residual_px,
@@ -224,7 +250,8 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     folder = folder_of(params, folder)
     ref = open_input(folder, "ga_refinement")
     sensor = ref.role.values == "sensor"
-    uv = ref[f"{points}_uv"].values[sensor]
+    lens = lens_of(ref)                 # the points are ideal; the video is seen through it
+    uv = to_image(ref[f"{points}_uv"].values[sensor], lens)
     labels = [str(x) for x in ref.point.values[sensor]]
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
     video = video_of(params, folder)
@@ -235,11 +262,13 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     if readout > 0:  # every sample onto its frame's stamp (the camera's rolling shutter)
         with VideoReader(video) as v:
             ds = rolling_shutter_correction(ds, readout, v.height)
+    if lens is not None:  # positions through the lens's inverse: the pinhole image
+        ds = ideal_positions(ds, lens)
     fixed = case_file(folder, "fixed_points")
     if fixed.exists() and comp["camera_motion"]:  # static scene points: the camera's motion
         ds = remove_camera_motion(ds, video, fixed, settings=settings,
                                   allow_short=params["video.allow_short"],
-                                  model=comp["camera_model"], readout_s=readout)
+                                  model=comp["camera_model"], readout_s=readout, lens=lens)
     ds = ds.assign_coords(node=("point", ref.node.values[sensor],
                                 cv.attrs("1", "node number")))
     if params["tracking.rotation_correction"]:

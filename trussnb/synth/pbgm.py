@@ -53,7 +53,7 @@ __all__ = ["CALIBRATION_NODES", "generate_case", "ensure_case", "render_video", 
 
 #: What stage 00 writes (keys of :data:`trussnb.io.case.FILES`; the video besides).
 _WRITES = ("truth", "truth_camera", "picked_points", "sensor_points", "reference_displacement",
-           "fixed_points", "manifest")
+           "fixed_points", "lens_target", "manifest")
 
 #: Calibration nodes a user would pick: (chord, plane, station). Two depth
 #: levels, y = 0 (near) and y = 0.3937 (far), both chords: not coplanar.
@@ -217,6 +217,20 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
         if field:
             files["fixed_points"].unlink(missing_ok=True)
         del files["fixed_points"]
+    if field and params["site.lens"] != "none":
+        # the user filmed a checkerboard with the same camera once (the lens's calibration)
+        from trussnb.synth.site import checkerboard_views, lens_distortion_presets
+
+        views = checkerboard_views(camera.K, lens_distortion_presets()[params["site.lens"]]["k"],
+                                   (camera.width, camera.height), seed=seed)
+        with VideoWriter(files["lens_target"], 2.0, (camera.width, camera.height),
+                         codec="ffv1") as vw:
+            for im in views:
+                vw.write(im)
+    else:
+        if field:
+            files["lens_target"].unlink(missing_ok=True)
+        del files["lens_target"]
     if params["damage.member"] == 0:
         if field:
             ref_ds = field.field_reference(params, record)

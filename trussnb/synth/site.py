@@ -47,7 +47,7 @@ from scipy.special import erfc
 
 __all__ = ["ego_rotation", "illumination_gain", "SensorNoise", "frame_times", "FrameTimes",
            "painted_steel_texture", "site_background", "lens_distortion_presets",
-           "distort_normalised", "undistort_normalised"]
+           "distort_normalised", "undistort_normalised", "checkerboard_views"]
 
 # SeedSequence stream identifiers (one per random quantity)
 _S_JITTER, _S_WALK, _S_DRIFT, _S_CLOUD, _S_FRAMES, _S_FPN, _S_BANK = 11, 12, 13, 21, 31, 41, 42
@@ -1155,3 +1155,102 @@ def undistort_normalised(xd, yd, k, *, tol: float = 1e-13, max_iter: int = 50
     if bad.any():
         x, y = np.where(bad, np.nan, x), np.where(bad, np.nan, y)
     return x, y
+
+
+def checkerboard_views(K: np.ndarray, k, size: tuple[int, int], *, n_views: int = 12,
+                       pattern: tuple[int, int] = (9, 6), square_m: float = 0.03,
+                       seed: int = 0, supersample: int = 2, noise_sigma: float = 1.5
+                       ) -> list[np.ndarray]:
+    """Frames of a printed checkerboard held in front of the camera, seen through its lens.
+
+    What a user films once to calibrate a camera's lens (OpenCV's
+    ``calibrateCamera``; Zhang 2000, "A flexible new technique for camera
+    calibration", IEEE TPAMI 22:1330): a flat board of (pattern + 1)
+    squares with a white margin, 0.30–0.45 of the frame's height across, tilted up to ±35° and
+    placed so that over the views it covers the frame to its corners,
+    where the distortion is largest (each view in one cell of a 4 × 3 grid
+    of the frame, the whole board and its margin inside the frame).
+
+    Each pixel is the mean of ``supersample``² sub-pixel rays: a ray's
+    distorted normalised position is undistorted (the lens of ``k``, the
+    camera's own, :func:`undistort_normalised`), intersected with the
+    board's plane and coloured; then the optics' blur (σ 0.6 px), grey
+    noise and 8-bit rounding.
+
+    Parameters
+    ----------
+    K : ndarray (3, 3)
+        The camera's intrinsic matrix [px].
+    k : array_like
+        Its lens (k1, k2, p1, p2[, k3]).
+    size : (int, int)
+        (width, height) [px].
+    n_views, pattern, square_m, seed, supersample, noise_sigma
+        Views; inner corners (columns, rows); square side [m]; the poses'
+        and noise's seed; sub-pixel rays per axis; noise std [grey levels].
+
+    Returns
+    -------
+    list of ndarray (height, width) uint8
+    """
+    from scipy import ndimage
+
+    W, H = int(size[0]), int(size[1])
+    rng = np.random.default_rng([int(seed), 61])
+    s = int(supersample)
+    off = (np.arange(s) + 0.5) / s - 0.5
+    gu = (np.arange(W)[None, :, None, None] + off[None, None, None, :])
+    gv = (np.arange(H)[:, None, None, None] + off[None, None, :, None])
+    gu, gv = np.broadcast_arrays(gu, gv)
+    x, y = undistort_normalised((gu - K[0, 2]) / K[0, 0], (gv - K[1, 2]) / K[1, 1], k)
+    nx, ny = pattern[0] + 1, pattern[1] + 1
+    bw, bh = nx * square_m, ny * square_m
+    f = float(K[0, 0])
+    views = []
+    # board centres spread over a 3 × 4 grid of the frame (then at random within a cell)
+    cells = [(i, j) for j in range(3) for i in range(4)]
+    for v in range(n_views):
+        i, j = cells[v % len(cells)]
+        for _ in range(200):                 # a pose whose board lies inside the frame
+            span = rng.uniform(0.30, 0.45) * H          # the board's larger side [px]
+            dist = max(bw, bh) * f / span
+            cu = (i + rng.uniform(0.0, 1.0)) / 4 * W
+            cv_ = (j + rng.uniform(0.0, 1.0)) / 3 * H
+            centre = dist * np.array([(cu - K[0, 2]) / f, (cv_ - K[1, 2]) / K[1, 1], 1.0])
+            ax, ay, az = np.radians(rng.uniform(-35, 35, 3) * np.array([1, 1, 0.5]))
+            Rx = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)],
+                           [0, np.sin(ax), np.cos(ax)]])
+            Ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0],
+                           [-np.sin(ay), 0, np.cos(ay)]])
+            Rz = np.array([[np.cos(az), -np.sin(az), 0], [np.sin(az), np.cos(az), 0],
+                           [0, 0, 1]])
+            R = Rz @ Ry @ Rx
+            ex, ey, n = R[:, 0], R[:, 1], R[:, 2]
+            corners = np.array([centre + sa * (0.5 * bw + square_m) * ex +
+                                sb * (0.5 * bh + square_m) * ey
+                                for sa in (-1, 1) for sb in (-1, 1)])
+            xd, yd = distort_normalised(corners[:, 0] / corners[:, 2],
+                                        corners[:, 1] / corners[:, 2], k)
+            uc, vc = xd * f + K[0, 2], yd * K[1, 1] + K[1, 2]
+            if uc.min() > 8 and vc.min() > 8 and uc.max() < W - 9 and vc.max() < H - 9:
+                break
+        origin = centre - 0.5 * bw * ex - 0.5 * bh * ey
+        img = np.empty((H, W))
+        for r0 in range(0, H, 128):          # in row blocks: a few tens of MB at a time
+            xs, ys = x[r0:r0 + 128], y[r0:r0 + 128]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = (n @ origin) / (n[0] * xs + n[1] * ys + n[2])
+                px, py, pz = t * xs - origin[0], t * ys - origin[1], t - origin[2]
+                a = px * ex[0] + py * ex[1] + pz * ex[2]
+                b = px * ey[0] + py * ey[1] + pz * ey[2]
+                inside = (a >= 0) & (a < bw) & (b >= 0) & (b < bh) & (t > 0)
+                margin = (a >= -square_m) & (a < bw + square_m) & (b >= -square_m) & \
+                    (b < bh + square_m) & (t > 0)
+                dark = (np.floor(a / square_m) + np.floor(b / square_m)) % 2 == 0
+            val = np.where(margin, 225.0, 90.0)
+            val = np.where(inside & dark, 25.0, val)
+            img[r0:r0 + 128] = val.mean(axis=(2, 3))
+        img = ndimage.gaussian_filter(img, 0.6)
+        img = img + rng.normal(0.0, noise_sigma, img.shape)
+        views.append(np.clip(np.rint(img), 0, 255).astype(np.uint8))
+    return views
