@@ -590,3 +590,29 @@ def plot_realism(checks: dict):
         ax.set_axis_off()
     fig.tight_layout()
     return fig
+
+
+def plot_ablation(ds: xr.Dataset, conversions=("OPTME_INV", "proposed", "OPTME_MX")):
+    """Bar chart of an ablation (:mod:`trussnb.evaluate.ablation`): Table 3's mean error
+    [1e-4 m] per configuration, one bar per conversion, with the spread over the cases
+    (min–max) as whiskers."""
+    e = 1e4 * ds.error_std.sel(conversion=list(conversions))
+    mean = e.mean("case", skipna=True)
+    lo, hi = e.min("case", skipna=True), e.max("case", skipna=True)
+    configs = [str(c) for c in ds.config.values]
+    x = np.arange(len(configs))
+    w = 0.8 / len(conversions)
+    fig, ax = plt.subplots(figsize=(1.3 * len(configs) + 2, 3.6))
+    for k, conv in enumerate(conversions):
+        m = mean.sel(conversion=conv).values
+        err = np.vstack([m - lo.sel(conversion=conv).values, hi.sel(conversion=conv).values - m])
+        ax.bar(x + (k - (len(conversions) - 1) / 2) * w, m, w, yerr=err, capsize=2,
+               label=conv.replace("OPTME_", ""))
+    ax.set_xticks(x, configs, rotation=20, ha="right")
+    ax.set_ylabel("error std [1e-4 m]")
+    ax.set_title(f"Table 3 with each compensation off in turn ({ds.sizes['case']} cases; "
+                 f"whiskers: min-max)")
+    ax.legend(frameon=False, ncol=len(conversions))
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig

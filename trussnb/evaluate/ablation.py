@@ -1,0 +1,148 @@
+"""Table 3 with each site compensation switched off in turn (issue 16, item 7).
+
+The same rendered cases (stage 00 once) are measured under several sets of
+``compensation.*`` values, each in its own output root (the stage-00 files
+are hard links, so nothing is rendered twice):
+
+* ``none`` — every compensation off: the pipeline as issue 15 measured it;
+* ``all`` — every compensation on (the field world's defaults);
+* ``no <name>`` — all on but one.
+
+:func:`run_ablation` drives the batch; :func:`ablation_table` reads what it
+wrote (``ablation.nc`` under the root), and :func:`trussnb.plots.plot_ablation`
+draws it. Evaluation code: it reads the truth's Table 3, after the fact.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from trussnb.io import conventions as cv
+from trussnb.io.case import FILES, case_file
+from trussnb.io.paths import case_dir
+
+__all__ = ["CONFIGS", "STAGE00_FILES", "run_ablation", "collect", "ablation_table"]
+
+#: The compensations and the value that switches each off.
+SWITCHES = {"camera motion": ("compensation.camera_motion", "false"),
+            "rolling shutter": ("compensation.readout_s", "0"),
+            "lens": ("compensation.distortion", "off"),
+            "reference clock": ("compensation.reference_clock", "false")}
+
+#: name → the ``--set`` overrides of that configuration.
+CONFIGS: dict[str, dict[str, str]] = {
+    "none": dict(SWITCHES.values()),
+    "all": {},
+    **{f"no {k}": dict([v]) for k, v in SWITCHES.items()},
+}
+
+#: What stage 00 writes (shared by every configuration).
+STAGE00_FILES = ("video.mp4", "video.avi", FILES["picked_points"], FILES["sensor_points"],
+                 FILES["fixed_points"], FILES["lens_target"], FILES["reference_displacement"],
+                 FILES["truth"], FILES["truth_camera"], FILES["manifest"])
+
+
+def _link_stage00(src: Path, dst: Path) -> None:
+    dst.mkdir(parents=True, exist_ok=True)
+    for name in STAGE00_FILES:
+        s, d = src / name, dst / name
+        if s.exists() and not d.exists():
+            os.link(s, d)
+
+
+def _batch(root: Path, args: list[str]) -> int:
+    env = {**os.environ, "TRUSSNB_OUTPUTS": str(root)}
+    return subprocess.call([sys.executable, "-m", "trussnb", "batch", *args], env=env)
+
+
+def run_ablation(root: str | Path, *, cases: list[str], profile: str = "quick",
+                 world: str = "field", seeds: str = "report", jobs: int = 2,
+                 configs: list[str] | None = None, extra: list[str] | None = None) -> Path:
+    """Run the batch once per configuration; returns the path of ``ablation.nc``.
+
+    ``all`` runs first and renders the cases; the others link its stage-00 files.
+    A configuration whose batch fails is recorded as missing (NaN), not fatal.
+    """
+    root = Path(root)
+    names = list(configs or CONFIGS)
+    if "all" in names:
+        names.remove("all")
+    names.insert(0, "all")
+    common = ["--profile", profile, "--world", world, "--seeds", seeds, "--jobs", str(jobs),
+              "--no-report", "--quiet", "--cases", *cases, *(extra or [])]
+    for name in names:
+        sets = [x for k, v in CONFIGS[name].items() for x in ("--set", f"{k}={v}")]
+        out = root / name.replace(" ", "_")
+        if name != "all":
+            for c in cases:
+                _link_stage00(_case_folder(root / "all", c, profile, world),
+                              _case_folder(out, c, profile, world))
+        rc = _batch(out, common + sets)
+        print(f"ablation {name}: batch exit {rc}", flush=True)
+    ds = collect(root, cases=cases, profile=profile, world=world, configs=names)
+    path = root / "ablation.nc"
+    cv.write_dataset(ds, path, settings={"profile": profile, "world": world, "seeds": seeds,
+                                         "cases": cases})
+    return path
+
+
+def _case_folder(root: Path, case: str, profile: str, world: str) -> Path:
+    old = os.environ.get("TRUSSNB_OUTPUTS")
+    os.environ["TRUSSNB_OUTPUTS"] = str(root)
+    try:
+        return case_dir(case, profile, world)
+    finally:
+        if old is None:
+            del os.environ["TRUSSNB_OUTPUTS"]
+        else:
+            os.environ["TRUSSNB_OUTPUTS"] = old
+
+
+def collect(root: str | Path, *, cases: list[str], profile: str = "quick",
+            world: str = "field", configs: list[str] | None = None) -> xr.Dataset:
+    """Table 3 error std [m] (config, case, conversion) of an ablation's output roots."""
+    root = Path(root)
+    names = list(configs or CONFIGS)
+    conversions = None
+    table = {}
+    for name in names:
+        for c in cases:
+            f = case_file(_case_folder(root / name.replace(" ", "_"), c, profile, world),
+                          "table3")
+            if f.exists():
+                t = cv.open_dataset(f)
+                conversions = conversions or [str(x) for x in t.conversion.values]
+                table[name, c] = dict(zip(map(str, t.conversion.values), t.error_std.values))
+    if conversions is None:
+        raise FileNotFoundError(f"no table3.nc under {root}")
+    err = np.full((len(names), len(cases), len(conversions)), np.nan)
+    for (name, c), row in table.items():
+        err[names.index(name), cases.index(c)] = [row.get(k, np.nan) for k in conversions]
+    return xr.Dataset(
+        {"error_std": (("config", "case", "conversion"), err,
+                       cv.attrs("m", "Table 3 error std (x and z mean)"))},
+        coords={"config": ("config", names, cv.attrs("1", "compensations switched")),
+                "case": ("case", list(cases), cv.attrs("1", "Table 1 case")),
+                "conversion": ("conversion", conversions, cv.attrs("1", "Table 3 method"))})
+
+
+def ablation_table(path: str | Path, conversions=("OPTME_INV", "proposed", "OPTME_MX")):
+    """The ablation as a pandas table [1e-4 m]: mean over cases per config, with the
+    proposed method's cut against un-optimised INV without any compensation."""
+    import pandas as pd
+
+    ds = cv.open_dataset(path)
+    m = 1e4 * ds.error_std.mean("case", skipna=True)
+    df = pd.DataFrame({k: m.sel(conversion=k).values for k in conversions},
+                      index=[str(x) for x in ds.config.values])
+    base = float(m.sel(config="none", conversion="OPTME_INV")) if "none" in df.index else np.nan
+    df["proposed cut vs INV, none [%]"] = 100 * (1 - df["proposed"] / base)
+    if "OPTME_MX" in df:
+        df["MX cut vs INV, none [%]"] = 100 * (1 - df["OPTME_MX"] / base)
+    df.index.name = f"mean of {ds.sizes['case']} cases"
+    return df.round(3)
