@@ -194,3 +194,69 @@ def test_an_ffmpeg_failure_is_a_clear_error_and_leaves_no_file(tmp_path, frames)
         with VideoWriter(target, FPS, (W, H), codec="h264") as vw:
             vw.write(frames[0][:-2])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_variable_frame_rate_video_carries_its_stamps(tmp_path):
+    """Capture instants with jitter and two dropped frames, written by re-stamping the
+    encoded packets: read back from the container to the 90 kHz clock's rounding, and
+    every frame decodes to the same pixels as the constant-rate file (no re-encoding)."""
+    from trussnb.io.video import TIMESTAMP_RATE, frame_timestamps
+    from trussnb.method.timing import frame_clock_report
+
+    rng = np.random.default_rng(2)
+    n, fps = 48, 120.0
+    k = np.arange(n) + (np.arange(n) >= 20) + (np.arange(n) >= 33)   # captures 20, 34 lost
+    times = k / fps + rng.normal(0, 5e-4, n)
+    frames = [np.full((64, 96), 8 * (j % 30), np.uint8) for j in range(n)]
+    for j, f in enumerate(frames):
+        f[10:20, j:j + 10] = 255                                    # something that moves
+    for name, stamps in (("cfr.mp4", None), ("vfr.mp4", times)):
+        with VideoWriter(tmp_path / name, fps, (96, 64), codec="h264",
+                         timestamps=stamps) as vw:
+            for f in frames:
+                vw.write(f)
+    got = frame_timestamps(tmp_path / "vfr.mp4")
+    np.testing.assert_allclose(got, times - times[0], atol=0.51 / TIMESTAMP_RATE)
+    np.testing.assert_allclose(frame_timestamps(tmp_path / "cfr.mp4"), np.arange(n) / fps,
+                               atol=1e-4)
+    rep = frame_clock_report(got)
+    assert rep["frames_dropped"] == 2 and not rep["uniform"]
+    assert rep["jitter_s"] == pytest.approx(5e-4 * np.sqrt(2), rel=0.35)
+    with VideoReader(tmp_path / "cfr.mp4") as a, VideoReader(tmp_path / "vfr.mp4") as b:
+        for fa, fb in zip(a, b, strict=True):
+            np.testing.assert_array_equal(fa, fb)
+    with pytest.raises(VideoError, match="need the h264"):
+        VideoWriter(tmp_path / "x.avi", fps, (96, 64), codec="mjpg", timestamps=times)
+
+
+def test_series_at_jittered_stamps_come_back_on_a_uniform_clock():
+    """Three modes sampled at a VFR video's stamps (0.5 ms jitter, 3 dropped frames in
+    12 s), resampled by the cubic spline: RMS within 1 % of the modes' amplitude away
+    from the ends and the drops (three samples either side), where treating the
+    stamps as k / fps errs by a frame after each drop."""
+    from trussnb.method.timing import to_uniform_clock
+
+    rng = np.random.default_rng(4)
+    fps = 120.0
+    k = np.arange(1440)
+    k = k + (k >= 500) + (k >= 800) + (k >= 1200)
+    t = k / fps + rng.normal(0, 5e-4, len(k))
+    f = np.array([8.1, 26.3, 52.7])
+    a = np.array([1.0, 0.3, 0.1])
+    x = lambda tt: (a * np.sin(2 * np.pi * f * tt[:, None])).sum(1)  # noqa: E731
+    yu, tu = to_uniform_clock(x(t), t, fps)
+    assert len(tu) == 1443 and np.allclose(np.diff(tu), 1 / fps)
+    err = yu - x(tu)
+    # a dropped frame halves the local rate: the 53 Hz mode cannot be bridged there
+    near = np.zeros(len(tu), bool)
+    for g in t[np.flatnonzero(np.diff(t) > 1.5 / fps)]:
+        near |= np.abs(tu - g) < 3 / fps
+    near[:5] = near[-5:] = True
+    assert np.sqrt(np.mean(err[~near] ** 2)) < 0.01 * a.sum()       # measured 0.0089
+    assert near.sum() < 40
+    # the first mode comes back exactly (a spline at 0.07 fs); the third, at 0.44 fs,
+    # only to ~9 % of its amplitude: no local interpolator does much better there
+    y1, _ = to_uniform_clock(np.sin(2 * np.pi * f[0] * t), t, fps)
+    assert np.abs(y1 - np.sin(2 * np.pi * f[0] * tu))[~near].max() < 1e-3
+    naive = x(t) - x(t[0] + np.arange(len(t)) / fps)
+    assert np.abs(naive).max() > 0.5

@@ -141,6 +141,10 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
     y_true = np.concatenate([truth.displacement.sel(node=nodes, component=c).values
                              for c in components], axis=1)
     fs = float(modal.attrs["fs"])
+    if int(modal.attrs.get("resampled", 0)):   # as the camera's: onto the same uniform clock
+        from trussnb.method.timing import to_uniform_clock
+
+        y_true, _ = to_uniform_clock(y_true, truth.time.values, fs)
     nper = int(nperseg or modal.attrs["nperseg"])
     _, bands, shapes = fe_prior(fs, components=components)
     keep = np.isfinite(modal.shape.values[0, 0])   # the sensors the camera measured

@@ -8,7 +8,11 @@ written as 3-channel BGR, which every codec accepts, and read back as grey.
 ``h264`` (H.264/AVC High profile in MP4, inter-frame at the bit rate a phone
 or action camera records, see :func:`h264_bitrate`) is written by the ffmpeg
 binary of ``imageio-ffmpeg`` (libx264), fed raw grey frames through a pipe;
-OpenCV reads it back like the others.
+OpenCV reads it back like the others. An ``h264`` video may carry the
+capture instant of every frame (``timestamps``: a variable-frame-rate video,
+as a phone records, with jitter and dropped frames): the encoded packets are
+re-stamped without re-encoding by PyAV (:func:`retime_video`), and
+:func:`frame_timestamps` reads them back (from the packets, without decoding).
 """
 from __future__ import annotations
 
@@ -23,7 +27,11 @@ import cv2
 import numpy as np
 
 __all__ = ["CODECS", "VideoWriter", "VideoReader", "VideoError", "video_suffix",
-           "h264_bitrate", "H264_ANCHOR", "H264_PRESET"]
+           "h264_bitrate", "H264_ANCHOR", "H264_PRESET", "retime_video", "frame_timestamps",
+           "TIMESTAMP_RATE"]
+
+#: Time base of the stamps :func:`retime_video` writes [1/s] (MPEG's 90 kHz clock).
+TIMESTAMP_RATE = 90000
 
 CODECS = {"mjpg": ("MJPG", ".avi"), "mp4v": ("mp4v", ".mp4"), "ffv1": ("FFV1", ".avi"),
           "h264": (None, ".mp4")}  # h264: ffmpeg/libx264, not an OpenCV fourcc
@@ -117,6 +125,10 @@ class VideoWriter:
         rate.
     preset : str, optional
         ``h264`` only: the libx264 preset (default :data:`H264_PRESET`).
+    timestamps : array_like, optional
+        ``h264`` only: every frame's capture instant [s]; the file then
+        carries them (:func:`retime_video`) instead of k / fps. As many as the
+        frames written, increasing.
 
     Notes
     -----
@@ -132,9 +144,17 @@ class VideoWriter:
 
     def __init__(self, path: str | os.PathLike, fps: float, size: tuple[int, int], *,
                  codec: str = "mjpg", bitrate_mbps: float | None = None,
-                 preset: str | None = None):
+                 preset: str | None = None, timestamps=None):
         if codec not in CODECS:
             raise VideoError(f"unknown codec {codec!r}; choose one of {', '.join(CODECS)}")
+        if timestamps is not None:
+            if codec != "h264":
+                raise VideoError(f"per-frame timestamps need the h264 (MP4) codec; {codec!r} "
+                                 f"keeps a constant frame rate")
+            timestamps = np.asarray(timestamps, float)
+            if timestamps.ndim != 1 or np.any(np.diff(timestamps) <= 0):
+                raise VideoError("timestamps must be one increasing instant per frame")
+        self._timestamps = timestamps
         if codec != "h264" and (bitrate_mbps or preset is not None):
             raise VideoError(f"bitrate_mbps and preset are h264 settings; codec {codec!r} "
                              "takes neither")
@@ -250,6 +270,18 @@ class VideoWriter:
             raise self._ffmpeg_failed("writing")
         self._stderr.close()
         self._proc = None
+        if self._timestamps is not None:
+            if len(self._timestamps) != self.frames:
+                self._tmp.unlink(missing_ok=True)
+                raise VideoError(f"{self.path}: {len(self._timestamps)} timestamps for "
+                                 f"{self.frames} frames")
+            stamped = self._tmp.with_name(self._tmp.name + ".stamped.mp4")
+            try:
+                retime_video(self._tmp, stamped, self._timestamps)
+            finally:
+                self._tmp.unlink(missing_ok=True)
+            os.replace(stamped, self.path)
+            return
         os.replace(self._tmp, self.path)
 
     def __enter__(self) -> "VideoWriter":
@@ -261,6 +293,53 @@ class VideoWriter:
     def __del__(self) -> None:  # an h264 writer dropped unclosed: stop ffmpeg, no file
         if getattr(self, "_proc", None) is not None:
             self._close_h264(ok=False)
+
+
+def retime_video(src: str | os.PathLike, dst: str | os.PathLike, times) -> None:
+    """Copy an MP4 video with every frame re-stamped at ``times`` [s] (no re-encoding).
+
+    The packets keep their bits; frame k (in presentation order) gets the
+    presentation stamp ``times[k] − times[0]`` on a :data:`TIMESTAMP_RATE` clock
+    and the decoding stamps stay increasing and no later than the presentation
+    ones (shifted back by the largest reordering of the B-frames).
+    """
+    import av
+
+    times = np.asarray(times, float)
+    with av.open(str(src)) as inp, av.open(str(dst), "w", format="mp4") as out:
+        s_in = inp.streams.video[0]
+        s_out = out.add_stream_from_template(s_in)
+        tb = Fraction(1, TIMESTAMP_RATE)
+        s_out.time_base = tb
+        packets = [p for p in inp.demux(s_in) if p.size]
+        if len(packets) != len(times):
+            raise VideoError(f"{src}: {len(packets)} frames but {len(times)} timestamps")
+        rank = np.argsort(np.argsort([p.pts for p in packets]))
+        pts = np.round((times - times[0])[rank] * TIMESTAMP_RATE).astype(np.int64)
+        dts = np.sort(pts)
+        dts = dts - int(max(0, (dts - pts).max()))
+        for j, p in enumerate(packets):
+            p.pts, p.dts, p.time_base, p.stream = int(pts[j]), int(dts[j]), tb, s_out
+            out.mux(p)
+
+
+def frame_timestamps(path: str | os.PathLike) -> np.ndarray | None:
+    """Each frame's presentation instant [s] from the first, as the container stamps
+    them (an MP4's packets, read without decoding), or None for a container without
+    per-frame stamps (AVI: a constant rate)."""
+    path = Path(path)
+    if path.suffix.lower() not in (".mp4", ".mov", ".mkv", ".m4v"):
+        return None
+    import av
+
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        pts = sorted(p.pts for p in c.demux(s) if p.size and p.pts is not None)
+        if not pts:
+            return None
+        tb = float(s.time_base)
+    t = np.asarray(pts, float) * tb
+    return t - t[0]
 
 
 class VideoReader:

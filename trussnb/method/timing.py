@@ -1,4 +1,5 @@
-"""When each measurement was taken: rolling-shutter row times (issue 16, item 3).
+"""When each measurement was taken: rolling-shutter row times (issue 16, item 3) and the
+frames' own stamps (item 5).
 
 A rolling-shutter camera (every phone, most action cameras) exposes its rows
 one after another: row v of the frame stamped t is exposed at
@@ -31,7 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["row_delays", "fractional_delay", "to_frame_clock"]
+__all__ = ["row_delays", "fractional_delay", "to_frame_clock", "frame_clock_report",
+           "to_uniform_clock"]
 
 
 def row_delays(v_px: np.ndarray, readout_s: float, height: int) -> np.ndarray:
@@ -129,3 +131,59 @@ def to_frame_clock(displacement_px: np.ndarray, reference_uv: np.ndarray, fs: fl
         # the tracked series delayed by δ·fs samples
         out[:, i] = fractional_delay(series, delay[i] * fs)
     return out, delay
+
+
+def frame_clock_report(times: np.ndarray) -> dict:
+    """What the frames' stamps say about the clock (issue 16, item 5).
+
+    Returns
+    -------
+    dict
+        ``fs`` (1 / the median period) [1/s], ``frames_dropped`` (missing
+        captures: a gap of k periods counts k − 1), ``jitter_s`` (std of the
+        periods about their nominal multiples), ``uniform`` (no drop and a
+        jitter below 1 % of the period).
+    """
+    t = np.asarray(times, float)
+    if t.ndim != 1 or len(t) < 3 or np.any(np.diff(t) <= 0):
+        raise ValueError("frame stamps must be increasing, at least 3")
+    d = np.diff(t)
+    period = float(np.median(d))
+    k = np.maximum(np.rint(d / period), 1)
+    jitter = float(np.std(d - k * period))
+    dropped = int(np.sum(k - 1))
+    return {"fs": 1.0 / period, "frames_dropped": dropped, "jitter_s": jitter,
+            "uniform": dropped == 0 and jitter < 0.01 * period}
+
+
+def to_uniform_clock(y: np.ndarray, times: np.ndarray, fs: float | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Series sampled at the frames' stamps, resampled onto a uniform clock (item 5).
+
+    Modal identification (Welch's FDD) assumes a uniform rate; a phone's
+    variable-frame-rate video is not one (jitter, dropped frames). Each
+    channel is interpolated by a cubic spline through its stamps onto
+    t0 + k / fs over the record (a dropped frame is bridged by the spline,
+    its two neighbours apart by two periods).
+
+    Parameters
+    ----------
+    y : ndarray, shape (time, ...)
+        Finite along time.
+    times : ndarray, shape (time,)
+        Stamps [s], increasing.
+    fs : float, optional
+        The uniform rate (default: 1 / the median period).
+
+    Returns
+    -------
+    y_uniform : ndarray, shape (n, ...)
+    t_uniform : ndarray, shape (n,)
+    """
+    from scipy.interpolate import CubicSpline
+
+    t = np.asarray(times, float)
+    fs = frame_clock_report(t)["fs"] if fs is None else float(fs)
+    n = int(np.floor((t[-1] - t[0]) * fs + 1e-9)) + 1
+    tu = t[0] + np.arange(n) / fs
+    return CubicSpline(t, np.asarray(y, float), axis=0)(tu), tu

@@ -9,6 +9,7 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.modal_id import identify_modes
+from trussnb.method.timing import frame_clock_report, to_uniform_clock
 from trussnb.model.prior import fe_prior
 from trussnb.stages.table import folder_of, open_input
 
@@ -65,7 +66,10 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     if "z" not in components:
         raise ValueError(f"components must include the vertical 'z', got {components}")
     ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
-    fs = 1.0 / float(disp.time.values[1] - disp.time.values[0])
+    # a variable-frame-rate video (jitter, dropped frames): onto a uniform clock first
+    clock = frame_clock_report(disp.time.values)
+    fs = clock["fs"]
+    resampled = not clock["uniform"]
     _, bands, shapes = fe_prior(fs, components=components)
     n_pt = ys[0].shape[1]
     keep = np.all([np.isfinite(y).all(0) for y in ys], axis=0)   # sensors measured throughout
@@ -75,6 +79,8 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     keep_ch = np.tile(keep, len(components))
     refs = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
     y_all = np.concatenate([y[:, keep] for y in ys], axis=1)
+    if resampled:
+        y_all, _ = to_uniform_clock(y_all, disp.time.values, fs)
     iz = components.index("z") * n_keep
     labels = ["whole" if n is None or n >= len(y_all) else f"first_{n}" for n in n_samples]
     if len(set(labels)) != len(labels):
@@ -110,7 +116,8 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                 "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
-               "components": ",".join(components)})
+               "components": ",".join(components), "resampled": int(resampled),
+               "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"]})
     if write:
         cv.write_dataset(ds, case_file(folder, "modal_id"), settings=params.to_dict())
     return ds

@@ -19,10 +19,10 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file, read_points
 from trussnb.io.params import schema_defaults
-from trussnb.io.video import VideoReader
+from trussnb.io.video import VideoReader, frame_timestamps
 from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
-from trussnb.method.timing import to_frame_clock
+from trussnb.method.timing import frame_clock_report, to_frame_clock
 from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
 from trussnb.stages.calibrate import lens_of, to_ideal, to_image
 from trussnb.stages.table import folder_of, open_input, video_of
@@ -73,13 +73,34 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
 
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
            allow_short: bool) -> xr.Dataset:
-    """The tracker ``settings.detector`` names: KLT features (ME, HA) or DIC subsets."""
+    """The tracker ``settings.detector`` names: KLT features (ME, HA) or DIC subsets;
+    on the frames' own stamps (:func:`with_frame_stamps`)."""
     if settings.detector == "DIC":
         ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
+    else:
+        ds = track_video(video, uv, labels, settings=settings, progress=progress,
+                         allow_short=allow_short)
+    return with_frame_stamps(ds, video)
+
+
+def with_frame_stamps(ds: xr.Dataset, video: str | Path) -> xr.Dataset:
+    """A tracking's ``time`` set to the frames' stamps from the video's container
+    (issue 16, item 5: a phone's variable-frame-rate video; dropped frames and the
+    jitter are recorded as attributes ``frames_dropped`` and ``frame_jitter_s``).
+    A container without per-frame stamps (AVI) keeps k / fps (``frame_clock``
+    says which)."""
+    stamps = frame_timestamps(video)
+    if stamps is None or len(stamps) < ds.sizes["time"]:
+        ds.attrs["frame_clock"] = "nominal (k / fps)"
         return ds
-    return track_video(video, uv, labels, settings=settings, progress=progress,
-                       allow_short=allow_short)
+    stamps = stamps[:ds.sizes["time"]]
+    rep = frame_clock_report(stamps)
+    ds = ds.assign_coords(time=("time", stamps, cv.attrs("s", "the frame's stamp in the "
+                                                              "video, from the first")))
+    ds.attrs.update(frame_clock="container stamps", frames_dropped=rep["frames_dropped"],
+                    frame_jitter_s=rep["jitter_s"], frame_rate_median=rep["fs"])
+    return ds
 
 
 def _frame_rate(ds: xr.Dataset) -> float:

@@ -121,6 +121,8 @@ def render_video(renderer: "Renderer", u: np.ndarray | None, rot: np.ndarray | N
                        progress=progress)
     try:
         extra = {"bitrate_mbps": bitrate_mbps} if codec == "h264" else {}
+        if codec == "h264" and times is not None:   # a phone's VFR video: its own stamps
+            extra["timestamps"] = np.asarray(times, float)
         with VideoWriter(path, fps, (cam.width, cam.height), codec=codec, **extra) as vw:
             if jobs > 1 and "fork" in mp.get_all_start_methods():
                 with mp.get_context("fork").Pool(jobs) as pool:
