@@ -30,6 +30,10 @@ __all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "track_
            "local_coefficients"]
 
 
+#: Order of the B-spline interpolant the deformed frames are sampled with (3: bicubic).
+SPLINE_ORDER = 3
+
+
 class DICError(ValueError):
     """A subset cannot be matched (no texture, or it leaves the frame)."""
 
@@ -105,10 +109,10 @@ class ReferenceSubset:
             and cu + pad < img.shape[1]) else None
         if win is None:
             win = np.pad(img, pad, mode="reflect")[cv:cv + 2 * pad + 1, cu:cu + 2 * pad + 1]
-        cw = ndimage.spline_filter(win, order=3)
+        cw = ndimage.spline_filter(win, order=SPLINE_ORDER)
         yy, xx = self.dy + pad, self.dx + pad
         h = 1e-3
-        at = lambda y, x: ndimage.map_coordinates(cw, [y, x], order=3,  # noqa: E731
+        at = lambda y, x: ndimage.map_coordinates(cw, [y, x], order=SPLINE_ORDER,  # noqa: E731
                                                   prefilter=False)
         gx = (at(yy, xx + h) - at(yy, xx - h)) / (2 * h)
         gy = (at(yy + h, xx) - at(yy - h, xx)) / (2 * h)
@@ -161,7 +165,7 @@ def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter:
         y = cy + p[3] + p[4] * ref.dx + (1 + p[5]) * ref.dy
         if x.min() < 1 or y.min() < 1 or x.max() > Wd - 2 or y.max() > H - 2:
             raise DICError("the warped subset leaves the frame")
-        g = ndimage.map_coordinates(coeffs, [y, x], order=3, prefilter=False)
+        g = ndimage.map_coordinates(coeffs, [y, x], order=SPLINE_ORDER, prefilter=False)
         g = g - g.mean()
         g_norm = float(np.sqrt(np.sum(g ** 2)))
         if g_norm == 0:
@@ -202,7 +206,7 @@ def local_coefficients(frame: np.ndarray, ref: ReferenceSubset, p: np.ndarray,
     y0 = max(int(np.floor(v - ext)) - margin, 0)
     y1 = min(int(np.ceil(v + ext)) + margin + 1, H)
     win = np.asarray(frame[y0:y1, x0:x1], float)
-    return ndimage.spline_filter(win, order=3), (x0, y0)
+    return ndimage.spline_filter(win, order=SPLINE_ORDER), (x0, y0)
 
 
 def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
