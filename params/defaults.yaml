@@ -109,7 +109,8 @@ compensation:            # measuring on a site (issue 16); each switchable (the 
   camera_model: similarity
   readout_s: 0.0         # the camera's rolling-shutter readout [s]; 0: a global shutter
   distortion: target     # the lens: from lens_target.avi when the case has one
-  reference_clock: true  # the reference's clock offset and drift, found before Eq. 10
+  reference_clock: fit   # the reference's clock offset and drift, found before Eq. 10
+  frame_stamps: true     # the frames' own stamps (a phone's variable frame rate)
 
 conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
   ga_pop_size: 40

@@ -4,7 +4,8 @@ The same rendered cases (stage 00 once) are measured under several sets of
 ``compensation.*`` values, each in its own output root (the stage-00 files
 are hard links, so nothing is rendered twice):
 
-* ``none`` — every compensation off: the pipeline as issue 15 measured it;
+* ``none`` — every compensation off: the pipeline as issue 15 measured it (the
+  reference's offset to one frame, ``coarse``, as it was then);
 * ``all`` — every compensation on (the field world's defaults);
 * ``no <name>`` — all on but one.
 
@@ -32,7 +33,8 @@ __all__ = ["CONFIGS", "STAGE00_FILES", "run_ablation", "collect", "ablation_tabl
 SWITCHES = {"camera motion": ("compensation.camera_motion", "false"),
             "rolling shutter": ("compensation.readout_s", "0"),
             "lens": ("compensation.distortion", "off"),
-            "reference clock": ("compensation.reference_clock", "false")}
+            "frame stamps": ("compensation.frame_stamps", "false"),
+            "reference clock": ("compensation.reference_clock", "coarse")}
 
 #: name → the ``--set`` overrides of that configuration.
 CONFIGS: dict[str, dict[str, str]] = {

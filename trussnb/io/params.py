@@ -280,8 +280,14 @@ SCHEMA: dict[str, Spec] = {
                                     "DLT from the control points where they determine k1 "
                                     "('points', else the target), or not corrected ('off')",
                                     choices=("target", "points", "off")),
-    "compensation.reference_clock": Spec("bool", "find the reference sensors' clock offset "
-                                         "and drift against the video before Eq. 10"),
+    "compensation.reference_clock": Spec("str", "the reference sensors' clock against the "
+                                         "video before Eq. 10: 'fit' (offset to a fraction of "
+                                         "a frame, and drift), 'coarse' (offset to one frame, "
+                                         "as before issue 16), 'off' (both start together)",
+                                         choices=("fit", "coarse", "off")),
+    "compensation.frame_stamps": Spec("bool", "use the frames' stamps from the video's "
+                                      "container (a variable frame rate: jitter, dropped "
+                                      "frames); false: k / fps"),
     # pixels to metres (Eq. 10-11): the geometry / depth-interpolation GA
     "conversion.ga_pop_size": Spec("int", "GA population", 4, 2000),
     "conversion.ga_generations": Spec("int", "GA generations", 1, 5000),

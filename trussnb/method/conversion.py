@@ -273,14 +273,19 @@ def reference_clock_offset(est: np.ndarray, ref: np.ndarray, fs: float, *,
     return best / fs, best_c
 
 
+#: The largest clock drift believed [ppm]: a data logger's crystal is good to ~±100 ppm;
+#: a larger estimate is the noise of a short record, not a clock.
+MAX_DRIFT_PPM = 1000.0
+
+
 @dataclass(frozen=True)
 class ReferenceClock:
     """The reference sensors' clock against the video's: t_sensor = (t_video + offset) · (1 + drift).
 
     ``offset_s`` [s] (positive: the reference is late), ``drift_ppm``,
     their standard errors, the correlation reached and whether the drift was
-    applied (only when it is at least twice its standard error: a short
-    record cannot tell 20 ppm from 0)."""
+    applied (only when it is at least three times its standard error and
+    within :data:`MAX_DRIFT_PPM`: a short record cannot tell 20 ppm from 0)."""
 
     offset_s: float
     drift_ppm: float
@@ -323,7 +328,8 @@ def fit_reference_clock(est: np.ndarray, reference_at, time: np.ndarray, *,
     3. **Drift**: the fine offset in ``windows`` consecutive windows; a
        straight line through them (offset + drift · t) gives the drift and
        the standard errors. The drift is applied only when it is at least
-       twice its standard error.
+       three times its standard error and within :data:`MAX_DRIFT_PPM` (a
+       2 s record's four windows once gave 12,000 ± 4,000 ppm).
 
     Parameters
     ----------
@@ -382,7 +388,7 @@ def fit_reference_clock(est: np.ndarray, reference_at, time: np.ndarray, *,
         cov = s2 * np.linalg.inv(A.T @ A)
         drift, drift_se = float(coef[1]) * 1e6, float(np.sqrt(cov[1, 1])) * 1e6
         offset_se = float(np.sqrt(s2 / len(offs)))
-        if abs(drift) >= 2 * drift_se and drift_se > 0:
+        if drift_se > 0 and abs(drift) >= 3 * drift_se and abs(drift) <= MAX_DRIFT_PPM:
             applied = True
             offset = float(coef[0])
             c = _correlation(e.ravel(), reference_at(offset, drift).ravel())

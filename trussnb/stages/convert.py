@@ -15,7 +15,8 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
-from trussnb.method.conversion import (correction_factors, fit_reference_clock,
+from trussnb.method.conversion import (align_reference, correction_factors,
+                                       fit_reference_clock, reference_clock_offset,
                                        depth_interpolated_calibration, error_std,
                                        homography_tr, inv_displacement,
                                        optimise_inverse_projection,
@@ -149,14 +150,18 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     if is_exact_reference(folder):   # the paper world's: on the video's clock, as stored
         ref = reference_record(folder, inp["nodes"], inp["time"])
         offset_s, offset_corr = 0.0, 1.0
-    elif params["compensation.reference_clock"]:
+    elif params["compensation.reference_clock"] == "fit":
         clock = fit_reference_clock(
             before, lambda o, d: reference_record(folder, inp["nodes"], inp["time"],
                                                   offset_s=o, drift_ppm=d), inp["time"])
         ref = reference_record(folder, inp["nodes"], inp["time"], offset_s=clock.offset_s,
                                drift_ppm=clock.drift_used_ppm)
         offset_s, offset_corr = clock.offset_s, clock.correlation
-    else:                            # the ablation: both clocks taken to start together
+    elif params["compensation.reference_clock"] == "coarse":   # to one frame (issue 15)
+        ref = reference_record(folder, inp["nodes"], inp["time"])
+        offset_s, offset_corr = reference_clock_offset(before, ref, fs)
+        ref = align_reference(ref, fs, offset_s)
+    else:                            # both clocks taken to start together
         ref = reference_record(folder, inp["nodes"], inp["time"])
         offset_s, offset_corr = 0.0, np.nan
     g = params.section("conversion")

@@ -72,7 +72,7 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
 
 
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
-           allow_short: bool) -> xr.Dataset:
+           allow_short: bool, stamps: bool = True) -> xr.Dataset:
     """The tracker ``settings.detector`` names: KLT features (ME, HA) or DIC subsets;
     on the frames' own stamps (:func:`with_frame_stamps`)."""
     if settings.detector == "DIC":
@@ -81,6 +81,9 @@ def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
     else:
         ds = track_video(video, uv, labels, settings=settings, progress=progress,
                          allow_short=allow_short)
+    if not stamps:
+        ds.attrs["frame_clock"] = "nominal (k / fps)"
+        return ds
     return with_frame_stamps(ds, video)
 
 
@@ -276,9 +279,9 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     labels = [str(x) for x in ref.point.values[sensor]]
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
     video = video_of(params, folder)
-    ds = _track(video, uv, labels, settings, progress=progress,
-                allow_short=params["video.allow_short"])
     comp = params.section("compensation")
+    ds = _track(video, uv, labels, settings, progress=progress,
+                allow_short=params["video.allow_short"], stamps=comp["frame_stamps"])
     readout = float(comp["readout_s"])
     if readout > 0:  # every sample onto its frame's stamp (the camera's rolling shutter)
         with VideoReader(video) as v:
