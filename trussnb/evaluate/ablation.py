@@ -24,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from trussnb.io import conventions as cv
-from trussnb.io.case import FILES, case_file
+from trussnb.io.case import FILES, VIDEO_STEM, case_file
 from trussnb.io.paths import case_dir
 
 __all__ = ["CONFIGS", "STAGE00_FILES", "run_ablation", "collect", "ablation_table"]
@@ -44,7 +44,7 @@ CONFIGS: dict[str, dict[str, str]] = {
 }
 
 #: What stage 00 writes (shared by every configuration).
-STAGE00_FILES = ("video.mp4", "video.avi", FILES["picked_points"], FILES["sensor_points"],
+STAGE00_FILES = (f"{VIDEO_STEM}.mp4", f"{VIDEO_STEM}.avi", FILES["picked_points"], FILES["sensor_points"],
                  FILES["fixed_points"], FILES["lens_target"], FILES["reference_displacement"],
                  FILES["truth"], FILES["truth_camera"], FILES["manifest"])
 
@@ -121,7 +121,7 @@ def collect(root: str | Path, *, cases: list[str], profile: str = "quick",
                 conversions = conversions or [str(x) for x in t.conversion.values]
                 table[name, c] = dict(zip(map(str, t.conversion.values), t.error_std.values))
     if conversions is None:
-        raise FileNotFoundError(f"no table3.nc under {root}")
+        raise FileNotFoundError(f"no {FILES['table3']} under {root}")
     err = np.full((len(names), len(cases), len(conversions)), np.nan)
     for (name, c), row in table.items():
         err[names.index(name), cases.index(c)] = [row.get(k, np.nan) for k in conversions]

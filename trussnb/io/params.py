@@ -267,7 +267,7 @@ SCHEMA: dict[str, Spec] = {
                                          "factor (bottom/top sensor pairs)"),
     # measuring on a site (issue 16): each compensation switchable for the ablation
     "compensation.camera_motion": Spec("bool", "remove the camera's motion with the case's "
-                                       "fixed_points.csv, when there is one"),
+                                       "static scene points, when it has them"),
     "compensation.camera_model": Spec("str", "image motion of the static scene: a homography "
                                       "(8 dof), a similarity (rotation, scale, shift: 4) or a "
                                       "shift (2)",

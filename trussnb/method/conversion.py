@@ -48,7 +48,8 @@ from trussnb.io.progress import bar as progress_bar
 from trussnb.method.calibration import Calibration, dlt
 from trussnb.model.structure import node_number
 
-__all__ = ["reference_clock_offset", "align_reference", "resample_reference", "error_std",
+__all__ = ["ReferenceClock", "fit_reference_clock", "reference_clock_offset", "align_reference",
+           "resample_reference", "error_std",
            "homography_tr", "tr_displacement", "correction_factors",
            "inv_displacement", "depth_interpolated_calibration", "eq10_objective",
            "optimise_inverse_projection", "GeometryOptimum", "DEPTH_BARS"]

@@ -28,7 +28,7 @@ from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_
 from trussnb.stages.table import folder_of, is_reference, open_input, reference_dataset
 
 __all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
-           "reference_record"]
+           "reference_record", "is_exact_reference"]
 
 #: The conversions of ``displacement.nc``, in order: the paper's six (Table
 #: 3), then OPTME_MX, trussnb's modal expansion (beyond the paper).

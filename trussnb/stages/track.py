@@ -29,6 +29,7 @@ from trussnb.stages.table import folder_of, open_input, video_of
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
            "track_points_file", "remove_camera_motion", "rolling_shutter_correction",
+           "with_frame_stamps", "ideal_positions",
            "STATION_PAIRS"]
 
 #: (bottom, top) sensors of one station each: the pairs of Eq. 1's factor.
