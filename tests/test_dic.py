@@ -131,3 +131,23 @@ def test_local_coefficients_match_as_the_whole_frames_do():
     local = match_subset(ref, coeffs, p0, origin=origin)
     assert local.converged and whole.converged
     np.testing.assert_allclose(local.p[[0, 3]], whole.p[[0, 3]], atol=1e-4)
+
+
+def test_a_flat_subset_is_named_and_a_lost_one_is_warned(tmp_path):
+    from trussnb.io.video import VideoWriter
+    from trussnb.method.dic import track_subsets
+
+    img = np.clip(IMG[100:260, 100:340], 0, 255)
+    img[:, :60] = 128.0                                  # a flat, textureless strip
+    with VideoWriter(tmp_path / "v.avi", 120.0, (240, 160), codec="ffv1") as vw:
+        for k in range(4):
+            vw.write(np.rint(ndimage.shift(img, (0, 0.3 * k), order=3,
+                                           mode="nearest")).astype(np.uint8))
+    with pytest.raises(DICError, match="point flat: .*no texture"):
+        track_subsets(tmp_path / "v.avi", np.array([[30.0, 80.0], [150.0, 80.0]]),
+                      ["flat", "ok"], subset=21, progress=False)
+    with pytest.warns(UserWarning, match="lost edge in 3 frames"):
+        ds = track_subsets(tmp_path / "v.avi", np.array([[150.0, 80.0], [228.5, 80.0]]),
+                           ["ok", "edge"], subset=21, progress=False)
+    assert np.isfinite(ds.displacement_px.sel(point="ok").values).all()
+    assert abs(float(ds.displacement_px.sel(point="ok").values[-1, 0]) - 0.9) < 0.05

@@ -252,3 +252,20 @@ def test_stage_04s_clock_fit_finds_the_offset_to_a_fraction_of_a_frame(offset_s,
     assert abs(clock.drift_ppm - drift_ppm) < 2.0
     assert abs(clock.coarse_offset_s - want) <= 1 / 120 / 2 + drift_ppm * 1e-6 * 12
     assert clock.correlation > 0.99
+
+
+def test_a_reference_record_that_does_not_overlap_the_video_is_a_clear_error(tmp_path):
+    from trussnb.io.case import case_file
+    from trussnb.stages.convert import reference_record
+
+    t, u = _truth(3.0)
+    ds = record_reference(t, u, NODES, SensorLayout(), seed=1)
+    late = ds.assign_coords(sensor_time=("sensor_time", ds.sensor_time.values + 1000.0,
+                                         ds.sensor_time.attrs))
+    cv.write_dataset(late, case_file(tmp_path, "reference_displacement"))
+    nodes = np.array([int(n) for n in ds.node.values])
+    with pytest.raises(ValueError, match="does not overlap the video"):
+        reference_record(tmp_path, nodes, np.arange(240) / 120.0)
+    cv.write_dataset(ds, case_file(tmp_path, "reference_displacement"))
+    ok = reference_record(tmp_path, nodes, np.arange(240) / 120.0)
+    assert np.isfinite(ok[5:, :, 2]).all()          # the first instants precede the record

@@ -245,7 +245,12 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
     with VideoReader(video) as reader:
         frames = iter(reader)
         first = next(frames).astype(float)
-        refs = [ReferenceSubset(first, c, subset) for c in pts]
+        refs = []
+        for label, c in zip(labels, pts):
+            try:
+                refs.append(ReferenceSubset(first, c, subset))
+            except DICError as exc:
+                raise DICError(f"point {label}: {exc}") from None
         disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
             [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
         prev = [np.zeros(6) for _ in pts]
@@ -272,6 +277,13 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
             bar.update(1)
         bar.close()
         fps = reader.fps
+    lost = np.isnan(np.stack(disp)[:, :, 0]).sum(0)
+    if lost.any():
+        import warnings
+
+        warnings.warn("subset matching lost " + ", ".join(
+            f"{labels[k]} in {int(n)} frames" for k, n in enumerate(lost) if n) +
+            " (the warped subset left the frame or went flat); NaN there", stacklevel=2)
     time = np.arange(len(disp)) / fps
     return xr.Dataset(
         {"displacement_px": (("time", "point", "axis"), np.stack(disp),

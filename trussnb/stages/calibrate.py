@@ -114,8 +114,13 @@ def case_lens(params, folder: Path, uv: np.ndarray, xyz: np.ndarray) -> tuple[di
                           f"lens_target video is used if there is one", stacklevel=2)
     target = case_file(folder, "lens_target")
     if K is None and target.exists():
-        with VideoReader(target) as frames:
-            lens = calibrate_lens(frames)
+        from trussnb.method.distortion import LensCalibrationError
+
+        try:
+            with VideoReader(target) as frames:
+                lens = calibrate_lens(frames)
+        except LensCalibrationError as exc:
+            raise LensCalibrationError(f"{target}: {exc}") from None
         K, coeffs = lens.K, lens.coeffs
         attrs.update(lens_source="target", lens_rms_px=lens.rms_px, lens_views=lens.n_views)
     if K is None:

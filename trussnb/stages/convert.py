@@ -97,6 +97,11 @@ def reference_record(folder: Path, nodes: np.ndarray, time: np.ndarray, *,
         out[:, j, axis[str(ref.direction.values[k])]] = resample_reference(
             ref.sensor_time.values, ref.displacement.values[:, k], t_s, fs)
         used += 1
+    if used and not np.isfinite(out).any():
+        t_s = ref.sensor_time.values
+        raise ValueError(f"the reference sensors' record ({t_s[0]:.3f} … {t_s[-1]:.3f} s on "
+                         f"their clock) does not overlap the video ({time[0]:.3f} … "
+                         f"{time[-1]:.3f} s, offset {offset_s:+.4f} s)")
     if not used:
         raise ValueError(f"no reference sensor is at a tracked sensor node (sensors at nodes "
                          f"{sorted(set(ref.node.values.tolist()))}, tracked {nodes.tolist()})")
