@@ -4,9 +4,10 @@
         [--subset 0]
 
 Needs stages 00-03 of the case (the batch, or the notebooks). For each
-sensor, tracks the GA-refined point with trussnb's KLT (the case's stage-03
-settings) and with IC-GN subset matching (``--subset`` px; 0: the KLT ROI
-size), then compares each with the true image motion (the true 3-D
+sensor, tracks the GA-refined point through stage 03 (with the case's
+compensations, ``--world field`` too) with trussnb's KLT and with IC-GN subset
+matching (``--subset`` px; 0: the KLT ROI size), then compares each with the
+true image motion (the true 3-D
 displacement of the node projected through the true camera; evaluation):
 the least-squares gain of tracked on true motion per sensor and axis, and
 the error std. Prints the medians, the spread of the gains and the ratio of
@@ -25,8 +26,6 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.method.dic import track_subsets
-from trussnb.stages.table import video_of
 from trussnb.stages.track import track_case, tracking_settings
 
 
@@ -42,13 +41,13 @@ def main() -> None:
     ap.add_argument("--case", default="undamaged")
     ap.add_argument("--profile", default="quick")
     ap.add_argument("--subset", type=int, default=0)
+    ap.add_argument("--world", default="paper", choices=("paper", "field"))
     a = ap.parse_args()
-    p = load_params(a.case, a.profile)
-    folder = case_dir(a.case, a.profile)
+    p = load_params(a.case, a.profile, world=a.world)
+    folder = case_dir(a.case, a.profile, a.world)
     g = cv.open_dataset(case_file(folder, "ga_refinement"))
     sel = g.role.values == "sensor"
-    uv, nodes = g.refined_uv.values[sel], g.node.values[sel]
-    labels = [str(x) for x in g.point.values[sel]]
+    nodes = g.node.values[sel]
     s = tracking_settings(p, int(g.attrs["image_width"]))
     subset = a.subset or s.roi_size
     true = truth.true_pixel_displacement(folder, p, nodes)
@@ -58,7 +57,11 @@ def main() -> None:
         klt = track_case(p, folder, progress=False, write=False)
     t_klt = time.perf_counter() - t0
     t0 = time.perf_counter()
-    dic = track_subsets(video_of(p, folder), uv, labels, subset=subset, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        # the same stage 03 (the field world's compensations included), subsets for features
+        dic = track_case(p, folder, progress=False, write=False, detector="DIC",
+                         roi_size=subset)
     t_dic = time.perf_counter() - t0
     n = min(len(true), klt.sizes["time"], dic.sizes["time"])
     print(f"{a.case} ({a.profile}): 16 sensors, {n} frames; KLT ROI {s.roi_size} px, "
