@@ -22,13 +22,14 @@ world = "paper"  # the synthetic world whose cases are shown: paper or field
 cases = None     # the cases to show; None: those whose stamps say their results are current
 by_hand = None   # shown cases without a batch stamp (notebooks run by hand), marked *
 left_out = None  # {case: why it is not shown}
+ablation = ""    # an ablation.nc of tools/ablation.py (each site compensation off in turn); "": none
 
 # %%
 from IPython.display import display
 from trussnb.io.params import check_notebook_parameters, profile_note
 
-check_notebook_parameters(globals(), ('profile', 'world', 'cases', 'by_hand', 'left_out'),
-                          '07_report')
+check_notebook_parameters(globals(), ('profile', 'world', 'cases', 'by_hand', 'left_out',
+                                     'ablation'), '07_report')
 display(profile_note(profile))
 
 # %%
@@ -160,3 +161,18 @@ if len(tw):
     display(tw.round(3))
 else:
     print('no damaged case has results yet')
+
+# %% [markdown]
+# ## Measuring on a site: each compensation switched off in turn
+#
+# Table 3's mean error with every site compensation on (`all`), off (`none`: the pipeline before issue 16) and all but one (`tools/ablation.py`, `docs/site_measurement.md`); the cut is against un-optimised INV with none.
+
+# %%
+if ablation:
+    from trussnb.evaluate.ablation import ablation_table
+    from trussnb.io import conventions as cv
+
+    display(ablation_table(ablation))
+    plots.plot_ablation(cv.open_dataset(ablation));
+else:
+    print('no ablation given (the parameter ablation: a tools/ablation.py result)')
