@@ -106,7 +106,7 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
 
 compensation:            # measuring on a site (issue 16); each switchable (the ablation)
   camera_motion: true    # with the case's fixed_points.csv (none: nothing is done)
-  camera_model: similarity
+  camera_model: translation   # chosen on tune seeds (docs/site_measurement.md)
   readout_s: 0.0         # the camera's rolling-shutter readout [s]; 0: a global shutter
   distortion: target     # the lens: from lens_target.avi when the case has one
   reference_clock: fit   # the reference's clock offset and drift, found before Eq. 10

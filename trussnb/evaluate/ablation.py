@@ -32,7 +32,7 @@ __all__ = ["CONFIGS", "STAGE00_FILES", "run_ablation", "collect", "ablation_tabl
 #: The compensations and the value that switches each off.
 SWITCHES = {"camera motion": ("compensation.camera_motion", "false"),
             "rolling shutter": ("compensation.readout_s", "0"),
-            "lens": ("compensation.distortion", "off"),
+            "lens": ("compensation.distortion", "'off'"),   # quoted: YAML reads off as false
             "frame stamps": ("compensation.frame_stamps", "false"),
             "reference clock": ("compensation.reference_clock", "coarse")}
 
