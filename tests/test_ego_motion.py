@@ -68,9 +68,10 @@ def _err(ds):
 def test_the_static_points_remove_a_known_camera_motion(scene):
     raw = track_points_file(scene / "shake.avi", scene / "points.csv", settings=SET,
                             progress=False)
+    # the scene's camera rolls by 4 mrad (more than a tripod): a similarity, not the shift
     comp = track_points_file(scene / "shake.avi", scene / "points.csv",
                              scene / "out.nc", settings=SET, progress=False,
-                             fixed=scene / "fixed.csv")
+                             fixed=scene / "fixed.csv", camera_model="similarity")
     assert _err(raw) > 0.5                       # the camera's motion is in the raw track
     assert _err(comp) < 0.05, _err(comp)         # ... and gone: the patch's own motion
     # the recovered homography undoes the camera's: points inside the static points' hull
@@ -90,7 +91,8 @@ def test_the_static_points_remove_a_known_camera_motion(scene):
 def test_a_static_point_that_moves_is_named_and_outvoted(scene):
     with pytest.warns(UserWarning, match=r"static point\(s\) bad move"):
         comp = track_points_file(scene / "shake.avi", scene / "points.csv", settings=SET,
-                                 progress=False, fixed=scene / "fixed_bad.csv")
+                                 progress=False, fixed=scene / "fixed_bad.csv",
+                                 camera_model="similarity")
     assert comp.attrs["fixed_moving"] == "bad"
     assert _err(comp) < 0.05
     assert not comp.fixed_inlier.sel(fixed_point="bad").values[1:].any() or \
