@@ -200,8 +200,11 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     if clash:
         raise ValueError(f"{fixed_csv}: static points share labels with the measurement "
                          f"points: {', '.join(clash)}")
-    if settings.detector == "DIC":  # the static scene: features suffice
-        settings = replace(settings, detector="ME")
+    # the static scene: features suffice; and without the two filters, which keep the
+    # features that share the structure's vibration (Eq. 6-9) — a static point has none,
+    # so on a full-size video the SVD filter dropped every feature of most static points
+    settings = replace(settings, detector="ME" if settings.detector == "DIC" else
+                       settings.detector, rmse_filter=False, svd_filter=False)
     fx = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
                      allow_short=allow_short)
     if readout_s > 0:
