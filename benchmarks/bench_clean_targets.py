@@ -8,8 +8,9 @@ gravel, ...; 8-bit grey, optics blur σ 0.8 px; textured in both directions wher
 tracked, as a target is), each moving by its own known
 sub-pixel motion (two sinusoids per axis, amplitude up to 0.6 px), applied by
 an exact Fourier shift, stored lossless (FFV1). Tune images (other patches,
-other motions, seed 1) choose plain KLT's best window and pyramid; the report
-images (seed 2) are never looked at for a choice.
+other motions, seed 1) choose plain KLT's best window and pyramid. The report
+images are seed 3 (``--seed``): seed 2's were looked at while the targets'
+texture rule was set, so they count as tune images.
 
 Trackers, each on the same report video, every patch's centre:
 
@@ -154,12 +155,15 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=240)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--seed", type=int, default=3,
+                    help="the report video's seed (default 3; seed 2 was looked at while "
+                         "the targets' texture rule was set, so it is a tune seed now)")
     a = ap.parse_args()
     root = Path(a.out or tempfile.mkdtemp(prefix="clean_targets_"))
     root.mkdir(parents=True, exist_ok=True)
     tune_v, rep_v = root / "tune.avi", root / "report.avi"
     c_tune, m_tune = make_video(tune_v, 1, min(a.frames, 120))
-    c_rep, m_rep = make_video(rep_v, 2, a.frames)
+    c_rep, m_rep = make_video(rep_v, a.seed, a.frames)
 
     # plain KLT's best window and pyramid, chosen on the tune images
     grid = [(w, lv) for w in (7, 11, 15, 21, 31) for lv in (0, 1, 2, 3)]

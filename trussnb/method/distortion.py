@@ -73,13 +73,8 @@ def distort(uv: np.ndarray, f: float, cx: float, cy: float, coeffs) -> np.ndarra
     ndarray, shape (n, 2)
         Distorted pixel positions [px].
     """
-    k1, k2, p1, p2 = coeffs
-    x, y = (uv[:, 0] - cx) / f, (uv[:, 1] - cy) / f
-    r2 = x * x + y * y
-    rad = 1 + k1 * r2 + k2 * r2 * r2
-    xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return np.c_[cx + f * xd, cy + f * yd]
+    K = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+    return distort_pixels(np.asarray(uv, float), K, coeffs)
 
 
 @dataclass(frozen=True)
@@ -305,7 +300,8 @@ def calibrate_lens(frames, *, pattern: tuple[int, int] = (9, 6), square_m: float
 
 def distort_pixels(uv: np.ndarray, K: np.ndarray, coeffs) -> np.ndarray:
     """Ideal (pinhole) pixel positions (…, 2) to where the lens of OpenCV's ``coeffs``
-    (k1, k2, p1, p2[, k3]) puts them, about ``K``'s principal point."""
+    (k1, k2, p1, p2[, k3]) puts them, about ``K``'s principal point (focal lengths
+    fx, fy); the one implementation of Brown's model here (:func:`distort` calls it)."""
     uv = np.asarray(uv, float)
     k = np.zeros(5)
     c = np.asarray(coeffs, float).ravel()
