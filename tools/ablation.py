@@ -1,11 +1,13 @@
 """Table 3 with each site compensation switched off in turn (issue 16, item 7).
 
     .venv/bin/python tools/ablation.py ROOT [--profile quick] [--seeds report]
-        [--cases undamaged damage01 ...] [--configs all none ...] [--collect-only]
+        [--cases undamaged damage01 ...] [--configs all none ...] [--set K=V ...]
+        [--collect-only]
 
 Runs the batch once per configuration of :data:`trussnb.evaluate.ablation.CONFIGS`
 under ROOT (stage 00 rendered once, by ``all``), writes ROOT/ablation.nc, prints the
-table and draws ROOT/ablation.png.
+table and draws ROOT/ablation.png. ``--set`` goes to every configuration's batch
+(e.g. ``--set site.ego_motion=false`` renders the same seeds without camera motion).
 """
 from __future__ import annotations
 
@@ -26,6 +28,8 @@ def main() -> None:
     ap.add_argument("--cases", nargs="+", default=list(CASES))
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS))
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="a params value for every configuration (over the ablation's own)")
     ap.add_argument("--collect-only", action="store_true")
     a = ap.parse_args()
     root = Path(a.root)
@@ -37,7 +41,8 @@ def main() -> None:
                                    "cases": a.cases})
     else:
         path = run_ablation(root, cases=a.cases, profile=a.profile, world=a.world,
-                            seeds=a.seeds, jobs=a.jobs, configs=a.configs)
+                            seeds=a.seeds, jobs=a.jobs, configs=a.configs,
+                            extra=[x for kv in a.set for x in ("--set", kv)])
     print(ablation_table(path).to_string())
     from trussnb import plots
 

@@ -27,7 +27,7 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import FILES, VIDEO_STEM, case_file
 from trussnb.io.paths import case_dir
 
-__all__ = ["CONFIGS", "STAGE00_FILES", "run_ablation", "collect", "ablation_table"]
+__all__ = ["CONFIGS", "VARIANTS", "STAGE00_FILES", "run_ablation", "collect", "ablation_table"]
 
 #: The compensations and the value that switches each off.
 SWITCHES = {"camera motion": ("compensation.camera_motion", "false"),
@@ -41,6 +41,12 @@ CONFIGS: dict[str, dict[str, str]] = {
     "none": dict(SWITCHES.values()),
     "all": {},
     **{f"no {k}": dict([v]) for k, v in SWITCHES.items()},
+}
+
+#: Further configurations, run only when named (not part of the ablation's default set):
+#: the lens calibrated without a target, jointly with the DLT (item 2 (b)).
+VARIANTS: dict[str, dict[str, str]] = {
+    "lens from points": {"compensation.distortion": "points"},
 }
 
 #: What stage 00 writes (shared by every configuration).
@@ -72,18 +78,22 @@ def run_ablation(root: str | Path, *, cases: list[str], profile: str = "quick",
     """
     root = Path(root)
     names = list(configs or CONFIGS)
+    unknown = [n for n in names if n not in CONFIGS and n not in VARIANTS]
+    if unknown:
+        raise ValueError(f"unknown ablation configuration(s) {unknown}; "
+                         f"known: {[*CONFIGS, *VARIANTS]}")
     if "all" in names:
         names.remove("all")
     names.insert(0, "all")
     common = ["--profile", profile, "--world", world, "--seeds", seeds, "--jobs", str(jobs),
               "--no-report", "--quiet", "--cases", *cases, *(extra or [])]
     for name in names:
-        sets = [x for k, v in CONFIGS[name].items() for x in ("--set", f"{k}={v}")]
+        sets = [x for k, v in {**CONFIGS, **VARIANTS}[name].items() for x in ("--set", f"{k}={v}")]
         out = root / name.replace(" ", "_")
         if name != "all":
             for c in cases:
-                _link_stage00(_case_folder(root / "all", c, profile, world),
-                              _case_folder(out, c, profile, world))
+                _link_stage00(case_dir(c, profile, world, root=root / "all"),
+                              case_dir(c, profile, world, root=out))
         rc = _batch(out, common + sets)
         print(f"ablation {name}: batch exit {rc}", flush=True)
     ds = collect(root, cases=cases, profile=profile, world=world, configs=names)
@@ -91,18 +101,6 @@ def run_ablation(root: str | Path, *, cases: list[str], profile: str = "quick",
     cv.write_dataset(ds, path, settings={"profile": profile, "world": world, "seeds": seeds,
                                          "cases": cases})
     return path
-
-
-def _case_folder(root: Path, case: str, profile: str, world: str) -> Path:
-    old = os.environ.get("TRUSSNB_OUTPUTS")
-    os.environ["TRUSSNB_OUTPUTS"] = str(root)
-    try:
-        return case_dir(case, profile, world)
-    finally:
-        if old is None:
-            del os.environ["TRUSSNB_OUTPUTS"]
-        else:
-            os.environ["TRUSSNB_OUTPUTS"] = old
 
 
 def collect(root: str | Path, *, cases: list[str], profile: str = "quick",
@@ -114,8 +112,7 @@ def collect(root: str | Path, *, cases: list[str], profile: str = "quick",
     table = {}
     for name in names:
         for c in cases:
-            f = case_file(_case_folder(root / name.replace(" ", "_"), c, profile, world),
-                          "table3")
+            f = case_file(case_dir(c, profile, world, root=root / name.replace(" ", "_")), "table3")
             if f.exists():
                 t = cv.open_dataset(f)
                 conversions = conversions or [str(x) for x in t.conversion.values]

@@ -27,18 +27,21 @@ def params_root() -> Path:
     return Path(os.environ.get("TRUSSNB_PARAMS", PARAMS_DIR))
 
 
-def profile_dir(profile: str = "full", world: str = "paper") -> Path:
+def profile_dir(profile: str = "full", world: str = "paper", root: str | Path | None = None) -> Path:
     """``outputs`` for the full profile, ``outputs/<profile>`` otherwise (the paper
-    world); ``outputs/<world>/<profile>`` for any other world."""
+    world); ``outputs/<world>/<profile>`` for any other world. ``root`` replaces
+    ``outputs`` (e.g. one root per configuration of an ablation)."""
+    base = Path(root) if root is not None else outputs_dir()
     if world != "paper":
-        return outputs_dir() / world / profile
-    return outputs_dir() if profile == "full" else outputs_dir() / profile
+        return base / world / profile
+    return base if profile == "full" else base / profile
 
 
-def case_dir(case: str, profile: str = "full", world: str = "paper") -> Path:
+def case_dir(case: str, profile: str = "full", world: str = "paper",
+             root: str | Path | None = None) -> Path:
     """``outputs/<case>`` for the full profile, ``outputs/quick/<case>`` for quick
     (the paper world); ``outputs/field/<profile>/<case>`` in the field world.
 
     Profiles and worlds never overwrite each other's results.
     """
-    return profile_dir(profile, world) / case
+    return profile_dir(profile, world, root) / case
