@@ -3,7 +3,8 @@ read from its own output root, the mean over cases and the cut against INV with 
 import numpy as np
 import xarray as xr
 
-from trussnb.evaluate.ablation import CONFIGS, _case_folder, ablation_table, collect
+from trussnb.evaluate.ablation import CONFIGS, ablation_table, collect
+from trussnb.io.paths import case_dir
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 
@@ -23,7 +24,7 @@ def test_collect_and_table(tmp_path):
     vals = {"none": ([2.0, 1.9, 1.8], [3.0, 2.9, 2.6]), "all": ([1.5, 0.8, 0.6], [2.5, 1.0, 0.8])}
     for name, per_case in vals.items():
         for c, v in zip(cases, per_case):
-            _table3(_case_folder(tmp_path / name, c, "quick", "field"), v)
+            _table3(case_dir(c, "quick", "field", root=tmp_path / name), v)
     ds = collect(tmp_path, cases=cases, configs=["none", "all", "no lens"])
     assert ds.error_std.sel(config="no lens").isnull().all()       # never ran: missing
     path = tmp_path / "ablation.nc"
