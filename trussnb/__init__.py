@@ -28,13 +28,14 @@ from __future__ import annotations
 import importlib
 
 __all__ = ["load_params", "open_dataset", "write_dataset", "track_video", "track_points_file",
-           "tracking_settings", "identify_modes", "STAGES"]
+           "tracking_settings", "identify_modes", "identify_multi_setup", "STAGES"]
 
 _WHERE = {"load_params": "trussnb.io.params", "open_dataset": "trussnb.io.conventions",
           "write_dataset": "trussnb.io.conventions", "track_video": "trussnb.method.tracking",
           "track_points_file": "trussnb.stages.track",
           "tracking_settings": "trussnb.stages.track",
-          "identify_modes": "trussnb.method.modal_id", "STAGES": "trussnb.stages.table"}
+          "identify_modes": "trussnb.method.modal_id",
+          "identify_multi_setup": "trussnb.method.multi_setup", "STAGES": "trussnb.stages.table"}
 
 
 def __getattr__(name: str):

@@ -67,31 +67,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from trussnb.method.modal_basics import ModalIDError, _check, _mac_rows, mac
+from trussnb.method.mode_detection import DETECTION, MergedModesWarning, detect_modes
+
 __all__ = ["ModalIDError", "cross_spectral_matrix", "fdd", "svd_spectrum", "tracked_spectrum",
            "pick_peak", "pick_mode", "projected_spectrum", "sdof_model_spectrum", "efdd",
            "mac", "correlation_coefficient", "ModeEstimate", "identify_modes", "METHODS"]
 
 METHODS = ("robust", "classic")   #: the ``method`` choices of :func:`identify_modes`
-
-
-class ModalIDError(ValueError):
-    """The record cannot be analysed (too short, NaNs …)."""
-
-
-def _check(y: np.ndarray, nperseg: int) -> np.ndarray:
-    y = np.asarray(y, float)
-    if y.ndim == 1:
-        y = y[:, None]
-    if y.ndim != 2:
-        raise ModalIDError(f"need a record of shape (time, channel), got {y.shape}")
-    if not np.isfinite(y).all():
-        bad = np.flatnonzero(~np.isfinite(y).all(0))
-        raise ModalIDError(f"the record has NaN or infinite samples in channels "
-                           f"{bad.tolist()}")
-    if len(y) < nperseg:
-        raise ModalIDError(f"the record has {len(y)} samples, fewer than the segment length "
-                           f"{nperseg}")
-    return y
 
 
 def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
@@ -191,30 +174,6 @@ def fdd(y: np.ndarray, fs: float, *, nperseg: int = 512
     """
     f, S, U, _ = svd_spectrum(y, fs, nperseg=nperseg)
     return f, S, U[:, :, 0]
-
-
-def mac(a: np.ndarray, b: np.ndarray) -> float:
-    """Modal assurance criterion |aᴴb|² / ((aᴴa)(bᴴb)) of two shapes.
-
-    Parameters
-    ----------
-    a, b : array_like
-        The shapes, real or complex, any unit; flattened, of equal size.
-
-    Returns
-    -------
-    mac : float
-        MAC [1], in [0, 1].
-    """
-    a, b = np.asarray(a).ravel(), np.asarray(b).ravel()
-    return float(np.abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real))
-
-
-def _mac_rows(U: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """MAC of every row of U (n, ch) with one shape."""
-    ref = np.asarray(ref).ravel()
-    return (np.abs(U.conj() @ ref) ** 2
-            / (np.sum(np.abs(U) ** 2, -1) * np.vdot(ref, ref).real))
 
 
 def correlation_coefficient(exact: np.ndarray, est: np.ndarray) -> float:
@@ -410,7 +369,12 @@ def pick_mode(f: np.ndarray, s: np.ndarray, mac_ref: np.ndarray, band: tuple[flo
     ss, good = peaks(np.where(gate, s, 0.0), inb[gate[inb]])
     if not good:
         ss, loc = peaks(np.asarray(s, float), inb)
-        loc = loc or list(inb)
+        if not loc:
+            k = int(inb[np.argmax(np.asarray(s)[inb])])
+            warnings.warn(f"the spectrum has no local maximum in {band[0]:.2f}-{band[1]:.2f} Hz; "
+                          f"taking its highest line, {f[k]:.3f} Hz (the mode may lie outside "
+                          f"the band)", stacklevel=2)
+            return k
         warnings.warn(f"no peak in {band[0]:.2f}-{band[1]:.2f} Hz resembles the expected shape "
                       f"(MAC >= {min_mac}, best {max(mac_ref[loc]):.2f}); taking the best "
                       f"match", stacklevel=2)
@@ -719,25 +683,38 @@ class ModeEstimate:
     bell_hz: tuple = (float("nan"), float("nan"))  #: EFDD bell's first and last line
 
 
-def identify_modes(y: np.ndarray, fs: float, bands, *, nperseg: int = 512,
+def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
                    reference_shapes=None, method: str = "robust", min_mac: float | None = None,
-                   n_sv: int = 2, level: float = 0.2, decouple: bool = False
-                   ) -> list[ModeEstimate]:
-    """FDD + EFDD of the modes in ``bands`` ([(lo, hi), …] Hz) of a record (time, ch).
+                   n_sv: int = 2, level: float = 0.2, decouple: bool = False,
+                   detection: dict | None = None, spectrum=None) -> list[ModeEstimate]:
+    """FDD + EFDD of the modes of a record (time, ch): those in ``bands``, or all it shows.
+
+    With ``bands=None`` (any structure, no prior) the modes are found by
+    :func:`trussnb.method.mode_detection.detect_modes` — prominent peaks of
+    s₁ and s₂ whose singular vectors are coherent shapes, close modes kept
+    apart, a :class:`~trussnb.method.mode_detection.MergedModesWarning` where
+    the resolution may have merged two — and each mode's EFDD is taken on its
+    enhanced spectrum with the other modes within ±10 % in frequency filtered
+    out (:func:`projected_spectrum` with ``neighbours``).
+
+    With ``bands`` (a mode expected in each, e.g. from an FE prior) one mode
+    is picked per band by ``method``.
 
     Parameters
     ----------
     y : array_like, shape (n_time, ch)
-        The record, in any unit (here displacements [m]).
+        The record, in any unit (displacements [m], accelerations …).
     fs : float
         Sampling rate [Hz].
-    bands : sequence of tuple of float
-        (lo, hi) of each mode [Hz].
+    bands : sequence of tuple of float, optional
+        (lo, hi) of each expected mode [Hz]; lo < hi, and no two bands may
+        overlap (a mode in the shared stretch would be returned twice).
+        None: every mode the record shows.
     nperseg : int, optional
         Welch segment length [samples] (resolution fs / nperseg).
     reference_shapes : sequence of ndarray, shape (ch,), optional
-        The FE prior's shapes [1], one per band. Without them the robust
-        picker takes the highest smoothed s₁ peak of each band.
+        Expected shapes [1], one per band (e.g. an FE prior's). Without them
+        the robust picker takes the highest smoothed s₁ peak of each band.
     method : {"robust", "classic"}, optional
         See the module docstring.
     min_mac : float, optional
@@ -746,38 +723,63 @@ def identify_modes(y: np.ndarray, fs: float, bands, *, nperseg: int = 512,
     n_sv : int, optional
         Singular vectors tracked by the robust picker.
     level : float, optional
-        EFDD bell level of the robust method [1].
+        EFDD bell level of the robust method and of the found modes [1].
     decouple : bool, optional
-        Robust method: filter out the shapes of the other peaks near the
-        mode (:func:`projected_spectrum` with ``neighbours``). Off by
-        default — on the truss's records the neighbours' shapes, read from
-        s₁'s other peaks, still hold part of the mode itself (measured on the
-        22 full-profile records: EFDD camera-vs-truth within 0.1 % in 61
-        instead of 64 of 66, V2 mean error vs the FE 0.66 % instead of 0.33 %).
+        Robust method with bands: filter out the shapes of the other peaks
+        near the mode (:func:`projected_spectrum` with ``neighbours``). Off by
+        default — on the SPEC truss's records the neighbours' shapes, read
+        from s₁'s other peaks, still hold part of the mode itself (measured on
+        the 22 full-profile records: EFDD camera-vs-truth within 0.1 % in 61
+        instead of 64 of 66, the second vertical mode's mean error vs the FE
+        0.66 % instead of 0.33 %). Without bands the found modes' shapes are
+        used, always.
+    detection : dict, optional
+        Keyword arguments of :func:`~trussnb.method.mode_detection.detect_modes`
+        over :data:`~trussnb.method.mode_detection.DETECTION` (e.g.
+        ``{"f_range": (0.5, 30)}``); only without bands.
+    spectrum : tuple, optional
+        (f, S, U, G) already computed (:func:`svd_spectrum`, or
+        :func:`trussnb.method.multi_setup.pre_ger_spectrum` for several
+        setups); ``y`` is then not read (may be None).
 
     Returns
     -------
     modes : list of ModeEstimate
-        One per band, in the order of ``bands``.
+        One per band, in the order of ``bands``; without bands, every mode
+        found, in ascending frequency.
 
     Raises
     ------
     ModalIDError
         ``method`` is unknown, ``reference_shapes`` and ``bands`` differ in
-        length, the record cannot be analysed, or a mode cannot be picked or
-        fitted.
+        length, a band is empty or overlaps another, the record cannot be
+        analysed, or a mode cannot be picked or fitted.
 
     Warns
     -----
     UserWarning
         A band has no peak of the expected shape (the best match is taken).
+    MergedModesWarning
+        Without bands: two modes the resolution may have merged.
     """
     if method not in METHODS:
         raise ModalIDError(f"method must be one of {METHODS}, got {method!r}")
-    bands = list(bands)
+    f, S, U, G = spectrum if spectrum is not None else svd_spectrum(y, fs, nperseg=nperseg)
+    if bands is None:
+        if reference_shapes is not None:
+            raise ModalIDError("reference_shapes need bands (one shape per band)")
+        return _identify_found(f, S, U, G, fs, level=level, detection=detection)
+    bands = [tuple(map(float, b)) for b in bands]
+    for b in bands:
+        if len(b) != 2 or not b[0] < b[1]:
+            raise ModalIDError(f"a band is (lo, hi) with lo < hi, got {b}")
+    order = sorted(range(len(bands)), key=lambda i: bands[i])
+    for i, j in zip(order, order[1:]):
+        if bands[j][0] <= bands[i][1]:
+            raise ModalIDError(f"the bands {bands[i]} and {bands[j]} Hz overlap (or share an "
+                               f"edge line): one mode would be returned for both")
     if reference_shapes is not None and len(reference_shapes) != len(bands):
         raise ModalIDError(f"{len(bands)} bands but {len(reference_shapes)} reference shapes")
-    f, S, U, G = svd_spectrum(y, fs, nperseg=nperseg)
     out = []
     if method == "classic":
         mm = 0.5 if min_mac is None else min_mac
@@ -798,10 +800,46 @@ def identify_modes(y: np.ndarray, fs: float, bands, *, nperseg: int = 512,
             s, u, m, j = tracked_spectrum(S, U, reference_shapes[b], n_sv=n_sv)
         k = pick_mode(f, s, m, band, min_mac=mm)
         nb = _neighbours(f, S[:, 0], U[:, :, 0], k, u[k], max_half_width=0.1) if decouple else []
-        e = projected_spectrum(G, u[k], neighbours=nb)
+        e = _enhanced(G, u[k], nb)
         fe, ze, (lo, hi) = efdd(f, e, None, k, fs, level=level, return_bell=True)
         shape = _real_shape(u[k])
         mr = float("nan") if reference_shapes is None else float(m[k])
         out.append(ModeEstimate(float(f[k]), fe, ze, shape, k, mr, int(j[k]),
                                 (float(f[lo]), float(f[hi]))))
     return out
+
+
+def _identify_found(f, S, U, G, fs, *, level, detection) -> list[ModeEstimate]:
+    """Every mode :func:`~trussnb.method.mode_detection.detect_modes` finds, EFDD on
+    each one's enhanced spectrum with the other found modes nearby filtered out."""
+    found = detect_modes(f, S, U, **{**DETECTION, **(detection or {})})
+    out = []
+    for m in found:
+        nb = [o.shape for o in found if o is not m
+              and abs(o.frequency - m.frequency) <= 0.1 * m.frequency]
+        e = _enhanced(G, m.shape, nb)
+        fe, ze, (lo, hi) = efdd(f, e, None, m.index, fs, level=level, return_bell=True)
+        out.append(ModeEstimate(m.frequency, fe, ze, _real_shape(m.shape), m.index,
+                                float("nan"), m.singular_index, (float(f[lo]), float(f[hi]))))
+    df = f[1] - f[0]
+    for a, b in zip(out, out[1:]):
+        if a.peak_index != b.peak_index and abs(a.frequency_efdd - b.frequency_efdd) < 0.5 * df:
+            warnings.warn(f"the modes found at {a.frequency_fdd:.3f} and {b.frequency_fdd:.3f} Hz "
+                          f"collapse into one frequency by EFDD ({a.frequency_efdd:.3f} and "
+                          f"{b.frequency_efdd:.3f} Hz): two modes may be one, or merged",
+                          MergedModesWarning, stacklevel=3)
+    return out
+
+
+def _enhanced(G: np.ndarray, shape: np.ndarray, neighbours) -> np.ndarray:
+    """:func:`projected_spectrum`, also of a rectangular (PreGER) G (n_freq, N, n_ref),
+    whose columns are the first n_ref rows' channels (the references)."""
+    if G.shape[1] == G.shape[2]:
+        return projected_spectrum(G, shape, neighbours=neighbours)
+    n_ref = G.shape[2]
+    Phi = np.column_stack([np.asarray(shape).ravel(), *[np.asarray(n).ravel() for n in neighbours]])
+    if Phi.shape[1] > n_ref:                 # the references cannot filter that many
+        Phi = Phi[:, :1]
+    psi = np.linalg.pinv(Phi)[0].conj()
+    psi_ref = np.linalg.pinv(Phi[:n_ref])[0].conj()
+    return np.abs(np.einsum("i,fij,j->f", psi.conj(), G, psi_ref))

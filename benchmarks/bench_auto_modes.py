@@ -1,0 +1,106 @@
+"""Benchmark: modes without bands (issue 17, item 4) against pyOMA2's FDD and FSDD.
+
+    .venv/bin/python benchmarks/bench_auto_modes.py [--repeat 7] [--seed 500]
+
+One record: 8 channels × 13,000 samples at 100 Hz (130 s) of a deck with six
+modes, a close pair 1.5 lines apart among them
+(:func:`trussnb.synth.oma_records.deck_shapes`), Welch 1024 with 50 % overlap
+for all.
+
+- trussnb: ``identify_modes(y, fs, nperseg=1024)`` — no bands, no prior: CSD,
+  SVD, detection, EFDD of every mode found;
+- pyOMA2 FDD and FSDD (``SingleSetup``, ``method_SD="per"``, ``nxseg=1024``,
+  ``pov=0.5``): their ``run`` (CSD, SVD) and ``mpe`` at given frequencies —
+  pyOMA2 does not find the peaks itself, so it is handed the true
+  frequencies (an advantage trussnb does not have); FSDD with ``npmax=10`` (its
+  default 20 needs more correlation peaks than 130 s at 2 Hz give).
+
+Prints each method's frequencies and MAC against the exact modes, then the
+median time of one identification over ``--repeat`` runs and the ratios,
+measured in this run. Target: trussnb ≤ 0.3 s and not slower than pyOMA2's
+FDD + FSDD.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import statistics
+import time
+import warnings
+
+import numpy as np
+
+from trussnb.method.modal_id import identify_modes, mac
+from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+
+FS, NPERSEG, N = 100.0, 1024, 13_000
+
+
+def _case():
+    df = FS / NPERSEG
+    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
+    force = (2 * np.pi * f) ** 2
+    return ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
+                     force / force.max(), 0.05)
+
+
+def _median_time(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts), out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=500)
+    a = ap.parse_args()
+    logging.disable(logging.WARNING)
+    warnings.simplefilter("ignore")
+    case = _case()
+    y = modal_record(case, FS, N, seed=a.seed)
+    order = np.argsort(case.frequencies)
+    f_true, phi_true = case.frequencies[order], case.shapes[order]
+
+    t_ours, modes = _median_time(lambda: identify_modes(y, FS, nperseg=NPERSEG), a.repeat)
+
+    from pyoma2.algorithms.fdd import FDD, FSDD
+    from pyoma2.setup.single import SingleSetup
+
+    def pyoma(cls, **mpe):
+        ss = SingleSetup(y, fs=FS)
+        alg = cls(name="a", nxseg=NPERSEG, method_SD="per", pov=0.5)
+        ss.add_algorithms(alg)
+        ss.run_all()
+        ss.mpe("a", sel_freq=list(f_true), **mpe)
+        return ss["a"].result
+
+    t_fdd, r_fdd = _median_time(lambda: pyoma(FDD, DF=0.1), a.repeat)
+    t_fsdd, r_fsdd = _median_time(lambda: pyoma(FSDD, DF1=0.1, DF2=1.0, MAClim=0.85, npmax=10),
+                                  a.repeat)
+
+    print(f"record: 8 channels x {N} samples, {FS:g} Hz, Welch {NPERSEG}; "
+          f"{len(modes)} modes found by trussnb (no bands, no prior)")
+    print("exact [Hz] | trussnb EFDD [Hz] (err %, MAC) | pyOMA2 FDD (err %, MAC) | "
+          "pyOMA2 FSDD (err %, MAC)")
+    for i, (fr, phi) in enumerate(zip(f_true, phi_true)):
+        m = min(modes, key=lambda m: abs(m.frequency_efdd - fr)) if modes else None
+        row = [f"{fr:.3f}"]
+        if m is not None:
+            row.append(f"{m.frequency_efdd:.3f} ({100 * (m.frequency_efdd / fr - 1):+.2f}, "
+                       f"{mac(m.shape, phi):.3f})")
+        for r in (r_fdd, r_fsdd):
+            row.append(f"{r.Fn[i]:.3f} ({100 * (r.Fn[i] / fr - 1):+.2f}, "
+                       f"{mac(r.Phi[:, i], phi):.3f})")
+        print(" | ".join(row))
+    both = t_fdd + t_fsdd
+    print(f"median of {a.repeat}: trussnb {t_ours:.3f} s (target <= 0.3 s), pyOMA2 FDD "
+          f"{t_fdd:.3f} s, FSDD {t_fsdd:.3f} s, FDD + FSDD {both:.3f} s; ratio trussnb / "
+          f"(FDD + FSDD) {t_ours / both:.2f}, trussnb / FSDD {t_ours / t_fsdd:.2f}")
+
+
+if __name__ == "__main__":
+    main()
