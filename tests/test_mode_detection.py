@@ -52,10 +52,16 @@ def test_two_merged_modes_raise_the_warning(seed):
     assert any(abs(m.frequency_efdd - 7.0) < 0.035 for m in modes)
 
 
-def test_white_noise_has_no_mode():
-    for seed in range(5):
+def test_white_noise_seldom_has_a_mode():
+    """No structure, 20 records: at most 2 false modes in all (the criterion's precision
+    on its tune records, 0.94 with about 5 modes each, allows 0.3 false per record)."""
+    false = 0
+    for seed in range(20):
         y = np.random.default_rng(seed).standard_normal((13_000, 8))
-        assert identify_modes(y, FS, nperseg=NPERSEG) == []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MergedModesWarning)
+            false += len(identify_modes(y, FS, nperseg=NPERSEG))
+    assert false <= 2
 
 
 def test_detection_criterion_checked():

@@ -63,7 +63,7 @@ __all__ = ["DETECTION", "DetectedMode", "detect_modes", "tracked_branches", "Mer
 
 #: The detection criterion, chosen on synthetic tune records
 #: (benchmarks/tune_mode_detection.py): prominence [dB], coherence [MAC].
-DETECTION = {"prominence_db": 6.0, "coherence": 0.95}
+DETECTION = {"prominence_db": 6.0, "coherence": 0.8}
 
 
 class MergedModesWarning(UserWarning):
