@@ -55,7 +55,12 @@ params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
 pbgm.ensure_case(params, folder, force=force, jobs=jobs)
 manifest = json.loads(case_file(folder, 'manifest').read_text())
-print(f"{case} ({profile}): {manifest['frames']} frames, rendered at {manifest['render_fps']} frames/s")
+user = params.world == 'user'  # a user's own case: nothing rendered, no truth
+if user:
+    print(f"{case}: a user case, {manifest['frames']} frames at {manifest['fps']:.3f} frames/s, "
+          f"{manifest['size'][0]}x{manifest['size'][1]} px, imported from {manifest['inputs']}")
+else:
+    print(f"{case} ({profile}): {manifest['frames']} frames, rendered at {manifest['render_fps']} frames/s")
 
 # %% [markdown]
 # ## First frame, sensors and picked calibration points
@@ -74,21 +79,25 @@ plots.plot_frame_with_points(frame0, sensors=(sensors.labels, sensors.uv),
 # Evaluation only: no measurement stage reads the truth. Dashed lines: the as-built FE model's vertical bending frequencies of this case.
 
 # %%
-truth = cv.open_dataset(case_file(folder, 'truth'))
-modes = case_model(params).modes(20)
-fv = modes.frequency.values[modes.vertical_order.values > 0][:3]
-d = truth.displacement
-mid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)
-plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, nperseg=min(512, truth.sizes['time']));
+if user:
+    print('a user case has no truth: nothing to show here')
+else:
+    truth = cv.open_dataset(case_file(folder, 'truth'))
+    modes = case_model(params).modes(20)
+    fv = modes.frequency.values[modes.vertical_order.values > 0][:3]
+    d = truth.displacement
+    mid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)
+    plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, nperseg=min(512, truth.sizes['time']));
 
 # %% [markdown]
 # The forces are scaled so that the mid-span RMS is 1 mm and the top chord's lateral/vertical ratio 0.4 (SPEC §2), whatever the record length.
 
 # %%
-rms_z = float(d.sel(node=mid_bottom, component='z').std())
-rms_y = float(d.sel(node=mid_top, component='y').std())
-print(f'RMS vertical at mid-span {1e3 * rms_z:.3f} mm, RMS lateral of the top chord {1e3 * rms_y:.3f} mm (ratio {rms_y / rms_z:.2f})')
-print('FE vertical modes [Hz]:', np.round(fv, 3))
+if not user:
+    rms_z = float(d.sel(node=mid_bottom, component='z').std())
+    rms_y = float(d.sel(node=mid_top, component='y').std())
+    print(f'RMS vertical at mid-span {1e3 * rms_z:.3f} mm, RMS lateral of the top chord {1e3 * rms_y:.3f} mm (ratio {rms_y / rms_z:.2f})')
+    print('FE vertical modes [Hz]:', np.round(fv, 3))
 
 # %% [markdown]
 # ## Realism checks of the field world
@@ -99,5 +108,7 @@ if params.world == 'field':
     from trussnb.synth.realism import realism_checks
 
     plots.plot_realism(realism_checks(params, folder));
+elif user:
+    print('a user case: its site effects are those of the user\'s camera (notebook 03 removes what it can)')
 else:
     print('paper world: no site effects (the paper\'s PBGM camera)')

@@ -61,12 +61,17 @@ plots.plot_convergence(ref.eq5_best.values);
 # ## Against the truth (evaluation only)
 
 # %%
-err = truth.point_errors(folder, params, ref)
-closer = err.attrs['refined_rms_px'] < err.attrs['picked_rms_px']
-print(f"RMS distance to the true projection: picked {err.attrs['picked_rms_px']:.3f} px, refined {err.attrs['refined_rms_px']:.3f} px -> refinement brings the points {'closer to' if closer else 'farther from'} the truth")
-err[['picked_error', 'refined_error']].to_dataframe().round(3).T
+user = params.world == 'user'  # a user's own case: no true projection to compare with
+if user:
+    print('a user case has no truth: the refinement is judged by Eq. 5 alone (above)')
+else:
+    err = truth.point_errors(folder, params, ref)
+    closer = err.attrs['refined_rms_px'] < err.attrs['picked_rms_px']
+    print(f"RMS distance to the true projection: picked {err.attrs['picked_rms_px']:.3f} px, refined {err.attrs['refined_rms_px']:.3f} px -> refinement brings the points {'closer to' if closer else 'farther from'} the truth")
+    display(err[['picked_error', 'refined_error']].to_dataframe().round(3).T)
 
 # %%
 with VideoReader(video_of(params, folder)) as v:
     frame0 = v.read(0)
-plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, ref.refined_uv.values, err.true_uv.values, zoom=('S1', 'S5', 'S13', 'TF10'));
+zoom = tuple(z for z in ('S1', 'S5', 'S13', 'TF10') if z in ref.point.values) or tuple(ref.point.values[:4])
+plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, ref.refined_uv.values, None if user else err.true_uv.values, zoom=zoom);

@@ -48,6 +48,7 @@ from trussnb.stages.track import track_case, track_tutorial_ha, track_variants
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
+user = params.world == 'user'  # a user's own case: no truth, no Table 3 baselines
 ds = track_case(params)  # the settings are the params' tracking section
 print(f"detector {params['tracking.detector']}, RMSE-band filter {params['tracking.rmse_filter']}, "
       f"SVD filter {params['tracking.svd_filter']}")
@@ -63,8 +64,9 @@ else:  # DIC subset matching: one subset per sensor, its match quality
 # %%
 with VideoReader(video_of(params, folder)) as v:
     frame0 = v.read(0)
+roi = 'S5' if 'S5' in ds.point.values else str(ds.point.values[len(ds.point) // 2])
 if 'track' in ds:
-    plots.plot_roi_features(frame0, ds, 'S5');
+    plots.plot_roi_features(frame0, ds, roi);
 else:
     print('tracking.detector = DIC: one subset per sensor, no features to show')
 
@@ -73,22 +75,31 @@ else:
 # (1) the raw clicks with every feature, (2) the GA-refined points with every feature, (3) the refined points with the filtered features.
 
 # %%
-runs = {**track_variants(params), 'refined, filtered': ds}
-errs = {k: truth.tracking_errors(folder, params, r) for k, r in runs.items()}
-table = pd.DataFrame({k: e.error_std.sel(axis='v').to_series() for k, e in errs.items()})
-table.loc['mean'] = table.mean()
-print('std over time of the vertical (v) pixel error per sensor [px]')
-table.round(4).T
+if user:
+    print('a user case has no truth: the tracking error cannot be measured here')
+else:
+    runs = {**track_variants(params), 'refined, filtered': ds}
+    errs = {k: truth.tracking_errors(folder, params, r) for k, r in runs.items()}
+    table = pd.DataFrame({k: e.error_std.sel(axis='v').to_series() for k, e in errs.items()})
+    table.loc['mean'] = table.mean()
+    print('std over time of the vertical (v) pixel error per sensor [px]')
+    display(table.round(4).T)
 
 # %% [markdown]
 # ## Harris features on the raw clicks (for Table 3's HA columns)
 # The paper's tutorial baseline tracks Harris corners around the clicked points, without the filters; stage 04 needs it.
 
 # %%
-ha = track_tutorial_ha(params)
-print(f"HA on the picked points: {int(ha.kept.sum())} of {ha.sizes['feature']} features kept")
+if user:
+    print('a user case: no Table 3, so no Harris baseline')
+else:
+    ha = track_tutorial_ha(params)
+    print(f"HA on the picked points: {int(ha.kept.sum())} of {ha.sizes['feature']} features kept")
 
 # %%
-k = 'S5'
-truth_v = errs['refined, filtered'].true_displacement.sel(point=k, axis='v').values
-plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel(point=k, axis='v').values for name, r in runs.items()}, t_max=1.0);
+if user:  # the measured motion alone
+    plots.plot_track_comparison(ds.time.values, None, {'tracked': ds.displacement_px.sel(point=roi, axis='v').values}, t_max=1.0);
+else:
+    k = 'S5'
+    truth_v = errs['refined, filtered'].true_displacement.sel(point=k, axis='v').values
+    plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel(point=k, axis='v').values for name, r in runs.items()}, t_max=1.0);

@@ -50,33 +50,42 @@ from trussnb.stages.table import is_reference, reference_dataset
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
+user = params.world == 'user'  # a user's own case: no reference sensors, no truth
 # Eq. 10 runs on the undamaged reference case; the other cases reuse its optimum
-opt = (geometry_optimisation(params) if is_reference(case)
+opt = (None if user else geometry_optimisation(params) if is_reference(case)
        else reference_dataset(folder, 'geometry_optimisation'))
+if user:
+    print('a user case without reference sensors: Eq. 10 has nothing to fit, so the '
+          'geometry optimisation (Table 2) and the methods it tunes (proposed, OPTTR, the modal '
+          'expansion) do not run; the inverse projection of Eq. 4 (OPTME_INV) converts the points')
 
 # %% [markdown]
 # ## Table 2: initial and optimised parameters (undamaged case)
 
 # %%
-t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],
-                   'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), float(opt.error_optimised)]},
-                  index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', 'depth interpolation points', 'error std [m]'])
-print(f'Eq. 10 optimum: l = {np.round(opt.scale_factor.values, 4)}, N_int = {int(opt.n_int)}')
-t2
+if not user:
+    t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],
+                       'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), float(opt.error_optimised)]},
+                      index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', 'depth interpolation points', 'error std [m]'])
+    print(f'Eq. 10 optimum: l = {np.round(opt.scale_factor.values, 4)}, N_int = {int(opt.n_int)}')
+    display(t2)
 
 # %% [markdown]
 # Whether the optimisation lowered the error of the undamaged reference (the test suite checks it).
 
 # %%
-e0, e1 = 1e4 * float(opt.error_initial), 1e4 * float(opt.error_optimised)
-print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})')
+if not user:
+    e0, e1 = 1e4 * float(opt.error_initial), 1e4 * float(opt.error_optimised)
+    print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})')
 
 # %%
-plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10',
-                      quantity='RMS displacement error against the reference');
+if not user:
+    plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10',
+                          quantity='RMS displacement error against the reference');
 
 # %%
-plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, opt.point.values);
+if not user:
+    plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, opt.point.values);
 
 # %% [markdown]
 # ## This case in metres, every method; its row of Table 3 (evaluation)
@@ -84,9 +93,14 @@ plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.v
 
 # %%
 disp = convert_case(params)
-t3 = write_table3(params)
+if user:
+    print('a user case has no truth: no Table 3; the measured displacement, RMS per point [mm]:')
+    display((1e3 * disp.displacement.sel(conversion='OPTME_INV').std('time')).to_pandas().round(4))
+else:
+    t3 = write_table3(params)
 
 # %%
-print(f'{case}: error std [1e-4 m] per method')
-for m, e in zip(t3.conversion.values, t3.error_std.values):
-    print(f'  {m:<15} {1e4 * e:6.3f}')
+if not user:
+    print(f'{case}: error std [1e-4 m] per method')
+    for m, e in zip(t3.conversion.values, t3.error_std.values):
+        print(f'  {m:<15} {1e4 * e:6.3f}')

@@ -53,26 +53,38 @@ from trussnb.stages.identify import identify_case
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
+user = params.world == 'user'  # a user's own case: no FE prior, no truth
 n_seg = params['modal.nperseg']
 modal = identify_case(params)
-t4 = write_table4(params)  # evaluation: camera vs truth vs FE
-table = pd.DataFrame({
-    'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),
-    'truth FDD': t4.truth_frequency_fdd.values.ravel(),
-    'camera FDD': t4.camera_frequency_fdd.values.ravel(),
-    'truth EFDD': t4.truth_frequency_efdd.values.ravel(),
-    'camera EFDD': t4.camera_frequency_efdd.values.ravel(),
-    'MAC': t4.mac.values.ravel()},
-    index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode']))
-table.round(4)
+if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode_detection)
+    print('a user case: no FE prior, so every mode the record shows is found; no truth, so no '
+          'Table 4. Exported: modal_id.nc, modes.csv, modes.uff (UFF 15/55/58)')
+    display(pd.DataFrame({'FDD [Hz]': modal.frequency_fdd.values[-1],
+                          'EFDD [Hz]': modal.frequency_efdd.values[-1],
+                          'damping [%]': 100 * modal.damping_efdd.values[-1],
+                          'singular value': modal.singular_index.values[-1] + 1},
+                         index=pd.Index(modal.mode.values, name='mode')).round(4))
+else:
+    t4 = write_table4(params)  # evaluation: camera vs truth vs FE
+if not user:
+    table = pd.DataFrame({
+        'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),
+        'truth FDD': t4.truth_frequency_fdd.values.ravel(),
+        'camera FDD': t4.camera_frequency_fdd.values.ravel(),
+        'truth EFDD': t4.truth_frequency_efdd.values.ravel(),
+        'camera EFDD': t4.camera_frequency_efdd.values.ravel(),
+        'MAC': t4.mac.values.ravel()},
+        index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode']))
+    display(table.round(4))
 
 # %%
-w = t4.isel(record=-1)
-for k, m in enumerate(w.mode.values):
-    print(f'V{m}: FE {w.fe_frequency.values[k]:7.3f} Hz, camera FDD '
-          f'{w.camera_frequency_fdd.values[k]:7.3f} Hz (truth '
-          f'{w.truth_frequency_fdd.values[k]:7.3f}), MAC {w.mac.values[k]:.2f}')
-print(f'Eq. 12: smallest correlation {np.nanmin(t4.correlation.values):.2f}')
+if not user:
+    w = t4.isel(record=-1)
+    for k, m in enumerate(w.mode.values):
+        print(f'V{m}: FE {w.fe_frequency.values[k]:7.3f} Hz, camera FDD '
+              f'{w.camera_frequency_fdd.values[k]:7.3f} Hz (truth '
+              f'{w.truth_frequency_fdd.values[k]:7.3f}), MAC {w.mac.values[k]:.2f}')
+    print(f'Eq. 12: smallest correlation {np.nanmin(t4.correlation.values):.2f}')
 
 # %% [markdown]
 # On the quick profile (2 s of video, 128-sample segments, lines 0.94 Hz apart) a mode's
@@ -83,30 +95,34 @@ print(f'Eq. 12: smallest correlation {np.nanmin(t4.correlation.values):.2f}')
 # Camera against truth, per record and mode: same FDD bin, relative EFDD difference, MAC of the shapes, and the camera's MAC against the FE model.
 
 # %%
-t4[['same_fdd_bin', 'efdd_difference', 'mac', 'mac_fe']].to_dataframe().round(4)
+if not user:
+    display(t4[['same_fdd_bin', 'efdd_difference', 'mac', 'mac_fe']].to_dataframe().round(4))
 
 # %% [markdown]
 # The same identification on the modal expansion's displacements (OPTME/MX, notebook 04), whose vertical component is free of the out-of-plane motion the other conversions read into it — but lies in the span of the nominal model's shapes. Saved as `table4_mx` (evaluation).
 
 # %%
-t4_mx = write_table4_mx(params)
-pd.DataFrame({'MAC, proposed': t4.mac.values.ravel(), 'MAC, OPTME/MX': t4_mx.mac.values.ravel(),
-              'EFDD diff, proposed': t4.efdd_difference.values.ravel(),
-              'EFDD diff, OPTME/MX': t4_mx.efdd_difference.values.ravel()},
-             index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode'])).round(4)
+if not user:
+    t4_mx = write_table4_mx(params)
+    display(pd.DataFrame({'MAC, proposed': t4.mac.values.ravel(), 'MAC, OPTME/MX': t4_mx.mac.values.ravel(),
+                          'EFDD diff, proposed': t4.efdd_difference.values.ravel(),
+                          'EFDD diff, OPTME/MX': t4_mx.efdd_difference.values.ravel()},
+                         index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode'])).round(4))
 
 # %%
-truth = cv.open_dataset(case_file(folder, 'truth'))
-disp = cv.open_dataset(case_file(folder, 'displacement'))
-node = int(disp.node.values[1])
-plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, component='z').values, disp.displacement.sel(conversion='proposed', point='S2', component='z').values, label='of sensor S2', nperseg=n_seg, fe_frequencies=t4.fe_frequency.values);
+if not user:
+    truth = cv.open_dataset(case_file(folder, 'truth'))
+    disp = cv.open_dataset(case_file(folder, 'displacement'))
+    node = int(disp.node.values[1])
+    plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, component='z').values, disp.displacement.sel(conversion='proposed', point='S2', component='z').values, label='of sensor S2', nperseg=n_seg, fe_frequencies=t4.fe_frequency.values);
 
 # %%
-rec = modal.record.values[-1]
-_, bands, ref = fe_prior()
-y = truth.displacement.sel(node=disp.node.values, component='z').values
-ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, nperseg=n_seg, reference_shapes=ref)])
-plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, title=f'{case}: truth vs camera', macs=t4.mac.sel(record=rec).values);
+if not user:
+    rec = modal.record.values[-1]
+    _, bands, ref = fe_prior()
+    y = truth.displacement.sel(node=disp.node.values, component='z').values
+    ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, nperseg=n_seg, reference_shapes=ref)])
+    plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, title=f'{case}: truth vs camera', macs=t4.mac.sel(record=rec).values);
 
 # %% [markdown]
 # ## Long records: does the refined estimator converge on the FE exact value?
@@ -114,7 +130,9 @@ plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.value
 
 # %%
 long_record_s = params['evaluation.long_record_s']
-if long_record_s > 0:
+if user:
+    print('a user case: no truth, no long record')
+elif long_record_s > 0:
     from trussnb.evaluate.long_record import long_truth_record, record_convergence
     T = [t for t in (30, 60, 150, 300, 600, 1200) if t <= long_record_s]
     conv = [record_convergence(long_truth_record(params, duration_s=long_record_s, band_hz=b), durations=T) for b in (None, 100.0)]

@@ -49,39 +49,48 @@ from trussnb.stages.tune import tune_twin
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
+user = params.world == 'user'  # a user's own case: no structure model given
 # the twin is tuned on the undamaged reference case; the other cases reuse it
-twin = tune_twin(params) if is_reference(case) else reference_dataset(folder, 'twin')
-a = twin.attrs
+twin = None if user else tune_twin(params) if is_reference(case) else reference_dataset(folder, 'twin')
+if user:
+    print('a user case without a structure model: no twin to tune (a structure.yaml, issue 17, '
+          'is not read yet)')
+else:
+    a = twin.attrs
 
 # %%
-print(f"optimum J = {a['J_optimum']:.4g}: E/rho factor {a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}, {a['n_ties']} tied grid points; G factors within {100 * a['tolerance']:.0f} % of the optimum: {a['G_range_within_tolerance']}")
+if not user:
+    print(f"optimum J = {a['J_optimum']:.4g}: E/rho factor {a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}, {a['n_ties']} tied grid points; G factors within {100 * a['tolerance']:.0f} % of the optimum: {a['G_range_within_tolerance']}")
 
 # %% [markdown]
 # ## Table 5: initial and tuned twin
 
 # %%
-t5 = pd.DataFrame({'experiment [Hz]': twin.experiment_frequency.values,
-                   'initial [Hz]': twin.initial_frequency.values,
-                   'tuned [Hz]': twin.tuned_frequency.values,
-                   'initial MAC': twin.initial_mac.values, 'tuned MAC': twin.tuned_mac.values}, index=['mode 1', 'mode 2', 'mode 3'])
-print(f"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = {a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 (initial 18.5 GPa, 79.3 GPa, 8000 kg/m3)")
-t5.round(4)
+if not user:
+    t5 = pd.DataFrame({'experiment [Hz]': twin.experiment_frequency.values,
+                       'initial [Hz]': twin.initial_frequency.values,
+                       'tuned [Hz]': twin.tuned_frequency.values,
+                       'initial MAC': twin.initial_mac.values, 'tuned MAC': twin.tuned_mac.values}, index=['mode 1', 'mode 2', 'mode 3'])
+    print(f"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = {a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 (initial 18.5 GPa, 79.3 GPa, 8000 kg/m3)")
+    display(t5.round(4))
 
 # %%
-plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, twin.point.values, title='Fig. 10(b): identified vs tuned twin', macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'), sources=('camera', 'twin'));
+if not user:
+    plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, twin.point.values, title='Fig. 10(b): identified vs tuned twin', macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'), sources=('camera', 'twin'));
 
 # %% [markdown]
 # ## This case's damaged twin against the truth and the camera (Fig. 11; evaluation)
 # The tuned twin with this case's Table 1 damage, saved as `twin_damaged`; notebook 07 shows all cases together.
 
 # %%
-if is_reference(case):
-    print('the undamaged case: the tuned twin above is its twin')
-else:
-    dt = write_damaged_twin(params)
-    t4 = cv.open_dataset(case_file(folder, 'table4')).isel(record=-1)
-    display(pd.DataFrame({'FE exact [Hz]': t4.fe_frequency.values,
-                          'truth EFDD [Hz]': t4.truth_frequency_efdd.values,
-                          'camera EFDD [Hz]': t4.camera_frequency_efdd.values,
-                          'damaged twin [Hz]': dt.frequency.values},
-                         index=['mode 1', 'mode 2', 'mode 3']).round(3))
+if not user:
+    if is_reference(case):
+        print('the undamaged case: the tuned twin above is its twin')
+    else:
+        dt = write_damaged_twin(params)
+        t4 = cv.open_dataset(case_file(folder, 'table4')).isel(record=-1)
+        display(pd.DataFrame({'FE exact [Hz]': t4.fe_frequency.values,
+                              'truth EFDD [Hz]': t4.truth_frequency_efdd.values,
+                              'camera EFDD [Hz]': t4.camera_frequency_efdd.values,
+                              'damaged twin [Hz]': dt.frequency.values},
+                             index=['mode 1', 'mode 2', 'mode 3']).round(3))

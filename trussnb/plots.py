@@ -307,9 +307,19 @@ def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
 def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
                           axis_name: str = "v", t_max: float | None = None):
     """The paper's Fig. 5(c): one node's pixel displacement under several
-    settings against the truth, with each setting's error std in the legend."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    settings against the truth, with each setting's error std in the legend.
+    ``truth=None`` (a user's case): the series alone, one panel."""
     m = slice(None) if t_max is None else time <= t_max
+    if truth is None:
+        fig, ax = plt.subplots(figsize=(11, 3.4))
+        for (name, y), c in zip(series.items(), _camera_shades(len(series))):
+            ax.plot(time[m], y[m], lw=0.9, color=c, label=name)
+        ax.set_ylabel(f"{axis_name} displacement [px]")
+        ax.set_xlabel("time [s]")
+        ax.legend(fontsize=LEGEND_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        fig.tight_layout()
+        return fig
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     a1.plot(time[m], truth[m], color=SOURCE_COLOURS["truth"], lw=1.6, label="truth")
     for (name, y), c in zip(series.items(), _camera_shades(len(series))):
         e = np.nanstd(y - truth)

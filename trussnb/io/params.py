@@ -39,13 +39,19 @@ from trussnb.io.paths import params_root
 
 __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load_params",
            "case_names", "schema_defaults", "parse_settings", "check_notebook_parameters",
-           "QUICK_CAVEAT", "profile_caveat", "profile_note"]
+           "QUICK_CAVEAT", "profile_caveat", "profile_note", "USER_WORLD", "USER_CASE_NAME",
+           "user_cases_dir", "user_case_file", "user_cases"]
 
 PROFILES = ("quick", "full")
 
 #: The synthetic worlds (SPEC, issue 15); ``params/worlds/<world>.yaml`` holds each one's
 #: settings over ``defaults.yaml``.
-WORLDS = ("paper", "field")
+WORLDS = ("paper", "field", "user")
+#: The world of a user's own case (issue 17): a real video, no truth anywhere. Its case
+#: files live with the user's inputs (:func:`user_case_file`), not in ``params/cases``.
+USER_WORLD = "user"
+#: What a user case may be called: letters, digits, '_' and '-', not a profile's name.
+USER_CASE_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,63}$")
 
 #: The paper's Table 1 cases, in order.
 CASES = ("undamaged",) + tuple(f"damage{k:02d}" for k in range(1, 11))
@@ -119,12 +125,13 @@ class Spec:
 #: Every parameter trussnb reads, by dotted key.
 SCHEMA: dict[str, Spec] = {
     # case identity and damage (Table 1)
-    "case.name": Spec("str", "case name", choices=CASES),
+    "case.name": Spec("str", "case name: one of Table 1's, or a user case's (issue 17)"),
     "case.seed": Spec("int", "base seed of this case (the run's seed adds the world's and the "
                       "seed role's offsets: Params.seed)", 0, 2**31 - 1),
     # the world (issue 15) and the seed split: tune seeds for choices, report seeds for numbers
-    "world.name": Spec("str", "synthetic world: 'paper' (the paper's PBGM, exact reference) or "
-                       "'field' (OpenSeesPy truth, a real site's camera, contact sensors)",
+    "world.name": Spec("str", "world: 'paper' (the paper's PBGM, exact reference), "
+                       "'field' (OpenSeesPy truth, a real site's camera, contact sensors) or "
+                       "'user' (a user's own video, no truth)",
                        choices=WORLDS),
     "world.seed_offset": Spec("int", "added to every seed of this world (worlds never share a "
                               "realisation)", 0, 2**30),
@@ -515,9 +522,14 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
     if profile not in PROFILES:
         raise ParamsError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
     case_file = root / "cases" / f"{case}.yaml"
+    if not case_file.exists() and user_case_file(case).exists():
+        case_file = user_case_file(case)        # a user's own case (issue 17)
     if not case_file.exists():
         known = sorted(p.stem for p in (root / "cases").glob("*.yaml"))
-        raise ParamsError(f"{case_file}: no such case; known cases: {', '.join(known)}")
+        users = user_cases()
+        raise ParamsError(f"{case_file}: no such case; known cases: {', '.join(known)}"
+                          + (f"; user cases: {', '.join(users)}" if users else "")
+                          + " (a user case is made by 'python -m trussnb new-case')")
     d_shared, d_prof, d_nb = _read(root / "defaults.yaml")
     c_shared, c_prof, c_nb = _read(case_file)
     extra = dict(overrides or {})
@@ -525,6 +537,14 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
         extra["world.name"] = world
     _validate(extra, "--set")
     world = extra.get("world.name", c_shared.get("world.name", d_shared.get("world.name", "paper")))
+    user = case_file == user_case_file(case)
+    if user and world != USER_WORLD:
+        raise ParamsError(f"{case_file}: a user case runs in the '{USER_WORLD}' world, not "
+                          f"{world!r}")
+    if not user and (world == USER_WORLD or case not in CASES):
+        raise ParamsError(f"{case_file}: the '{USER_WORLD}' world is for user cases (made by "
+                          f"'python -m trussnb new-case'); Table 1's cases are "
+                          f"{', '.join(CASES)}")
     w_file = root / "worlds" / f"{world}.yaml"
     sources = [root / "defaults.yaml"]
     w_shared, w_prof, w_nb = {}, {p: {} for p in PROFILES}, {"shared": {}, profile: {}}
@@ -555,6 +575,25 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
         raise ParamsError(f"{case_file}: 'damage.member' and 'damage.reduction' must both be "
                           f"zero (undamaged) or both non-zero")
     return Params(flat, case, profile, sources + [case_file], notebook_parameters)
+
+
+def user_cases_dir() -> Path:
+    """Where the user cases' inputs live: ``<outputs>/user/cases`` (each a folder with its
+    ``case.yaml``, video and point files; the results go to ``<outputs>/user/<profile>/``)."""
+    from trussnb.io.paths import outputs_dir
+
+    return outputs_dir() / USER_WORLD / "cases"
+
+
+def user_case_file(case: str) -> Path:
+    """The parameter file of the user case ``case`` (it may not exist)."""
+    return user_cases_dir() / case / "case.yaml"
+
+
+def user_cases() -> tuple[str, ...]:
+    """The user cases made so far (folders with a ``case.yaml``), sorted."""
+    d = user_cases_dir()
+    return tuple(sorted(p.parent.name for p in d.glob("*/case.yaml"))) if d.is_dir() else ()
 
 
 def schema_defaults(section: str | None = None, profile: str | None = None, *,

@@ -51,7 +51,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from trussnb.io.case import case_file
-from trussnb.io.params import CASES, load_params
+from trussnb.io.params import CASES, USER_WORLD, load_params, user_case_file, user_cases
 from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT, case_dir, outputs_dir, params_root, profile_dir
 from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datasets,
                                   notebook_needs_reference)
@@ -128,7 +128,14 @@ def executed_notebook(notebook: str, case: str | None, profile: str, world: str 
 def world_of(settings: Mapping[str, Any] | None = None) -> str:
     """The world a batch with these ``--set`` values runs in (``world.name``, which
     ``--world`` sets; else the parameter files' value)."""
+    if settings and "world.name" in settings:
+        return str(settings["world.name"])
     return load_params(REFERENCE_CASE, "quick", overrides=settings).world
+
+
+def world_cases(world: str) -> tuple[str, ...]:
+    """The cases a batch in ``world`` runs by default: Table 1's 11, or the user cases."""
+    return user_cases() if world == USER_WORLD else CASES
 
 
 def case_outputs(case: str, profile: str, world: str = "paper") -> list[Path]:
@@ -136,7 +143,7 @@ def case_outputs(case: str, profile: str, world: str = "paper") -> list[Path]:
     notebooks and the datasets of :func:`trussnb.stages.table.case_datasets`."""
     folder = case_dir(case, profile, world)
     out = [executed_notebook(nb, case, profile, world) for nb in NOTEBOOKS]
-    for key in case_datasets(case):
+    for key in case_datasets(case, world):
         if key == "video":
             out.append(next(iter(sorted(folder.glob("video.*"))), folder / "video"))
         else:
@@ -229,10 +236,14 @@ def validate(cases: Sequence[str], profile: str, overrides: Mapping[str, Any] | 
         A parameter file breaks the schema (names file and key).
     """
     overrides = dict(overrides or {})
-    unknown_cases = [c for c in cases if c not in CASES]
+    world = world_of(settings)
+    known = world_cases(world)
+    unknown_cases = [c for c in cases if c not in known]
     if unknown_cases:
-        raise BatchError(f"unknown case(s) {', '.join(unknown_cases)}; cases are "
-                         f"{', '.join(CASES)}")
+        hint = ("" if world == USER_WORLD or not any(user_case_file(c).exists() for c in unknown_cases)
+                else " (a user case runs with --world user)")
+        raise BatchError(f"unknown case(s) {', '.join(unknown_cases)} in the {world} world; "
+                         f"cases are {', '.join(known) or 'none (make one with new-case)'}{hint}")
     declared = declared_parameters(NOTEBOOKS)
     everything = set().union(*declared.values())
     for name in overrides:
@@ -307,6 +318,11 @@ def case_fingerprint(case: str, profile: str, plan_: Mapping[str, Any], code: st
     parts = {"parameters": _sha({"params": params.to_dict(),
                                  "notebooks": plan_}),
              "code": code, "reference case": reference or ""}
+    if params.world == USER_WORLD:      # the user's files are the case's inputs too
+        folder = user_case_file(case).parent
+        parts["parameters"] = _sha({"params": parts["parameters"],
+                                    "inputs": {f.name: hashlib.sha256(f.read_bytes()).hexdigest()
+                                               for f in sorted(folder.iterdir()) if f.is_file()}})
     return {"fingerprint": _sha(parts), **parts}
 
 
@@ -511,10 +527,20 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
     changed).
     """
     cases = list(dict.fromkeys(cases))
-    plans = validate(list(dict.fromkeys([REFERENCE_CASE, *cases])), profile, overrides,
-                     render_jobs=render_jobs, settings=settings)
     world = world_of(settings)
     code = code_fingerprint()
+    if world == USER_WORLD:   # each user case stands alone: no reference case (issue 17)
+        plans = validate(cases, profile, overrides, render_jobs=render_jobs, settings=settings)
+        fp = {c: case_fingerprint(c, profile, plans[c], code, None, settings) for c in cases}
+        for c, f in fp.items():
+            f["reason"] = "--force" if force else why_rerun(c, profile, f, world)
+        todo = [c for c in cases if fp[c]["reason"]]
+        tasks = [NotebookTask(c, nb, plans[c][nb], str(executed_notebook(nb, c, profile, world)),
+                              ((c, NOTEBOOKS[k - 1]),) if k else ())
+                 for c in todo for k, nb in enumerate(NOTEBOOKS)]
+        return tasks, fp, [c for c in cases if c not in todo]
+    plans = validate(list(dict.fromkeys([REFERENCE_CASE, *cases])), profile, overrides,
+                     render_jobs=render_jobs, settings=settings)
     fp = {REFERENCE_CASE: case_fingerprint(REFERENCE_CASE, profile, plans[REFERENCE_CASE],
                                            code, None, settings)}
     for c in cases:
@@ -627,8 +653,13 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
     """
     from tqdm.auto import tqdm
 
-    cases = list(cases or CASES)
     world = world_of(settings)
+    cases = list(cases or world_cases(world))
+    if not cases:
+        raise BatchError(f"no case to run in the {world} world (make a user case with "
+                         f"'python -m trussnb new-case')")
+    if world == USER_WORLD:
+        report = False          # the report gathers Table 1's cases; a user case's notebooks show its own
     render_jobs = max(1, (os.cpu_count() or 2) // max(1, jobs)) if scheduler is None else 1
     tasks, fp, up_to_date = plan(cases, profile, force=force, overrides=overrides,
                                  render_jobs=render_jobs, settings=settings)

@@ -57,11 +57,11 @@ def _batch(args: argparse.Namespace) -> int:
     if args.seeds is not None:
         settings["seeds.role"] = args.seeds
     if args.dry_run:
-        from trussnb.io.params import CASES as ALL
-        from trussnb.run.batch import plan
+        from trussnb.run.batch import plan, world_cases, world_of
 
         try:
-            tasks, fp, up_to_date = plan(args.cases or list(ALL), args.profile,
+            tasks, fp, up_to_date = plan(args.cases or list(world_cases(world_of(settings))),
+                                         args.profile,
                                          force=args.force,
                                          overrides=_parse_overrides(args.parameter),
                                          settings=settings)
@@ -90,7 +90,15 @@ def _batch(args: argparse.Namespace) -> int:
     from trussnb.run.batch import world_of
 
     world = world_of(settings)
+    if world == "user":
+        from trussnb.io.paths import case_dir
+
+        for c in passed:
+            print(f"{c}: modes in {case_dir(c, args.profile, world) / 'modes.csv'} (and .uff, "
+                  f"modal_id.nc); notebooks in {case_dir(c, args.profile, world)}")
     try:
+        if world == "user":
+            raise KeyError("a user case has no truth")
         t3 = report.table3_table(args.profile, passed, world=world)
         print("\nTable 3, error std [1e-4 m] (ours; the paper's in notebook 07):")
         print(t3.xs("ours", axis=1, level=1).round(3).to_string())
@@ -105,6 +113,25 @@ def _batch(args: argparse.Namespace) -> int:
     print(f"{len(summaries) - n_failed} of {len(summaries)} cases passed"
           + ("" if rep is None or rep.ok else "; the report failed"))
     return 0 if ok else 1
+
+
+def _new_case(args: argparse.Namespace) -> int:
+    """Make a user case's input folder from the user's video and point files."""
+    from trussnb.io.case import CaseError
+    from trussnb.io.user_case import new_case
+    from trussnb.io.video import VideoError
+
+    try:
+        out = new_case(args.name, args.video, args.control_points, args.measurement_points,
+                       fixed_points=args.fixed_points, lens_target=args.lens_target,
+                       readout_s=args.readout, force=args.force)
+    except (CaseError, VideoError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"user case {args.name!r}: {out}")
+    print(f"run it: python -m trussnb batch --world user --cases {args.name} "
+          f"[--profile full]")
+    return 0
 
 
 def _track(args: argparse.Namespace) -> int:
@@ -177,7 +204,8 @@ def _nonnegative_float(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``python -m trussnb`` argument parser (commands modes, track, batch/main)."""
+    """The ``python -m trussnb`` argument parser (commands modes, track, new-case,
+    batch/main)."""
     fmt = argparse.ArgumentDefaultsHelpFormatter
     ap = argparse.ArgumentParser(
         prog="python -m trussnb",
@@ -241,6 +269,26 @@ def build_parser() -> argparse.ArgumentParser:
                         "instead of stopping")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_track)
+    n = sub.add_parser("new-case", formatter_class=fmt,
+                       help="make a case of your own video (then: batch --world user)",
+                       description="Make a user case (issue 17) from your video and points: "
+                                   "every input is checked before anything is written. The "
+                                   "CSV formats: trussnb/io/user_case.py and the README.")
+    n.add_argument("name", help="the case's name (letters, digits, '_' and '-')")
+    n.add_argument("--video", required=True, help="the video of the structure")
+    n.add_argument("--control-points", required=True, metavar="CSV",
+                   help="label,u,v,X,Y,Z: at least 6 points of known 3-D coordinates [m], "
+                        "not all on one plane, clicked in the first frame")
+    n.add_argument("--measurement-points", required=True, metavar="CSV",
+                   help="label,u,v,X,Y,Z: the points whose motion is measured (at least 3)")
+    n.add_argument("--fixed-points", metavar="CSV", default=None,
+                   help="label,u,v: static scene points (the camera's motion is removed)")
+    n.add_argument("--lens-target", metavar="VIDEO", default=None,
+                   help="a checkerboard filmed with the same camera (lens distortion)")
+    n.add_argument("--readout", type=_nonnegative_float, default=0.0, metavar="S",
+                   help="the camera's rolling-shutter readout time [s] (0: a global shutter)")
+    n.add_argument("--force", action="store_true", help="replace an existing case")
+    n.set_defaults(func=_new_case)
     b = sub.add_parser("batch", aliases=["main"], formatter_class=fmt,
                        help="the batch (also 'main'): notebooks 00-06 of every case under "
                             "papermill, then 07_report",
@@ -251,15 +299,17 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--profile", default="quick", choices=("quick", "full"),
                    help="quick: 640x360 px, 2 s, small GAs (a smoke profile, not the "
                         "reproduction); full: 1920x1080 px, 12 s, the paper's settings")
-    b.add_argument("--world", choices=("paper", "field"), default=None,
+    b.add_argument("--world", choices=("paper", "field", "user"), default=None,
                    help="paper: the paper's PBGM with its exact reference (default); field: "
                         "OpenSeesPy truth, a real site's camera and contact sensors; outputs "
-                        "in outputs/field/<profile>/ (same as --set world.name=...)")
+                        "in outputs/field/<profile>/; user: your own cases (new-case), "
+                        "outputs in outputs/user/<profile>/ (same as --set world.name=...)")
     b.add_argument("--seeds", choices=("report", "tune"), default=None,
                    help="report seeds (default: every reported number) or tune seeds (for "
                         "choices made by looking at the truth); same as --set seeds.role=...")
-    b.add_argument("--cases", nargs="*", choices=CASES, metavar="CASE",
-                   help="cases to run (default: all 11 of Table 1)")
+    b.add_argument("--cases", nargs="*", metavar="CASE",
+                   help="cases to run (default: all 11 of Table 1; with --world user, every "
+                        "user case)")
     b.add_argument("--jobs", type=_positive_int, default=2,
                    help="notebooks run at once on this machine")
     b.add_argument("--force", action="store_true",

@@ -25,7 +25,8 @@ from trussnb.method.conversion import (align_reference, correction_factors,
 from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
 from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
 from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
-from trussnb.stages.table import folder_of, is_reference, open_input, reference_dataset
+from trussnb.stages.table import (USER_WORLD, folder_of, is_reference, open_input,
+                                  reference_dataset)
 
 __all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
            "reference_record", "is_exact_reference"]
@@ -246,6 +247,8 @@ def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
         point, component) [m], conversions :data:`CONVERSIONS`.
     """
     folder = folder_of(params, folder)
+    if params.world == USER_WORLD:
+        return _convert_user_case(params, folder)
     optimum = reference_dataset(folder, "geometry_optimisation")
     me = _inputs(folder)
     ha = _inputs(folder, "tracking_ha_picked")
@@ -276,5 +279,33 @@ def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
                 "node": ("point", me["nodes"], cv.attrs("1", "node number")),
                 "component": ("component", ["x", "y", "z"], cv.attrs("1", "component"))},
         attrs={"case": params.case})
+    cv.write_dataset(ds, case_file(folder, "displacement"), settings=params.to_dict())
+    return ds
+
+
+def _convert_user_case(params, folder: Path) -> xr.Dataset:
+    """A user case (issue 17): the inverse projection of Eq. 4 alone (``OPTME_INV``).
+
+    Without reference sensors Eq. 10 has nothing to fit (no proposed method, no
+    OPTTR or modal-expansion factors), and without the structure's two depth
+    planes Eq. 11 has nothing to interpolate; the tracked points are converted
+    with the DLT of the GA-refined control points, each at its own nominal depth.
+    """
+    me = _inputs(folder)
+    plain = dlt(me["cal_uv"], me["cal_xyz"], check=False)
+    est = inv_displacement(plain, me["uv0"], me["xyz0"], me["d_px"])
+    ds = xr.Dataset(
+        {"displacement": (("conversion", "time", "point", "component"), est[None],
+                          cv.attrs("m", "measurement point displacement from the video"))},
+        coords={"conversion": ("conversion", ["OPTME_INV"],
+                               cv.attrs("1", "pixels to metres: the inverse projection (Eq. 4)")),
+                "time": ("time", me["time"], cv.attrs("s", "time")),
+                "point": ("point", me["points"], cv.attrs("1", "measurement point")),
+                "node": ("point", me["nodes"], cv.attrs("1", "point number")),
+                "component": ("component", ["x", "y", "z"], cv.attrs("1", "component"))},
+        attrs={"case": params.case,
+               "note": "user case: no reference sensors, so Eq. 10 (the proposed method, "
+                       "OPTTR, the modal expansion's factors) cannot run; the inverse "
+                       "projection of Eq. 4 alone"})
     cv.write_dataset(ds, case_file(folder, "displacement"), settings=params.to_dict())
     return ds

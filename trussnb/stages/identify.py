@@ -11,7 +11,7 @@ from trussnb.io.case import case_file
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.timing import frame_clock_report, to_uniform_clock
 from trussnb.model.prior import fe_prior
-from trussnb.stages.table import folder_of, open_input
+from trussnb.stages.table import USER_WORLD, folder_of, open_input
 
 __all__ = ["identify_case", "records_of"]
 
@@ -65,19 +65,22 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     components = tuple(components)
     if "z" not in components:
         raise ValueError(f"components must include the vertical 'z', got {components}")
+    user = params.world == USER_WORLD
     ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
     # a variable-frame-rate video (jitter, dropped frames): onto a uniform clock first
     clock = frame_clock_report(disp.time.values)
     fs = clock["fs"]
     resampled = not clock["uniform"]
-    _, bands, shapes = fe_prior(fs, components=components)
+    # the SPEC truss's FE prior gives bands and shapes; a user's structure has none: every
+    # mode the record shows is found (trussnb.method.mode_detection)
+    bands, shapes = (None, None) if user else fe_prior(fs, components=components)[1:]
     n_pt = ys[0].shape[1]
     keep = np.all([np.isfinite(y).all(0) for y in ys], axis=0)   # sensors measured throughout
     n_keep = int(keep.sum())
     if n_keep < 3:
         raise ValueError(f"{params.case}: only {n_keep} sensors have a measurement")
     keep_ch = np.tile(keep, len(components))
-    refs = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+    refs = None if user else [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
     y_all = np.concatenate([y[:, keep] for y in ys], axis=1)
     if resampled:
         y_all, _ = to_uniform_clock(y_all, disp.time.values, fs)
@@ -90,6 +93,13 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         y = y_all[:n]
         rec.append(identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
                                   reference_shapes=refs, method=method))
+    if user:
+        if not rec[-1]:
+            raise ValueError(f"{params.case}: no mode found in the record (its singular "
+                             f"values have no peak of a coherent shape); a longer record or "
+                             f"more measurement points may show one")
+        n_modes = min(len(r) for r in rec)
+        rec = [r[:n_modes] for r in rec]
 
     def vertical(shape):
         out = np.full(n_pt, np.nan)
@@ -113,11 +123,22 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                    cv.attrs("1", "vertical mode shape at the sensors (unit norm)"))},
         coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
                 "n_samples": ("record", lengths, cv.attrs("1", "samples in the record")),
-                "mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode")),
+                "mode": ("mode", list(range(1, len(rec[0]) + 1)),
+                         cv.attrs("1", "mode found (ascending frequency)" if user
+                                  else "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
                "components": ",".join(components), "resampled": int(resampled),
                "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"]})
     if write:
         cv.write_dataset(ds, case_file(folder, "modal_id"), settings=params.to_dict())
+        if user:
+            from trussnb.stages.export import export_modes
+
+            from trussnb.io.case import read_points
+
+            pts = read_points(case_file(folder, "sensor_points"), require=("label", "X", "Y", "Z"))
+            where = {lab: k for k, lab in enumerate(pts.labels)}
+            export_modes(ds, disp, folder,
+                         xyz=pts.xyz[[where[str(p)] for p in disp.point.values]])
     return ds

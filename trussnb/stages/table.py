@@ -33,15 +33,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from trussnb.io.case import FILES, case_file, case_video
+from trussnb.io.case import EVALUATION_ONLY, FILES, case_file, case_video
 from trussnb.io.conventions import open_dataset
 from trussnb.io.paths import case_dir
 
-__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "NOTEBOOKS", "REPORT", "stage", "stages_of",
+__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "USER_WORLD", "NOTEBOOKS", "REPORT", "stage", "stages_of",
            "is_reference", "reference_folder", "writes_of", "case_datasets",
            "notebook_needs_reference", "reference_dataset", "notebook_table",
            "writer_of", "stage_input", "open_input", "folder_of", "video_of"]
 
+#: A user's own case's world (its rows: :attr:`Stage.user`).
+USER_WORLD = "user"
 #: The case whose geometry optimum and twin the damaged cases reuse.
 REFERENCE_CASE = "undamaged"
 #: The notebook gathering every case, run last (reads every case's datasets).
@@ -73,6 +75,9 @@ class Stage:
         User inputs (:data:`trussnb.io.case.USER_INPUTS`) used when present.
     cases : {"all", "reference", "damaged"}
         Which cases the row runs on.
+    user : bool
+        Whether the row runs on a user's own case (world ``user``: no truth, no
+        reference sensors, no structure model; issue 17).
     """
 
     name: str
@@ -85,13 +90,16 @@ class Stage:
     reference_writes: tuple[str, ...] = ()
     cases: str = "all"
     optional_reads: tuple[str, ...] = ()
+    user: bool = False
 
     def load(self) -> Callable:
         """The row's function (imported on demand)."""
         module, _, func = self.function.partition(":")
         return getattr(importlib.import_module(module), func)
 
-    def runs_on(self, reference: bool) -> bool:
+    def runs_on(self, reference: bool, world: str | None = None) -> bool:
+        if world == USER_WORLD:
+            return self.user
         return self.cases == "all" or (self.cases == "reference") == reference
 
 
@@ -100,16 +108,20 @@ STAGES: tuple[Stage, ...] = (
     Stage("pbgm", "00_pbgm", "synth", "trussnb.synth.pbgm:ensure_case",
           writes=("video", "picked_points", "sensor_points", "truth", "truth_camera",
                   "manifest"),
-          reference_writes=("reference_displacement",)),
+          reference_writes=("reference_displacement",),
+          user=True),
     Stage("calibration", "01_calibration", "measure",
           "trussnb.stages.calibrate:calibrate_case",
           reads=("video", "picked_points", "sensor_points"), writes=("calibration",),
-          optional_reads=("lens_target",)),
+          optional_reads=("lens_target",),
+          user=True),
     Stage("ga_refinement", "02_ga_refinement", "measure", "trussnb.stages.refine:refine_case",
-          reads=("calibration",), writes=("ga_refinement",)),
+          reads=("calibration",), writes=("ga_refinement",),
+          user=True),
     Stage("tracking", "03_tracking", "measure", "trussnb.stages.track:track_case",
           reads=("video", "ga_refinement"), writes=("tracking",),
-          optional_reads=("fixed_points",)),
+          optional_reads=("fixed_points",),
+          user=True),
     Stage("tracking_variants", "03_tracking", "measure",
           "trussnb.stages.track:track_variants",
           reads=("video", "ga_refinement"),
@@ -125,11 +137,13 @@ STAGES: tuple[Stage, ...] = (
     Stage("conversion", "04_geometry_optimisation", "measure",
           "trussnb.stages.convert:convert_case",
           reads=("ga_refinement", "tracking", "tracking_ha_picked"),
-          reference_reads=("geometry_optimisation",), writes=("displacement",)),
+          reference_reads=("geometry_optimisation",), writes=("displacement",),
+          user=True),
     Stage("table3", "04_geometry_optimisation", "evaluate", "trussnb.evaluate.truth:write_table3",
           reads=("displacement", "truth"), writes=("table3",)),
     Stage("modal_id", "05_modal_id", "measure", "trussnb.stages.identify:identify_case",
-          reads=("displacement",), writes=("modal_id",)),
+          reads=("displacement",), writes=("modal_id",),
+          user=True),
     Stage("table4", "05_modal_id", "evaluate", "trussnb.evaluate.truth:write_table4",
           reads=("modal_id", "displacement", "truth"), writes=("table4",)),
     Stage("table4_mx", "05_modal_id", "evaluate", "trussnb.evaluate.truth:write_table4_mx",
@@ -158,24 +172,27 @@ def is_reference(case: str) -> bool:
     return case == REFERENCE_CASE
 
 
-def stages_of(notebook: str, case: str | None = None) -> list[Stage]:
-    """The rows a notebook runs (on ``case``, if given), in order."""
+def stages_of(notebook: str, case: str | None = None, world: str | None = None) -> list[Stage]:
+    """The rows a notebook runs (on ``case`` in ``world``, if given), in order."""
     rows = [s for s in STAGES if s.notebook == notebook]
-    if case is not None:
-        rows = [s for s in rows if s.runs_on(is_reference(case))]
+    if case is not None or world == USER_WORLD:
+        rows = [s for s in rows if s.runs_on(case is not None and is_reference(case), world)]
     return rows
 
 
-def writes_of(row: Stage, case: str) -> tuple[str, ...]:
-    """The dataset keys ``row`` writes on ``case``."""
-    if not row.runs_on(is_reference(case)):
+def writes_of(row: Stage, case: str, world: str | None = None) -> tuple[str, ...]:
+    """The dataset keys ``row`` writes on ``case`` (in ``world``: a user case writes no
+    truth and no reference)."""
+    if not row.runs_on(is_reference(case), world):
         return ()
+    if world == USER_WORLD:
+        return tuple(k for k in row.writes if k not in EVALUATION_ONLY)
     return row.writes + (row.reference_writes if is_reference(case) else ())
 
 
-def case_datasets(case: str) -> list[str]:
-    """Every dataset key a complete run of ``case`` leaves in its folder."""
-    return [k for s in STAGES for k in writes_of(s, case)]
+def case_datasets(case: str, world: str | None = None) -> list[str]:
+    """Every dataset key a complete run of ``case`` (in ``world``) leaves in its folder."""
+    return [k for s in STAGES for k in writes_of(s, case, world)]
 
 
 def notebook_needs_reference(notebook: str) -> bool:
@@ -183,7 +200,7 @@ def notebook_needs_reference(notebook: str) -> bool:
     return any(s.reference_reads for s in stages_of(notebook))
 
 
-def notebook_table(notebook: str, case: str | None = None):
+def notebook_table(notebook: str, case: str | None = None, world: str | None = None):
     """The rows of :data:`STAGES` a notebook runs, as a table to show in it.
 
     Returns
@@ -195,7 +212,19 @@ def notebook_table(notebook: str, case: str | None = None):
     """
     import pandas as pd
 
-    rows = stages_of(notebook, case)
+    if world is None and case:
+        from trussnb.io.params import CASES
+
+        world = USER_WORLD if case not in CASES else None
+    rows = stages_of(notebook, case, world)
+    if world == USER_WORLD:
+        rows = [s for s in rows if s.user]
+        return pd.DataFrame(
+            {"layer": [s.layer for s in rows],
+             "function": [s.function.replace(":", ".") for s in rows],
+             "reads": [", ".join(s.reads) for s in rows],
+             "writes": [", ".join(writes_of(s, case or "", world)) for s in rows]},
+            index=pd.Index([s.name for s in rows], name="stage"))
     return pd.DataFrame(
         {"layer": [s.layer for s in rows],
          "function": [s.function.replace(":", ".") for s in rows],

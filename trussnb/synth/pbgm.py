@@ -294,9 +294,14 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
                 jobs: int = 2, progress: bool = True) -> dict[str, Path]:
     """Generate the case unless a complete one exists with the same data settings
     (those of :data:`DATA_SECTIONS`; changing, say, the tracking parameters
-    does not re-render the video)."""
+    does not re-render the video). A user case (world ``user``) is not
+    generated: its inputs are imported (:func:`trussnb.io.user_case.import_case`)."""
     out = (Path(folder) if folder is not None
            else case_dir(params.case, params.profile, params.world))
+    if params.world == "user":   # a user's own case: nothing rendered, the inputs imported
+        from trussnb.io.user_case import import_case
+
+        return import_case(params, out)
     if params["video.file"]:  # fail before rendering anything if the named video is missing
         case_video(out, params["video.file"], case=params.case)
     files = {k: case_file(out, k) for k in _WRITES}

@@ -1,0 +1,175 @@
+"""A user's own case (issue 17, item 1): new-case, then the batch on it, with no truth.
+
+The user's files are made from a quick field-world video as a user would have them:
+the video, the clicks of the calibration nodes and the sensors with their nominal
+coordinates, the clicked static points and the checkerboard video. The batch runs
+with every opening of a truth file (``truth*.nc``, ``truth*.json``) made to fail in
+every process it starts (an audit hook installed by ``sitecustomize``).
+"""
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trussnb.io.case import CaseError
+from trussnb.io.params import load_params
+
+TRIPWIRE = textwrap.dedent('''
+    import os, re, sys
+    _truth = re.compile(r"^truth.*\\.(nc|json)$")
+    def _hook(event, args):
+        if event == "open" and args and isinstance(args[0], (str, bytes, os.PathLike)):
+            name = os.path.basename(os.fsdecode(args[0]))
+            if _truth.match(name):
+                raise PermissionError(f"a user case opened a truth file: {args[0]}")
+    sys.addaudithook(_hook)
+''')
+
+
+def _write_csv(path, header, rows):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def _user_files(rendered: dict, where: Path) -> dict:
+    """A user's inputs from a rendered field case: the sensors are the measurement
+    points; the control points are the sensors and the far-plane calibration nodes."""
+    def rows(path):
+        with open(path, newline="") as fh:
+            return list(csv.DictReader(fh))
+    sens, pick = rows(rendered["sensor_points"]), rows(rendered["picked_points"])
+    nodes = {r["node"] for r in sens}
+    cols = ("label", "u", "v", "X", "Y", "Z")
+    _write_csv(where / "measurement.csv", cols, [[r[c] for c in cols] for r in sens])
+    _write_csv(where / "control.csv", cols,
+               [[r[c] for c in cols] for r in sens + [r for r in pick if r["node"] not in nodes]])
+    shutil.copy(rendered["video"], where / "bridge.mp4")
+    shutil.copy(rendered["fixed_points"], where / "static.csv")
+    shutil.copy(rendered["lens_target"], where / "checkerboard.avi")
+    return {"video": where / "bridge.mp4", "control": where / "control.csv",
+            "measurement": where / "measurement.csv", "fixed": where / "static.csv",
+            "lens": where / "checkerboard.avi"}
+
+
+@pytest.fixture(scope="module")
+def user_files(tmp_path_factory):
+    from trussnb.synth.pbgm import generate_case
+
+    src = tmp_path_factory.mktemp("rendered")
+    p = load_params("undamaged", "quick", world="field")
+    rendered = generate_case(p, src / "undamaged", jobs=1, progress=False)
+    files = _user_files(rendered, tmp_path_factory.mktemp("user_files"))
+    files["truth"] = rendered["truth"]
+    return files
+
+
+@pytest.fixture()
+def outputs(tmp_path, monkeypatch):
+    monkeypatch.setenv("TRUSSNB_OUTPUTS", str(tmp_path / "outputs"))
+    return tmp_path / "outputs"
+
+
+def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeypatch):
+    from trussnb.io.user_case import new_case
+    from trussnb.run.batch import run_batch
+
+    hook = tmp_path / "tripwire"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(TRIPWIRE)
+    env_path = os.pathsep.join([str(hook), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    # the tripwire works: a process with it cannot open the rendered case's truth
+    probe = subprocess.run([sys.executable, "-c", f"open({str(user_files['truth'])!r}, 'rb')"],
+                           env={**os.environ, "PYTHONPATH": env_path}, capture_output=True,
+                           text=True)
+    assert probe.returncode != 0 and "opened a truth file" in probe.stderr
+
+    folder = new_case("mybridge", user_files["video"], user_files["control"],
+                      user_files["measurement"], fixed_points=user_files["fixed"],
+                      lens_target=user_files["lens"], readout_s=0.006)
+    assert (folder / "case.yaml").exists()
+    monkeypatch.setenv("PYTHONPATH", env_path)
+    summaries, rep, results = run_batch(["mybridge"], "quick", jobs=1,
+                                        settings={"world.name": "user"}, progress=False,
+                                        log=lambda *a: None)
+    failed = [(r.notebook, r.error) for r in results if not r.ok]
+    assert not failed and [s.status for s in summaries] == ["passed"] and rep is None
+    out = outputs / "user" / "quick" / "mybridge"
+    assert not list(out.glob("truth*")) and not list(out.glob("table*"))
+    with open(out / "modes.csv", newline="") as fh:
+        modes = list(csv.DictReader(fh))
+    f1 = float(modes[0]["frequency_efdd_hz"])
+    # the field world's first vertical mode (its OpenSeesPy model), within one line of the
+    # 2-s record (fs / 128 = 0.94 Hz): the user path found the structure's mode
+    code = ("import trussnb.synth.opensees_truth as ot; m = ot.build_field_model(); "
+            "d = ot.field_modes(m, 12); print(float(d.frequency[d.vertical_order == 1][0]))")
+    exact = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                 check=True).stdout.split()[-1])
+    assert abs(f1 - exact) < 120.0 / 128, (f1, exact)
+    import pyuff
+
+    uff = pyuff.UFF(str(out / "modes.uff"))
+    types = list(uff.get_set_types())
+    assert types[0] == 15 and types.count(55) == len(modes) and types.count(58) == 16
+    assert abs(uff.read_sets(1)["freq"] - f1) < 1e-3
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["user_case"] == "mybridge" and "truth" not in manifest["files"]
+
+
+def _new(files, name="bridge2", **kw):
+    from trussnb.io.user_case import new_case
+
+    return new_case(name, files.get("video"), files["control"], files["measurement"], **kw)
+
+
+def _edit(src, dst, fn):
+    with open(src, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    rows = fn(rows)
+    _write_csv(dst, list(rows[0]), [list(r.values()) for r in rows])
+    return dst
+
+
+@pytest.mark.parametrize("what, fn, match", [
+    ("control", lambda r: r[:5], "5 control points; at least 6"),
+    ("control", lambda r: [{**x, "Y": "0.0"} for x in r], "lie on one plane"),
+    ("control", lambda r: [{**r[0], "u": "5000"}] + r[1:], "outside the"),
+    ("measurement", lambda r: r[:2], "at least 3"),
+    ("measurement", lambda r: [{**r[0], "u": str(float(r[0]["u"]) + 3)}] + r[1:],
+     "different pixels or coordinates"),
+    ("control", lambda r: r + [{**r[-1], "label": "twin"}], "same point"),
+])
+def test_bad_user_inputs_are_named_and_nothing_is_written(user_files, outputs, tmp_path, what,
+                                                          fn, match):
+    files = dict(user_files)
+    files[what] = _edit(user_files[what], tmp_path / f"{what}.csv", fn)
+    with pytest.raises(CaseError, match=match):
+        _new(files)
+    assert not (outputs / "user" / "cases" / "bridge2").exists()
+
+
+def test_case_names_and_replacing(user_files, outputs):
+    with pytest.raises(CaseError, match="is taken"):
+        _new(user_files, name="undamaged")
+    with pytest.raises(CaseError, match="letter first"):
+        _new(user_files, name="my bridge")
+    _new(user_files)
+    with pytest.raises(CaseError, match="exists"):
+        _new(user_files)
+    _new(user_files, force=True)
+    p = load_params("bridge2", "quick")
+    assert p.world == "user" and p["modal.conversion"] == "OPTME_INV"
+    from trussnb.io.params import ParamsError
+
+    with pytest.raises(ParamsError, match="'user' world"):
+        load_params("bridge2", "quick", world="field")
+    with pytest.raises(ParamsError, match="user cases"):
+        load_params("undamaged", "quick", world="user")

@@ -1,0 +1,309 @@
+"""A user's own case: their video and points, no truth anywhere (issue 17, item 1).
+
+``python -m trussnb new-case NAME --video VIDEO --control-points C.csv
+--measurement-points M.csv [--fixed-points F.csv] [--lens-target T.mp4]``
+checks every input, then makes the case's input folder
+``<outputs>/user/cases/NAME/`` (:func:`trussnb.io.params.user_cases_dir`)
+holding
+
+* ``case.yaml`` — its parameters (world ``user``; any key of
+  ``params/defaults.yaml`` may be set here, e.g. ``compensation.readout_s``);
+* the video (``video.<ext>``) and the point files below, as given;
+* optionally ``fixed_points.csv`` and ``lens_target.<ext>``.
+
+The batch (``python -m trussnb batch --world user --cases NAME``) runs the
+stage notebooks on it, its results in ``<outputs>/user/<profile>/NAME/``.
+Stage 00 there is :func:`import_case`: the inputs checked again and put in the
+pipeline's form — nothing rendered, no truth written.
+
+Input files (CSV with a header row; more columns allowed)
+---------------------------------------------------------
+``control_points.csv``: ``label, u, v, X, Y, Z``
+    Points with known 3-D coordinates [m] and their clicked pixel position
+    (u column, v row, [px]) in the video's first frame. At least 6, not all
+    on one plane (Eq. 2's DLT needs two depth levels), inside the frame.
+``measurement_points.csv``: ``label, u, v, X, Y, Z``
+    The points whose motion is measured (at least 3, for modal
+    identification), with their nominal coordinates [m] (their depth fixes
+    Eq. 4's inverse projection). A label in both files must have the same
+    pixel and coordinates in both (the point is clicked once).
+``fixed_points.csv``: ``label, u, v``
+    Static scene points (camera-motion compensation, issue 16).
+
+Axes: Z is vertical (modal identification uses the vertical motion); X and Y
+are the structure's longitudinal and lateral axes, in the user's own frame.
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from trussnb.io.case import FILES, VIDEO_STEM, CaseError, read_points
+
+__all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_user_inputs",
+           "new_case", "import_case", "user_input_dir"]
+
+#: The input folder's files (besides the video and the lens target, whose suffixes vary).
+USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
+              "measurement_points": "measurement_points.csv",
+              "fixed_points": "fixed_points.csv"}
+#: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
+MIN_CONTROL_POINTS = 6
+#: A mode shape needs a few points; FDD needs at least 3 channels to tell modes apart.
+MIN_MEASUREMENT_POINTS = 3
+_COPLANAR_RATIO = 1e-3          # smallest / largest spread of the control points
+
+
+def user_input_dir(name: str) -> Path:
+    """The input folder of user case ``name``."""
+    from trussnb.io.params import user_cases_dir
+
+    return user_cases_dir() / name
+
+
+def _check_name(name: str) -> None:
+    from trussnb.io.params import CASES, PROFILES, USER_CASE_NAME
+
+    if not USER_CASE_NAME.match(name):
+        raise CaseError(f"case name {name!r}: use a letter first, then letters, digits, '_' "
+                        f"or '-' (at most 64)")
+    if name in CASES or name in PROFILES or name == "cases":
+        raise CaseError(f"case name {name!r} is taken (Table 1's cases, the profiles and "
+                        f"'cases' are reserved)")
+
+
+def _in_frame(path, labels, uv, size) -> None:
+    w, h = size
+    bad = [lab for lab, (u, v) in zip(labels, uv) if not (0 <= u <= w - 1 and 0 <= v <= h - 1)]
+    if bad:
+        raise CaseError(f"{path}: points outside the {w}×{h} frame: {', '.join(bad)}")
+
+
+def _finite(path, labels, arr, what) -> None:
+    bad = [lab for lab, row in zip(labels, arr) if not np.isfinite(row).all()]
+    if bad:
+        raise CaseError(f"{path}: {what} not finite for {', '.join(bad)}")
+
+
+def check_user_inputs(video, control_points, measurement_points, fixed_points=None) -> dict:
+    """Every check of a user case's inputs, before anything is written.
+
+    Parameters
+    ----------
+    video : path
+        The video (anything OpenCV reads).
+    control_points, measurement_points : path
+        The CSVs of the module docstring.
+    fixed_points : path, optional
+        Static scene points.
+
+    Returns
+    -------
+    dict
+        ``size`` (width, height) [px], ``fps``, ``n_frames`` and the point tables
+        (``control``, ``measurement``, ``fixed``: :class:`~trussnb.io.case.PointsTable`).
+
+    Raises
+    ------
+    trussnb.io.video.VideoError
+        The video cannot be read.
+    CaseError
+        A file missing, a column missing or not numeric, a repeated label, fewer than
+        6 control or 3 measurement points, control points on one plane, a point
+        outside the frame, or a label given differently in the two files (each
+        names the file and the points).
+    """
+    from trussnb.io.video import VideoReader
+
+    with VideoReader(video) as v:
+        size, fps, n_frames = (v.width, v.height), v.fps, v.n_frames
+    need = ("label", "u", "v", "X", "Y", "Z")
+    c = read_points(control_points, require=need)
+    m = read_points(measurement_points, require=need)
+    for path, t, minimum, what in ((control_points, c, MIN_CONTROL_POINTS, "control"),
+                                   (measurement_points, m, MIN_MEASUREMENT_POINTS,
+                                    "measurement")):
+        if len(t) < minimum:
+            raise CaseError(f"{path}: {len(t)} {what} points; at least {minimum} are needed"
+                            + (" (Eq. 2: the DLT's 11 unknowns)" if what == "control" else
+                               " (modal identification)"))
+        _finite(path, t.labels, t.uv, "u, v")
+        _finite(path, t.labels, t.xyz, "X, Y, Z")
+        _in_frame(path, t.labels, t.uv, size)
+    spread = np.linalg.svd(c.xyz - c.xyz.mean(0), compute_uv=False)
+    if spread[-1] < _COPLANAR_RATIO * spread[0]:
+        raise CaseError(f"{control_points}: the control points lie on one plane (their "
+                        f"smallest spread is {spread[-1]:.3g} m against {spread[0]:.3g} m); "
+                        f"the DLT (Eq. 2) needs points on two depth levels")
+    both = set(c.labels) & set(m.labels)
+    for lab in sorted(both):
+        i, j = c.labels.index(lab), m.labels.index(lab)
+        if not (np.allclose(c.uv[i], m.uv[j]) and np.allclose(c.xyz[i], m.xyz[j])):
+            raise CaseError(f"point {lab!r} is in {control_points} and {measurement_points} "
+                            f"with different pixels or coordinates ({c.uv[i]}, {c.xyz[i]} "
+                            f"against {m.uv[j]}, {m.xyz[j]}); a point is clicked once")
+    pts = {**dict(zip(m.labels, map(tuple, m.xyz))), **dict(zip(c.labels, map(tuple, c.xyz)))}
+    seen: dict[tuple, str] = {}
+    for lab, xyz in pts.items():
+        key = tuple(np.round(xyz, 6))
+        if key in seen:
+            raise CaseError(f"{seen[key]!r} and {lab!r} are the same point {xyz} under two "
+                            f"labels (in {control_points} / {measurement_points}); give a "
+                            f"point one label in both files")
+        seen[key] = lab
+    f = None
+    if fixed_points is not None:
+        f = read_points(fixed_points)
+        _finite(fixed_points, f.labels, f.uv, "u, v")
+        _in_frame(fixed_points, f.labels, f.uv, size)
+        clash = sorted(set(f.labels) & (set(c.labels) | set(m.labels)))
+        if clash:
+            raise CaseError(f"{fixed_points}: static points may not be control or "
+                            f"measurement points: {', '.join(clash)}")
+    return {"size": size, "fps": fps, "n_frames": n_frames, "control": c, "measurement": m,
+            "fixed": f}
+
+
+def _case_yaml(name: str, readout_s: float, fps: float) -> str:
+    return (f"# A user case (issue 17), made by 'python -m trussnb new-case'. Any key of\n"
+            f"# params/defaults.yaml may be set here; the world's defaults: params/worlds/user.yaml.\n"
+            f"case:\n  name: {name}\n"
+            f"world:\n  name: user\n"
+            f"video:\n  fps: {fps:.6g}        # the video's nominal rate, as its file says\n"
+            f"compensation:\n  readout_s: {readout_s:.6g}   # the camera's rolling-shutter readout [s]; 0: global shutter\n")
+
+
+def new_case(name: str, video, control_points, measurement_points, *, fixed_points=None,
+             lens_target=None, readout_s: float = 0.0, force: bool = False) -> Path:
+    """Make user case ``name``'s input folder from the user's files (module docstring).
+
+    Everything is checked first (:func:`check_user_inputs`); nothing is written if a
+    check fails.
+
+    Parameters
+    ----------
+    name : str
+        The case's name (letters, digits, '_' and '-'; not a Table 1 case's).
+    video, control_points, measurement_points : path
+        The video and the two point files.
+    fixed_points : path, optional
+        Static scene points.
+    lens_target : path, optional
+        A checkerboard video filmed with the same camera (lens calibration).
+    readout_s : float, optional
+        The camera's rolling-shutter readout time [s] (0: global shutter).
+    force : bool, optional
+        Replace an existing case of the same name.
+
+    Returns
+    -------
+    Path
+        The input folder.
+
+    Raises
+    ------
+    CaseError
+        As :func:`check_user_inputs`, a bad name, a case that exists (without
+        ``force``), a lens target that is missing, or a negative readout.
+    """
+    _check_name(name)
+    if not readout_s >= 0:
+        raise CaseError(f"readout_s must be >= 0 s, got {readout_s}")
+    if lens_target is not None and not Path(lens_target).is_file():
+        raise CaseError(f"lens target video not found: {lens_target}")
+    info = check_user_inputs(video, control_points, measurement_points, fixed_points)
+    out = user_input_dir(name)
+    if out.exists():
+        if not force:
+            raise CaseError(f"user case {name!r} exists ({out}); use --force to replace it")
+        shutil.rmtree(out)
+    tmp = out.with_name(f".{name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    shutil.copy2(video, tmp / f"{VIDEO_STEM}{Path(video).suffix.lower()}")
+    shutil.copy2(control_points, tmp / USER_FILES["control_points"])
+    shutil.copy2(measurement_points, tmp / USER_FILES["measurement_points"])
+    if fixed_points is not None:
+        shutil.copy2(fixed_points, tmp / USER_FILES["fixed_points"])
+    if lens_target is not None:
+        shutil.copy2(lens_target, tmp / f"lens_target{Path(lens_target).suffix.lower()}")
+    (tmp / USER_FILES["params"]).write_text(_case_yaml(name, readout_s, info["fps"]))
+    tmp.rename(out)                        # all or nothing
+    return out
+
+
+def _write_points(path: Path, labels, uv, xyz, nodes) -> None:
+    lines = ["label,u,v,X,Y,Z,node"]
+    for lab, (u, v), (x, y, z), n in zip(labels, uv, xyz, nodes):
+        lines.append(f"{lab},{u:.4f},{v:.4f},{x:.6f},{y:.6f},{z:.6f},{int(n)}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def import_case(params, folder) -> dict[str, Path]:
+    """Stage 00 of a user case: its inputs checked again and put in the pipeline's form.
+
+    The measurement points become ``sensor_points.csv`` and the control points that
+    are not measurement points ``picked_points.csv``, numbered as nodes 1 … n
+    (measurement points first); the video is linked (or copied), and the static
+    points and the lens target are copied. Nothing is rendered; no truth is written.
+
+    Parameters
+    ----------
+    params : trussnb.io.params.Params
+        A user case's (world ``user``).
+    folder : path
+        The results folder (``<outputs>/user/<profile>/<case>``).
+
+    Returns
+    -------
+    dict
+        Dataset key → path of what was written.
+    """
+    import json
+    import os
+
+    src = user_input_dir(params.case)
+    vids = sorted(src.glob(f"{VIDEO_STEM}.*"))
+    if not vids:
+        raise CaseError(f"{src}: the user case has no video")
+    fixed = src / USER_FILES["fixed_points"]
+    info = check_user_inputs(vids[0], src / USER_FILES["control_points"],
+                             src / USER_FILES["measurement_points"],
+                             fixed if fixed.exists() else None)
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob(f"{VIDEO_STEM}.*"):
+        old.unlink()
+    video = out / vids[0].name
+    try:
+        os.link(vids[0], video)
+    except OSError:
+        shutil.copy2(vids[0], video)
+    m, c = info["measurement"], info["control"]
+    node = {lab: k + 1 for k, lab in enumerate(m.labels)}
+    extra = [k for k, lab in enumerate(c.labels) if lab not in node]
+    for k in extra:
+        node[c.labels[k]] = len(node) + 1
+    files = {"video": video}
+    _write_points(out / FILES["sensor_points"], m.labels, m.uv, m.xyz,
+                  [node[x] for x in m.labels])
+    _write_points(out / FILES["picked_points"], c.labels, c.uv, c.xyz,
+                  [node[x] for x in c.labels])
+    files.update(sensor_points=out / FILES["sensor_points"],
+                 picked_points=out / FILES["picked_points"])
+    if info["fixed"] is not None:
+        shutil.copy2(fixed, out / FILES["fixed_points"])
+        files["fixed_points"] = out / FILES["fixed_points"]
+    lens = sorted(src.glob("lens_target.*"))
+    if lens:
+        shutil.copy2(lens[0], out / FILES["lens_target"])
+        files["lens_target"] = out / FILES["lens_target"]
+    manifest = {"user_case": params.case, "inputs": str(src), "frames": info["n_frames"],
+                "fps": info["fps"], "size": list(info["size"]),
+                "files": {k: p.name for k, p in files.items()},
+                "settings": json.loads(params.to_json())}
+    (out / FILES["manifest"]).write_text(json.dumps(manifest, indent=1))
+    files["manifest"] = out / FILES["manifest"]
+    return files
