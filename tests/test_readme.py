@@ -50,6 +50,8 @@ def _dry(cmd: str) -> str | None:
         return f"{words[0]} {words[1]} --help"
     if words[0] == "bash":
         return f"bash -n {words[1]}"
+    if words[0].endswith("python") and words[1:3] == ["-m", "trussnb"]:
+        return f"{words[0]} -m trussnb {words[3]} --help"      # needs the user's files
     if words[0].endswith("python") and words[1].endswith(".py"):
         return f"{sys.executable} -m py_compile {words[1]}"
     raise AssertionError(f"no dry run known for a long README command: {cmd}")

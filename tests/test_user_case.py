@@ -20,6 +20,7 @@ import pytest
 
 from trussnb.io.case import CaseError
 from trussnb.io.params import load_params
+from trussnb.synth.user_example import user_files_from_case
 
 TRIPWIRE = textwrap.dedent('''
     import os, re, sys
@@ -40,26 +41,6 @@ def _write_csv(path, header, rows):
         w.writerows(rows)
 
 
-def _user_files(rendered: dict, where: Path) -> dict:
-    """A user's inputs from a rendered field case: the sensors are the measurement
-    points; the control points are the sensors and the far-plane calibration nodes."""
-    def rows(path):
-        with open(path, newline="") as fh:
-            return list(csv.DictReader(fh))
-    sens, pick = rows(rendered["sensor_points"]), rows(rendered["picked_points"])
-    nodes = {r["node"] for r in sens}
-    cols = ("label", "u", "v", "X", "Y", "Z")
-    _write_csv(where / "measurement.csv", cols, [[r[c] for c in cols] for r in sens])
-    _write_csv(where / "control.csv", cols,
-               [[r[c] for c in cols] for r in sens + [r for r in pick if r["node"] not in nodes]])
-    shutil.copy(rendered["video"], where / "bridge.mp4")
-    shutil.copy(rendered["fixed_points"], where / "static.csv")
-    shutil.copy(rendered["lens_target"], where / "checkerboard.avi")
-    return {"video": where / "bridge.mp4", "control": where / "control.csv",
-            "measurement": where / "measurement.csv", "fixed": where / "static.csv",
-            "lens": where / "checkerboard.avi"}
-
-
 @pytest.fixture(scope="module")
 def user_files(tmp_path_factory):
     from trussnb.synth.pbgm import generate_case
@@ -67,7 +48,7 @@ def user_files(tmp_path_factory):
     src = tmp_path_factory.mktemp("rendered")
     p = load_params("undamaged", "quick", world="field")
     rendered = generate_case(p, src / "undamaged", jobs=1, progress=False)
-    files = _user_files(rendered, tmp_path_factory.mktemp("user_files"))
+    files = user_files_from_case(src / "undamaged", tmp_path_factory.mktemp("user_files"))
     files["truth"] = rendered["truth"]
     return files
 

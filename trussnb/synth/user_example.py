@@ -1,0 +1,74 @@
+"""A field-world case's files as a user would have them (issue 17, item 5).
+
+The worked example of the README treats a rendered field-world case as if it were
+a user's own bridge: its video, the clicks of its sensors and calibration nodes
+with their nominal coordinates, its clicked static points and its checkerboard
+video — never its truth. :func:`user_files_from_case` writes them in the user
+formats of :mod:`trussnb.io.user_case`.
+"""
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+
+from trussnb.io.case import FILES, case_video
+
+__all__ = ["user_files_from_case"]
+
+_COLS = ("label", "u", "v", "X", "Y", "Z")
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _write(path: Path, rows) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(_COLS)
+        w.writerows([[r[c] for c in _COLS] for r in rows])
+
+
+def user_files_from_case(case_folder, out) -> dict[str, Path]:
+    """Write a rendered case's user-side files into ``out``.
+
+    * ``bridge.<ext>`` — the video;
+    * ``measurement.csv`` — the sensors as clicked, with nominal X, Y, Z;
+    * ``control.csv`` — the sensors and the calibration nodes that are not
+      sensors (the far plane), as clicked, with nominal X, Y, Z;
+    * ``static.csv`` and ``checkerboard.avi`` — the static points and the lens
+      target, when the case has them (the field world's).
+
+    Parameters
+    ----------
+    case_folder : path
+        A case folder that stage 00 wrote.
+    out : path
+        Where to write (made if missing).
+
+    Returns
+    -------
+    dict
+        ``video``, ``control``, ``measurement`` and, when present, ``fixed`` and
+        ``lens`` → path.
+    """
+    src, out = Path(case_folder), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sens = _rows(src / FILES["sensor_points"])
+    pick = _rows(src / FILES["picked_points"])
+    nodes = {r["node"] for r in sens}
+    video = case_video(src)
+    files = {"video": out / f"bridge{video.suffix}", "control": out / "control.csv",
+             "measurement": out / "measurement.csv"}
+    shutil.copy2(video, files["video"])
+    _write(files["measurement"], sens)
+    _write(files["control"], sens + [r for r in pick if r["node"] not in nodes])
+    if (src / FILES["fixed_points"]).exists():
+        files["fixed"] = out / "static.csv"
+        shutil.copy2(src / FILES["fixed_points"], files["fixed"])
+    if (src / FILES["lens_target"]).exists():
+        files["lens"] = out / "checkerboard.avi"
+        shutil.copy2(src / FILES["lens_target"], files["lens"])
+    return files
