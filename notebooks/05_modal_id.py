@@ -64,6 +64,7 @@ if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode
                           'damping [%]': 100 * modal.damping_efdd.values[-1],
                           'singular value': modal.singular_index.values[-1] + 1},
                          index=pd.Index(modal.mode.values, name='mode')).round(4))
+    plots.plot_found_modes(modal);
 else:
     t4 = write_table4(params)  # evaluation: camera vs truth vs FE
 if not user:

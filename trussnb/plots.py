@@ -626,3 +626,34 @@ def plot_ablation(ds: xr.Dataset, conversions=("OPTME_INV", "proposed", "OPTME_M
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+def plot_found_modes(modal: xr.Dataset):
+    """The modes found without a prior (a user case): the singular values of the
+    CSD matrix with each mode's line marked, and each mode's vertical shape at the
+    measurement points (the whole record)."""
+    rec = modal.isel(record=-1)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [3, 2]})
+    f = modal.frequency.values
+    shades = _camera_shades(modal.sizes["singular"])
+    sv = modal.singular_values.values
+    for j, c in zip(range(modal.sizes["singular"]), shades):
+        a1.semilogy(f, sv[:, j], color=c, lw=1.0, label=f"s{j + 1}")
+    a1.set_ylim(np.nanmin(sv[:, 0]) / 1e3, 3 * np.nanmax(sv[:, 0]))   # s1's range and below
+    for m, fe in zip(rec.mode.values, rec.frequency_efdd.values):
+        a1.axvline(fe, color="k", lw=0.6, ls="--")
+        a1.annotate(f"{int(m)}: {fe:.2f} Hz", (fe, a1.get_ylim()[1]), rotation=90, va="top",
+                    ha="right", fontsize=8)
+    a1.set_xlabel("frequency [Hz]")
+    a1.set_ylabel("singular value [m²/Hz]")
+    a1.legend(fontsize=LEGEND_SIZE)
+    x = np.arange(modal.sizes["point"])
+    for m, c in zip(rec.mode.values, _camera_shades(len(rec.mode))):
+        a2.plot(x, rec.shape.sel(mode=m).values, "o-", color=c, ms=3, lw=1,
+                label=f"mode {int(m)}")
+    a2.axhline(0, color="k", lw=0.5)
+    a2.set_xticks(x, [str(p) for p in modal.point.values], rotation=90, fontsize=7)
+    a2.set_ylabel("vertical shape [1]")
+    a2.legend(fontsize=LEGEND_SIZE)
+    fig.tight_layout()
+    return fig

@@ -94,6 +94,15 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         rec.append(identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
                                   reference_shapes=refs, method=method))
     if user:
+        n_seg = max(1, (len(y_all) - nperseg) // (nperseg // 2) + 1)
+        if n_seg < 10:
+            import warnings
+
+            warnings.warn(f"{params.case}: the record gives {n_seg} Welch segments of {nperseg} "
+                          f"samples; the CSD matrix has rank {n_seg} at most, so shapes and "
+                          f"close modes are poorly resolved (a record of "
+                          f"{10 * nperseg // 2 / fs:.0f} s or more gives 10 segments)",
+                          stacklevel=2)
         if not rec[-1]:
             raise ValueError(f"{params.case}: no mode found in the record (its singular "
                              f"values have no peak of a coherent shape); a longer record or "
@@ -130,6 +139,17 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
                "components": ",".join(components), "resampled": int(resampled),
                "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"]})
+    if user:   # the spectrum the modes were found on (the whole record), to look at
+        from trussnb.method.modal_id import svd_spectrum
+
+        f, S, _, _ = svd_spectrum(y_all, fs, nperseg=min(nperseg, len(y_all)))
+        n_sv = min(3, S.shape[1])
+        ds["singular_values"] = (("frequency", "singular"), S[:, :n_sv],
+                                 cv.attrs("m2/Hz", "singular values of the CSD matrix (whole "
+                                          "record)"))
+        ds = ds.assign_coords(frequency=("frequency", f, cv.attrs("Hz", "frequency line")),
+                              singular=("singular", np.arange(1, n_sv + 1),
+                                        cv.attrs("1", "singular value number")))
     if write:
         cv.write_dataset(ds, case_file(folder, "modal_id"), settings=params.to_dict())
         if user:
