@@ -58,7 +58,7 @@ n_seg = params['modal.nperseg']
 modal = identify_case(params)
 if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode_detection)
     print('a user case: no FE prior, so every mode the record shows is found; no truth, so no '
-          'Table 4. Exported: modal_id.nc, modes.csv, modes.uff (UFF 15/55/58)')
+          'Table 4. Exported: the modal_id dataset, modes.csv and modes.uff (UFF 15/55/58)')
     display(pd.DataFrame({'FDD [Hz]': modal.frequency_fdd.values[-1],
                           'EFDD [Hz]': modal.frequency_efdd.values[-1],
                           'damping [%]': 100 * modal.damping_efdd.values[-1],

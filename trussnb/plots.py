@@ -15,7 +15,7 @@ from matplotlib.ticker import MaxNLocator
 
 from trussnb.model.structure import Truss
 
-__all__ = ["plot_ablation", "plot_truss", "plot_vertical_modes", "plot_frame_with_points",
+__all__ = ["plot_ablation", "plot_found_modes", "plot_truss", "plot_vertical_modes", "plot_frame_with_points",
            "plot_truth_midspan", "contact_sheet", "plot_refined_points", "plot_convergence",
            "plot_roi_features", "plot_track_comparison", "plot_node_errors",
            "plot_psd_compare", "plot_mode_shapes", "plot_table3", "plot_correlation_heatmap",

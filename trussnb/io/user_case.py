@@ -48,7 +48,7 @@ __all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_
 #: The input folder's files (besides the video and the lens target, whose suffixes vary).
 USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
               "measurement_points": "measurement_points.csv",
-              "fixed_points": "fixed_points.csv"}
+              "fixed_points": FILES["fixed_points"]}
 #: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
 MIN_CONTROL_POINTS = 6
 #: A mode shape needs a few points; FDD needs at least 3 channels to tell modes apart.

@@ -56,7 +56,7 @@ from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT, case_dir, outputs_dir, pa
 from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datasets,
                                   notebook_needs_reference)
 
-__all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "BatchError", "NotebookTask",
+__all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "world_cases", "BatchError", "NotebookTask",
            "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
            "code_fingerprint", "case_outputs", "format_summary", "report_inputs",
            "notebook_source", "read_notebook", "executable_notebook", "executed_notebook", "declared_parameters", "case_fingerprint", "why_rerun",

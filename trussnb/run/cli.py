@@ -94,8 +94,11 @@ def _batch(args: argparse.Namespace) -> int:
         from trussnb.io.paths import case_dir
 
         for c in passed:
-            print(f"{c}: modes in {case_dir(c, args.profile, world) / 'modes.csv'} (and .uff, "
-                  f"modal_id.nc); notebooks in {case_dir(c, args.profile, world)}")
+            from trussnb.stages.export import MODES_CSV, MODES_UFF
+
+            folder = case_dir(c, args.profile, world)
+            print(f"{c}: modes in {folder / MODES_CSV} (and {MODES_UFF}, the modal_id "
+                  f"dataset); notebooks in {folder}")
     try:
         if world == "user":
             raise KeyError("a user case has no truth")
