@@ -38,7 +38,7 @@ import yaml
 
 from trussnb.model.fe import DOFS, FEModel
 
-__all__ = ["StructureError", "StructureFile", "read_structure", "write_structure",
+__all__ = ["StructureError", "StructureFile", "PropertySection", "read_structure", "write_structure",
            "spec_structure_path"]
 
 _KEYS = {"units", "axes", "depth_levels", "material", "section", "nodes", "members",
