@@ -164,3 +164,24 @@ def test_multi_setup_bad_input():
         pre_ger_spectrum(recs[:1], [0, 1], FS)
     with pytest.raises(ModalIDError, match="not distinct channels"):
         pre_ger_spectrum(recs, [0, 9], FS)
+
+
+def test_one_mode_whose_efdd_fails_does_not_lose_the_others(monkeypatch):
+    """EFDD raising on one found mode: that mode keeps its FDD line (EFDD NaN, a
+    warning), the others are fitted."""
+    import trussnb.method.modal_id as mid
+
+    case = _six_modes()
+    y = modal_record(case, FS, 30_000, seed=5)
+    real = mid.efdd
+
+    def flaky(f, s, u, k, fs, **kw):
+        if abs(f[k] - 8.5) < 0.2:
+            raise ModalIDError("the SDOF correlation function has too few zero crossings")
+        return real(f, s, u, k, fs, **kw)
+    monkeypatch.setattr(mid, "efdd", flaky)
+    with pytest.warns(UserWarning, match="EFDD failed"):
+        modes = identify_modes(y, FS, nperseg=NPERSEG)
+    bad = [m for m in modes if np.isnan(m.frequency_efdd)]
+    assert len(bad) == 1 and abs(bad[0].frequency_fdd - 8.5) < 0.2
+    assert sum(np.isfinite(m.frequency_efdd) for m in modes) == len(modes) - 1

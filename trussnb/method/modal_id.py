@@ -818,9 +818,16 @@ def _identify_found(f, S, U, G, fs, *, level, detection) -> list[ModeEstimate]:
         nb = [o.shape for o in found if o is not m
               and abs(o.frequency - m.frequency) <= 0.1 * m.frequency]
         e = _enhanced(G, m.shape, nb)
-        fe, ze, (lo, hi) = efdd(f, e, None, m.index, fs, level=level, return_bell=True)
+        try:
+            fe, ze, (lo, hi) = efdd(f, e, None, m.index, fs, level=level, return_bell=True)
+            bell = (float(f[lo]), float(f[hi]))
+        except ModalIDError as exc:      # one mode's fit must not lose the others
+            warnings.warn(f"the mode at {m.frequency:.3f} Hz: EFDD failed ({exc}); its FDD "
+                          f"frequency is kept, EFDD frequency and damping are NaN",
+                          stacklevel=3)
+            fe, ze, bell = float("nan"), float("nan"), (float("nan"), float("nan"))
         out.append(ModeEstimate(m.frequency, fe, ze, _real_shape(m.shape), m.index,
-                                float("nan"), m.singular_index, (float(f[lo]), float(f[hi]))))
+                                float("nan"), m.singular_index, bell))
     df = f[1] - f[0]
     for a, b in zip(out, out[1:]):
         if a.peak_index != b.peak_index and abs(a.frequency_efdd - b.frequency_efdd) < 0.5 * df:
