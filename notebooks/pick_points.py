@@ -19,6 +19,7 @@
 # %% tags=["parameters"]
 video = ""           # the video; "" for a frame of the quick field world's undamaged case
 out = "my_points"    # where *save* writes control_points.csv, measurement_points.csv, fixed_points.csv, rois.csv
+snap = "corner"      # "corner", "centroid" or "off"
 
 # %%
 # %matplotlib widget
@@ -35,7 +36,7 @@ if not video:  # a frame to try the picker on: the quick field world's undamaged
     folder = case_dir('undamaged', 'quick', 'field')
     ensure_case(load_params('undamaged', 'quick', world='field'), folder)
     video = str(case_video(folder))
-picker = PointPicker.from_video(video, out=out, snap='corner')
+picker = PointPicker.from_video(video, out=out, snap=None if snap == 'off' else snap)
 picker
 
 # %% [markdown]

@@ -61,7 +61,7 @@ class PointPicker:
         self._artists: list = []
         self.mode = w.ToggleButtons(options=list(MODES), value="control", description="mode")
         self.snap = w.Dropdown(options=[("corner", "corner"), ("target centroid", "centroid"),
-                                        ("off", None)], value=snap, description="snap")
+                                        ("off", "off")], value=snap or "off", description="snap")
         lo, hi = float(g.min()), float(g.max())
         self.contrast = w.FloatRangeSlider(value=(lo, hi), min=lo, max=hi, step=(hi - lo) / 255
                                            or 1.0, description="contrast")
@@ -72,7 +72,8 @@ class PointPicker:
         self.save = w.Button(description="save", button_style="success")
         self.message = w.HTML()
         self.mode.observe(lambda ch: self._set_mode(ch["new"]), "value")
-        self.snap.observe(lambda ch: setattr(self.model, "snap", ch["new"]), "value")
+        self.snap.observe(lambda ch: setattr(self.model, "snap",
+                                             None if ch["new"] == "off" else ch["new"]), "value")
         self.contrast.observe(lambda ch: self._set_contrast(*ch["new"]), "value")
         self.apply.on_click(lambda _: self._apply())
         self.delete.on_click(lambda _: self._delete())
