@@ -62,7 +62,9 @@ if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode
     display(pd.DataFrame({'FDD [Hz]': modal.frequency_fdd.values[-1],
                           'EFDD [Hz]': modal.frequency_efdd.values[-1],
                           'damping [%]': 100 * modal.damping_efdd.values[-1],
-                          'singular value': modal.singular_index.values[-1] + 1},
+                          'singular value': modal.singular_index.values[-1] + 1,
+                          **({'FE mode': modal.fe_mode.values[-1], 'FE [Hz]': modal.fe_frequency.values[-1],
+                              'MAC with FE': modal.mac_prior.values[-1]} if 'fe_mode' in modal else {})},
                          index=pd.Index(modal.mode.values, name='mode')).round(4))
     plots.plot_found_modes(modal);
 else:

@@ -73,9 +73,12 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
                            text=True)
     assert probe.returncode != 0 and "opened a truth file" in probe.stderr
 
+    from trussnb.model.structure_file import spec_structure_path
+
     folder = new_case("mybridge", user_files["video"], user_files["control"],
                       user_files["measurement"], fixed_points=user_files["fixed"],
-                      lens_target=user_files["lens"], readout_s=0.006)
+                      lens_target=user_files["lens"], readout_s=0.006,
+                      structure=spec_structure_path())
     assert (folder / "case.yaml").exists()
     monkeypatch.setenv("PYTHONPATH", env_path)
     summaries, rep, results = run_batch(["mybridge"], "quick", jobs=1,
@@ -95,6 +98,12 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
     exact = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                  check=True).stdout.split()[-1])
     assert abs(f1 - exact) < 120.0 / 128, (f1, exact)
+    # paired with the nominal FE model of the structure file: the first vertical bending
+    # mode's vertical shape at the sensors (the pipeline's model, not the field world's)
+    from trussnb.io import conventions as cv
+
+    m = cv.open_dataset(out / "modal_id.nc").isel(record=-1)
+    assert float(m.mac_prior.values[0]) > 0.9 and abs(float(m.fe_frequency.values[0]) - exact) < 0.5
     import pyuff
 
     uff = pyuff.UFF(str(out / "modes.uff"))
@@ -107,8 +116,10 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
 
 def _new(files, name="bridge2", **kw):
     from trussnb.io.user_case import new_case
+    from trussnb.model.structure_file import spec_structure_path
 
-    return new_case(name, files.get("video"), files["control"], files["measurement"], **kw)
+    return new_case(name, files.get("video"), files["control"], files["measurement"],
+                    structure=spec_structure_path(), **kw)
 
 
 def _edit(src, dst, fn):
@@ -135,6 +146,27 @@ def test_bad_user_inputs_are_named_and_nothing_is_written(user_files, outputs, t
     with pytest.raises(CaseError, match=match):
         _new(files)
     assert not (outputs / "user" / "cases" / "bridge2").exists()
+
+
+def test_points_by_structure_node(user_files, outputs, tmp_path):
+    """A node column names the structure's nodes (their X, Y, Z); a node it does not
+    have, or a node column without a structure, is named."""
+    from trussnb.io.user_case import check_user_inputs
+    from trussnb.model.structure_file import spec_structure_path
+
+    st = spec_structure_path()
+    nodes_only = _edit(user_files["measurement"], tmp_path / "m.csv",
+                       lambda r: [{k: x[k] for k in ("label", "u", "v", "node")} for x in r])
+    info = check_user_inputs(user_files["video"], user_files["control"], nodes_only,
+                             structure=st)
+    with open(user_files["measurement"], newline="") as fh:
+        given = np.array([[float(r[c]) for c in "XYZ"] for r in csv.DictReader(fh)])
+    np.testing.assert_allclose(info["measurement"].xyz, given, atol=1e-5)
+    bad = _edit(nodes_only, tmp_path / "bad.csv", lambda r: [{**r[0], "node": "999"}] + r[1:])
+    with pytest.raises(CaseError, match=r"S1 \(node 999\)"):
+        check_user_inputs(user_files["video"], user_files["control"], bad, structure=st)
+    with pytest.raises(CaseError, match="needs the structure file"):
+        check_user_inputs(user_files["video"], user_files["control"], nodes_only)
 
 
 def test_case_names_and_replacing(user_files, outputs):

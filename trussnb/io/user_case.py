@@ -29,6 +29,10 @@ Input files (CSV with a header row; more columns allowed)
     pixel and coordinates in both (the point is clicked once).
 ``fixed_points.csv``: ``label, u, v``
     Static scene points (camera-motion compensation, issue 16).
+``structure.yaml`` (``--structure``)
+    The structure (:mod:`trussnb.model.structure_file`); the point files may
+    then give a ``node`` column instead of X, Y, Z, and stage 05 pairs every
+    found mode with the structure's FE mode most like it.
 
 Axes: Z is vertical (modal identification uses the vertical motion); X and Y
 are the structure's longitudinal and lateral axes, in the user's own frame.
@@ -48,7 +52,7 @@ __all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_
 #: The input folder's files (besides the video and the lens target, whose suffixes vary).
 USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
               "measurement_points": "measurement_points.csv",
-              "fixed_points": FILES["fixed_points"]}
+              "fixed_points": FILES["fixed_points"], "structure": "structure.yaml"}
 #: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
 MIN_CONTROL_POINTS = 6
 #: A mode shape needs a few points; FDD needs at least 3 channels to tell modes apart.
@@ -87,7 +91,31 @@ def _finite(path, labels, arr, what) -> None:
         raise CaseError(f"{path}: {what} not finite for {', '.join(bad)}")
 
 
-def check_user_inputs(video, control_points, measurement_points, fixed_points=None) -> dict:
+def _with_nodes(path, table, structure):
+    """Fill X, Y, Z from the structure's nodes where the CSV gives a ``node`` column."""
+    if table.nodes is None:
+        if table.xyz is None:
+            raise CaseError(f"{path}: needs columns X,Y,Z (or node, with a structure file)")
+        return table
+    if structure is None:
+        raise CaseError(f"{path}: a node column needs the structure file (--structure)")
+    n = len(structure.xyz)
+    bad = [f"{lab} (node {k})" for lab, k in zip(table.labels, table.nodes) if not 1 <= k <= n]
+    if bad:
+        raise CaseError(f"{path}: nodes that do not exist in {structure.path} (nodes 1 … {n}): "
+                        f"{', '.join(bad)}")
+    xyz = structure.xyz[np.asarray(table.nodes) - 1]
+    if table.xyz is not None:
+        off = [lab for lab, a, b in zip(table.labels, table.xyz, xyz) if np.abs(a - b).max() > 1e-3]
+        if off:
+            raise CaseError(f"{path}: X, Y, Z differ from the structure's node by more than "
+                            f"1 mm for {', '.join(off)}")
+    table.xyz = xyz
+    return table
+
+
+def check_user_inputs(video, control_points, measurement_points, fixed_points=None,
+                      structure=None) -> dict:
     """Every check of a user case's inputs, before anything is written.
 
     Parameters
@@ -98,6 +126,9 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
         The CSVs of the module docstring.
     fixed_points : path, optional
         Static scene points.
+    structure : path, optional
+        A structure file (:mod:`trussnb.model.structure_file`); the point files
+        may then give a ``node`` column instead of (or besides) X, Y, Z.
 
     Returns
     -------
@@ -119,9 +150,15 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
 
     with VideoReader(video) as v:
         size, fps, n_frames = (v.width, v.height), v.fps, v.n_frames
-    need = ("label", "u", "v", "X", "Y", "Z")
-    c = read_points(control_points, require=need)
-    m = read_points(measurement_points, require=need)
+    if structure is not None and not hasattr(structure, "xyz"):
+        from trussnb.model.structure_file import StructureError, read_structure
+
+        try:
+            structure = read_structure(structure)
+        except StructureError as exc:
+            raise CaseError(str(exc)) from None
+    c = _with_nodes(control_points, read_points(control_points), structure)
+    m = _with_nodes(measurement_points, read_points(measurement_points), structure)
     for path, t, minimum, what in ((control_points, c, MIN_CONTROL_POINTS, "control"),
                                    (measurement_points, m, MIN_MEASUREMENT_POINTS,
                                     "measurement")):
@@ -163,7 +200,7 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
             raise CaseError(f"{fixed_points}: static points may not be control or "
                             f"measurement points: {', '.join(clash)}")
     return {"size": size, "fps": fps, "n_frames": n_frames, "control": c, "measurement": m,
-            "fixed": f}
+            "fixed": f, "structure": structure}
 
 
 def _case_yaml(name: str, readout_s: float, fps: float) -> str:
@@ -176,7 +213,8 @@ def _case_yaml(name: str, readout_s: float, fps: float) -> str:
 
 
 def new_case(name: str, video, control_points, measurement_points, *, fixed_points=None,
-             lens_target=None, readout_s: float = 0.0, force: bool = False) -> Path:
+             lens_target=None, structure=None, readout_s: float = 0.0,
+             force: bool = False) -> Path:
     """Make user case ``name``'s input folder from the user's files (module docstring).
 
     Everything is checked first (:func:`check_user_inputs`); nothing is written if a
@@ -192,6 +230,9 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
         Static scene points.
     lens_target : path, optional
         A checkerboard video filmed with the same camera (lens calibration).
+    structure : path, optional
+        The structure file (``structure.yaml``): points may name its nodes, and
+        stage 05 pairs each found mode with the structure's FE modes.
     readout_s : float, optional
         The camera's rolling-shutter readout time [s] (0: global shutter).
     force : bool, optional
@@ -213,7 +254,7 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
         raise CaseError(f"readout_s must be >= 0 s, got {readout_s}")
     if lens_target is not None and not Path(lens_target).is_file():
         raise CaseError(f"lens target video not found: {lens_target}")
-    info = check_user_inputs(video, control_points, measurement_points, fixed_points)
+    info = check_user_inputs(video, control_points, measurement_points, fixed_points, structure)
     out = user_input_dir(name)
     if out.exists():
         if not force:
@@ -229,6 +270,8 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
         shutil.copy2(fixed_points, tmp / USER_FILES["fixed_points"])
     if lens_target is not None:
         shutil.copy2(lens_target, tmp / f"lens_target{Path(lens_target).suffix.lower()}")
+    if structure is not None:
+        shutil.copy2(structure, tmp / USER_FILES["structure"])
     (tmp / USER_FILES["params"]).write_text(_case_yaml(name, readout_s, info["fps"]))
     tmp.rename(out)                        # all or nothing
     return out
@@ -269,9 +312,11 @@ def import_case(params, folder) -> dict[str, Path]:
     if not vids:
         raise CaseError(f"{src}: the user case has no video")
     fixed = src / USER_FILES["fixed_points"]
+    struct = src / USER_FILES["structure"]
     info = check_user_inputs(vids[0], src / USER_FILES["control_points"],
                              src / USER_FILES["measurement_points"],
-                             fixed if fixed.exists() else None)
+                             fixed if fixed.exists() else None,
+                             struct if struct.exists() else None)
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob(f"{VIDEO_STEM}.*"):
@@ -282,10 +327,19 @@ def import_case(params, folder) -> dict[str, Path]:
     except OSError:
         shutil.copy2(vids[0], video)
     m, c = info["measurement"], info["control"]
-    node = {lab: k + 1 for k, lab in enumerate(m.labels)}
-    extra = [k for k, lab in enumerate(c.labels) if lab not in node]
-    for k in extra:
-        node[c.labels[k]] = len(node) + 1
+    if info["structure"] is not None:     # the structure's node numbers (stage 05 pairs modes)
+        node = {**{lab: int(k) for lab, k in zip(c.labels, c.nodes if c.nodes is not None
+                                                 else [-1] * len(c))},
+                **{lab: int(k) for lab, k in zip(m.labels, m.nodes if m.nodes is not None
+                                                 else [-1] * len(m))}}
+        free = iter(range(len(info["structure"].xyz) + 1, 10 ** 6))
+        node = {lab: (k if k > 0 else next(free)) for lab, k in node.items()}
+        shutil.copy2(struct, out / USER_FILES["structure"])
+    else:
+        node = {lab: k + 1 for k, lab in enumerate(m.labels)}
+        extra = [k for k, lab in enumerate(c.labels) if lab not in node]
+        for k in extra:
+            node[c.labels[k]] = len(node) + 1
     files = {"video": video}
     _write_points(out / FILES["sensor_points"], m.labels, m.uv, m.xyz,
                   [node[x] for x in m.labels])

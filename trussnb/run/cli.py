@@ -127,7 +127,7 @@ def _new_case(args: argparse.Namespace) -> int:
     try:
         out = new_case(args.name, args.video, args.control_points, args.measurement_points,
                        fixed_points=args.fixed_points, lens_target=args.lens_target,
-                       readout_s=args.readout, force=args.force)
+                       structure=args.structure, readout_s=args.readout, force=args.force)
     except (CaseError, VideoError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -288,6 +288,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="label,u,v: static scene points (the camera's motion is removed)")
     n.add_argument("--lens-target", metavar="VIDEO", default=None,
                    help="a checkerboard filmed with the same camera (lens distortion)")
+    n.add_argument("--structure", metavar="YAML", default=None,
+                   help="the structure (structure.yaml: nodes, members, section, material, "
+                        "supports); the point files may then name nodes (a node column)")
     n.add_argument("--readout", type=_nonnegative_float, default=0.0, metavar="S",
                    help="the camera's rolling-shutter readout time [s] (0: a global shutter)")
     n.add_argument("--force", action="store_true", help="replace an existing case")

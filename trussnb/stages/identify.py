@@ -139,6 +139,8 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
                "components": ",".join(components), "resampled": int(resampled),
                "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"]})
+    if user:
+        ds = _pair_with_structure(ds, disp, folder)
     if user:   # the spectrum the modes were found on (the whole record), to look at
         from trussnb.method.modal_id import svd_spectrum
 
@@ -162,3 +164,41 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
             export_modes(ds, disp, folder,
                          xyz=pts.xyz[[where[str(p)] for p in disp.point.values]])
     return ds
+
+
+def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.Dataset:
+    """A user case with a ``structure.yaml``: each found mode's FE mode — the one of the
+    structure's first 40 (nominal, its file's E, G, ρ) whose vertical shape at the
+    measurement points' nodes has the largest MAC with it — its number, frequency and
+    that MAC (``mac_prior``). Unchanged without a structure file."""
+    from trussnb.io.user_case import USER_FILES
+    from trussnb.method.modal_id import mac
+    from trussnb.model.fe import modal_analysis
+    from trussnb.model.structure_file import read_structure
+
+    path = folder / USER_FILES["structure"]
+    if not path.exists():
+        return ds
+    st = read_structure(path)
+    fe = modal_analysis(st.fe_model(), n_modes=min(40, int((~st.fixed).sum())), E=st.E,
+                        G=st.G, density=st.density)
+    nodes = np.asarray(disp.node.values, int)
+    on = nodes <= len(st.xyz)                     # points on the structure's nodes
+    z = fe.shape.sel(dof="uz").values             # (fe mode, node)
+    fe_mode = np.zeros(ds.mac_prior.shape, int)
+    fe_freq = np.full(ds.mac_prior.shape, np.nan)
+    best = np.full(ds.mac_prior.shape, np.nan)
+    for r in range(ds.sizes["record"]):
+        for k in range(ds.sizes["mode"]):
+            phi = ds.shape.values[r, k]
+            use = on & np.isfinite(phi)
+            if use.sum() < 3:
+                continue
+            macs = [mac(phi[use], z[j, nodes[use] - 1]) for j in range(len(fe.mode))]
+            j = int(np.argmax(macs))
+            fe_mode[r, k], fe_freq[r, k], best[r, k] = j + 1, fe.frequency.values[j], macs[j]
+    dims = ("record", "mode")
+    return ds.assign(
+        mac_prior=(dims, best, cv.attrs("1", "MAC with the structure's FE mode most like it")),
+        fe_mode=(dims, fe_mode, cv.attrs("1", "that FE mode's number (structure.yaml)")),
+        fe_frequency=(dims, fe_freq, cv.attrs("Hz", "that FE mode's frequency (nominal)")))

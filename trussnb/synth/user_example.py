@@ -17,6 +17,7 @@ from trussnb.io.case import FILES, case_video
 __all__ = ["user_files_from_case"]
 
 _COLS = ("label", "u", "v", "X", "Y", "Z")
+_COLS_NODE = ("label", "u", "v", "X", "Y", "Z", "node")
 
 
 def _rows(path: Path) -> list[dict]:
@@ -24,18 +25,20 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def _write(path: Path, rows) -> None:
+def _write(path: Path, rows, cols=_COLS) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(_COLS)
-        w.writerows([[r[c] for c in _COLS] for r in rows])
+        w.writerow(cols)
+        w.writerows([[r[c] for c in cols] for r in rows])
 
 
 def user_files_from_case(case_folder, out) -> dict[str, Path]:
     """Write a rendered case's user-side files into ``out``.
 
     * ``bridge.<ext>`` — the video;
-    * ``measurement.csv`` — the sensors as clicked, with nominal X, Y, Z;
+    * ``measurement.csv`` — the sensors as clicked, with nominal X, Y, Z and
+      their node of the SPEC truss's structure file
+      (``params/structures/spec_truss.yaml``);
     * ``control.csv`` — the sensors and the calibration nodes that are not
       sensors (the far plane), as clicked, with nominal X, Y, Z;
     * ``static.csv`` and ``checkerboard.avi`` — the static points and the lens
@@ -63,7 +66,7 @@ def user_files_from_case(case_folder, out) -> dict[str, Path]:
     files = {"video": out / f"bridge{video.suffix}", "control": out / "control.csv",
              "measurement": out / "measurement.csv"}
     shutil.copy2(video, files["video"])
-    _write(files["measurement"], sens)
+    _write(files["measurement"], sens, _COLS_NODE)
     _write(files["control"], sens + [r for r in pick if r["node"] not in nodes])
     if (src / FILES["fixed_points"]).exists():
         files["fixed"] = out / "static.csv"
