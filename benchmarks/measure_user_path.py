@@ -53,7 +53,7 @@ def main() -> None:
     case = folder.name
     os.environ["TRUSSNB_OUTPUTS"] = str(work / "outputs")
     from trussnb.io import conventions as cv
-    from trussnb.io.user_case import new_case
+    from trussnb.stages.user_case import new_case
     from trussnb.method.modal_id import mac
     from trussnb.run.batch import run_batch
     from trussnb.synth.user_example import user_files_from_case

@@ -53,9 +53,14 @@ from trussnb.synth.world import case_model
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-pbgm.ensure_case(params, folder, force=force, jobs=jobs)
-manifest = json.loads(case_file(folder, 'manifest').read_text())
 user = params.world == 'user'  # a user's own case: nothing rendered, no truth
+if user:
+    from trussnb.stages.user_case import import_case
+
+    import_case(params, folder)  # the user's files checked again, in the pipeline's form
+else:
+    pbgm.ensure_case(params, folder, force=force, jobs=jobs)
+manifest = json.loads(case_file(folder, 'manifest').read_text())
 if user:
     print(f"{case}: a user case, {manifest['frames']} frames at {manifest['fps']:.3f} frames/s, "
           f"{manifest['size'][0]}x{manifest['size'][1]} px, imported from {manifest['inputs']}")

@@ -67,6 +67,17 @@ def copy(tmp_path_factory):
             (root / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(PROJ_ROOT / f, root / f)
     venv = Path(sys.executable).parent.parent
+    # the copy's run.sh reinstalls into a venv whose stamp is stale, and its editable
+    # install would then point at the copy (gone after the test): refuse that instead
+    import hashlib
+
+    want = hashlib.sha256((PROJ_ROOT / "requirements.txt").read_bytes()
+                          + (PROJ_ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    stamp = venv / ".requirements.sha"
+    if not stamp.exists() or stamp.read_text().strip() != want:
+        pytest.fail(f"{venv} was not set up by ./run.sh for these requirements (its "
+                    f".requirements.sha is stale): run ./run.sh test, which refreshes it",
+                    pytrace=False)
     (root / ".venv").symlink_to(venv)
     # what a user brings for "Your own video": a short MP4 and two points on it
     from scipy import ndimage

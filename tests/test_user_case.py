@@ -60,7 +60,7 @@ def outputs(tmp_path, monkeypatch):
 
 
 def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeypatch):
-    from trussnb.io.user_case import new_case
+    from trussnb.stages.user_case import new_case
     from trussnb.run.batch import run_batch
 
     hook = tmp_path / "tripwire"
@@ -115,7 +115,7 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
 
 
 def _new(files, name="bridge2", **kw):
-    from trussnb.io.user_case import new_case
+    from trussnb.stages.user_case import new_case
     from trussnb.model.structure_file import spec_structure_path
 
     return new_case(name, files.get("video"), files["control"], files["measurement"],
@@ -151,7 +151,7 @@ def test_bad_user_inputs_are_named_and_nothing_is_written(user_files, outputs, t
 def test_points_by_structure_node(user_files, outputs, tmp_path):
     """A node column names the structure's nodes (their X, Y, Z); a node it does not
     have, or a node column without a structure, is named."""
-    from trussnb.io.user_case import check_user_inputs
+    from trussnb.stages.user_case import check_user_inputs
     from trussnb.model.structure_file import spec_structure_path
 
     st = spec_structure_path()

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["FILES", "USER_INPUTS", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points",
+__all__ = ["FILES", "USER_FILES", "USER_INPUTS", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points",
            "PointsTable"]
 
 #: Dataset key -> file name in the case folder.
@@ -52,6 +52,11 @@ FILES: dict[str, str] = {
 #: Optional inputs a user puts in the case folder; no measurement stage writes them (in
 #: the field world, stage 00 writes the synthetic user's clicks on the static scene).
 USER_INPUTS = ("fixed_points", "lens_target")
+#: A user case's input folder (``<outputs>/user/cases/<case>``, issue 17): its files
+#: besides the video and the lens target, whose suffixes vary.
+USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
+              "measurement_points": "measurement_points.csv",
+              "fixed_points": FILES["fixed_points"], "structure": "structure.yaml"}
 #: The keys only evaluation code may open.
 EVALUATION_ONLY = ("truth", "truth_camera")
 #: The video's stem; its suffix follows the codec (``video.avi`` for MJPG).

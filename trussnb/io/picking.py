@@ -12,7 +12,7 @@
 * ``delete`` removes the selected point; labels and 3-D coordinates are typed
   in (:meth:`PickModel.set_label`, :meth:`PickModel.set_xyz`);
 * :meth:`PickModel.write` writes the CSVs that ``new-case`` reads
-  (:mod:`trussnb.io.user_case`), checking first that every control and
+  (:mod:`trussnb.stages.user_case`), checking first that every control and
   measurement point has coordinates.
 
 Snapping (:func:`snap_corner`, :func:`snap_centroid`) finds the corner
@@ -28,8 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trussnb.io.case import CaseError
-from trussnb.io.user_case import USER_FILES
+from trussnb.io.case import USER_FILES, CaseError
 
 __all__ = ["MODES", "SNAPS", "PickedPoint", "PickModel", "snap_corner", "snap_centroid"]
 

@@ -121,7 +121,7 @@ def _batch(args: argparse.Namespace) -> int:
 def _new_case(args: argparse.Namespace) -> int:
     """Make a user case's input folder from the user's video and point files."""
     from trussnb.io.case import CaseError
-    from trussnb.io.user_case import new_case
+    from trussnb.stages.user_case import new_case
     from trussnb.io.video import VideoError
 
     try:

@@ -171,7 +171,7 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
     structure's first 40 (nominal, its file's E, G, ρ) whose vertical shape at the
     measurement points' nodes has the largest MAC with it — its number, frequency and
     that MAC (``mac_prior``). Unchanged without a structure file."""
-    from trussnb.io.user_case import USER_FILES
+    from trussnb.io.case import USER_FILES
     from trussnb.method.modal_id import mac
     from trussnb.model.fe import modal_analysis
     from trussnb.model.structure_file import read_structure

@@ -78,6 +78,8 @@ class Stage:
     user : bool
         Whether the row runs on a user's own case (world ``user``: no truth, no
         reference sensors, no structure model; issue 17).
+    user_function : str
+        ``module:function`` run instead on a user's case ("": ``function``).
     """
 
     name: str
@@ -91,6 +93,7 @@ class Stage:
     cases: str = "all"
     optional_reads: tuple[str, ...] = ()
     user: bool = False
+    user_function: str = ""
 
     def load(self) -> Callable:
         """The row's function (imported on demand)."""
@@ -109,7 +112,7 @@ STAGES: tuple[Stage, ...] = (
           writes=("video", "picked_points", "sensor_points", "truth", "truth_camera",
                   "manifest"),
           reference_writes=("reference_displacement",),
-          user=True),
+          user=True, user_function="trussnb.stages.user_case:import_case"),
     Stage("calibration", "01_calibration", "measure",
           "trussnb.stages.calibrate:calibrate_case",
           reads=("video", "picked_points", "sensor_points"), writes=("calibration",),
@@ -221,7 +224,7 @@ def notebook_table(notebook: str, case: str | None = None, world: str | None = N
         rows = [s for s in rows if s.user]
         return pd.DataFrame(
             {"layer": [s.layer for s in rows],
-             "function": [s.function.replace(":", ".") for s in rows],
+             "function": [(s.user_function or s.function).replace(":", ".") for s in rows],
              "reads": [", ".join(s.reads) for s in rows],
              "writes": [", ".join(writes_of(s, case or "", world)) for s in rows]},
             index=pd.Index([s.name for s in rows], name="stage"))

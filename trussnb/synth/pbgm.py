@@ -295,13 +295,12 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
     """Generate the case unless a complete one exists with the same data settings
     (those of :data:`DATA_SECTIONS`; changing, say, the tracking parameters
     does not re-render the video). A user case (world ``user``) is not
-    generated: its inputs are imported (:func:`trussnb.io.user_case.import_case`)."""
+    generated: stage 00 imports its inputs (:func:`trussnb.stages.user_case.import_case`)."""
     out = (Path(folder) if folder is not None
            else case_dir(params.case, params.profile, params.world))
-    if params.world == "user":   # a user's own case: nothing rendered, the inputs imported
-        from trussnb.io.user_case import import_case
-
-        return import_case(params, out)
+    if params.world == "user":
+        raise ValueError(f"{params.case}: a user case is not rendered; stage 00 imports its "
+                         f"inputs (trussnb.stages.user_case.import_case)")
     if params["video.file"]:  # fail before rendering anything if the named video is missing
         case_video(out, params["video.file"], case=params.case)
     files = {k: case_file(out, k) for k in _WRITES}

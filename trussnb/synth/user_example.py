@@ -4,7 +4,7 @@ The worked example of the README treats a rendered field-world case as if it wer
 a user's own bridge: its video, the clicks of its sensors and calibration nodes
 with their nominal coordinates, its clicked static points and its checkerboard
 video — never its truth. :func:`user_files_from_case` writes them in the user
-formats of :mod:`trussnb.io.user_case`.
+formats of :mod:`trussnb.stages.user_case`.
 """
 from __future__ import annotations
 

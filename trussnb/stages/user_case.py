@@ -44,15 +44,11 @@ from pathlib import Path
 
 import numpy as np
 
-from trussnb.io.case import FILES, VIDEO_STEM, CaseError, read_points
+from trussnb.io.case import FILES, USER_FILES, VIDEO_STEM, CaseError, read_points
 
 __all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_user_inputs",
            "new_case", "import_case", "user_input_dir"]
 
-#: The input folder's files (besides the video and the lens target, whose suffixes vary).
-USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
-              "measurement_points": "measurement_points.csv",
-              "fixed_points": FILES["fixed_points"], "structure": "structure.yaml"}
 #: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
 MIN_CONTROL_POINTS = 6
 #: A mode shape needs a few points; FDD needs at least 3 channels to tell modes apart.
