@@ -70,7 +70,7 @@ from scipy import signal
 from trussnb.method.modal_basics import ModalIDError, _check, _mac_rows, mac
 from trussnb.method.mode_detection import DETECTION, MergedModesWarning, detect_modes
 
-__all__ = ["ModalIDError", "cross_spectral_matrix", "fdd", "svd_spectrum", "tracked_spectrum",
+__all__ = ["ModalIDError", "cross_spectral_matrix", "welch_csd", "fdd", "svd_spectrum", "tracked_spectrum",
            "pick_peak", "pick_mode", "projected_spectrum", "sdof_model_spectrum", "efdd",
            "mac", "correlation_coefficient", "ModeEstimate", "identify_modes", "METHODS"]
 
@@ -105,8 +105,15 @@ def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
         shorter than ``nperseg``.
     """
     y = _check(y, nperseg)
-    x = y.T
-    f, G = signal.csd(x[:, None, :], x[None, :, :], fs=fs, window="hann", nperseg=nperseg,
+    return welch_csd(y.T, y.T, fs, nperseg)
+
+
+def welch_csd(a: np.ndarray, b: np.ndarray, fs: float, nperseg: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The Welch CSD of every channel of ``a`` with every channel of ``b`` (Hann, 50 %
+    overlap, constant detrend): f (n_freq,) and G (n_freq, n_a, n_b), G[i, j] the CSD
+    of a_i with b_j; ``a``, ``b`` are (channel, time)."""
+    f, G = signal.csd(a[:, None, :], b[None, :, :], fs=fs, window="hann", nperseg=nperseg,
                       noverlap=nperseg // 2, detrend="constant", axis=-1)
     return f, np.moveaxis(G, -1, 0)
 

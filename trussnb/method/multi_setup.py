@@ -24,9 +24,8 @@ the modes on it as on one setup's.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
-from trussnb.method.modal_id import ModalIDError, ModeEstimate, _check, identify_modes
+from trussnb.method.modal_id import ModalIDError, ModeEstimate, _check, identify_modes, welch_csd
 
 __all__ = ["pre_ger_spectrum", "identify_multi_setup", "global_channels"]
 
@@ -103,10 +102,7 @@ def pre_ger_spectrum(records, references, fs: float, *, nperseg: int = 512):
     blocks, rr = [], []
     for y, r in zip(records, refs):
         mov = [c for c in range(y.shape[1]) if c not in r]
-        x = y.T
-        f, Gar = signal.csd(x[:, None, :], x[None, r, :], fs=fs, window="hann", nperseg=nperseg,
-                            noverlap=nperseg // 2, detrend="constant", axis=-1)
-        Gar = np.moveaxis(Gar, -1, 0)                 # (n_freq, ch, n_ref)
+        f, Gar = welch_csd(y.T, y.T[r], fs, nperseg)       # (n_freq, ch, n_ref)
         rr.append(Gar[:, r, :])
         blocks.append(Gar[:, mov, :])
     mean_rr = np.mean(rr, axis=0)
