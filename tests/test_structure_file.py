@@ -80,3 +80,15 @@ def test_a_mechanism_is_refused_naming_where_it_moves(tmp_path):
         read_structure(_beam(tmp_path, supports="  1: [ux, uy, uz]\n  21: [uy, uz]"))
     with pytest.raises(StructureError, match="mechanism"):
         read_structure(_beam(tmp_path, supports="  1: [ux, uy, uz, rx]"))
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda t: t.replace("  21: [uy, uz]", "  21:"), "a list of fixed DOFs"),
+    (lambda t: t.replace("  - [1, 2]", "  - [1, two]"), "must be integers"),
+    (lambda t: t.replace("  21: [uy, uz]", "  21: uz"), "a list of fixed DOFs"),
+])
+def test_malformed_entries_are_named_not_tracebacks(tmp_path, edit, match):
+    p = _beam(tmp_path)
+    p.write_text(edit(p.read_text()))
+    with pytest.raises(StructureError, match=match):
+        read_structure(p)

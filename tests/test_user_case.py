@@ -186,3 +186,35 @@ def test_case_names_and_replacing(user_files, outputs):
         load_params("bridge2", "quick", world="field")
     with pytest.raises(ParamsError, match="user cases"):
         load_params("undamaged", "quick", world="user")
+
+
+def test_remaking_a_case_leaves_no_old_input_behind(user_files, outputs, tmp_path):
+    """A case remade without its static points, lens target or structure: stage 00 of
+    the next run removes the earlier run's copies (stage 03 and 01 would use them)."""
+    from trussnb.io.paths import case_dir
+    from trussnb.stages.user_case import import_case
+
+    _new(user_files, name="yes", fixed_points=user_files["fixed"],
+         lens_target=user_files["lens"])              # 'yes' is a YAML boolean, unquoted
+    p = load_params("yes", "quick")
+    assert p["case.name"] == "yes"
+    folder = case_dir("yes", "quick", "user")
+    import_case(p, folder)
+    assert (folder / "fixed_points.csv").exists() and (folder / "lens_target.avi").exists()
+    from trussnb.stages.user_case import new_case
+
+    plain = _edit(user_files["measurement"], tmp_path / "plain.csv",
+                  lambda r: [{k: v for k, v in x.items() if k != "node"} for x in r])
+    new_case("yes", user_files["video"], user_files["control"], plain, force=True)
+    import_case(load_params("yes", "quick"), folder)
+    assert not (folder / "fixed_points.csv").exists()
+    assert not (folder / "lens_target.avi").exists() and not (folder / "structure.yaml").exists()
+
+
+def test_a_header_with_spaces_reads(tmp_path):
+    from trussnb.io.case import read_points
+
+    f = tmp_path / "p.csv"
+    f.write_text("label, u, v, X, Y, Z\nA, 1, 2, 0.1, 0.2, 0.3\n")
+    t = read_points(f, require=("label", "u", "v", "X", "Y", "Z"))
+    assert t.labels == ["A"] and t.uv.tolist() == [[1.0, 2.0]]

@@ -167,8 +167,10 @@ def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "
         raise CaseError(f"points file not found: {path}")
     with path.open(newline="") as fh:
         reader = csv.DictReader(fh)
-        cols = reader.fieldnames or []
-        rows = list(reader)
+        cols = [c.strip() for c in (reader.fieldnames or [])]   # "label, u, v" reads too
+        reader.fieldnames = cols
+        rows = [{k: (v.strip() if isinstance(v, str) else v) for k, v in r.items()}
+                for r in reader]
     missing = [c for c in require if c not in cols]
     if not cols or missing:
         raise CaseError(f"{path}: needs a header with columns {','.join(require)}"

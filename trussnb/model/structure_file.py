@@ -196,7 +196,11 @@ def read_structure(path) -> StructureFile:
                                  f"member; give it as [node, node]")
         if not isinstance(m, (list, tuple)) or len(m) != 2:
             raise StructureError(f"{path}: member {i + 1} needs [node, node], got {m!r}")
-        a, b = (int(x) for x in m)
+        try:
+            a, b = (int(x) for x in m)
+        except (TypeError, ValueError):
+            raise StructureError(f"{path}: member {i + 1}: node numbers must be integers, "
+                                 f"got {m!r}") from None
         for n in (a, b):
             if not 1 <= n <= len(numbers):
                 raise StructureError(f"{path}: member {i + 1} ({a}-{b}) names node {n}, which "
@@ -210,7 +214,13 @@ def read_structure(path) -> StructureFile:
         conn.append((a, b))
     fixed = np.zeros(6 * len(numbers), bool)
     for k, dofs in (raw["supports"] or {}).items():
-        n = int(k)
+        if not isinstance(dofs, (list, tuple)) or not dofs:
+            raise StructureError(f"{path}: support of node {k}: a list of fixed DOFs is "
+                                 f"expected (e.g. [ux, uy, uz]), got {dofs!r}")
+        try:
+            n = int(k)
+        except (TypeError, ValueError):
+            raise StructureError(f"{path}: support of node {k!r}: not a node number") from None
         if not 1 <= n <= len(numbers):
             raise StructureError(f"{path}: support of node {k}, which does not exist")
         for dof in dofs:
@@ -218,7 +228,7 @@ def read_structure(path) -> StructureFile:
                 raise StructureError(f"{path}: support of node {k}: unknown DOF {dof!r} "
                                      f"(one of {', '.join(DOFS)})")
             fixed[6 * (n - 1) + DOFS.index(dof)] = True
-    levels = tuple(float(x) for x in raw.get("depth_levels", ()) or ())
+    levels = tuple(_num(f"{path}: depth_levels", x) for x in raw.get("depth_levels", ()) or ())
     if levels and len(levels) != 2:
         raise StructureError(f"{path}: depth_levels are the two planes' lateral coordinates, "
                              f"got {levels}")

@@ -321,9 +321,18 @@ def case_fingerprint(case: str, profile: str, plan_: Mapping[str, Any], code: st
     if params.world == USER_WORLD:      # the user's files are the case's inputs too
         folder = user_case_file(case).parent
         parts["parameters"] = _sha({"params": parts["parameters"],
-                                    "inputs": {f.name: hashlib.sha256(f.read_bytes()).hexdigest()
+                                    "inputs": {f.name: _file_sha(f)
                                                for f in sorted(folder.iterdir()) if f.is_file()}})
     return {"fingerprint": _sha(parts), **parts}
+
+
+def _file_sha(path: Path) -> str:
+    """SHA-256 of a file, read in 1 MiB pieces (a user's video may be gigabytes)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def why_rerun(case: str, profile: str, fp: Mapping[str, str], world: str = "paper"

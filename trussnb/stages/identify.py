@@ -66,6 +66,8 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     if "z" not in components:
         raise ValueError(f"components must include the vertical 'z', got {components}")
     user = params.world == USER_WORLD
+    if user:          # the modes found in two records need not be the same ones: one record
+        n_samples = (None,)
     ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
     # a variable-frame-rate video (jitter, dropped frames): onto a uniform clock first
     clock = frame_clock_report(disp.time.values)
@@ -184,6 +186,12 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
                         G=st.G, density=st.density)
     nodes = np.asarray(disp.node.values, int)
     on = nodes <= len(st.xyz)                     # points on the structure's nodes
+    if on.sum() < 3:
+        import warnings
+
+        warnings.warn(f"{int(on.sum())} measurement points name a node of {path}: the modes are "
+                      f"not paired with its FE modes (give the points a node column)",
+                      stacklevel=2)
     z = fe.shape.sel(dof="uz").values             # (fe mode, node)
     fe_mode = np.zeros(ds.mac_prior.shape, int)
     fe_freq = np.full(ds.mac_prior.shape, np.nan)

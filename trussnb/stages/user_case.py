@@ -18,16 +18,16 @@ pipeline's form — nothing rendered, no truth written.
 
 Input files (CSV with a header row; more columns allowed)
 ---------------------------------------------------------
-``control_points.csv``: ``label, u, v, X, Y, Z``
+``control_points.csv``: ``label,u,v,X,Y,Z``
     Points with known 3-D coordinates [m] and their clicked pixel position
     (u column, v row, [px]) in the video's first frame. At least 6, not all
     on one plane (Eq. 2's DLT needs two depth levels), inside the frame.
-``measurement_points.csv``: ``label, u, v, X, Y, Z``
+``measurement_points.csv``: ``label,u,v,X,Y,Z``
     The points whose motion is measured (at least 3, for modal
     identification), with their nominal coordinates [m] (their depth fixes
     Eq. 4's inverse projection). A label in both files must have the same
     pixel and coordinates in both (the point is clicked once).
-``fixed_points.csv``: ``label, u, v``
+``fixed_points.csv``: ``label,u,v``
     Static scene points (camera-motion compensation, issue 16).
 ``structure.yaml`` (``--structure``)
     The structure (:mod:`trussnb.model.structure_file`); the point files may
@@ -200,9 +200,11 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
 
 
 def _case_yaml(name: str, readout_s: float, fps: float) -> str:
+    import json
+
     return (f"# A user case (issue 17), made by 'python -m trussnb new-case'. Any key of\n"
             f"# params/defaults.yaml may be set here; the world's defaults: params/worlds/user.yaml.\n"
-            f"case:\n  name: {name}\n"
+            f"case:\n  name: {json.dumps(name)}\n"
             f"world:\n  name: user\n"
             f"video:\n  fps: {fps:.6g}        # the video's nominal rate, as its file says\n"
             f"compensation:\n  readout_s: {readout_s:.6g}   # the camera's rolling-shutter readout [s]; 0: global shutter\n")
@@ -252,10 +254,8 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
         raise CaseError(f"lens target video not found: {lens_target}")
     info = check_user_inputs(video, control_points, measurement_points, fixed_points, structure)
     out = user_input_dir(name)
-    if out.exists():
-        if not force:
-            raise CaseError(f"user case {name!r} exists ({out}); use --force to replace it")
-        shutil.rmtree(out)
+    if out.exists() and not force:
+        raise CaseError(f"user case {name!r} exists ({out}); use --force to replace it")
     tmp = out.with_name(f".{name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
@@ -269,7 +269,12 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
     if structure is not None:
         shutil.copy2(structure, tmp / USER_FILES["structure"])
     (tmp / USER_FILES["params"]).write_text(_case_yaml(name, readout_s, info["fps"]))
+    old = out.with_name(f".{name}.old")
+    shutil.rmtree(old, ignore_errors=True)
+    if out.exists():
+        out.rename(old)                    # the old case is kept until the new one is in place
     tmp.rename(out)                        # all or nothing
+    shutil.rmtree(old, ignore_errors=True)
     return out
 
 
@@ -322,12 +327,18 @@ def import_case(params, folder) -> dict[str, Path]:
         os.link(vids[0], video)
     except OSError:
         shutil.copy2(vids[0], video)
+    for key, present in (("fixed_points", fixed.exists()), ("lens_target", bool(sorted(src.glob("lens_target.*")))),
+                         ("structure", struct.exists())):
+        stale = out / (USER_FILES[key] if key in USER_FILES else FILES[key])
+        if not present and stale.exists():
+            stale.unlink()          # an earlier version of the case had it; this one has not
     m, c = info["measurement"], info["control"]
     if info["structure"] is not None:     # the structure's node numbers (stage 05 pairs modes)
-        node = {**{lab: int(k) for lab, k in zip(c.labels, c.nodes if c.nodes is not None
-                                                 else [-1] * len(c))},
-                **{lab: int(k) for lab, k in zip(m.labels, m.nodes if m.nodes is not None
-                                                 else [-1] * len(m))}}
+        node: dict[str, int] = {}
+        for t in (c, m):               # a node given in either file wins over none
+            for lab, k in zip(t.labels, t.nodes if t.nodes is not None else [-1] * len(t)):
+                if int(k) > 0 or lab not in node:
+                    node[lab] = int(k)
         free = iter(range(len(info["structure"].xyz) + 1, 10 ** 6))
         node = {lab: (k if k > 0 else next(free)) for lab, k in node.items()}
         shutil.copy2(struct, out / USER_FILES["structure"])
