@@ -90,23 +90,21 @@ def _batch(args: argparse.Namespace) -> int:
     from trussnb.run.batch import world_of
 
     world = world_of(settings)
-    if world == "user":
+    if world == "user":              # no truth: where the measured modes are instead
         from trussnb.io.paths import case_dir
+        from trussnb.stages.export import MODES_CSV, MODES_UFF
 
         for c in passed:
-            from trussnb.stages.export import MODES_CSV, MODES_UFF
-
             folder = case_dir(c, args.profile, world)
             print(f"{c}: modes in {folder / MODES_CSV} (and {MODES_UFF}, the modal_id "
                   f"dataset); notebooks in {folder}")
-    try:
-        if world == "user":
-            raise KeyError("a user case has no truth")
-        t3 = report.table3_table(args.profile, passed, world=world)
-        print("\nTable 3, error std [1e-4 m] (ours; the paper's in notebook 07):")
-        print(t3.xs("ours", axis=1, level=1).round(3).to_string())
-    except (FileNotFoundError, KeyError) as exc:
-        print(f"(no Table 3: {exc})")
+    else:
+        try:
+            t3 = report.table3_table(args.profile, passed, world=world)
+            print("\nTable 3, error std [1e-4 m] (ours; the paper's in notebook 07):")
+            print(t3.xs("ours", axis=1, level=1).round(3).to_string())
+        except (FileNotFoundError, KeyError) as exc:
+            print(f"(no Table 3: {exc})")
     if rep is not None:
         from trussnb.run.batch import REPORT, executed_notebook
 

@@ -219,22 +219,17 @@ def notebook_table(notebook: str, case: str | None = None, world: str | None = N
         from trussnb.io.params import CASES
 
         world = USER_WORLD if case not in CASES else None
-    rows = stages_of(notebook, case, world)
-    if world == USER_WORLD:
-        rows = [s for s in rows if s.user]
-        return pd.DataFrame(
-            {"layer": [s.layer for s in rows],
-             "function": [(s.user_function or s.function).replace(":", ".") for s in rows],
-             "reads": [", ".join(s.reads) for s in rows],
-             "writes": [", ".join(writes_of(s, case or "", world)) for s in rows]},
-            index=pd.Index([s.name for s in rows], name="stage"))
+    rows = stages_of(notebook, case, world)         # a user case: its rows alone
+    user = world == USER_WORLD
     return pd.DataFrame(
         {"layer": [s.layer for s in rows],
-         "function": [s.function.replace(":", ".") for s in rows],
-         "reads": [", ".join([*s.reads, *(f"{REFERENCE_CASE}:{k}" for k in s.reference_reads)])
+         "function": [((user and s.user_function) or s.function).replace(":", ".")
+                      for s in rows],
+         "reads": [", ".join([*s.reads, *(() if user else (f"{REFERENCE_CASE}:{k}"
+                                                           for k in s.reference_reads))])
                    for s in rows],
-         "writes": [", ".join(writes_of(s, case) if case else s.writes + s.reference_writes)
-                    for s in rows]},
+         "writes": [", ".join(writes_of(s, case, world) if case
+                              else s.writes + s.reference_writes) for s in rows]},
         index=pd.Index([s.name for s in rows], name="stage"))
 
 
