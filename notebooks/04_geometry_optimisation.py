@@ -45,25 +45,30 @@ from trussnb import plots
 from trussnb.evaluate.truth import write_table3
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.stages.convert import convert_case, geometry_optimisation
+from trussnb.stages.convert import (convert_case, geometry_optimisation,
+                                    user_geometry_optimisation, user_optimum)
 from trussnb.stages.table import is_reference, reference_dataset
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: no reference sensors, no truth
-# Eq. 10 runs on the undamaged reference case; the other cases reuse its optimum
-opt = (None if user else geometry_optimisation(params) if is_reference(case)
-       else reference_dataset(folder, 'geometry_optimisation'))
+user = params.world == 'user'  # a user's own case: its reference sensors if any, no truth
+# Eq. 10 runs on the undamaged reference case (a user case: on its own sensors, or its
+# baseline visit's optimum is reused); the other cases reuse its optimum
 if user:
-    print('a user case without reference sensors: Eq. 10 has nothing to fit, so the '
-          'geometry optimisation (Table 2) and the methods it tunes (proposed, OPTTR, the modal '
-          'expansion) do not run; the inverse projection of Eq. 4 (OPTME_INV) converts the points')
+    user_geometry_optimisation(params)
+    opt, note = user_optimum(params, folder)
+    print(f'{case}: {note}')
+else:
+    opt = (geometry_optimisation(params) if is_reference(case)
+           else reference_dataset(folder, 'geometry_optimisation'))
 
 # %% [markdown]
 # ## Table 2: initial and optimised parameters (undamaged case)
 
 # %%
-if not user:
+if user and opt is not None:
+    print(f'Eq. 10 optimum: l = {np.round(opt.scale_factor.values, 4)}, N_int = {int(opt.n_int)}, bars {opt.depth_bars.values.tolist()}')
+elif not user:
     t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],
                        'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), float(opt.error_optimised)]},
                       index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', 'depth interpolation points', 'error std [m]'])
@@ -74,17 +79,18 @@ if not user:
 # Whether the optimisation lowered the error of the undamaged reference (the test suite checks it).
 
 # %%
-if not user:
+if opt is not None:
     e0, e1 = 1e4 * float(opt.error_initial), 1e4 * float(opt.error_optimised)
-    print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})')
+    print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})'
+          + (' against the same sensors it was fitted on' if user else ''))
 
 # %%
-if not user:
+if opt is not None and 'eq10_best' in opt:
     plots.plot_convergence(opt.eq10_best.values, label='best Eq. 10',
                           quantity='RMS displacement error against the reference');
 
 # %%
-if not user:
+if opt is not None:
     plots.plot_node_errors(opt.node_error_initial.values, opt.node_error_optimised.values, opt.point.values);
 
 # %% [markdown]
@@ -95,7 +101,7 @@ if not user:
 disp = convert_case(params)
 if user:
     print('a user case has no truth: no Table 3; the measured displacement, RMS per point [mm]:')
-    display((1e3 * disp.displacement.sel(conversion='OPTME_INV').std('time')).to_pandas().round(4))
+    display((1e3 * disp.displacement.std('time')).to_series().unstack('component').round(4))
 else:
     t3 = write_table3(params)
 

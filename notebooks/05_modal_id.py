@@ -50,6 +50,7 @@ from trussnb.io.paths import case_dir
 from trussnb.method.modal_id import identify_modes
 from trussnb.model.prior import fe_prior
 from trussnb.stages.identify import identify_case
+from trussnb.stages.user_report import found_modes_table
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
@@ -59,13 +60,8 @@ modal = identify_case(params)
 if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode_detection)
     print('a user case: no FE prior, so every mode the record shows is found; no truth, so no '
           'Table 4. Exported: the modal_id dataset, modes.csv and modes.uff (UFF 15/55/58)')
-    display(pd.DataFrame({'FDD [Hz]': modal.frequency_fdd.values[-1],
-                          'EFDD [Hz]': modal.frequency_efdd.values[-1],
-                          'damping [%]': 100 * modal.damping_efdd.values[-1],
-                          'singular value': modal.singular_index.values[-1] + 1,
-                          **({'FE mode': modal.fe_mode.values[-1], 'FE [Hz]': modal.fe_frequency.values[-1],
-                              'MAC with FE': modal.mac_prior.values[-1]} if 'fe_mode' in modal else {})},
-                         index=pd.Index(modal.mode.values, name='mode')).round(4))
+    print(f"displacements: {modal.attrs['conversion']} ({modal.attrs.get('conversion_note', '')})")
+    display(found_modes_table(modal).round(4))
     plots.plot_found_modes(modal);
 else:
     t4 = write_table4(params)  # evaluation: camera vs truth vs FE

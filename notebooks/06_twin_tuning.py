@@ -45,37 +45,38 @@ from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.stages.table import is_reference, reference_dataset
-from trussnb.stages.tune import tune_twin
+from trussnb.stages.tune import tune_twin, tune_user_twin, twin_table
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: no structure model given
-# the twin is tuned on the undamaged reference case; the other cases reuse it
-twin = None if user else tune_twin(params) if is_reference(case) else reference_dataset(folder, 'twin')
+user = params.world == 'user'  # a user's own case: the twin of its structure.yaml, if any
+# the twin is tuned on the undamaged reference case (a user case: on its baseline visit);
+# the other cases reuse it
 if user:
-    print('a user case without a structure model: no twin to tune (a structure.yaml, issue 17, '
-          'is not read yet)')
+    twin = tune_user_twin(params)
+    if twin is None:
+        print('this user case has no structure.yaml (new-case --structure): no twin to tune')
 else:
-    a = twin.attrs
+    twin = tune_twin(params) if is_reference(case) else reference_dataset(folder, 'twin')
+a = None if twin is None else twin.attrs
 
 # %%
-if not user:
+if a is not None and 'baseline' in a:
+    print(f"a later visit of {a['baseline']!r}: its twin (E/rho factor {a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}) is reused; the table below shows how this visit's modes moved")
+elif a is not None:
     print(f"optimum J = {a['J_optimum']:.4g}: E/rho factor {a['E_over_rho_factor']:.4f}, G/E factor {a['G_over_E_factor']:.4f}, {a['n_ties']} tied grid points; G factors within {100 * a['tolerance']:.0f} % of the optimum: {a['G_range_within_tolerance']}")
 
 # %% [markdown]
 # ## Table 5: initial and tuned twin
 
 # %%
-if not user:
-    t5 = pd.DataFrame({'experiment [Hz]': twin.experiment_frequency.values,
-                       'initial [Hz]': twin.initial_frequency.values,
-                       'tuned [Hz]': twin.tuned_frequency.values,
-                       'initial MAC': twin.initial_mac.values, 'tuned MAC': twin.tuned_mac.values}, index=['mode 1', 'mode 2', 'mode 3'])
-    print(f"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = {a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 (initial 18.5 GPa, 79.3 GPa, 8000 kg/m3)")
-    display(t5.round(4))
+if twin is not None:
+    if 'baseline' not in a:
+        print(f"one tied point: E = {a['tuned_E_Pa'] / 1e9:.2f} GPa, G = {a['tuned_G_Pa'] / 1e9:.2f} GPa, rho = {a['tuned_rho']:.0f} kg/m3 (initial {a['nominal_E_Pa'] / 1e9:.1f} GPa, {a['nominal_G_Pa'] / 1e9:.1f} GPa, {a['nominal_rho']:.0f} kg/m3)")
+    display(twin_table(twin).round(4))
 
 # %%
-if not user:
+if twin is not None and 'experiment_shape' in twin:
     plots.plot_mode_shapes(twin.experiment_shape.values, twin.tuned_shape.values, twin.point.values, title='Fig. 10(b): identified vs tuned twin', macs=twin.tuned_mac.values, names=('identified (camera)', 'tuned twin'), sources=('camera', 'twin'));
 
 # %% [markdown]

@@ -3,6 +3,9 @@
 # Units: SI (m, s, kg, Pa) unless the key says otherwise. Keys and allowed
 # ranges: trussnb/params.py (SCHEMA).
 
+case:                    # name and seed: each case's file (cases/<case>.yaml, a user case's case.yaml)
+  baseline: ""           # a user case's first (undamaged) visit, reused by later ones; '': none
+
 world:                   # the synthetic world (issue 15): paper | field; the field world's
   name: paper            # settings are params/worlds/field.yaml, over these defaults
   seed_offset: 0
@@ -126,6 +129,7 @@ modal:                   # modal identification (notebook 05)
 
 twin:                    # Eq. 13 (notebook 06)
   tolerance: 0.01
+  pair_min_mac: 0.8      # a user case's modes in Eq. 13: MAC with their structure FE mode
 
 evaluation:              # against the truth, after the fact
   long_record_s: 0.0     # notebook 05's truth-only long record (the full undamaged and damage10: 600)

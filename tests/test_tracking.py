@@ -172,3 +172,35 @@ def test_eq1_rotation_factor_divides_the_response():
     out = apply_rotation_factor(ds, [("S1", "S9")])
     np.testing.assert_allclose(out.rotation_factor.sel(point="S9").values, r / r[0])
     np.testing.assert_allclose(out.displacement_px.values, disp / (r / r[0])[:, None, None])
+
+
+def test_a_users_roi_rectangle_replaces_the_square(tmp_path):
+    """A point on the edge of a moving member: the square ROI centred on it also holds
+    the static background above, so its unfiltered mean is pulled towards zero; the
+    user's ROI rectangle (the picking widget's) over the member alone recovers the
+    member's motion, and every feature lies inside it."""
+    H, W = 120, 160
+    t = np.arange(40) / 120
+    dv = 1.0 * np.sin(2 * np.pi * 4 * t)
+    back, member = _texture((H, W), 5), _texture((H, W), 6)
+    rows = np.arange(H)[:, None]
+    frames = [np.where(rows < 50, back, _fourier_shift(member, 0.0, v)) for v in dv]
+    video = _write(tmp_path / "edge.avi", frames)
+    s = tracking_settings(None, 1920, roi_size=61, rmse_filter=False, svd_filter=False,
+                          max_features=60, min_distance=3.0, win_size=11)
+    at = np.array([[80.0, 56.0]])                    # 6 px below the member's edge
+    square = track_video(video, at, ["P"], progress=False, settings=s)
+    roi = (50.0, 58.0, 110.0, 100.0)                 # u0, v0, u1, v1: the member only
+    own = track_video(video, at, ["P"], progress=False, settings=s, rois={"P": roi})
+    f0 = own.track.values[0]
+    # detected inside the rectangle; cornerSubPix's 7×7 window may move one 3 px out
+    tol = 3.0
+    assert np.all((f0[:, 0] >= roi[0] - tol) & (f0[:, 0] <= roi[2] + tol)
+                  & (f0[:, 1] >= roi[1] - tol) & (f0[:, 1] <= roi[3] + tol)), f0
+    err = lambda ds: np.sqrt(np.mean((ds.displacement_px.values[:, 0, 1] - (dv - dv[0])) ** 2))  # noqa
+    assert err(own) < 0.03
+    assert err(square) > 5 * err(own)               # the background's features pull it
+    assert "rois" in own.attrs and "rois" not in square.attrs
+    with pytest.raises(TrackingError, match="partly outside"):
+        track_video(video, at, ["P"], progress=False, settings=s,
+                    rois={"P": (50.0, 58.0, 200.0, 100.0)})

@@ -85,7 +85,8 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
                                         settings={"world.name": "user"}, progress=False,
                                         log=lambda *a: None)
     failed = [(r.notebook, r.error) for r in results if not r.ok]
-    assert not failed and [s.status for s in summaries] == ["passed"] and rep is None
+    assert not failed and [s.status for s in summaries] == ["passed"]
+    assert rep is not None and rep.ok and rep.notebook == "07_user_report", rep
     out = outputs / "user" / "quick" / "mybridge"
     assert not list(out.glob("truth*")) and not list(out.glob("table*"))
     with open(out / "modes.csv", newline="") as fh:
@@ -112,6 +113,53 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
     assert abs(uff.read_sets(1)["freq"] - f1) < 1e-3
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["user_case"] == "mybridge" and "truth" not in manifest["files"]
+    # no reference sensors: Eq. 10 cannot run, and the modes' record says so
+    assert not (out / "geometry_optimisation.nc").exists()
+    assert m.attrs["conversion"] == "OPTME_INV" and "no reference sensors" in m.attrs[
+        "conversion_note"]
+    # the twin of the structure file (Eq. 13) on the modes paired with its FE modes
+    tw = cv.open_dataset(out / "twin.nc")
+    assert 1 <= tw.sizes["mode"] <= len(modes) and float(tw.tuned_mac.min()) >= 0.8
+    # the grid holds the nominal factors (1, 1, 1): the optimum is no worse than the untuned
+    fe_, f0 = tw.experiment_frequency.values, tw.initial_frequency.values
+    J0 = float(np.sum(((f0 - fe_) / fe_) ** 2) + np.sum(1 - tw.initial_mac.values))
+    assert tw.attrs["J_optimum"] <= J0 + 1e-12
+
+    # --- with the site's contact sensors, and a later visit of the same bridge ----------
+    new_case("withsensors", user_files["video"], user_files["control"],
+             user_files["measurement"], fixed_points=user_files["fixed"],
+             lens_target=user_files["lens"], readout_s=0.006,
+             structure=spec_structure_path(), reference_sensors=user_files["sensors"])
+    # the same video filmed again, no sensors: it reuses the first visit's optimum and twin
+    new_case("visit2", user_files["video"], user_files["control"], user_files["measurement"],
+             fixed_points=user_files["fixed"], lens_target=user_files["lens"],
+             readout_s=0.006, structure=spec_structure_path(), baseline="withsensors")
+    summaries, rep, results = run_batch(["visit2", "withsensors"], "quick", jobs=1,
+                                        settings={"world.name": "user"}, progress=False,
+                                        log=lambda *a: None)
+    failed = [(r.notebook, r.error) for r in results if not r.ok]
+    assert not failed and rep is not None and rep.ok, (failed, rep)
+    ws = outputs / "user" / "quick" / "withsensors"
+    g = cv.open_dataset(ws / "geometry_optimisation.nc")
+    assert float(g.error_optimised) <= float(g.error_initial)
+    # Eq. 11's bars: the SPEC truss's two bottom cross members, found from the points
+    from trussnb.method.conversion import DEPTH_BARS
+
+    assert sorted(map(tuple, g.depth_bars.values.tolist())) == sorted(DEPTH_BARS)
+    # the LVDTs' 12 ms offset (params/worlds/field.yaml), found to a fraction of a frame
+    assert abs(g.attrs["reference_clock_offset_s"] - 0.012) < 0.004
+    mw = cv.open_dataset(ws / "modal_id.nc")
+    assert mw.attrs["conversion"] == "proposed" and "sensors" in mw.attrs["conversion_note"]
+    v2 = outputs / "user" / "quick" / "visit2"
+    mv = cv.open_dataset(v2 / "modal_id.nc")
+    assert mv.attrs["conversion"] == "proposed" and "'withsensors'" in mv.attrs[
+        "conversion_note"]
+    tv = cv.open_dataset(v2 / "twin.nc")
+    # the same record twice: every mode matched with MAC 1 and no change
+    assert tv.attrs["baseline"] == "withsensors" and float(tv.mac_baseline.min()) > 0.9999
+    np.testing.assert_allclose(tv.frequency_change.values, 0.0, atol=1e-9)
+    np.testing.assert_allclose(tv.tuned_frequency.values, cv.open_dataset(
+        ws / "twin.nc").tuned_frequency.values)
 
 
 def _new(files, name="bridge2", **kw):
@@ -132,7 +180,8 @@ def _edit(src, dst, fn):
 
 @pytest.mark.parametrize("what, fn, match", [
     ("control", lambda r: r[:5], "5 control points; at least 6"),
-    ("control", lambda r: [{**x, "Y": "0.0"} for x in r], "lie on one plane"),
+    ("control", lambda r: [{**{k: v for k, v in x.items() if k != "node"}, "Y": "0.0"}
+                           for x in r], "lie on one plane"),
     ("control", lambda r: [{**r[0], "u": "5000"}] + r[1:], "outside the"),
     ("measurement", lambda r: r[:2], "at least 3"),
     ("measurement", lambda r: [{**r[0], "u": str(float(r[0]["u"]) + 3)}] + r[1:],
@@ -179,7 +228,7 @@ def test_case_names_and_replacing(user_files, outputs):
         _new(user_files)
     _new(user_files, force=True)
     p = load_params("bridge2", "quick")
-    assert p.world == "user" and p["modal.conversion"] == "OPTME_INV"
+    assert p.world == "user" and p["modal.conversion"] == "proposed"
     from trussnb.io.params import ParamsError
 
     with pytest.raises(ParamsError, match="'user' world"):
@@ -203,9 +252,11 @@ def test_remaking_a_case_leaves_no_old_input_behind(user_files, outputs, tmp_pat
     assert (folder / "fixed_points.csv").exists() and (folder / "lens_target.avi").exists()
     from trussnb.stages.user_case import new_case
 
-    plain = _edit(user_files["measurement"], tmp_path / "plain.csv",
-                  lambda r: [{k: v for k, v in x.items() if k != "node"} for x in r])
-    new_case("yes", user_files["video"], user_files["control"], plain, force=True)
+    def no_node(r):
+        return [{k: v for k, v in x.items() if k != "node"} for x in r]
+    plain = _edit(user_files["measurement"], tmp_path / "plain.csv", no_node)
+    plain_c = _edit(user_files["control"], tmp_path / "plain_c.csv", no_node)
+    new_case("yes", user_files["video"], plain_c, plain, force=True)
     import_case(load_params("yes", "quick"), folder)
     assert not (folder / "fixed_points.csv").exists()
     assert not (folder / "lens_target.avi").exists() and not (folder / "structure.yaml").exists()
@@ -218,3 +269,42 @@ def test_a_header_with_spaces_reads(tmp_path):
     f.write_text("label, u, v, X, Y, Z\nA, 1, 2, 0.1, 0.2, 0.3\n")
     t = read_points(f, require=("label", "u", "v", "X", "Y", "Z"))
     assert t.labels == ["A"] and t.uv.tolist() == [[1.0, 2.0]]
+
+
+def test_roi_rectangles_are_checked_and_kept(user_files, outputs, tmp_path):
+    """rois.csv (the picking widget's ROI mode): each rectangle must hold exactly one
+    measurement point; a good one is copied with the case and put where stage 03
+    reads it."""
+    from trussnb.io.case import point_rois, read_points
+
+    m = read_points(user_files["measurement"])
+    (u1, v1), (u2, v2) = m.uv[0], m.uv[1]
+    good = tmp_path / "rois.csv"
+    _write_csv(good, ["label", "u", "v", "width", "height"], [["R1", u1, v1 + 3, 24, 16]])
+    folder = _new(user_files, name="withrois", rois=good)
+    got = point_rois(folder / "rois.csv", m.labels, m.uv)
+    assert list(got) == [m.labels[0]]
+    np.testing.assert_allclose(got[m.labels[0]], (u1 - 12, v1 + 3 - 8, u1 + 12, v1 + 3 + 8))
+    from trussnb.io.case import case_file
+    from trussnb.io.paths import case_dir
+    from trussnb.stages.user_case import import_case
+
+    results = case_dir("withrois", "quick", "user")
+    import_case(load_params("withrois", "quick"), results)
+    assert case_file(results, "rois").read_text() == good.read_text()
+    both = tmp_path / "both.csv"                      # wide enough for two neighbours
+    _write_csv(both, ["label", "u", "v", "width", "height"],
+               [["R1", (u1 + u2) / 2, (v1 + v2) / 2, abs(u2 - u1) + 10, 20]])
+    with pytest.raises(CaseError, match="holds 2 measurement points"):
+        _new(user_files, name="bad1", rois=both)
+    empty = tmp_path / "empty.csv"
+    _write_csv(empty, ["label", "u", "v", "width", "height"], [["R1", 5, 5, 6, 6]])
+    with pytest.raises(CaseError, match="holds 0 measurement points"):
+        _new(user_files, name="bad2", rois=empty)
+    tiny = tmp_path / "tiny.csv"
+    _write_csv(tiny, ["label", "u", "v", "width", "height"], [["R1", u1, v1, 3, 20]])
+    with pytest.raises(CaseError, match="at least 5×5"):
+        _new(user_files, name="bad3", rois=tiny)
+    from trussnb.stages.user_case import user_input_dir
+
+    assert not user_input_dir("bad1").exists() and not user_input_dir("bad3").exists()

@@ -4,7 +4,8 @@
 
 Renders (or reuses) the field-world case in the outputs folder, then writes into OUT
 what a user of that bridge would have: bridge.mp4, control.csv, measurement.csv,
-static.csv and checkerboard.avi (trussnb.synth.user_example). Its truth stays behind.
+static.csv, checkerboard.avi and sensors.csv (its LVDTs' records;
+trussnb.synth.user_example). Its truth stays behind.
 """
 from __future__ import annotations
 

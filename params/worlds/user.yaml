@@ -4,13 +4,15 @@
 # The synthetic sections (truth, site, excitation, structure, camera, picking) are not read.
 
 modal:
-  conversion: OPTME_INV    # without reference sensors Eq. 10 cannot run: the plain inverse
-  first_samples: 0         # projection (Eq. 4); the whole record only (no paper Table 4 record)
+  conversion: proposed     # with reference sensors (or a baseline's optimum); without, Eq. 10
+                           # cannot run and stage 05 takes the plain inverse projection (Eq. 4)
+  first_samples: 0         # the whole record only (no paper Table 4 record)
 
 compensation:
   readout_s: 0.0           # a global shutter unless the user's case.yaml gives the readout
 
 case:
+  baseline: ""             # the first visit whose geometry optimum and twin this one reuses
   seed: 0                  # the GAs' seed (a user case has one seed; seeds.role is not used)
 
 damage:                    # Table 1's damage: not a user's (the structure is as it is)

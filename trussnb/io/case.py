@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["FILES", "USER_FILES", "USER_INPUTS", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points",
+__all__ = ["FILES", "USER_FILES", "USER_INPUTS", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points", "point_rois",
            "PointsTable"]
 
 #: Dataset key -> file name in the case folder.
@@ -28,6 +28,8 @@ FILES: dict[str, str] = {
                                                # (field world: clicked by stage 00)
     "lens_target": "lens_target.avi",          # optional, the user's: a checkerboard filmed
                                                # with the case's camera (field: stage 00)
+    "rois": "rois.csv",                        # optional, the user's: a measurement point's
+                                               # own tracking ROI (label,u,v,width,height)
     "reference_displacement": "reference_displacement.nc",  # the reference case's sensors
     "truth": "truth.nc",                       # evaluation only
     "truth_camera": "truth_camera.json",       # evaluation only
@@ -51,12 +53,13 @@ FILES: dict[str, str] = {
 }
 #: Optional inputs a user puts in the case folder; no measurement stage writes them (in
 #: the field world, stage 00 writes the synthetic user's clicks on the static scene).
-USER_INPUTS = ("fixed_points", "lens_target")
+USER_INPUTS = ("fixed_points", "lens_target", "rois")
 #: A user case's input folder (``<outputs>/user/cases/<case>``, issue 17): its files
 #: besides the video and the lens target, whose suffixes vary.
 USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
               "measurement_points": "measurement_points.csv",
-              "fixed_points": FILES["fixed_points"], "structure": "structure.yaml"}
+              "fixed_points": FILES["fixed_points"], "structure": "structure.yaml",
+              "reference_sensors": "reference_sensors.csv", "rois": FILES["rois"]}
 #: The keys only evaluation code may open.
 EVALUATION_ONLY = ("truth", "truth_camera")
 #: The video's stem; its suffix follows the codec (``video.avi`` for MJPG).
@@ -191,3 +194,51 @@ def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "
     xyz = numbers(("X", "Y", "Z")) if {"X", "Y", "Z"} <= set(cols) else None
     nodes = numbers(("node",), int)[:, 0] if "node" in cols else None
     return PointsTable(labels, uv, xyz, nodes)
+
+
+def point_rois(path: str | os.PathLike, labels: Sequence[str], uv) -> dict[str, tuple]:
+    """The user's ROI rectangles (``rois.csv``: ``label,u,v,width,height`` [px], the
+    picking widget's; u, v the centre), each given to the measurement point inside it.
+
+    Parameters
+    ----------
+    path : path
+        The ROI file.
+    labels : sequence of str
+        The measurement points.
+    uv : array_like, shape (n, 2)
+        Their pixel positions [px].
+
+    Returns
+    -------
+    dict
+        point label → (u0, v0, u1, v1) [px].
+
+    Raises
+    ------
+    CaseError
+        A width or height below 5 px, an ROI holding no measurement point or
+        several, or a point inside two ROIs (each named).
+    """
+    t = read_points(path, require=("label", "u", "v", "width", "height"))
+    with open(path, newline="") as fh:
+        rows = [{k.strip(): v for k, v in r.items()} for r in csv.DictReader(fh)]
+    try:
+        size = np.array([[float(r["width"]), float(r["height"])] for r in rows])
+    except ValueError as exc:
+        raise CaseError(f"{path}: a width or height is not a number ({exc})") from None
+    uv = np.asarray(uv, float).reshape(-1, 2)
+    out: dict[str, tuple] = {}
+    for lab, (cu, cv_), (w, h) in zip(t.labels, t.uv, size):
+        if not (w >= 5 and h >= 5):
+            raise CaseError(f"{path}: ROI {lab} is {w:g}×{h:g} px; at least 5×5")
+        rect = (cu - w / 2, cv_ - h / 2, cu + w / 2, cv_ + h / 2)
+        inside = [p for p, (u, v) in zip(labels, uv)
+                  if rect[0] <= u <= rect[2] and rect[1] <= v <= rect[3]]
+        if len(inside) != 1:
+            raise CaseError(f"{path}: ROI {lab} holds {len(inside)} measurement points "
+                            f"({', '.join(inside) or 'none'}); an ROI is one point's")
+        if inside[0] in out:
+            raise CaseError(f"{path}: measurement point {inside[0]} is in two ROIs")
+        out[inside[0]] = rect
+    return out

@@ -126,6 +126,8 @@ class Spec:
 SCHEMA: dict[str, Spec] = {
     # case identity and damage (Table 1)
     "case.name": Spec("str", "case name: one of Table 1's, or a user case's (issue 17)"),
+    "case.baseline": Spec("str", "a user case's baseline case (its first, undamaged visit), "
+                          "whose geometry optimum and twin this visit reuses; '': none"),
     "case.seed": Spec("int", "base seed of this case (the run's seed adds the world's and the "
                       "seed role's offsets: Params.seed)", 0, 2**31 - 1),
     # the world (issue 15) and the seed split: tune seeds for choices, report seeds for numbers
@@ -316,6 +318,9 @@ SCHEMA: dict[str, Spec] = {
     # digital twin (Eq. 13, notebook 06)
     "twin.tolerance": Spec("float", "relative band above the optimum J in which the G factor's "
                            "range is reported", 0.0, 1.0),
+    "twin.pair_min_mac": Spec("float", "a user case: least MAC of a found mode with its "
+                              "structure FE mode for the mode to enter Eq. 13 (and between "
+                              "a visit's modes and its baseline's)", 0.0, 1.0),
     # evaluation against the truth (never read by a measurement stage)
     "evaluation.long_record_s": Spec("float", "length of notebook 05's truth-only long record "
                                      "[s]; 0: none", 0.0, 7200.0),

@@ -35,7 +35,7 @@ __all__ = ["MODES", "SNAPS", "PickedPoint", "PickModel", "snap_corner", "snap_ce
 #: The picking modes and the file each writes (the names new-case reads).
 MODES = {"control": USER_FILES["control_points"],
          "measurement": USER_FILES["measurement_points"],
-         "fixed": USER_FILES["fixed_points"], "roi": "rois.csv"}
+         "fixed": USER_FILES["fixed_points"], "roi": USER_FILES["rois"]}
 _PREFIX = {"control": "C", "measurement": "M", "fixed": "F", "roi": "R"}
 #: Snapping choices.
 SNAPS = ("corner", "centroid", None)

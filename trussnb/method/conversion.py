@@ -625,17 +625,18 @@ class GeometryOptimum:
 
 
 class _Eq10(ElementwiseProblem):
-    def __init__(self, cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_max):
+    def __init__(self, cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_max, bars=DEPTH_BARS):
         vars_ = {"l_long": Real(bounds=(0.5, 1.5)), "l_lat": Real(bounds=(0.5, 1.5)),
                  "l_ver": Real(bounds=(0.5, 1.5)), "n_int": Integer(bounds=(2, n_max))}
         super().__init__(vars=vars_, n_obj=1)
         self.a = (cal_uv, cal_xyz, nodes)
         self.b = (uv0, xyz0, d_px, ref)
+        self.bars = bars
 
     def value(self, x) -> float:
         scale = (x["l_long"], x["l_lat"], x["l_ver"])
         cal = depth_interpolated_calibration(*self.a[:2], self.a[2], scale=scale,
-                                             n_int=int(x["n_int"]))
+                                             n_int=int(x["n_int"]), bars=self.bars)
         return eq10_objective(cal, *self.b, scale)
 
     def _evaluate(self, x, out, *args, **kwargs):
@@ -654,7 +655,8 @@ class _Best(Callback):
 
 def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
                                 pop_size: int = 40, n_gen: int = 60, n_int_max: int = 30000,
-                                seed: int = 0, progress: bool = True) -> GeometryOptimum:
+                                seed: int = 0, progress: bool = True, bars=DEPTH_BARS
+                                ) -> GeometryOptimum:
     """The proposed optimisation: GA on Eq. 10 over (l_long, l_lat, l_ver, N_int).
 
     The scale factors range over [0.5, 1.5] and N_int over 2 … ``n_int_max``;
@@ -687,13 +689,17 @@ def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
         The GA's seed.
     progress : bool, optional
         Show a progress bar over the generations.
+    bars : sequence of tuple of int, optional
+        (near, far) node numbers of the bars Eq. 11 interpolates along;
+        default :data:`DEPTH_BARS` (the SPEC truss's); empty: scale factors
+        alone (N_int has no effect).
 
     Returns
     -------
     optimum : GeometryOptimum
         The factors, N_int, Eq. 10 before and after [m] and its history.
     """
-    problem = _Eq10(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_int_max)
+    problem = _Eq10(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_int_max, tuple(bars))
     start = {"l_long": 1.0, "l_lat": 1.0, "l_ver": 1.0, "n_int": 2}
     initial = problem.value(start)
     algorithm = MixedVariableGA(pop_size=pop_size)
@@ -706,6 +712,7 @@ def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
     if final > initial:  # the GA never returns worse than the nominal geometry
         x, final = start, initial
     return GeometryOptimum(float(x["l_long"]), float(x["l_lat"]), float(x["l_ver"]),
-                           int(x["n_int"]), initial, final, np.array(rec.best),
+                           int(x["n_int"]) if len(bars) else 2, initial, final,
+                           np.array(rec.best),
                            {"pop_size": pop_size, "n_gen": n_gen, "n_int_max": n_int_max,
                             "seed": seed, "algorithm": "pymoo MixedVariableGA"})

@@ -110,18 +110,26 @@ class TrackingSettings:
 
 
 def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str,
-            ) -> np.ndarray:
-    """Features (n, 2) as (u, v) inside the ROI centred on ``center``."""
+            roi: tuple | None = None) -> np.ndarray:
+    """Features (n, 2) as (u, v) inside the ROI centred on ``center`` (or inside the
+    rectangle ``roi`` = (u0, v0, u1, v1) [px], the user's own)."""
     H, W = ref.shape
-    half = s.roi_size // 2
-    u0, v0 = int(round(center[0])) - half, int(round(center[1])) - half
-    u1, v1 = u0 + s.roi_size, v0 + s.roi_size
+    if roi is None:
+        half = s.roi_size // 2
+        u0, v0 = int(round(center[0])) - half, int(round(center[1])) - half
+        u1, v1 = u0 + s.roi_size, v0 + s.roi_size
+        what = f"{s.roi_size}×{s.roi_size} px ROI"
+    else:
+        u0, v0, u1, v1 = (int(round(x)) for x in roi)
+        what = f"ROI ({u0}, {v0})–({u1}, {v1})"
+        if u1 - u0 < 5 or v1 - v0 < 5:
+            raise TrackingError(f"the {what} of point {label} is smaller than 5×5 px")
     if not (0 <= center[0] <= W - 1 and 0 <= center[1] <= H - 1):
         raise TrackingError(f"point {label} at ({center[0]:.1f}, {center[1]:.1f}) is outside "
                             f"the {W}×{H} frame")
     if u0 < 0 or v0 < 0 or u1 > W or v1 > H:
-        raise TrackingError(f"the {s.roi_size}×{s.roi_size} px ROI of point {label} is "
-                            f"partly outside the {W}×{H} frame")
+        raise TrackingError(f"the {what} of point {label} is partly outside the {W}×{H} "
+                            f"frame")
     # detect on the ROI with a 3 px border of context (the corner measure's
     # 5 × 5 block), keep the features inside the ROI, then refine on the frame
     pad = 3
@@ -273,7 +281,8 @@ def rotation_factor(bottom_uv: np.ndarray, top_uv: np.ndarray) -> np.ndarray:
 
 def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
                 settings: TrackingSettings, progress: bool = True,
-                max_frames: int | None = None, allow_short: bool = False) -> xr.Dataset:
+                max_frames: int | None = None, allow_short: bool = False,
+                rois: dict | None = None) -> xr.Dataset:
     """Track ROIs around ``points_uv`` through ``video`` (§2.2, Eq. 6–9).
 
     Frames are streamed (one in memory besides the reference); the result
@@ -301,6 +310,11 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
     allow_short : bool, optional
         Track a video that decodes fewer frames than it declares (with a
         warning) instead of refusing it.
+    rois : dict, optional
+        label → (u0, v0, u1, v1) [px]: a point's own ROI rectangle (e.g. drawn
+        in the picking widget), instead of the ``settings.roi_size`` square
+        centred on it; its displacement is still the mean of its ROI's kept
+        tracks.
 
     Returns
     -------
@@ -346,7 +360,7 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
         raise VideoError(f"{video}: the video has no frame")
     feats, owner = [], []
     for k, (c, lab) in enumerate(zip(pts, labels)):
-        f = _detect(ref, c, s, lab)
+        f = _detect(ref, c, s, lab, (rois or {}).get(lab))
         if len(f) == 0:
             warnings.warn(f"no feature found in the ROI of point {lab}; its displacement "
                           f"is NaN", stacklevel=2)
@@ -431,7 +445,9 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
                 "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
         attrs={"video": str(video), "fps": reader.fps, "frames_declared": declared,
                "frames_decoded": decoded,
-               "tracking_settings": json.dumps(asdict(s))})
+               "tracking_settings": json.dumps(asdict(s)),
+               **({"rois": json.dumps({k: [float(x) for x in v] for k, v in rois.items()})}
+                  if rois else {})})
 
 
 def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Dataset:

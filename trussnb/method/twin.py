@@ -151,12 +151,16 @@ class RatioSweep:
 
 def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_MODULUS,
                       G: float = SHEAR_MODULUS, density: float = DENSITY, e_factors=None,
-                      r_range=(GRID[0] / GRID[-1], GRID[-1] / GRID[0]), n_r: int = 41
+                      r_range=(GRID[0] / GRID[-1], GRID[-1] / GRID[0]), n_r: int = 41,
+                      start_shapes: np.ndarray | None = None, n_modes: int = 24
                       ) -> RatioSweep:
     """Eigen-solve the model along r ∈ ``r_range`` (Chebyshev points, both ends).
 
-    The first three vertical modes are followed by MAC from the point
-    nearest r = 1 (where the FE classification picks them) outwards.
+    The modes are followed by MAC from the point nearest r = 1 outwards:
+    there, the first three vertical modes of the FE classification (the SPEC
+    truss) or, with ``start_shapes``, the modes most like those shapes (any
+    structure, e.g. a user's ``structure.yaml``, whose found modes were
+    paired with its FE modes).
 
     Parameters
     ----------
@@ -176,21 +180,27 @@ def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_
         (lowest, highest) r [1]; default the extremes of c/a on :data:`GRID`.
     n_r : int, optional
         Number of ratios.
+    start_shapes : ndarray, shape (k, n_sensors), optional
+        Sensor shapes [1] of the k modes to follow (default: the FE
+        classification's three vertical modes).
+    n_modes : int, optional
+        Lowest modes computed at each r, among which they are followed.
 
     Returns
     -------
     sweep : RatioSweep
-        Frequencies [Hz] and shapes [1] of the three modes at each r.
+        Frequencies [Hz] and shapes [1] of the followed modes at each r.
     """
     k = np.arange(n_r)
     r = 0.5 * (r_range[0] + r_range[1]) - 0.5 * (r_range[1] - r_range[0]) * np.cos(
         np.pi * k / (n_r - 1))
     mats = model.matrices(e_factors=e_factors)
     order = np.argsort(np.abs(r - 1.0))      # start at r = 1 (FE classification), walk out
-    freq = np.zeros((n_r, 3))
-    shp = np.zeros((n_r, 3, len(sensors)))
+    k_modes = 3 if start_shapes is None else len(start_shapes)
+    freq = np.zeros((n_r, k_modes))
+    shp = np.zeros((n_r, k_modes, len(sensors)))
     f0, s0 = vertical_modes_at(model, sensors, E=E, G=G * r[order[0]], density=density,
-                               matrices=mats)
+                               matrices=mats, previous=start_shapes, n_modes=n_modes)
     freq[order[0]], shp[order[0]] = f0, s0
     done = {int(order[0])}
     for side in (1, -1):
@@ -199,7 +209,7 @@ def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_
         j = start + side
         while 0 <= j < n_r:
             f, s = vertical_modes_at(model, sensors, E=E, G=G * r[j], density=density,
-                                     matrices=mats, previous=prev)
+                                     matrices=mats, previous=prev, n_modes=n_modes)
             freq[j], shp[j] = f, s
             prev = s
             done.add(j)
@@ -305,7 +315,8 @@ def exhaustive_search(sweep: RatioSweep, f_exp: np.ndarray, phi_exp: np.ndarray,
         store[:, ib, :] = J
         J_min_c = np.minimum(J_min_c, J.min(axis=0))
         best = min(best, float(J.min()))
-    ties = np.argwhere(store <= best * (1 + tie_rtol) + 1e-300)
+    # |best|: with exact data 1 − MAC rounds to −1e-16, and J's minimum can be below 0
+    ties = np.argwhere(store <= best + tie_rtol * abs(best) + 1e-300)
     a, b, c = grid[ties[:, 0]], grid[ties[:, 1]], grid[ties[:, 2]]
     k = 0
     r = c[k] / a[k]

@@ -53,7 +53,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 from trussnb.io.case import case_file
 from trussnb.io.params import CASES, USER_WORLD, load_params, user_case_file, user_cases
 from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT, case_dir, outputs_dir, params_root, profile_dir
-from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, case_datasets,
+from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, USER_REPORT, case_datasets,
                                   notebook_needs_reference)
 
 __all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "world_cases", "BatchError", "NotebookTask",
@@ -538,15 +538,31 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
     cases = list(dict.fromkeys(cases))
     world = world_of(settings)
     code = code_fingerprint()
-    if world == USER_WORLD:   # each user case stands alone: no reference case (issue 17)
+    if world == USER_WORLD:   # a user case stands alone, or on its baseline visit (issue 17)
         plans = validate(cases, profile, overrides, render_jobs=render_jobs, settings=settings)
-        fp = {c: case_fingerprint(c, profile, plans[c], code, None, settings) for c in cases}
+        base = {c: _baseline_of(c, profile, overrides, settings) for c in cases}
+        lost = {c: b for c, b in base.items() if b and not user_case_file(b).exists()}
+        if lost:
+            raise BatchError("baseline visits that are not user cases: " + ", ".join(
+                f"{c} -> {b}" for c, b in lost.items()))
+        fp = {}
+        for c in _baselines_first(cases, base):
+            ref = fp.get(base[c], {}).get("fingerprint") if base[c] else None
+            if base[c] and ref is None:          # not in this batch: its stamp's fingerprint
+                ref = (read_stamp(base[c], profile, world) or {}).get("fingerprint", "none")
+            fp[c] = case_fingerprint(c, profile, plans[c], code, ref, settings)
         for c, f in fp.items():
             f["reason"] = "--force" if force else why_rerun(c, profile, f, world)
-        todo = [c for c in cases if fp[c]["reason"]]
-        tasks = [NotebookTask(c, nb, plans[c][nb], str(executed_notebook(nb, c, profile, world)),
-                              ((c, NOTEBOOKS[k - 1]),) if k else ())
-                 for c in todo for k, nb in enumerate(NOTEBOOKS)]
+        todo = [c for c in _baselines_first(cases, base) if fp[c]["reason"]]
+        tasks = []
+        for c in todo:
+            for k, nb in enumerate(NOTEBOOKS):
+                needs = [(c, NOTEBOOKS[k - 1])] if k else []
+                if base[c] in todo and k:    # the baseline's optimum (04) and twin (06) first
+                    needs.append((base[c], nb))
+                tasks.append(NotebookTask(c, nb, plans[c][nb],
+                                          str(executed_notebook(nb, c, profile, world)),
+                                          tuple(needs)))
         return tasks, fp, [c for c in cases if c not in todo]
     plans = validate(list(dict.fromkeys([REFERENCE_CASE, *cases])), profile, overrides,
                      render_jobs=render_jobs, settings=settings)
@@ -576,6 +592,34 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
                                       str(executed_notebook(nb, c, profile, world)),
                                       tuple(needs)))
     return tasks, fp, up_to_date
+
+
+def _baseline_of(case: str, profile: str, overrides, settings) -> str:
+    """A user case's ``case.baseline`` ("" for none)."""
+    return str(load_params(case, profile, overrides=settings)["case.baseline"])
+
+
+def _baselines_first(cases: Sequence[str], base: Mapping[str, str]) -> list[str]:
+    """``cases`` with each one's baseline (when in ``cases``) before it.
+
+    Raises
+    ------
+    BatchError
+        Baselines that form a cycle.
+    """
+    out: list[str] = []
+
+    def visit(c, seen=()):
+        if c in out:
+            return
+        if c in seen:
+            raise BatchError(f"user cases whose baselines form a cycle: {' -> '.join((*seen, c))}")
+        if base.get(c) in cases:
+            visit(base[c], (*seen, c))
+        out.append(c)
+    for c in cases:
+        visit(c)
+    return out
 
 
 # ----- executors ---------------------------------------------------------------
@@ -667,8 +711,6 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
     if not cases:
         raise BatchError(f"no case to run in the {world} world (make a user case with "
                          f"'python -m trussnb new-case')")
-    if world == USER_WORLD:
-        report = False          # the report gathers Table 1's cases; a user case's notebooks show its own
     render_jobs = max(1, (os.cpu_count() or 2) // max(1, jobs)) if scheduler is None else 1
     tasks, fp, up_to_date = plan(cases, profile, force=force, overrides=overrides,
                                  render_jobs=render_jobs, settings=settings)
@@ -725,6 +767,16 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
         peak = max(r.peak_rss_mb for r in results.values())
         log(f"peak memory of a notebook kernel: {peak:.0f} MB")
     rep = None
+    if report and world == USER_WORLD:      # the user cases of this batch that passed
+        done = [c for c in cases if summaries[c].status in ("passed", "skipped")]
+        if not done:
+            log(f"no user case passed: {USER_REPORT} not run")
+            return out, rep, list(results.values())
+        t = NotebookTask(None, USER_REPORT, {"profile": profile, "cases": done},
+                         str(executed_notebook(USER_REPORT, None, profile, world)))
+        rep = run_notebook(t, env, kernel=kernel)
+        rep.case = None
+        return out, rep, list(results.values())
     shown = report_inputs(profile, settings=settings, overrides=overrides) if report else {}
     if report and not shown["cases"]:
         log(f"no case has current results: {REPORT} not run")
@@ -760,7 +812,7 @@ def format_summary(summaries: list[CaseSummary], report: TaskResult | None) -> s
             why = f"{f.notebook}" + (f" {f.cell}" if f.cell else "") + f": {f.error}"
         lines.append(f"{s.case:<10} {s.status:<8} {s.notebooks_run:>9} {s.seconds:>8.0f}  {why}")
     if report is not None:
-        lines.append(f"{REPORT:<10} {'passed' if report.ok else 'failed':<8} {1:>9} "
+        lines.append(f"{report.notebook:<10} {'passed' if report.ok else 'failed':<8} {1:>9} "
                      f"{report.seconds:>8.0f}  "
                      + ("" if report.ok else f"{report.cell or ''}: {report.error}"))
     return "\n".join(lines)

@@ -106,9 +106,9 @@ def _batch(args: argparse.Namespace) -> int:
         except (FileNotFoundError, KeyError) as exc:
             print(f"(no Table 3: {exc})")
     if rep is not None:
-        from trussnb.run.batch import REPORT, executed_notebook
+        from trussnb.run.batch import executed_notebook
 
-        print(f"\nreport: {executed_notebook(REPORT, None, args.profile, world)}")
+        print(f"\nreport: {executed_notebook(rep.notebook, None, args.profile, world)}")
     n_failed = sum(s.status == "failed" for s in summaries)
     ok = n_failed == 0 and (rep is None or rep.ok)
     print(f"{len(summaries) - n_failed} of {len(summaries)} cases passed"
@@ -125,7 +125,9 @@ def _new_case(args: argparse.Namespace) -> int:
     try:
         out = new_case(args.name, args.video, args.control_points, args.measurement_points,
                        fixed_points=args.fixed_points, lens_target=args.lens_target,
-                       structure=args.structure, readout_s=args.readout, force=args.force)
+                       structure=args.structure, reference_sensors=args.reference_sensors,
+                       rois=args.rois,
+                       baseline=args.baseline or "", readout_s=args.readout, force=args.force)
     except (CaseError, VideoError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -274,7 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="make a case of your own video (then: batch --world user)",
                        description="Make a user case (issue 17) from your video and points: "
                                    "every input is checked before anything is written. The "
-                                   "CSV formats: trussnb/io/user_case.py and the README.")
+                                   "CSV formats: trussnb/stages/user_case.py and the README.")
     n.add_argument("name", help="the case's name (letters, digits, '_' and '-')")
     n.add_argument("--video", required=True, help="the video of the structure")
     n.add_argument("--control-points", required=True, metavar="CSV",
@@ -289,6 +291,15 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--structure", metavar="YAML", default=None,
                    help="the structure (structure.yaml: nodes, members, section, material, "
                         "supports); the point files may then name nodes (a node column)")
+    n.add_argument("--rois", metavar="CSV", default=None,
+                   help="label,u,v,width,height: a measurement point's own tracking ROI "
+                        "rectangle [px] (the picking widget's ROI file)")
+    n.add_argument("--reference-sensors", metavar="CSV", default=None,
+                   help="time,<label>:<x|y|z>,...: contact sensors' displacement records [s, m] "
+                        "on their own clock, the reference of Eq. 10 (the proposed method)")
+    n.add_argument("--baseline", metavar="CASE", default=None,
+                   help="the user case of this structure's first (undamaged) visit: its "
+                        "geometry optimum and twin are reused and the modes compared")
     n.add_argument("--readout", type=_nonnegative_float, default=0.0, metavar="S",
                    help="the camera's rolling-shutter readout time [s] (0: a global shutter)")
     n.add_argument("--force", action="store_true", help="replace an existing case")

@@ -29,7 +29,8 @@ from trussnb.stages.table import (USER_WORLD, folder_of, is_reference, open_inpu
                                   reference_dataset)
 
 __all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
-           "reference_record", "is_exact_reference"]
+           "reference_record", "is_exact_reference", "depth_bars_of",
+           "user_geometry_optimisation", "user_optimum"]
 
 #: The conversions of ``displacement.nc``, in order: the paper's six (Table
 #: 3), then OPTME_MX, trussnb's modal expansion (beyond the paper).
@@ -121,6 +122,42 @@ def expansion_modes(k: int, fs: float) -> int:
     return int(k) if int(k) else modes_below_nyquist(fs)
 
 
+def _reference_on_video_clock(params, folder: Path, inp: dict, before: np.ndarray):
+    """The reference case's reference on the video's clock: (ref, offset [s], correlation,
+    clock fit or None). The paper world's exact reference is on it as stored; contact
+    sensors are put on it by ``compensation.reference_clock`` (fit, coarse or none)."""
+    fs = 1.0 / float(np.median(np.diff(inp["time"])))
+    clock = None
+    if is_exact_reference(folder):   # the paper world's: on the video's clock, as stored
+        ref = reference_record(folder, inp["nodes"], inp["time"])
+        offset_s, offset_corr = 0.0, 1.0
+    elif params["compensation.reference_clock"] == "fit":
+        clock = fit_reference_clock(
+            before, lambda o, d: reference_record(folder, inp["nodes"], inp["time"],
+                                                  offset_s=o, drift_ppm=d), inp["time"])
+        ref = reference_record(folder, inp["nodes"], inp["time"], offset_s=clock.offset_s,
+                               drift_ppm=clock.drift_used_ppm)
+        offset_s, offset_corr = clock.offset_s, clock.correlation
+    elif params["compensation.reference_clock"] == "coarse":   # to one frame (issue 15)
+        ref = reference_record(folder, inp["nodes"], inp["time"])
+        offset_s, offset_corr = reference_clock_offset(before, ref, fs)
+        ref = align_reference(ref, fs, offset_s)
+    else:                            # both clocks taken to start together
+        ref = reference_record(folder, inp["nodes"], inp["time"])
+        offset_s, offset_corr = 0.0, np.nan
+    return ref, offset_s, offset_corr, clock
+
+
+def _clock_attrs(offset_s, offset_corr, clock) -> dict:
+    return {"reference_clock_offset_s": offset_s, "reference_clock_correlation": offset_corr,
+            **({} if clock is None else {
+                "reference_clock_coarse_offset_s": clock.coarse_offset_s,
+                "reference_clock_offset_se_s": clock.offset_se_s,
+                "reference_clock_drift_ppm": clock.drift_ppm,
+                "reference_clock_drift_se_ppm": clock.drift_se_ppm,
+                "reference_clock_drift_applied": int(clock.drift_applied)})}
+
+
 def geometry_optimisation(params, folder: str | Path | None = None, *,
                           progress: bool = True) -> xr.Dataset:
     """Stage 04a on the reference case: Eq. 10's GA, OPTTR's corrections and
@@ -150,26 +187,7 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     inp = _inputs(folder)
     plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
     before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
-    # the reference keeps its own clock: find its offset (and drift) against the video
-    fs = 1.0 / float(np.median(np.diff(inp["time"])))
-    clock = None
-    if is_exact_reference(folder):   # the paper world's: on the video's clock, as stored
-        ref = reference_record(folder, inp["nodes"], inp["time"])
-        offset_s, offset_corr = 0.0, 1.0
-    elif params["compensation.reference_clock"] == "fit":
-        clock = fit_reference_clock(
-            before, lambda o, d: reference_record(folder, inp["nodes"], inp["time"],
-                                                  offset_s=o, drift_ppm=d), inp["time"])
-        ref = reference_record(folder, inp["nodes"], inp["time"], offset_s=clock.offset_s,
-                               drift_ppm=clock.drift_used_ppm)
-        offset_s, offset_corr = clock.offset_s, clock.correlation
-    elif params["compensation.reference_clock"] == "coarse":   # to one frame (issue 15)
-        ref = reference_record(folder, inp["nodes"], inp["time"])
-        offset_s, offset_corr = reference_clock_offset(before, ref, fs)
-        ref = align_reference(ref, fs, offset_s)
-    else:                            # both clocks taken to start together
-        ref = reference_record(folder, inp["nodes"], inp["time"])
-        offset_s, offset_corr = 0.0, np.nan
+    ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
     g = params.section("conversion")
     opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                       inp["uv0"], inp["xyz0"], inp["d_px"], ref,
@@ -222,14 +240,7 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                 "component": ("component", ["x", "y", "z"],
                               cv.attrs("1", "displacement component"))},
         attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
-               "reference_clock_offset_s": offset_s,
-               "reference_clock_correlation": offset_corr,
-               **({} if clock is None else {
-                   "reference_clock_coarse_offset_s": clock.coarse_offset_s,
-                   "reference_clock_offset_se_s": clock.offset_se_s,
-                   "reference_clock_drift_ppm": clock.drift_ppm,
-                   "reference_clock_drift_se_ppm": clock.drift_se_ppm,
-                   "reference_clock_drift_applied": int(clock.drift_applied)})})
+               **_clock_attrs(offset_s, offset_corr, clock)})
     cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
                      settings={**params.to_dict(), "ga": opt.settings})
     return ds
@@ -283,29 +294,162 @@ def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
     return ds
 
 
-def _convert_user_case(params, folder: Path) -> xr.Dataset:
-    """A user case (issue 17): the inverse projection of Eq. 4 alone (``OPTME_INV``).
+def depth_bars_of(xyz: np.ndarray, nodes, *, tol_m: float = 1e-3) -> tuple:
+    """Eq. 11's bars of a user case: pairs of control points on the two depth levels.
 
-    Without reference sensors Eq. 10 has nothing to fit (no proposed method, no
-    OPTTR or modal-expansion factors), and without the structure's two depth
-    planes Eq. 11 has nothing to interpolate; the tracked points are converted
-    with the DLT of the GA-refined control points, each at its own nominal depth.
+    A bar joins two control points with the same longitudinal and vertical
+    coordinates (X, Z within ``tol_m``) at different lateral ones (Y): a cross
+    member, as the SPEC truss's two bottom cross members
+    (:data:`trussnb.method.conversion.DEPTH_BARS`). Of all such pairs, those on
+    the level (Z) holding most of them (the lowest on a tie: the deck's cross
+    members) and of these the two farthest apart along X are used (the paper's
+    two bars span the captured region); none: Eq. 11 adds no points (scale
+    factors alone).
+
+    Returns
+    -------
+    tuple of (int, int)
+        (near, far) node numbers, near the smaller Y.
+    """
+    xyz = np.asarray(xyz, float)
+    nodes = [int(n) for n in nodes]
+    pairs = []
+    for i in range(len(xyz)):
+        for j in range(len(xyz)):
+            if (nodes[i] != nodes[j] and abs(xyz[i, 0] - xyz[j, 0]) < tol_m
+                    and abs(xyz[i, 2] - xyz[j, 2]) < tol_m and xyz[j, 1] - xyz[i, 1] > tol_m):
+                pairs.append((round(xyz[i, 2] / tol_m), xyz[i, 0], nodes[i], nodes[j]))
+    if not pairs:
+        return ()
+    levels = sorted({p[0] for p in pairs}, key=lambda z: (-sum(p[0] == z for p in pairs), z))
+    on = sorted(p[1:] for p in pairs if p[0] == levels[0])
+    ends = [on[0], on[-1]] if len(on) > 1 else on
+    return tuple((a, b) for _, a, b in ends)
+
+
+def user_geometry_optimisation(params, folder: str | Path | None = None, *,
+                               progress: bool = True) -> xr.Dataset | None:
+    """Stage 04a on a user case with reference sensors: Eq. 10's GA (the proposed method).
+
+    The user's contact sensors (``reference_sensors.csv``, issue 17) are put on
+    the video's clock as the field world's are (:func:`geometry_optimisation`),
+    then the GA fits the scale factors l and N_int of Eqs. 10–11 with the bars of
+    :func:`depth_bars_of`. The SPEC truss's OPTTR and modal-expansion factors are
+    not fitted (they need its planar near face and its FE prior).
+
+    Returns
+    -------
+    xarray.Dataset or None
+        Written as ``geometry_optimisation``; None (nothing written) for a case
+        without reference sensors or a later visit (``case.baseline``: it reuses
+        the baseline's optimum).
+    """
+    folder = folder_of(params, folder)
+    if params["case.baseline"] or not case_file(folder, "reference_displacement").exists():
+        case_file(folder, "geometry_optimisation").unlink(missing_ok=True)
+        return None
+    inp = _inputs(folder)
+    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
+    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
+    ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
+    bars = depth_bars_of(inp["cal_xyz"], inp["cal_nodes"])
+    g = params.section("conversion")
+    opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                      inp["uv0"], inp["xyz0"], inp["d_px"], ref,
+                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
+                                      n_int_max=g["n_int_max"], seed=params.seed,
+                                      progress=progress, bars=bars)
+    cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                         scale=opt.scale, n_int=opt.n_int, bars=bars)
+    after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
+    e0, per0 = error_std(before, ref)
+    e1, per1 = error_std(after, ref)
+    ds = xr.Dataset(
+        {"scale_factor": ("direction", np.asarray(opt.scale),
+                          cv.attrs("1", "optimised scale factor l (Eq. 10)")),
+         "n_int": ((), opt.n_int, cv.attrs("1", "depth-interpolation points (Eq. 11)")),
+         "depth_bars": (("bar", "end"), np.asarray(bars, int).reshape(-1, 2),
+                        cv.attrs("1", "(near, far) point numbers of Eq. 11's bars")),
+         "eq10_best": ("generation", opt.history, cv.attrs("m", "best Eq. 10 per generation")),
+         "error_initial": ((), e0, cv.attrs("m", "error std against the sensors, INV "
+                                            "before optimisation")),
+         "error_optimised": ((), e1, cv.attrs("m", "error std against the sensors, "
+                                              "optimised INV")),
+         "node_error_initial": (("point", "error_component"), per0,
+                                cv.attrs("m", "per-point error std before")),
+         "node_error_optimised": (("point", "error_component"), per1,
+                                  cv.attrs("m", "per-point error std after"))},
+        coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
+                              cv.attrs("1", "axis (X, Y, Z)")),
+                "generation": ("generation", np.arange(1, len(opt.history) + 1),
+                               cv.attrs("1", "GA generation")),
+                "point": ("point", inp["points"], cv.attrs("1", "measurement point")),
+                "error_component": ("error_component", ["x", "z"],
+                                    cv.attrs("1", "component of the error measure")),
+                "end": ("end", ["near", "far"], cv.attrs("1", "bar end"))},
+        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
+               "note": "fitted on the user's contact sensors, which the same video's "
+                       "error is measured against (not an independent check)",
+               **_clock_attrs(offset_s, offset_corr, clock)})
+    cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
+                     settings={**params.to_dict(), "ga": opt.settings})
+    return ds
+
+
+def user_optimum(params, folder: Path) -> tuple[xr.Dataset | None, str]:
+    """A user case's geometry optimum: its own, its baseline's, or none — and a sentence
+    saying which (the report shows it)."""
+    from trussnb.io.conventions import open_dataset
+    from trussnb.io.paths import case_dir
+
+    own = case_file(folder, "geometry_optimisation")
+    baseline = params["case.baseline"]
+    if baseline:
+        path = case_file(case_dir(baseline, params.profile, params.world),
+                         "geometry_optimisation")
+        if path.exists():
+            return open_dataset(path), (f"the proposed method (Eqs. 10-11) with the geometry "
+                                        f"optimum of the baseline visit {baseline!r}")
+        return None, (f"the baseline visit {baseline!r} has no geometry optimum (no reference "
+                      f"sensors): the plain inverse projection (Eq. 4) alone")
+    if own.exists():
+        return open_dataset(own), ("the proposed method (Eqs. 10-11), fitted on this case's "
+                                   "reference sensors")
+    return None, ("no reference sensors: Eq. 10 cannot run (no proposed method); the plain "
+                  "inverse projection (Eq. 4) alone")
+
+
+def _convert_user_case(params, folder: Path) -> xr.Dataset:
+    """A user case (issue 17): the inverse projection of Eq. 4 (``OPTME_INV``) and, with a
+    geometry optimum (:func:`user_optimum`: this case's reference sensors or its
+    baseline's), the proposed method (``proposed``, Eqs. 10–11).
+
+    Without one, Eq. 10 has nothing to fit: the tracked points are converted with the
+    DLT of the GA-refined control points, each at its own nominal depth, and the
+    dataset's ``note`` says so.
     """
     me = _inputs(folder)
     plain = dlt(me["cal_uv"], me["cal_xyz"], check=False)
-    est = inv_displacement(plain, me["uv0"], me["xyz0"], me["d_px"])
+    est = {"OPTME_INV": inv_displacement(plain, me["uv0"], me["xyz0"], me["d_px"])}
+    optimum, note = user_optimum(params, folder)
+    if optimum is not None:
+        scale = optimum.scale_factor.values
+        bars = tuple(map(tuple, optimum.depth_bars.values.astype(int)))
+        cal = depth_interpolated_calibration(me["cal_uv"], me["cal_xyz"], me["cal_nodes"],
+                                             scale=scale, n_int=int(optimum.n_int), bars=bars)
+        est["proposed"] = inv_displacement(cal, me["uv0"], me["xyz0"] * scale, me["d_px"])
+    names = list(est)
     ds = xr.Dataset(
-        {"displacement": (("conversion", "time", "point", "component"), est[None],
+        {"displacement": (("conversion", "time", "point", "component"),
+                          np.stack([est[k] for k in names]),
                           cv.attrs("m", "measurement point displacement from the video"))},
-        coords={"conversion": ("conversion", ["OPTME_INV"],
-                               cv.attrs("1", "pixels to metres: the inverse projection (Eq. 4)")),
+        coords={"conversion": ("conversion", names,
+                               cv.attrs("1", "pixels to metres: the inverse projection (Eq. 4)"
+                                        " and the proposed method (Eqs. 10-11)")),
                 "time": ("time", me["time"], cv.attrs("s", "time")),
                 "point": ("point", me["points"], cv.attrs("1", "measurement point")),
                 "node": ("point", me["nodes"], cv.attrs("1", "point number")),
                 "component": ("component", ["x", "y", "z"], cv.attrs("1", "component"))},
-        attrs={"case": params.case,
-               "note": "user case: no reference sensors, so Eq. 10 (the proposed method, "
-                       "OPTTR, the modal expansion's factors) cannot run; the inverse "
-                       "projection of Eq. 4 alone"})
+        attrs={"case": params.case, "note": note})
     cv.write_dataset(ds, case_file(folder, "displacement"), settings=params.to_dict())
     return ds

@@ -59,13 +59,15 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     conversion = conversion or m["conversion"]
     n_samples, nperseg, method = records_of(params), int(m["nperseg"]), m["method"]
     disp = open_input(folder, "displacement")
+    user = params.world == USER_WORLD
+    if user and conversion == "proposed" and conversion not in disp.conversion.values:
+        conversion = "OPTME_INV"      # no geometry optimum: the note of stage 04 says why
     if conversion not in disp.conversion.values:
         raise ValueError(f"no conversion {conversion!r} in {case_file(folder, 'displacement')}; "
                          f"it has {list(disp.conversion.values)}")
     components = tuple(components)
     if "z" not in components:
         raise ValueError(f"components must include the vertical 'z', got {components}")
-    user = params.world == USER_WORLD
     if user:          # the modes found in two records need not be the same ones: one record
         n_samples = (None,)
     ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
@@ -140,7 +142,9 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
                "components": ",".join(components), "resampled": int(resampled),
-               "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"]})
+               "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"],
+               **({"conversion_note": disp.attrs["note"]} if user and "note" in disp.attrs
+                  else {})})
     if user:
         ds = _pair_with_structure(ds, disp, folder)
     if user:   # the spectrum the modes were found on (the whole record), to look at
@@ -170,9 +174,15 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
 
 def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.Dataset:
     """A user case with a ``structure.yaml``: each found mode's FE mode — the one of the
-    structure's first 40 (nominal, its file's E, G, ρ) whose vertical shape at the
-    measurement points' nodes has the largest MAC with it — its number, frequency and
-    that MAC (``mac_prior``). Unchanged without a structure file."""
+    structure's first 40 (nominal, its file's E, G, ρ) that minimises Eq. 13's term of
+    one mode, ((f_FE − f) / f)² + (1 − MAC), with MAC between the vertical shapes at
+    the measurement points' nodes — its number, frequency and that MAC
+    (``mac_prior``). Unchanged without a structure file.
+
+    MAC alone is not enough: at a few points on part of the span two FE modes' shapes
+    can be alike (on the field world's quick case the found 26 Hz mode had MAC 0.97
+    with the 48 Hz FE mode); the frequency term tells them apart, as it does in the
+    twin's objective."""
     from trussnb.io.case import USER_FILES
     from trussnb.method.modal_id import mac
     from trussnb.model.fe import modal_analysis
@@ -202,8 +212,11 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
             use = on & np.isfinite(phi)
             if use.sum() < 3:
                 continue
-            macs = [mac(phi[use], z[j, nodes[use] - 1]) for j in range(len(fe.mode))]
-            j = int(np.argmax(macs))
+            macs = np.array([mac(phi[use], z[j, nodes[use] - 1]) for j in range(len(fe.mode))])
+            f = ds.frequency_efdd.values[r, k]
+            if not np.isfinite(f):
+                f = ds.frequency_fdd.values[r, k]
+            j = int(np.argmin(((fe.frequency.values - f) / f) ** 2 + (1.0 - macs)))
             fe_mode[r, k], fe_freq[r, k], best[r, k] = j + 1, fe.frequency.values[j], macs[j]
     dims = ("record", "mode")
     return ds.assign(

@@ -33,11 +33,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from trussnb.io.case import EVALUATION_ONLY, FILES, case_file, case_video
+from trussnb.io.case import EVALUATION_ONLY, FILES, USER_INPUTS, case_file, case_video
 from trussnb.io.conventions import open_dataset
 from trussnb.io.paths import case_dir
 
-__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "USER_WORLD", "NOTEBOOKS", "REPORT", "stage", "stages_of",
+__all__ = ["Stage", "STAGES", "REFERENCE_CASE", "USER_WORLD", "NOTEBOOKS", "REPORT", "USER_REPORT", "stage", "stages_of",
            "is_reference", "reference_folder", "writes_of", "case_datasets",
            "notebook_needs_reference", "reference_dataset", "notebook_table",
            "writer_of", "stage_input", "open_input", "folder_of", "video_of"]
@@ -48,6 +48,8 @@ USER_WORLD = "user"
 REFERENCE_CASE = "undamaged"
 #: The notebook gathering every case, run last (reads every case's datasets).
 REPORT = "07_report"
+#: The notebook that gathers user cases (world ``user``): measured results alone.
+USER_REPORT = "07_user_report"
 
 
 @dataclass(frozen=True)
@@ -136,7 +138,8 @@ STAGES: tuple[Stage, ...] = (
     Stage("geometry_optimisation", "04_geometry_optimisation", "measure",
           "trussnb.stages.convert:geometry_optimisation",
           reads=("ga_refinement", "tracking", "tracking_ha_picked", "reference_displacement"),
-          reference_writes=("geometry_optimisation",), cases="reference"),
+          reference_writes=("geometry_optimisation",), cases="reference",
+          user=True, user_function="trussnb.stages.convert:user_geometry_optimisation"),
     Stage("conversion", "04_geometry_optimisation", "measure",
           "trussnb.stages.convert:convert_case",
           reads=("ga_refinement", "tracking", "tracking_ha_picked"),
@@ -152,7 +155,8 @@ STAGES: tuple[Stage, ...] = (
     Stage("table4_mx", "05_modal_id", "evaluate", "trussnb.evaluate.truth:write_table4_mx",
           reads=("displacement", "truth"), writes=("table4_mx",)),
     Stage("twin", "06_twin_tuning", "measure", "trussnb.stages.tune:tune_twin",
-          reads=("modal_id",), reference_writes=("twin",), cases="reference"),
+          reads=("modal_id",), reference_writes=("twin",), cases="reference",
+          user=True, user_function="trussnb.stages.tune:tune_user_twin"),
     Stage("twin_damaged", "06_twin_tuning", "evaluate",
           "trussnb.evaluate.truth:write_damaged_twin",
           reference_reads=("twin",), writes=("twin_damaged",), cases="damaged"),
@@ -221,13 +225,19 @@ def notebook_table(notebook: str, case: str | None = None, world: str | None = N
         world = USER_WORLD if case not in CASES else None
     rows = stages_of(notebook, case, world)         # a user case: its rows alone
     user = world == USER_WORLD
+    # a user case reads what its own rows write, its optional inputs and its sensors
+    mine = ({k for s in STAGES for k in s.writes if s.user} | set(USER_INPUTS)
+            | {"reference_displacement"})
+
+    def reads(s):
+        if user:
+            return [k for k in (*s.reads, *s.optional_reads) if k in mine]
+        return [*s.reads, *(f"{REFERENCE_CASE}:{k}" for k in s.reference_reads)]
     return pd.DataFrame(
         {"layer": [s.layer for s in rows],
          "function": [((user and s.user_function) or s.function).replace(":", ".")
                       for s in rows],
-         "reads": [", ".join([*s.reads, *(() if user else (f"{REFERENCE_CASE}:{k}"
-                                                           for k in s.reference_reads))])
-                   for s in rows],
+         "reads": [", ".join(reads(s)) for s in rows],
          "writes": [", ".join(writes_of(s, case, world) if case
                               else s.writes + s.reference_writes) for s in rows]},
         index=pd.Index([s.name for s in rows], name="stage"))

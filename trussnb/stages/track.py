@@ -17,13 +17,14 @@ import numpy as np
 import xarray as xr
 
 from trussnb.io import conventions as cv
-from trussnb.io.case import case_file, read_points
+from trussnb.io.case import case_file, point_rois, read_points
 from trussnb.io.params import schema_defaults
 from trussnb.io.video import VideoReader, frame_timestamps
 from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.timing import frame_clock_report, to_frame_clock
-from trussnb.method.tracking import TrackingSettings, apply_rotation_factor, track_video
+from trussnb.method.tracking import (TrackingError, TrackingSettings, apply_rotation_factor,
+                                     track_video)
 from trussnb.stages.calibrate import lens_of, to_ideal, to_image
 from trussnb.stages.table import folder_of, open_input, video_of
 
@@ -73,15 +74,20 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
 
 
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
-           allow_short: bool, stamps: bool = True) -> xr.Dataset:
-    """The tracker ``settings.detector`` names: KLT features (ME, HA) or DIC subsets;
-    on the frames' own stamps (:func:`with_frame_stamps`)."""
+           allow_short: bool, stamps: bool = True, rois: dict | None = None) -> xr.Dataset:
+    """The tracker ``settings.detector`` names: KLT features (ME, HA; in the user's ROI
+    rectangles where given) or DIC subsets; on the frames' own stamps
+    (:func:`with_frame_stamps`)."""
     if settings.detector == "DIC":
+        if rois:
+            raise TrackingError("the DIC tracker matches square subsets of "
+                                "tracking.roi_size_px: it takes no ROI rectangles "
+                                "(the user's ROI file); use the KLT detector ME or HA")
         ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
     else:
         ds = track_video(video, uv, labels, settings=settings, progress=progress,
-                         allow_short=allow_short)
+                         allow_short=allow_short, rois=rois)
     if not stamps:
         ds.attrs["frame_clock"] = "nominal (k / fps)"
         return ds
@@ -284,8 +290,11 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     settings = tracking_settings(params, int(ref.attrs["image_width"]), **overrides)
     video = video_of(params, folder)
     comp = params.section("compensation")
+    rois_file = case_file(folder, "rois")   # a user's own ROI rectangles (picking widget)
+    rois = point_rois(rois_file, labels, uv) if rois_file.exists() else None
     ds = _track(video, uv, labels, settings, progress=progress,
-                allow_short=params["video.allow_short"], stamps=comp["frame_stamps"])
+                allow_short=params["video.allow_short"], stamps=comp["frame_stamps"],
+                rois=rois)
     readout = float(comp["readout_s"])
     if readout > 0:  # every sample onto its frame's stamp (the camera's rolling shutter)
         with VideoReader(video) as v:

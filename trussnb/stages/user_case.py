@@ -29,10 +29,26 @@ Input files (CSV with a header row; more columns allowed)
     pixel and coordinates in both (the point is clicked once).
 ``fixed_points.csv``: ``label,u,v``
     Static scene points (camera-motion compensation, issue 16).
+``rois.csv`` (``--rois``): ``label,u,v,width,height``
+    ROI rectangles [px] (centre, size; the picking widget's): each holds one
+    measurement point, whose KLT features stage 03 then detects inside it
+    instead of the ``tracking.roi_size_px`` square centred on the point.
 ``structure.yaml`` (``--structure``)
     The structure (:mod:`trussnb.model.structure_file`); the point files may
-    then give a ``node`` column instead of X, Y, Z, and stage 05 pairs every
-    found mode with the structure's FE mode most like it.
+    then give a ``node`` column instead of X, Y, Z, stage 05 pairs every
+    found mode with the structure's FE mode most like it, and stage 06 tunes
+    its twin (Eq. 13).
+``reference_sensors.csv`` (``--reference-sensors``): ``time,<label>:<x|y|z>,…``
+    Contact sensors' displacement records [m] on their own clock (``time``
+    [s], increasing), one column per sensor, named by the measurement point it
+    is on and its direction (e.g. ``M4:z``). They are the reference of Eq. 10:
+    stage 04 then fits the inverse projection's geometry (the proposed method,
+    Eqs. 10–11) on them, the clock offset and drift first
+    (:func:`trussnb.method.conversion.fit_reference_clock`).
+``case.yaml``'s ``case.baseline`` (``--baseline``)
+    The first (undamaged) visit of the same structure, a user case that has
+    run: this visit reuses its geometry optimum (stage 04) and its twin
+    (stage 06), and stage 06 shows how the modes moved from it.
 
 Axes: Z is vertical (modal identification uses the vertical motion); X and Y
 are the structure's longitudinal and lateral axes, in the user's own frame.
@@ -40,6 +56,7 @@ are the structure's longitudinal and lateral axes, in the user's own frame.
 from __future__ import annotations
 
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +64,8 @@ import numpy as np
 from trussnb.io.case import FILES, USER_FILES, VIDEO_STEM, CaseError, read_points
 
 __all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_user_inputs",
-           "new_case", "import_case", "user_input_dir"]
+           "new_case", "import_case", "user_input_dir", "read_reference_sensors",
+           "ReferenceSensors"]
 
 #: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
 MIN_CONTROL_POINTS = 6
@@ -110,8 +128,89 @@ def _with_nodes(path, table, structure):
     return table
 
 
+@dataclass(frozen=True)
+class ReferenceSensors:
+    """Contact sensors' records as read from ``reference_sensors.csv``.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        The sensors' clock [s], increasing.
+    labels : list of str
+        The measurement point each sensor is on.
+    directions : list of str
+        Its direction, "x", "y" or "z".
+    displacement : ndarray, shape (n, n_sensors)
+        The records [m].
+    """
+
+    time: np.ndarray
+    labels: list
+    directions: list
+    displacement: np.ndarray
+
+
+#: The fewest samples a reference record may have (the clock fit needs a record).
+MIN_REFERENCE_SAMPLES = 10
+
+
+def read_reference_sensors(path, measurement_labels) -> ReferenceSensors:
+    """Read and check ``reference_sensors.csv`` (module docstring).
+
+    Raises
+    ------
+    CaseError
+        No ``time`` column, a column not named ``<label>:<x|y|z>``, a label that is
+        not a measurement point, a sensor given twice, a time axis that does not
+        increase, a value that is not finite, or fewer than 10 samples (each named).
+    """
+    import csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"reference sensors file not found: {path}")
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    if not rows:
+        raise CaseError(f"{path}: empty")
+    head = [c.strip() for c in rows[0]]
+    if not head or head[0] != "time":
+        raise CaseError(f"{path}: the first column must be 'time' [s], got {head[:1]}")
+    labels, dirs = [], []
+    known = set(measurement_labels)
+    for col in head[1:]:
+        lab, sep, d = col.rpartition(":")
+        if not sep or d not in ("x", "y", "z") or not lab:
+            raise CaseError(f"{path}: column {col!r} is not '<label>:<x|y|z>' (e.g. 'M4:z')")
+        if lab not in known:
+            raise CaseError(f"{path}: column {col!r}: {lab!r} is not a measurement point "
+                            f"(they are {', '.join(sorted(known))})")
+        if (lab, d) in zip(labels, dirs):
+            raise CaseError(f"{path}: sensor {col!r} given twice")
+        labels.append(lab)
+        dirs.append(d)
+    if not labels:
+        raise CaseError(f"{path}: no sensor column besides 'time'")
+    try:
+        data = np.array([[float(c) for c in r] for r in rows[1:]], float)
+    except ValueError as exc:
+        raise CaseError(f"{path}: a value is not a number ({exc})") from None
+    if data.ndim != 2 or data.shape[1] != len(head):
+        raise CaseError(f"{path}: every row needs {len(head)} values")
+    if len(data) < MIN_REFERENCE_SAMPLES:
+        raise CaseError(f"{path}: {len(data)} samples; at least {MIN_REFERENCE_SAMPLES}")
+    bad = [head[k] for k in range(data.shape[1]) if not np.isfinite(data[:, k]).all()]
+    if bad:
+        raise CaseError(f"{path}: values not finite in {', '.join(bad)}")
+    if not np.all(np.diff(data[:, 0]) > 0):
+        k = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0])
+        raise CaseError(f"{path}: time does not increase at row {k + 3} "
+                        f"({data[k, 0]} then {data[k + 1, 0]})")
+    return ReferenceSensors(data[:, 0], labels, dirs, data[:, 1:])
+
+
 def check_user_inputs(video, control_points, measurement_points, fixed_points=None,
-                      structure=None) -> dict:
+                      structure=None, reference_sensors=None, rois=None) -> dict:
     """Every check of a user case's inputs, before anything is written.
 
     Parameters
@@ -195,24 +294,41 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
         if clash:
             raise CaseError(f"{fixed_points}: static points may not be control or "
                             f"measurement points: {', '.join(clash)}")
+    if rois is not None:
+        from trussnb.io.case import point_rois
+
+        if not Path(rois).is_file():
+            raise CaseError(f"ROI file not found: {rois}")
+        for lab, (u0, v0, u1, v1) in point_rois(rois, m.labels, m.uv).items():
+            if u0 < 0 or v0 < 0 or u1 > size[0] or v1 > size[1]:
+                raise CaseError(f"{rois}: the ROI of {lab} is partly outside the "
+                                f"{size[0]}×{size[1]} frame")
+    ref = (None if reference_sensors is None
+           else read_reference_sensors(reference_sensors, m.labels))
+    if ref is not None and n_frames and fps:
+        span = ref.time[-1] - ref.time[0]
+        if span < 0.5 * n_frames / fps:
+            raise CaseError(f"{reference_sensors}: the sensors' record spans {span:.3g} s, "
+                            f"less than half the video's {n_frames / fps:.3g} s")
     return {"size": size, "fps": fps, "n_frames": n_frames, "control": c, "measurement": m,
-            "fixed": f, "structure": structure}
+            "fixed": f, "structure": structure, "reference": ref}
 
 
-def _case_yaml(name: str, readout_s: float, fps: float) -> str:
+def _case_yaml(name: str, readout_s: float, fps: float, baseline: str = "") -> str:
     import json
 
     return (f"# A user case (issue 17), made by 'python -m trussnb new-case'. Any key of\n"
             f"# params/defaults.yaml may be set here; the world's defaults: params/worlds/user.yaml.\n"
             f"case:\n  name: {json.dumps(name)}\n"
+            f"  baseline: {json.dumps(baseline)}   # the first visit this one is compared with\n"
             f"world:\n  name: user\n"
             f"video:\n  fps: {fps:.6g}        # the video's nominal rate, as its file says\n"
             f"compensation:\n  readout_s: {readout_s:.6g}   # the camera's rolling-shutter readout [s]; 0: global shutter\n")
 
 
 def new_case(name: str, video, control_points, measurement_points, *, fixed_points=None,
-             lens_target=None, structure=None, readout_s: float = 0.0,
-             force: bool = False) -> Path:
+             lens_target=None, structure=None, reference_sensors=None, rois=None,
+             baseline: str = "", readout_s: float = 0.0, force: bool = False) -> Path:
     """Make user case ``name``'s input folder from the user's files (module docstring).
 
     Everything is checked first (:func:`check_user_inputs`); nothing is written if a
@@ -231,6 +347,16 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
     structure : path, optional
         The structure file (``structure.yaml``): points may name its nodes, and
         stage 05 pairs each found mode with the structure's FE modes.
+    reference_sensors : path, optional
+        Contact sensors' records, the reference of Eq. 10
+        (:func:`read_reference_sensors`).
+    rois : path, optional
+        ROI rectangles, one per measurement point at most
+        (:func:`trussnb.io.case.point_rois`).
+    baseline : str, optional
+        The user case of the structure's first visit, whose geometry optimum and
+        twin this one reuses ("": none); it must exist and measure the same
+        points.
     readout_s : float, optional
         The camera's rolling-shutter readout time [s] (0: global shutter).
     force : bool, optional
@@ -252,7 +378,10 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
         raise CaseError(f"readout_s must be >= 0 s, got {readout_s}")
     if lens_target is not None and not Path(lens_target).is_file():
         raise CaseError(f"lens target video not found: {lens_target}")
-    info = check_user_inputs(video, control_points, measurement_points, fixed_points, structure)
+    info = check_user_inputs(video, control_points, measurement_points, fixed_points, structure,
+                             reference_sensors, rois)
+    if baseline:
+        _check_baseline(name, baseline, info)
     out = user_input_dir(name)
     if out.exists() and not force:
         raise CaseError(f"user case {name!r} exists ({out}); use --force to replace it")
@@ -268,7 +397,11 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
         shutil.copy2(lens_target, tmp / f"lens_target{Path(lens_target).suffix.lower()}")
     if structure is not None:
         shutil.copy2(structure, tmp / USER_FILES["structure"])
-    (tmp / USER_FILES["params"]).write_text(_case_yaml(name, readout_s, info["fps"]))
+    if reference_sensors is not None:
+        shutil.copy2(reference_sensors, tmp / USER_FILES["reference_sensors"])
+    if rois is not None:
+        shutil.copy2(rois, tmp / USER_FILES["rois"])
+    (tmp / USER_FILES["params"]).write_text(_case_yaml(name, readout_s, info["fps"], baseline))
     old = out.with_name(f".{name}.old")
     shutil.rmtree(old, ignore_errors=True)
     if out.exists():
@@ -276,6 +409,45 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
     tmp.rename(out)                        # all or nothing
     shutil.rmtree(old, ignore_errors=True)
     return out
+
+
+def _check_baseline(name: str, baseline: str, info: dict) -> None:
+    """A later visit's baseline: an existing user case, not itself, with the same points."""
+    if baseline == name:
+        raise CaseError(f"case {name!r} cannot be its own baseline")
+    src = user_input_dir(baseline)
+    if not (src / USER_FILES["params"]).exists():
+        raise CaseError(f"baseline {baseline!r} is not a user case (no {src / USER_FILES['params']}); "
+                        f"make the first visit's case first")
+    theirs = read_points(src / USER_FILES["measurement_points"]).labels
+    if sorted(theirs) != sorted(info["measurement"].labels):
+        raise CaseError(f"baseline {baseline!r} measures points {sorted(theirs)}, this visit "
+                        f"{sorted(info['measurement'].labels)}: a later visit measures the "
+                        f"same points (its modes are compared point by point)")
+
+
+def _write_reference(path: Path, ref: ReferenceSensors, node: dict, case: str) -> None:
+    """``reference_displacement.nc`` in the contact-sensor form of the field world (the
+    sensors' own clock ``sensor_time``; a node and a direction per sensor)."""
+    import xarray as xr
+
+    from trussnb.io import conventions as cv
+
+    ds = xr.Dataset(
+        {"displacement": (("sensor_time", "sensor"), ref.displacement,
+                          cv.attrs("m", "contact sensor displacement (the user's record)"))},
+        coords={"sensor_time": ("sensor_time", ref.time, cv.attrs("s", "the sensors' clock")),
+                "sensor": ("sensor", [f"{lab}:{d}" for lab, d in zip(ref.labels,
+                                                                     ref.directions)],
+                           cv.attrs("1", "sensor (point:direction)")),
+                "node": ("sensor", [node[lab] for lab in ref.labels],
+                         cv.attrs("1", "node number of the point it is on")),
+                "direction": ("sensor", list(ref.directions),
+                              cv.attrs("1", "measured direction"))},
+        attrs={"case": case, "kind": "user",
+               "note": "the user's contact sensors (the reference of Eq. 10), on their own "
+                       "clock"})
+    cv.write_dataset(ds, path)
 
 
 def _write_points(path: Path, labels, uv, xyz, nodes) -> None:
@@ -314,10 +486,14 @@ def import_case(params, folder) -> dict[str, Path]:
         raise CaseError(f"{src}: the user case has no video")
     fixed = src / USER_FILES["fixed_points"]
     struct = src / USER_FILES["structure"]
+    sensors = src / USER_FILES["reference_sensors"]
+    rois = src / USER_FILES["rois"]
     info = check_user_inputs(vids[0], src / USER_FILES["control_points"],
                              src / USER_FILES["measurement_points"],
                              fixed if fixed.exists() else None,
-                             struct if struct.exists() else None)
+                             struct if struct.exists() else None,
+                             sensors if sensors.exists() else None,
+                             rois if rois.exists() else None)
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob(f"{VIDEO_STEM}.*"):
@@ -328,7 +504,8 @@ def import_case(params, folder) -> dict[str, Path]:
     except OSError:
         shutil.copy2(vids[0], video)
     for key, present in (("fixed_points", fixed.exists()), ("lens_target", bool(sorted(src.glob("lens_target.*")))),
-                         ("structure", struct.exists())):
+                         ("structure", struct.exists()), ("rois", rois.exists()),
+                         ("reference_displacement", sensors.exists())):
         stale = out / (USER_FILES[key] if key in USER_FILES else FILES[key])
         if not present and stale.exists():
             stale.unlink()          # an earlier version of the case had it; this one has not
@@ -357,6 +534,13 @@ def import_case(params, folder) -> dict[str, Path]:
     if info["fixed"] is not None:
         shutil.copy2(fixed, out / FILES["fixed_points"])
         files["fixed_points"] = out / FILES["fixed_points"]
+    if rois.exists():
+        shutil.copy2(rois, out / FILES["rois"])
+        files["rois"] = out / FILES["rois"]
+    if info["reference"] is not None:
+        _write_reference(out / FILES["reference_displacement"], info["reference"], node,
+                         params.case)
+        files["reference_displacement"] = out / FILES["reference_displacement"]
     lens = sorted(src.glob("lens_target.*"))
     if lens:
         shutil.copy2(lens[0], out / FILES["lens_target"])

@@ -40,9 +40,12 @@ def user_files_from_case(case_folder, out) -> dict[str, Path]:
       their node of the SPEC truss's structure file
       (``params/structures/spec_truss.yaml``);
     * ``control.csv`` — the sensors and the calibration nodes that are not
-      sensors (the far plane), as clicked, with nominal X, Y, Z;
+      sensors (the far plane), as clicked, with nominal X, Y, Z and their node;
     * ``static.csv`` and ``checkerboard.avi`` — the static points and the lens
-      target, when the case has them (the field world's).
+      target, when the case has them (the field world's);
+    * ``sensors.csv`` — the contact sensors' records on their own clock
+      (``time,<label>:<direction>``), when the case has them (the field world's
+      undamaged case: its LVDTs, what a site's logger writes — not the truth).
 
     Parameters
     ----------
@@ -54,8 +57,8 @@ def user_files_from_case(case_folder, out) -> dict[str, Path]:
     Returns
     -------
     dict
-        ``video``, ``control``, ``measurement`` and, when present, ``fixed`` and
-        ``lens`` → path.
+        ``video``, ``control``, ``measurement`` and, when present, ``fixed``,
+        ``lens`` and ``sensors`` → path.
     """
     src, out = Path(case_folder), Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -67,11 +70,26 @@ def user_files_from_case(case_folder, out) -> dict[str, Path]:
              "measurement": out / "measurement.csv"}
     shutil.copy2(video, files["video"])
     _write(files["measurement"], sens, _COLS_NODE)
-    _write(files["control"], sens + [r for r in pick if r["node"] not in nodes])
+    _write(files["control"], sens + [r for r in pick if r["node"] not in nodes], _COLS_NODE)
     if (src / FILES["fixed_points"]).exists():
         files["fixed"] = out / "static.csv"
         shutil.copy2(src / FILES["fixed_points"], files["fixed"])
     if (src / FILES["lens_target"]).exists():
         files["lens"] = out / "checkerboard.avi"
         shutil.copy2(src / FILES["lens_target"], files["lens"])
+    ref_path = src / FILES["reference_displacement"]
+    if ref_path.exists():
+        from trussnb.io.conventions import open_dataset
+
+        ref = open_dataset(ref_path)
+        if "sensor_time" in ref.dims and "displacement" in ref:   # contact sensors
+            label = {int(r["node"]): r["label"] for r in sens}
+            files["sensors"] = out / "sensors.csv"
+            cols = [f"{label[int(n)]}:{d}" for n, d in zip(ref.node.values,
+                                                           ref.direction.values)]
+            with open(files["sensors"], "w", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow(["time", *cols])
+                for t, row in zip(ref.sensor_time.values, ref.displacement.values):
+                    w.writerow([f"{t:.6f}", *(f"{x:.9e}" for x in row)])
     return files
