@@ -49,7 +49,7 @@ from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.method.modal_id import identify_modes
 from trussnb.model.prior import fe_prior
-from trussnb.stages.identify import identify_case
+from trussnb.stages.identify import identify_case, uncertainty_table
 from trussnb.stages.user_report import found_modes_table
 
 params = load_params(case, profile, overrides=overrides)
@@ -108,12 +108,24 @@ if not user:
                           'EFDD diff, OPTME/MX': t4_mx.efdd_difference.values.ravel()},
                          index=pd.MultiIndex.from_product([t4.record.values, t4.mode.values], names=['record', 'mode'])).round(4))
 
+# %% [markdown]
+# ## How sure: each mode's standard error and interval
+# A parametric bootstrap of the record (`trussnb.method.uncertainty`): the record's own model (its identified modes, their modal levels, the channels' noise) simulated `modal.bootstrap` times at the record's length, each copy identified by the same estimator; the spread is the standard error, the mean offset the estimator's bias, and the interval (at `modal.ci_level`) is corrected for it.
+
+# %%
+if 'frequency_se' in modal:
+    display(uncertainty_table(modal).round(4))
+else:
+    print('modal.bootstrap = 0: no uncertainty')
+ci = (np.c_[modal.frequency_ci_low.values[-1], modal.frequency_ci_high.values[-1]]
+      if 'frequency_ci_low' in modal else None)
+
 # %%
 if not user:
     truth = cv.open_dataset(case_file(folder, 'truth'))
     disp = cv.open_dataset(case_file(folder, 'displacement'))
     node = int(disp.node.values[1])
-    plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, component='z').values, disp.displacement.sel(conversion='proposed', point='S2', component='z').values, label='of sensor S2', nperseg=n_seg, fe_frequencies=t4.fe_frequency.values);
+    plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, component='z').values, disp.displacement.sel(conversion='proposed', point='S2', component='z').values, label='of sensor S2', nperseg=n_seg, fe_frequencies=t4.fe_frequency.values, intervals=ci);
 
 # %%
 if not user:
@@ -121,7 +133,9 @@ if not user:
     _, bands, ref = fe_prior()
     y = truth.displacement.sel(node=disp.node.values, component='z').values
     ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, nperseg=n_seg, reference_shapes=ref)])
-    plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, title=f'{case}: truth vs camera', macs=t4.mac.sel(record=rec).values);
+    shape_ci = (np.stack([modal.shape_ci_low.sel(record=rec).values, modal.shape_ci_high.sel(record=rec).values], axis=1)
+                if 'shape_ci_low' in modal else None)
+    plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, title=f'{case}: truth vs camera (camera: its intervals)', macs=t4.mac.sel(record=rec).values, intervals_b=shape_ci);
 
 # %% [markdown]
 # ## Long records: does the refined estimator converge on the FE exact value?

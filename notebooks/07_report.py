@@ -34,6 +34,7 @@ display(profile_note(profile))
 
 # %%
 import json
+import numpy as np
 import pandas as pd
 from trussnb import plots
 from trussnb.evaluate import paper, report
@@ -156,8 +157,9 @@ if len(tw):
     tw = tw.rename(index=label, level='case')
     names = list(dict.fromkeys(tw.index.get_level_values('case')))
     get = lambda col: tw[col].to_numpy().reshape(len(names), 3)
+    ci = np.stack([get('camera CI low [Hz]'), get('camera CI high [Hz]')], axis=-1)
     plots.plot_twin_comparison(names, get('truth EFDD [Hz]'), get('camera EFDD [Hz]'),
-                               get('damaged twin [Hz]'))
+                               get('damaged twin [Hz]'), camera_ci=ci)
     display(tw.round(3))
 else:
     print('no damaged case has results yet')

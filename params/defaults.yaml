@@ -126,6 +126,8 @@ modal:                   # modal identification (notebook 05)
   method: robust
   nperseg: 512           # Welch segment (the paper's Table 4)
   first_samples: 1200    # the paper's Table 4 record, besides the whole one
+  bootstrap: 100         # records of each mode's parametric bootstrap (uncertainty); 0: none
+  ci_level: 0.9          # the intervals' nominal level
 
 twin:                    # Eq. 13 (notebook 06)
   tolerance: 0.01
@@ -152,6 +154,7 @@ quick:                   # for tests and nbval: small frames, 2 s, a small GA
   modal:                 # 240 samples: shorter segments, the whole record only
     nperseg: 128
     first_samples: 0
+    bootstrap: 40
 
 full:                    # the reproduction (the paper's settings)
   video:

@@ -354,8 +354,11 @@ def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
 
 
 def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, label: str = "",
-                     nperseg: int = 512, fe_frequencies=None):
-    """The paper's Fig. 8(a): PSD of one node, truth against the camera estimate."""
+                     nperseg: int = 512, fe_frequencies=None, intervals=None):
+    """The paper's Fig. 8(a): PSD of one node, truth against the camera estimate.
+
+    intervals : (mode, 2) the camera's frequency intervals [Hz], shaded.
+    """
     from scipy.signal import welch
 
     fs = 1.0 / float(time[1] - time[0])
@@ -367,6 +370,10 @@ def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, la
     for i, fr in enumerate(fe_frequencies if fe_frequencies is not None else []):
         ax.axvline(fr, color=SOURCE_COLOURS["fe"], ls="--", lw=0.7,
                    label="FE exact, vertical modes" if i == 0 else None)
+    for i, (lo, hi) in enumerate(intervals if intervals is not None else []):
+        if np.isfinite(lo) and np.isfinite(hi):
+            ax.axvspan(lo, hi, color=SOURCE_COLOURS["camera"], alpha=0.18, lw=0,
+                       label="camera's frequency interval" if i == 0 else None)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("PSD [m²/Hz]")
     ax.set_title(f"power spectral density {label}")
@@ -377,8 +384,11 @@ def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, la
 
 def plot_mode_shapes(shapes_a: np.ndarray, shapes_b: np.ndarray, labels, *,
                      title: str = "", macs=None, names=("truth", "camera"),
-                     sources=("truth", "camera"), stations=None):
+                     sources=("truth", "camera"), stations=None, intervals_b=None):
     """The paper's Fig. 7: mode shapes at the sensors, two sources side by side.
+
+    intervals_b : (mode, 2, point) the second source's interval of each shape
+        component (low, high), drawn as error bars.
 
     shapes_a, shapes_b : (mode, point); sensors S1-S8 on the bottom chord and
         S9-S16 on the top chord (drawn solid and dashed), unit norm.
@@ -392,10 +402,15 @@ def plot_mode_shapes(shapes_a: np.ndarray, shapes_b: np.ndarray, labels, *,
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.4), squeeze=False, sharey=True)
     for k, ax in enumerate(axes[0]):
         a, b = shapes_a[k], shapes_b[k]
-        b = b * np.sign(np.nansum(a * b))
+        sg = np.sign(np.nansum(a * b)) or 1.0
+        b = b * sg
         for sl, ls in ((slice(0, 8), "-"), (slice(8, 16), "--")):
             ax.plot(stations, a[sl], ls, color=ca, marker="o", ms=3)
             ax.plot(stations, b[sl], ls, color=cb, marker="x", ms=5)
+            if intervals_b is not None:
+                lo, hi = np.sort(sg * np.asarray(intervals_b[k])[:, sl], axis=0)
+                ax.errorbar(stations, b[sl], yerr=[b[sl] - lo, hi - b[sl]], fmt="none",
+                            ecolor=cb, elinewidth=0.8, capsize=2)
         t = f"mode {k + 1}" + (f", MAC {macs[k]:.3f}" if macs is not None else "")
         ax.set_title(t, fontsize=10)
         ax.set_xlabel("station along the span")
@@ -468,10 +483,11 @@ def plot_correlation_heatmap(rho: xr.DataArray):
     return fig
 
 
-def plot_twin_comparison(cases, truth, camera, twin):
+def plot_twin_comparison(cases, truth, camera, twin, *, camera_ci=None):
     """The paper's Fig. 11 (frequencies): truth, camera and damaged twin per case.
 
     truth, camera, twin : (n_cases, 3) frequencies [Hz] of the vertical modes.
+    camera_ci : (n_cases, 3, 2) the camera's frequency intervals [Hz] (error bars).
     """
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     x = np.arange(len(cases))
@@ -479,6 +495,10 @@ def plot_twin_comparison(cases, truth, camera, twin):
         ax.plot(x, truth[:, k], "o", color=SOURCE_COLOURS["truth"],
                 label="truth (same estimator)")
         ax.plot(x, camera[:, k], "x", color=SOURCE_COLOURS["camera"], ms=8, label="camera")
+        if camera_ci is not None:
+            ci = np.asarray(camera_ci)[:, k]
+            ax.errorbar(x, camera[:, k], yerr=[camera[:, k] - ci[:, 0], ci[:, 1] - camera[:, k]],
+                        fmt="none", ecolor=SOURCE_COLOURS["camera"], elinewidth=0.9, capsize=3)
         ax.plot(x, twin[:, k], "s", mfc="none", color=SOURCE_COLOURS["twin"],
                 label="tuned twin, damaged")
         ax.set_xticks(x, cases, rotation=60, fontsize=9)

@@ -22,7 +22,8 @@ from trussnb.io.paths import case_dir
 from trussnb.stages.table import REFERENCE_CASE
 
 __all__ = ["case_status", "available_cases", "combine", "table2", "table3", "table3_table",
-           "table3_worlds", "table4", "table4_table", "modal_targets", "table5_table",
+           "table3_worlds", "table4", "table4_table", "camera_interval", "modal_targets",
+           "table5_table",
            "correlation", "damaged_twins", "seed_note"]
 
 
@@ -199,9 +200,12 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
     rows = {}
     for c in w.case.values:
         r = w.sel(case=c)
+        lo, hi = camera_interval(profile, str(c), record, world=world)
         for k, m in enumerate(r.mode.values):
             p = paper.TABLE4.get(str(c))
             rows[(str(c), int(m))] = {
+                "camera CI low [Hz]": lo[k], "camera CI high [Hz]": hi[k],
+                "CI covers FE": bool(lo[k] <= float(r.fe_frequency[k]) <= hi[k]),
                 "FE exact [Hz]": float(r.fe_frequency[k]),
                 "truth FDD [Hz]": float(r.truth_frequency_fdd[k]),
                 "camera FDD [Hz]": float(r.camera_frequency_fdd[k]),
@@ -219,6 +223,21 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
     t = t.round({c: 3 for c in t.columns if c.endswith("[Hz]") or "MAC" in c or "%" in c})
     t.attrs["record"] = record
     return t
+
+
+def camera_interval(profile: str, case: str, record: str, *, world: str = "paper"
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The camera's EFDD frequency interval per vertical mode (``modal_id``'s bootstrap,
+    :mod:`trussnb.method.uncertainty`) of one case and record; NaN without one."""
+    path = case_file(case_dir(case, profile, world), "modal_id")
+    if not path.exists():
+        return np.full(3, np.nan), np.full(3, np.nan)
+    m = cv.open_dataset(path)
+    if "frequency_ci_low" not in m or record not in m.record.values:
+        n = m.sizes["mode"]
+        return np.full(n, np.nan), np.full(n, np.nan)
+    r = m.sel(record=record)
+    return r.frequency_ci_low.values, r.frequency_ci_high.values
 
 
 def modal_targets(profile: str, cases: Sequence[str] | None = None,
@@ -279,9 +298,11 @@ def damaged_twins(profile: str, cases: Sequence[str] | None = None, *, world: st
     for c in found:
         t4 = cv.open_dataset(case_file(case_dir(c, profile, world), "table4")).isel(record=-1)
         tw = cv.open_dataset(case_file(case_dir(c, profile, world), "twin_damaged"))
+        lo, hi = camera_interval(profile, c, str(t4.record.values), world=world)
         for k, m in enumerate(t4.mode.values):
             rows[(c, int(m))] = {"truth EFDD [Hz]": float(t4.truth_frequency_efdd[k]),
                                  "camera EFDD [Hz]": float(t4.camera_frequency_efdd[k]),
+                                 "camera CI low [Hz]": lo[k], "camera CI high [Hz]": hi[k],
                                  "damaged twin [Hz]": float(tw.frequency[k]),
                                  "FE exact [Hz]": float(t4.fe_frequency[k])}
     t = pd.DataFrame(rows).T

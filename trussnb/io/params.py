@@ -313,6 +313,9 @@ SCHEMA: dict[str, Spec] = {
                          "EFDD) or 'classic' (the first implementation)",
                          choices=("robust", "classic")),
     "modal.nperseg": Spec("int", "Welch segment length of the FDD [samples]", 16, 1 << 20),
+    "modal.bootstrap": Spec("int", "records of the parametric bootstrap of each mode's "
+                            "uncertainty (trussnb.method.uncertainty); 0: none", 0, 10000),
+    "modal.ci_level": Spec("float", "nominal level of the modes' intervals", 0.5, 0.999),
     "modal.first_samples": Spec("int", "also identify the first N samples alone (the paper's "
                                 "Table 4: 1200); 0: the whole record only", 0, 1 << 30),
     # digital twin (Eq. 13, notebook 06)

@@ -10,10 +10,11 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.timing import frame_clock_report, to_uniform_clock
+from trussnb.method.uncertainty import bootstrap_modes
 from trussnb.model.prior import fe_prior
 from trussnb.stages.table import USER_WORLD, folder_of, open_input
 
-__all__ = ["identify_case", "records_of"]
+__all__ = ["identify_case", "records_of", "uncertainty_table"]
 
 
 def records_of(params) -> tuple[int | None, ...]:
@@ -119,6 +120,12 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         z = shape[iz:iz + n_keep]
         out[keep] = z / np.linalg.norm(z)
         return out
+
+    # how sure: a parametric bootstrap of each record with the same estimator (issue 18)
+    n_boot = int(m["bootstrap"])
+    unc = [_bootstrap(y_all[:n], fs, r, bands, refs, nperseg, method, n_boot,
+                      float(m["ci_level"]), params.seed, vertical) if n_boot and r else None
+           for n, r in zip(n_samples, rec)]
     lengths = [len(y_all) if n is None else min(n, len(y_all)) for n in n_samples]
     dims = ("record", "mode")
     ds = xr.Dataset(
@@ -145,6 +152,11 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"],
                **({"conversion_note": disp.attrs["note"]} if user and "note" in disp.attrs
                   else {})})
+    if any(u is not None for u in unc):
+        ds = ds.merge(_uncertainty_dataset(unc, ds, n_boot))
+        ds.attrs.update(ci_level=float(m["ci_level"]), bootstrap=n_boot,
+                        uncertainty="parametric bootstrap of the record "
+                                    "(trussnb.method.uncertainty)")
     if user:
         ds = _pair_with_structure(ds, disp, folder)
     if user:   # the spectrum the modes were found on (the whole record), to look at
@@ -223,3 +235,114 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
         mac_prior=(dims, best, cv.attrs("1", "MAC with the structure's FE mode most like it")),
         fe_mode=(dims, fe_mode, cv.attrs("1", "that FE mode's number (structure.yaml)")),
         fe_frequency=(dims, fe_freq, cv.attrs("Hz", "that FE mode's frequency (nominal)")))
+
+
+def _bootstrap(y, fs, modes, bands, refs, nperseg, method, n_boot, level, seed, vertical):
+    """One record's bootstrap: per mode its uncertainties, and the samples of the
+    frequencies, damping ratios and vertical shapes at the points (B, K[, point])."""
+    nper = min(nperseg, len(y))
+
+    def identify(rec):
+        return identify_modes(rec, fs, bands, nperseg=nper, reference_shapes=refs,
+                              method=method)
+    ok = [k for k, e in enumerate(modes) if np.isfinite(e.frequency_efdd)]
+    if not ok:
+        return None
+    use = [modes[k] for k in ok]
+    u, smp = bootstrap_modes(y, fs, use, identify, n_boot=n_boot, level=level, nperseg=nper,
+                             by_order=bands is not None, seed=seed, return_samples=True)
+    K = len(modes)
+    F = np.full((n_boot, K), np.nan)
+    Z = np.full((n_boot, K), np.nan)
+    n_pt = len(vertical(np.real(modes[0].shape)))
+    S = np.full((n_boot, K, n_pt), np.nan)
+    for j, k in enumerate(ok):
+        F[:, k], Z[:, k] = smp["frequency"][:, j], smp["damping"][:, j]
+        ref = vertical(np.real(modes[k].shape))
+        for b in range(n_boot):
+            if np.isfinite(smp["shape"][b, j]).all():
+                v = vertical(smp["shape"][b, j])
+                S[b, k] = v * np.sign(np.nansum(v * ref) or 1.0)
+    per = {k: u[j] for j, k in enumerate(ok)}
+    return per, F, Z, S
+
+
+def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int) -> xr.Dataset:
+    """The bootstrap's results as variables of ``modal_id`` (record, mode[, point])."""
+    from scipy import stats
+
+    R, K, P = ds.sizes["record"], ds.sizes["mode"], ds.sizes["point"]
+    nan = lambda *s: np.full(s, np.nan)  # noqa: E731
+    out = {k: nan(R, K) for k in ("frequency_se", "frequency_bias", "frequency_ci_low",
+                                  "frequency_ci_high", "damping_se", "damping_bias",
+                                  "damping_ci_low", "damping_ci_high", "n_missed")}
+    shape_se, shape_lo, shape_hi = nan(R, K, P), nan(R, K, P), nan(R, K, P)
+    fb, zb, sb = nan(R, n_boot, K), nan(R, n_boot, K), nan(R, n_boot, K, P)
+    for r, got in enumerate(unc):
+        if got is None:
+            continue
+        per, F, Z, S = got
+        fb[r], zb[r], sb[r] = F, Z, S
+        for k, u in per.items():
+            out["frequency_se"][r, k], out["frequency_bias"][r, k] = u.frequency_se, u.frequency_bias
+            out["frequency_ci_low"][r, k], out["frequency_ci_high"][r, k] = u.frequency_ci
+            out["damping_se"][r, k], out["damping_bias"][r, k] = u.damping_se, u.damping_bias
+            out["damping_ci_low"][r, k], out["damping_ci_high"][r, k] = u.damping_ci
+            out["n_missed"][r, k] = u.n_missed
+            zq = stats.norm.ppf(0.5 + u.level / 2)
+            x0 = ds.shape.values[r, k]
+            with np.errstate(invalid="ignore"):
+                se = np.nanstd(S[:, k], axis=0, ddof=1)
+                centre = x0 - (np.nanmean(S[:, k], axis=0) - x0)
+            shape_se[r, k], shape_lo[r, k], shape_hi[r, k] = se, centre - zq * se, centre + zq * se
+    dims = ("record", "mode")
+    unit = {"frequency": "Hz", "damping": "1"}
+    data = {}
+    for key, v in out.items():
+        q = key.split("_")[0]
+        what = key[len(q) + 1:].replace("_", " ")
+        data[key] = (dims, v, cv.attrs("1" if key == "n_missed" else unit[q],
+                                       "bootstrap records that missed the mode" if
+                                       key == "n_missed" else f"EFDD {q}: {what} (bootstrap)"))
+    pdims = ("record", "mode", "point")
+    data.update(
+        shape_se=(pdims, shape_se, cv.attrs("1", "vertical shape: standard error (bootstrap)")),
+        shape_ci_low=(pdims, shape_lo, cv.attrs("1", "vertical shape: interval low")),
+        shape_ci_high=(pdims, shape_hi, cv.attrs("1", "vertical shape: interval high")),
+        frequency_boot=(("record", "boot", "mode"), fb,
+                        cv.attrs("Hz", "bootstrap records' EFDD frequencies")),
+        damping_boot=(("record", "boot", "mode"), zb,
+                      cv.attrs("1", "bootstrap records' EFDD damping ratios")),
+        shape_boot=(("record", "boot", "mode", "point"), sb,
+                    cv.attrs("1", "bootstrap records' vertical shapes (signs aligned)")))
+    return xr.Dataset(data, coords={
+        "record": ds.record, "mode": ds.mode, "point": ds.point,
+        "boot": ("boot", np.arange(n_boot), cv.attrs("1", "bootstrap record"))})
+
+
+def uncertainty_table(modal: xr.Dataset, record: str | None = None):
+    """Each mode's estimates with their bootstrap standard error, bias and interval
+    (``modal_id`` of stage 05; the last record by default).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Per mode: EFDD frequency [Hz], its SE [Hz] and relative SE [%], bias [Hz],
+        interval [Hz]; damping [%] with SE and interval [%]; the bootstrap records
+        that missed the mode.
+    """
+    import pandas as pd
+
+    r = modal.isel(record=-1) if record is None else modal.sel(record=record)
+    if "frequency_se" not in r:
+        raise KeyError("this modal_id has no uncertainty (modal.bootstrap: 0)")
+    f = r.frequency_efdd.values
+    return pd.DataFrame(
+        {"EFDD [Hz]": f, "SE [Hz]": r.frequency_se.values,
+         "SE [%]": 100 * r.frequency_se.values / f, "bias [Hz]": r.frequency_bias.values,
+         "CI low [Hz]": r.frequency_ci_low.values, "CI high [Hz]": r.frequency_ci_high.values,
+         "damping [%]": 100 * r.damping_efdd.values, "damping SE [%]": 100 * r.damping_se.values,
+         "damping CI low [%]": 100 * r.damping_ci_low.values,
+         "damping CI high [%]": 100 * r.damping_ci_high.values,
+         "missed": r.n_missed.values.astype(int)},
+        index=pd.Index(r.mode.values, name="mode"))

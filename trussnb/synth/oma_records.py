@@ -56,7 +56,7 @@ class ModalCase:
 
 
 def modal_record(case: ModalCase, fs: float, n_samples: int, *, seed: int = 0,
-                 sub: int = 8) -> np.ndarray:
+                 sub: int = 8, burn_in: int = 0) -> np.ndarray:
     """The record y (n_samples, ch) = Σ_r φ_r q_r(t) + noise of a :class:`ModalCase`.
 
     Parameters
@@ -72,6 +72,9 @@ def modal_record(case: ModalCase, fs: float, n_samples: int, *, seed: int = 0,
     sub : int, optional
         Integration steps per sample (the modal responses are exact for
         forces linear between steps).
+    burn_in : int, optional
+        Samples integrated and discarded first (0: the record starts at rest;
+        some 8 / (ζ ω) seconds make it stationary).
 
     Returns
     -------
@@ -79,11 +82,11 @@ def modal_record(case: ModalCase, fs: float, n_samples: int, *, seed: int = 0,
         The record [1].
     """
     rng = np.random.default_rng(seed)
-    n = int(n_samples) * sub
+    n = (int(n_samples) + int(burn_in)) * sub
     w = rng.standard_normal((n, len(case.frequencies))) * np.asarray(case.force_std)
     q = integrate_modal(2 * np.pi * np.asarray(case.frequencies), np.asarray(case.damping),
                         w, 1.0 / (fs * sub))
-    y = q[::sub] @ np.asarray(case.shapes)
+    y = q[::sub][int(burn_in):] @ np.asarray(case.shapes)
     return y + case.noise * y.std() * rng.standard_normal(y.shape)
 
 

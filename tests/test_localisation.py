@@ -1,0 +1,120 @@
+"""Damage localisation (issue 18, item 3) on exact FE modes.
+
+The "measured" changes are the exact eigen solution of the SPEC truss with one member's
+E reduced — full solves, not the screen's Rayleigh–Ritz — so the screen's approximation
+and the refinement are both tested. A symmetric beam whose mirror members change the
+frequencies alike returns them as one group.
+"""
+import numpy as np
+import pytest
+
+from trussnb.method.localisation import REDUCTIONS, damage_model, localise, screen_members
+from trussnb.model.fe import FEModel, modal_analysis
+from trussnb.model.structure import build_truss
+from trussnb.model.structure_file import read_structure
+
+SIGMA_F, SIGMA_PHI = 0.002, 0.005     # 0.2 % in frequency, 0.005 per shape component
+
+
+@pytest.fixture(scope="module")
+def truss_twin():
+    t = build_truss()
+    model = FEModel.from_truss(t)
+    from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
+
+    dm = damage_model(model, t.sensor_nodes, E=YOUNGS_MODULUS, G=SHEAR_MODULUS,
+                      density=DENSITY)
+    dm.screen()
+    return t, model, dm
+
+
+def _observed(dm, model, sensors, member, reduction):
+    """Exact changes of the tracked modes: a full eigen solve, picked as stage 05 does."""
+    from trussnb.method.localisation import _predict
+
+    e = np.ones(len(model.ke_el))
+    e[member] = 1.0 - reduction
+    m = modal_analysis(model, n_modes=dm.basis.shape[1], E=dm.E, G=dm.G,
+                       density=dm.density, e_factors=e)
+    return _predict(dm, m.frequency.values, m.shape.sel(node=sensors, dof="uz").values.T)
+
+
+def test_the_screen_matches_exact_solves(truss_twin):
+    t, model, dm = truss_twin
+    mem = t.member_by_index(5)
+    delta, dphi = screen_members(dm, [mem])
+    for r in (0.3, 0.6):
+        d, p = _observed(dm, model, t.sensor_nodes, mem, r)
+        k = int(round(r * 100))
+        np.testing.assert_allclose(delta[0, k], d, rtol=0.02, atol=2e-5)
+        assert np.abs(dphi[0, k] - p).max() < 0.01
+
+
+@pytest.mark.parametrize("index", range(1, 30))
+def test_every_captured_member_is_found(truss_twin, index):
+    t, model, dm = truss_twin
+    mem = t.member_by_index(index)
+    for r in (0.3, 0.6):
+        d, p = _observed(dm, model, t.sensor_nodes, mem, r)
+        loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), n_refine=3)
+        assert mem in loc.group[0], (index, r, loc.members[:3])
+        assert abs(loc.reduction[0] - r) <= 0.011
+        assert loc.interval[0] - 0.011 <= r <= loc.interval[1] + 0.011
+        assert loc.detectable and loc.objective[0] < 1e-3
+
+
+def _beam(tmp_path, n_el=12, L=6.0):
+    """A simply supported beam bending in the x–z plane only (uy, rx, rz held at every
+    node), so its bending modes are not the tube's degenerate y/z pairs."""
+    nodes = "\n".join(f"  {k + 1}: [{L * k / n_el}, 0.0, 0.0]" for k in range(n_el + 1))
+    members = "\n".join(f"  - [{k + 1}, {k + 2}]" for k in range(n_el))
+    sup = [f"  {k + 1}: [uy, rx, rz]" for k in range(n_el + 1)]
+    sup[0] = "  1: [ux, uy, uz, rx, rz]"
+    sup[-1] = f"  {n_el + 1}: [uy, uz, rx, rz]"
+    p = tmp_path / "beam.yaml"
+    p.write_text("units: SI\nmaterial: {E: 2.1e11, G: 8.1e10, density: 7850.0}\n"
+                 "section: {outer_diameter: 0.06, inner_diameter: 0.05}\n"
+                 f"nodes:\n{nodes}\nmembers:\n{members}\nsupports:\n" + "\n".join(sup) + "\n")
+    return read_structure(p)
+
+
+def test_mirror_members_seen_alike_are_one_group(tmp_path):
+    """A simply supported beam, sensors symmetric about midspan, frequencies alone: a
+    loss in element 3 and in its mirror element 10 change every frequency alike, so
+    the result is their group, not a guess between them."""
+    st = _beam(tmp_path)
+    model = st.fe_model()
+    sensors = np.arange(2, 13)                         # every inner node
+    fe = modal_analysis(model, n_modes=12, E=st.E, G=st.G, density=st.density)
+    z = fe.shape.sel(node=sensors, dof="uz").values
+    x = fe.shape.sel(node=sensors, dof="ux").values
+    bend = [k for k in range(12) if np.sum(z[k] ** 2) > 10 * np.sum(x[k] ** 2)][:3]
+    # Euler–Bernoulli: the bending frequencies go as 1 : 4 : 9
+    np.testing.assert_allclose(fe.frequency.values[bend] / fe.frequency.values[bend[0]],
+                               [1, 4, 9], rtol=0.02)
+    dm = damage_model(model, sensors, E=st.E, G=st.G, density=st.density,
+                      start_shapes=z[bend] / np.linalg.norm(z[bend], axis=1, keepdims=True))
+    mem, mirror = 2, 9                                 # elements 3 and 10 (0-based)
+    from trussnb.method.localisation import _predict
+
+    e = np.ones(len(model.ke_el))
+    e[mem] = 0.6
+    m = modal_analysis(model, n_modes=dm.basis.shape[1], E=st.E, G=st.G, density=st.density,
+                       e_factors=e)
+    d, p = _predict(dm, m.frequency.values, m.shape.sel(node=sensors, dof="uz").values.T)
+    loc = localise(dm, d, np.full(p.shape, np.nan), np.full(3, SIGMA_F),
+                   np.full(p.shape, np.inf))
+    assert set(loc.group[0]) >= {mem, mirror}
+    assert set(loc.members[:2]) == {mem, mirror}
+    assert abs(loc.reduction[0] - 0.4) <= 0.011
+    # with the shapes the sensors tell them apart
+    loc2 = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI))
+    assert loc2.members[0] == mem and mirror not in loc2.group[0]
+
+
+def test_no_change_is_not_detectable(truss_twin):
+    t, model, dm = truss_twin
+    loc = localise(dm, np.zeros(3), np.zeros((3, 16)), np.full(3, SIGMA_F),
+                   np.full((3, 16), SIGMA_PHI))
+    assert not loc.detectable and loc.reduction[0] <= 0.05
+    assert len(REDUCTIONS) == 96 and REDUCTIONS[-1] == 0.95

@@ -1,0 +1,381 @@
+"""Where is the damage: the member and the stiffness loss that explain a damaged case's
+modes (issue 18, item 3).
+
+The paper builds each damaged twin from the *known* damage (Fig. 11); a user wants the
+inverse. With the twin tuned on the undamaged case (its E, G, ρ), every member m of the
+structure and every reduction r of its E on a grid (0 … 0.95, step 0.01) predicts the
+relative change of each tracked mode's frequency, δ_k(m, r) = f_k(m, r) / f_k(0) − 1, and
+the change of its vertical shape at the sensors, Δφ_k(m, r) = φ_k(m, r) − φ_k(0). The
+measured changes — the damaged case's modes against the undamaged case's, so that the
+twin's own constant error cancels to first order — are compared through
+
+    J(m, r) = Σ_k (δ_k(m, r) − δ̂_k)² / σ²_δ,k + Σ_k Σ_p (Δφ_kp(m, r) − Δφ̂_kp)² / σ²_φ,kp,
+
+the σ² the sums of the two cases' variances (their bootstrap standard errors,
+:mod:`trussnb.method.uncertainty`). J is a χ² of the measurement errors, so the
+reductions with J(m*, r) − J_min ≤ χ²₁(level) form the interval on the best member's
+reduction (profile likelihood), and a member whose best J is within χ²₁(level) of the
+overall best cannot be told from it by these data.
+
+**Fast, exact where it matters.** A stiffness loss in one member changes K by
+r E K_m, K_m of rank ≤ 6. The screen solves each member's eigenproblem in a
+Rayleigh–Ritz basis of the undamaged twin's lowest modes and the static responses
+K₀⁻¹ K_m to the member's own DOFs (which carry the local change exactly in the static
+limit): a 30-odd-dimensional problem per reduction, all reductions of a member in one
+batched solve (:func:`screen_members`). The best candidates are then solved exactly on
+the full model (:func:`localise`).
+
+**Members the data cannot tell apart** (a symmetric pair, or members whose changes the
+sensors see alike) are reported as one group: two members are grouped when their
+predicted changes differ by less than one unit of J at every reduction of the grid —
+their sensitivities, scaled by the measurement errors, are collinear and of one size.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from scipy import stats
+
+from trussnb.model.fe import FEModel, modal_analysis
+
+__all__ = ["REDUCTIONS", "DamageModel", "Localisation", "damage_model", "screen_members",
+           "localise"]
+
+#: The screened reductions of a member's E: 0 … 0.95, step 0.01.
+REDUCTIONS = np.round(np.arange(0, 96) * 0.01, 2)
+
+
+@dataclass
+class DamageModel:
+    """The twin prepared for screening (:func:`damage_model`).
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    model : FEModel
+        The frame model.
+    sensors : ndarray of int
+        Sensor node numbers (1-based).
+    E, G, density : float
+        The twin's tuned properties [Pa, Pa, kg/m³].
+    frequency : ndarray, shape (K,)
+        The tracked modes' undamaged frequencies [Hz].
+    shapes : ndarray, shape (K, n_sensors)
+        Their undamaged vertical sensor shapes [1], unit norm.
+    basis : ndarray, shape (n_free, n_ritz)
+        The undamaged lowest modes (free DOFs), mass-normalised.
+    free : ndarray of bool, shape (n_dof,)
+        The unsupported DOFs.
+    """
+
+    model: FEModel
+    sensors: np.ndarray
+    E: float
+    G: float
+    density: float
+    frequency: np.ndarray
+    shapes: np.ndarray
+    basis: np.ndarray
+    free: np.ndarray
+    _K0: np.ndarray = None
+    _M: np.ndarray = None
+    _chol: tuple = None
+    _uz: np.ndarray = None
+    _screen: tuple = None
+
+    def screen(self) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`screen_members` of every member over :data:`REDUCTIONS`, computed once
+        (it does not depend on the observations)."""
+        if self._screen is None:
+            self._screen = screen_members(self)
+        return self._screen
+
+
+def _unit(s):
+    return s / np.linalg.norm(s, axis=-1, keepdims=True)
+
+
+def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
+                 start_shapes=None, n_vertical: int = 3, n_ritz: int = 12) -> DamageModel:
+    """The twin (undamaged, its tuned E, G, ρ) ready for :func:`screen_members`.
+
+    Parameters
+    ----------
+    model : FEModel
+        The frame model (the SPEC truss's, or a ``structure.yaml``'s).
+    sensors : array_like of int
+        Sensor node numbers.
+    E, G, density : float
+        The twin's properties.
+    start_shapes : ndarray, shape (K, n_sensors), optional
+        The tracked modes' sensor shapes (a user structure's paired modes); default
+        the FE classification's first ``n_vertical`` vertical modes.
+    n_vertical : int, optional
+        Tracked vertical modes without ``start_shapes``.
+    n_ritz : int, optional
+        Fewest undamaged modes in the screening basis (it holds every one up to
+        (1 + 2 × :data:`BAND`) times the highest tracked frequency, and two more).
+    """
+    sensors = np.asarray(sensors, int)
+    KE, KG, M0 = model.matrices()
+    free = ~model.fixed
+    K0 = (E * KE + G * KG)[np.ix_(free, free)]
+    M = (density * M0)[np.ix_(free, free)]
+    n_all = K0.shape[0]
+    m = modal_analysis(model, n_modes=min(60, n_all), E=E, G=G, density=density)
+    uz = m.shape.sel(node=sensors, dof="uz").values
+    if start_shapes is None:
+        idx = np.flatnonzero(m.vertical_order.values > 0)[:n_vertical]
+    else:
+        idx = [int(np.argmax([abs(np.dot(_unit(s), _unit(p))) for s in uz]))
+               for p in np.asarray(start_shapes)]
+    shapes = _unit(uz[idx])
+    # the basis: every undamaged mode up to beyond the tracked ones' bands, at least n_ritz
+    f_top = (1 + 2 * BAND) * float(m.frequency.values[idx].max())
+    n = min(n_all, max(n_ritz, int(np.sum(m.frequency.values <= f_top)) + 2))
+    lam, vec = scipy.linalg.eigh(K0, M, subset_by_index=[0, n - 1], driver="gvx")
+    if start_shapes is not None:
+        shapes *= np.sign(np.sum(shapes * np.asarray(start_shapes), axis=1))[:, None]
+    # the sensors' uz rows of the free DOFs
+    dof = (sensors - 1) * 6 + 2
+    where = -np.ones(model.n_dof, int)
+    where[free] = np.arange(free.sum())
+    if np.any(where[dof] < 0):
+        raise ValueError("a sensor's vertical DOF is supported")
+    sel = np.zeros((len(sensors), int(free.sum())))
+    sel[np.arange(len(sensors)), where[dof]] = 1.0
+    dm = DamageModel(model, sensors, float(E), float(G), float(density),
+                     m.frequency.values[idx], shapes, vec, free)
+    dm._K0, dm._M, dm._chol, dm._uz = K0, M, scipy.linalg.cho_factor(K0), sel
+    return dm
+
+
+def _member_stiffness(dm: DamageModel, member: int) -> tuple[np.ndarray, np.ndarray]:
+    """E K_m on the member's free DOFs: (its free DOF rows, the 12×12-or-less block)."""
+    where = -np.ones(dm.model.n_dof, int)
+    where[dm.free] = np.arange(dm.free.sum())
+    d = where[dm.model.dof_index[member]]
+    keep = d >= 0
+    return d[keep], dm.E * dm.model.ke_el[member][np.ix_(keep, keep)]
+
+
+#: A tracked mode is looked for within ±15 % of its undamaged frequency (stage 05's
+#: bands around the FE prior are as wide).
+BAND = 0.15
+
+
+def _predict(dm: DamageModel, f: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tracked modes among candidates f (…, n), s (…, n_sensors, n): the one of highest
+    MAC with the undamaged shape within ±:data:`BAND` of its frequency, as stage 05
+    picks it; returns δ (…, K) and Δφ (…, K, n_sensors)."""
+    su = _unit(np.swapaxes(s, -1, -2))                        # (…, n, n_sens)
+    macs = np.einsum("...ip,kp->...ki", su, dm.shapes) ** 2    # (…, K, n)
+    near = np.abs(f[..., None, :] / dm.frequency[:, None] - 1.0) <= BAND
+    pick = np.argmax(np.where(near, macs, -1.0), axis=-1)      # (…, K)
+    fk = np.take_along_axis(f, pick, axis=-1)
+    sk = np.take_along_axis(su, pick[..., None], axis=-2)      # (…, K, n_sens)
+    sk *= np.sign(np.sum(sk * dm.shapes, axis=-1, keepdims=True))
+    return fk / dm.frequency - 1.0, sk - dm.shapes
+
+
+def screen_members(dm: DamageModel, members=None, reductions=REDUCTIONS
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted changes of every member at every reduction, by Rayleigh–Ritz.
+
+    Returns
+    -------
+    delta : ndarray, shape (n_members, n_r, K)
+        Relative frequency changes [1].
+    dphi : ndarray, shape (n_members, n_r, K, n_sensors)
+        Shape changes [1].
+    """
+    members = np.arange(len(dm.model.ke_el)) if members is None else np.asarray(members)
+    r = np.asarray(reductions, float)
+    K = len(dm.frequency)
+    delta = np.zeros((len(members), len(r), K))
+    dphi = np.zeros((len(members), len(r), K, len(dm.sensors)))
+    for i, mem in enumerate(members):
+        d, Km = _member_stiffness(dm, int(mem))
+        B = np.zeros((dm._K0.shape[0], len(d)))
+        B[d] = Km
+        X = scipy.linalg.cho_solve(dm._chol, B)                 # static responses
+        V, _ = np.linalg.qr(np.column_stack([dm.basis, X]))
+        Kr0 = V.T @ dm._K0 @ V
+        Vd = V[d]
+        Kmr = Vd.T @ Km @ Vd
+        Mr = V.T @ dm._M @ V
+        L = np.linalg.cholesky(0.5 * (Mr + Mr.T))
+        Li = np.linalg.inv(L)
+        A = Li @ (Kr0[None] - r[:, None, None] * Kmr[None]) @ Li.T
+        lam, w = np.linalg.eigh(0.5 * (A + np.swapaxes(A, 1, 2)))
+        n_use = lam.shape[1]
+        f = np.sqrt(np.clip(lam[:, :n_use], 0, None)) / (2 * np.pi)
+        shp = (dm._uz @ V @ Li.T) @ w[:, :, :n_use]               # (n_r, n_sens, n_use)
+        delta[i], dphi[i] = _predict(dm, f, shp)
+    return delta, dphi
+
+
+def _exact(dm: DamageModel, member: int, reductions) -> tuple[np.ndarray, np.ndarray]:
+    """The same predictions by full eigen solves."""
+    out_d, out_p = [], []
+    for r in reductions:
+        e = np.ones(len(dm.model.ke_el))
+        e[member] = 1.0 - r
+        m = modal_analysis(dm.model, n_modes=dm.basis.shape[1], E=dm.E, G=dm.G,
+                           density=dm.density, e_factors=e)
+        s = m.shape.sel(node=dm.sensors, dof="uz").values.T       # (n_sens, n)
+        d, p = _predict(dm, m.frequency.values, s)
+        out_d.append(d)
+        out_p.append(p)
+    return np.array(out_d), np.array(out_p)
+
+
+@dataclass(frozen=True)
+class Localisation:
+    """The ranked candidates of :func:`localise`.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    members : ndarray of int, shape (n,)
+        Member positions (0-based in the model's member list), best first.
+    reduction : ndarray, shape (n,)
+        Each one's best reduction of E [1].
+    objective : ndarray, shape (n,)
+        Each one's least J [1] (exact eigen solves for the refined ones).
+    group : list of ndarray
+        For each ranked member, the members the data cannot tell from it (itself
+        included).
+    interval : tuple of float
+        The best member's reduction interval at ``level`` (profile of J).
+    profile : ndarray, shape (n_r,)
+        J of the best member over :data:`REDUCTIONS` (screen; exact near the
+        optimum, where the interval is read).
+    level : float
+        The interval's level.
+    detectable : bool
+        Whether the best J is below J at r = 0 by more than χ²₁(level) (a
+        change the data show at all).
+    """
+
+    members: np.ndarray
+    reduction: np.ndarray
+    objective: np.ndarray
+    group: list
+    interval: tuple
+    profile: np.ndarray
+    level: float
+    detectable: bool
+
+
+def _objective(delta, dphi, d_obs, p_obs, sd, sp):
+    """J of predictions (…, K) and (…, K, n_s) against observations (K,), (K, n_s)."""
+    use = np.isfinite(p_obs) & np.isfinite(sp)
+    pj = np.where(use, (dphi - np.nan_to_num(p_obs)) / np.where(use, sp, 1.0), 0.0)
+    return np.sum(((delta - d_obs) / sd) ** 2, axis=-1) + np.sum(pj ** 2, axis=(-1, -2))
+
+
+def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
+             members=None, reductions=REDUCTIONS, level: float = 0.90, n_refine: int = 5,
+             n_ranked: int = 10) -> Localisation:
+    """Rank the members by how well one stiffness loss in each explains the changes.
+
+    Parameters
+    ----------
+    dm : DamageModel
+        The undamaged twin (:func:`damage_model`).
+    delta_obs : array_like, shape (K,)
+        Measured relative frequency changes f_damaged / f_undamaged − 1 [1].
+    dphi_obs : array_like, shape (K, n_sensors)
+        Measured shape changes [1] (NaN: a sensor not measured).
+    sigma_delta : array_like, shape (K,)
+        Their standard errors [1].
+    sigma_dphi : array_like, shape (K, n_sensors)
+        The shape changes' standard errors [1] (inf: not used).
+    members : array_like of int, optional
+        Member positions screened (default all).
+    reductions : array_like, optional
+        The reduction grid (default :data:`REDUCTIONS`).
+    level : float, optional
+        Level of the interval and of the "cannot tell apart" threshold.
+    n_refine : int, optional
+        Best candidates re-solved exactly (full eigen solves near their best r).
+    n_ranked : int, optional
+        Candidates returned.
+
+    Returns
+    -------
+    Localisation
+    """
+    d_obs, p_obs = np.asarray(delta_obs, float), np.asarray(dphi_obs, float)
+    sd, sp = np.asarray(sigma_delta, float), np.asarray(sigma_dphi, float)
+    r = np.asarray(reductions, float)
+    if members is None and np.array_equal(r, REDUCTIONS):
+        members = np.arange(len(dm.model.ke_el))
+        delta, dphi = dm.screen()
+    else:
+        members = np.arange(len(dm.model.ke_el)) if members is None else np.asarray(members)
+        delta, dphi = screen_members(dm, members, r)
+    J = _objective(delta, dphi, d_obs, p_obs, sd, sp)              # (n_m, n_r)
+    best_r = np.argmin(J, axis=1)
+    Jmin = J[np.arange(len(members)), best_r]
+    order = np.argsort(Jmin)
+    # the best few: exact solves around their screened optimum
+    exact = {}
+    for i in order[:n_refine]:
+        got: dict[int, float] = {}
+        lo, hi = max(0, best_r[i] - 3), min(len(r), best_r[i] + 4)
+        for _ in range(4):                 # walk on while the optimum is at the window's edge
+            todo = [k for k in range(lo, hi) if k not in got]
+            if todo:
+                de, pe = _exact(dm, int(members[i]), r[todo])
+                got.update(zip(todo, _objective(de, pe, d_obs, p_obs, sd, sp)))
+            k = min(got, key=got.get)
+            if 0 < k == lo:
+                lo, hi = max(0, lo - 4), lo
+            elif k == hi - 1 < len(r) - 1:
+                lo, hi = hi, min(len(r), hi + 4)
+            else:
+                break
+        exact[i] = (float(got[k]), float(r[k]))
+    Jbest = np.array([exact[i][0] if i in exact else Jmin[i] for i in range(len(members))])
+    rbest = np.array([exact[i][1] if i in exact else r[best_r[i]] for i in range(len(members))])
+    order = np.argsort(Jbest)
+    chi = stats.chi2.ppf(level, 1)
+    top = order[:max(n_ranked, 20)]
+    # members the data cannot tell apart: predictions within one unit of J everywhere
+    use = np.isfinite(p_obs) & np.isfinite(sp)
+
+    def scaled(i):
+        a = delta[i] / sd
+        b = np.where(use, dphi[i] / np.where(use, sp, 1.0), 0.0)
+        return np.concatenate([a, b.reshape(len(r), -1)], axis=1)
+    pred = {i: scaled(i) for i in top}
+    groups = []
+    for i in order[:n_ranked]:
+        same = [int(members[j]) for j in top
+                if j == i or np.max(np.sum((pred[i] - pred[j]) ** 2, axis=1)) < 1.0]
+        groups.append(np.array(sorted(same)))
+    b = order[0]
+    prof = J[b].copy()
+    # the interval from exact solves where the screened profile is near its minimum
+    near = np.flatnonzero(prof <= prof.min() + 4 * chi)
+    k0 = int(np.argmin(np.abs(r - rbest[b])))
+    near = np.union1d(near, np.arange(max(0, k0 - 2), min(len(r), k0 + 3)))
+    if len(near) > 16:
+        near = near[::int(np.ceil(len(near) / 16))]
+    de, pe = _exact(dm, int(members[b]), r[near])
+    prof[near] = _objective(de, pe, d_obs, p_obs, sd, sp)
+    Jb = min(float(prof.min()), float(Jbest[b]))
+    inside = r[near][prof[near] <= Jb + chi]
+    if not len(inside):
+        inside = np.array([rbest[b]])
+    J0 = float(_objective(np.zeros_like(d_obs), np.zeros_like(p_obs), d_obs, p_obs, sd, sp))
+    return Localisation(members[order[:n_ranked]], rbest[order[:n_ranked]],
+                        Jbest[order[:n_ranked]], groups,
+                        (float(inside.min()), float(inside.max())), prof, float(level),
+                        bool(J0 - Jbest[b] > chi))

@@ -1,0 +1,332 @@
+"""How sure is each identified mode: a parametric bootstrap of the record (issue 18, item 1).
+
+An FDD/EFDD estimate has no textbook variance: its random error depends on the
+record's length, the mode's damping, the noise, the Welch segments and on every
+choice of the picker and the bell, and on the SPEC truss's 12-s videos it was
+measured at 1.5–3.2 times the classic √(ζ/(2π f T)). A record of 12 s at
+120 fps also holds only four 512-sample Welch segments, too few to resample
+segments (a non-parametric block bootstrap of the spectrum) or to split the
+record into independent blocks. So the uncertainty is taken from the record
+itself by a **parametric bootstrap**:
+
+1. **the record's own model**: the identified modes (frequency f_k, damping ζ_k,
+   real shape φ_k); each mode's modal variance σ_k² from its modal coordinate
+   q_k = (Φ⁺ y)_k — Φ⁺ the pseudo-inverse of the found shapes — by fitting the
+   expected Welch spectrum of a sampled SDOF oscillator
+   (:func:`trussnb.method.modal_id.sdof_model_spectrum`) to q_k's spectrum near
+   the peak, above its floor; and each channel's white noise level from the
+   residual y − Φ q (the median of its spectrum in the band of the modes,
+   divided by 1 − P_cc, the share of channel c's noise the projection P onto
+   the shapes leaves in the residual);
+2. **B records like it**: each mode an AR(2) process with the poles of the
+   sampled oscillator, exp((−ζ ± i √(1 − ζ²)) ω Δt), started stationary,
+   scaled to σ_k, times its shape, plus the channels' noise — of the record's
+   length and rate;
+3. **the same estimator on each** (the caller's ``identify``, so the bands, the
+   prior, the detection criterion and the EFDD settings are those of the
+   estimate itself), each mode matched to the original one it is (by band, or
+   by Eq. 13's per-mode term and MAC ≥ 0.8).
+
+The spread of the B estimates about the value they were simulated at is the
+standard error; their mean offset from it is the estimator's bias at that
+value (EFDD's damping, in particular, is biased on short records). The
+interval is the bias-corrected normal one, θ̂ − b̂ ± z σ̂ (z for the level,
+1.645 at 90 %), so a biased estimator's interval still sits where the true value
+is likely to be. What the model leaves out — modes not found, a coloured
+excitation, noise that is not white — it does not cover; the coverage on truth
+records is measured, not assumed (``benchmarks/bench_mode_uncertainty.py``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy import signal, stats
+
+from trussnb.method.modal_basics import ModalIDError, mac
+from trussnb.method.modal_id import ModeEstimate, sdof_model_spectrum
+
+__all__ = ["RecordModel", "ModeUncertainty", "record_model", "simulate_records",
+           "bootstrap_modes", "match_modes"]
+
+
+@dataclass(frozen=True)
+class RecordModel:
+    """The generating model fitted to a record (step 1 of the module docstring).
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    frequency : ndarray, shape (K,)
+        Natural frequencies [Hz].
+    damping : ndarray, shape (K,)
+        Damping ratios [1].
+    shapes : ndarray, shape (K, ch)
+        Real mode shapes [1], unit norm.
+    modal_std : ndarray, shape (K,)
+        Standard deviation of each modal coordinate [record unit].
+    noise_std : ndarray, shape (ch,)
+        White noise standard deviation per channel [record unit].
+    fs : float
+        Sampling rate [Hz].
+    n_samples : int
+        Record length [samples].
+    """
+
+    frequency: np.ndarray
+    damping: np.ndarray
+    shapes: np.ndarray
+    modal_std: np.ndarray
+    noise_std: np.ndarray
+    fs: float
+    n_samples: int
+
+
+@dataclass(frozen=True)
+class ModeUncertainty:
+    """Standard errors, biases and intervals of one mode's estimates.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    frequency_se, frequency_bias : float
+        Of the EFDD frequency [Hz].
+    frequency_ci : tuple of float
+        Its interval (low, high) [Hz] at ``level``.
+    damping_se, damping_bias : float
+        Of the EFDD damping ratio [1].
+    damping_ci : tuple of float
+        Its interval [1].
+    shape_se : ndarray, shape (ch,)
+        Of each shape component [1] (the shape unit norm, signs aligned).
+    shape_ci : ndarray, shape (2, ch)
+        Each component's interval (low row, high row) [1].
+    level : float
+        The intervals' nominal level [1].
+    n_boot : int
+        Bootstrap records analysed.
+    n_missed : int
+        Of them, those where the estimator did not find this mode.
+    """
+
+    frequency_se: float
+    frequency_bias: float
+    frequency_ci: tuple
+    damping_se: float
+    damping_bias: float
+    damping_ci: tuple
+    shape_se: np.ndarray
+    shape_ci: np.ndarray
+    level: float
+    n_boot: int
+    n_missed: int
+
+
+def _floor(p: np.ndarray) -> float:
+    return float(np.median(p))
+
+
+def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
+                 nperseg: int = 512) -> RecordModel:
+    """Fit the bootstrap's generating model to a record (module docstring, step 1).
+
+    Parameters
+    ----------
+    y : ndarray, shape (n_time, ch)
+        The record the modes were identified on.
+    fs : float
+        Sampling rate [Hz].
+    modes : sequence of ModeEstimate
+        Its identified modes (EFDD frequency and damping, shapes over ``ch``).
+    nperseg : int, optional
+        Welch segment of the spectra fitted [samples] (the identification's).
+
+    Returns
+    -------
+    RecordModel
+
+    Raises
+    ------
+    ModalIDError
+        No mode, a mode without EFDD frequency, or shapes of another length
+        than the record's channels.
+    """
+    y = np.asarray(y, float)
+    if not len(modes):
+        raise ModalIDError("no mode to bootstrap")
+    f = np.array([m.frequency_efdd for m in modes], float)
+    if not np.isfinite(f).all():
+        raise ModalIDError(f"modes without an EFDD frequency: {np.round(f, 3).tolist()} Hz")
+    z = np.array([m.damping_efdd for m in modes], float)
+    z = np.where(np.isfinite(z) & (z > 0), z, 0.01)          # an unfitted damping: 1 %
+    z = np.clip(z, 1e-4, 0.3)
+    phi = np.array([np.real(m.shape) for m in modes], float)
+    if phi.shape[1] != y.shape[1]:
+        raise ModalIDError(f"shapes of {phi.shape[1]} channels for a record of {y.shape[1]}")
+    phi /= np.linalg.norm(phi, axis=1, keepdims=True)
+    n, ch = y.shape
+    K = len(f)
+    nper = min(int(nperseg), n)
+    y0 = y - y.mean(0)
+    q = y0 @ np.linalg.pinv(phi)                              # (n, K): y ≈ q Φ
+    fl, P = signal.welch(q, fs, window="hann", nperseg=nper, axis=0)
+    df = fl[1] - fl[0]
+    modal_std = np.zeros(K)
+    for k in range(K):
+        m = sdof_model_spectrum(f[k], z[k], fs, nper)[:len(fl)]
+        near = np.abs(fl - f[k]) <= max(2.5 * df, 3 * z[k] * f[k])
+        p = P[:, k] - _floor(P[:, k])
+        c = max(float(np.sum(p[near] * m[near]) / np.sum(m[near] ** 2)), 0.0)
+        modal_std[k] = np.sqrt(c * df * np.sum(m))
+    r = y0 - q @ phi
+    fr, R = signal.welch(r, fs, window="hann", nperseg=nper, axis=0)
+    band = (fr >= 0.5 * f.min()) & (fr <= min(1.5 * f.max(), fs / 2))
+    level = np.median(R[band], axis=0) if band.sum() >= 3 else np.median(R, axis=0)
+    # the residual keeps 1 − P_cc of channel c's noise (P the projection onto the shapes)
+    keep = 1.0 - np.diag(phi.T @ np.linalg.pinv(phi @ phi.T) @ phi)
+    noise_std = np.sqrt(level / np.clip(keep, 0.05, 1.0) * fs / 2)
+    return RecordModel(f, z, phi, modal_std, noise_std, float(fs), int(n))
+
+
+def simulate_records(model: RecordModel, n_records: int, *, seed: int = 0) -> np.ndarray:
+    """B records of the model (module docstring, step 2).
+
+    Returns
+    -------
+    ndarray, shape (n_records, n_samples, ch)
+    """
+    rng = np.random.default_rng(seed)
+    n, dt = model.n_samples, 1.0 / model.fs
+    out = rng.standard_normal((n_records, n, len(model.noise_std))) * model.noise_std
+    for k in range(len(model.frequency)):
+        w, z = 2 * np.pi * model.frequency[k], model.damping[k]
+        rho = np.exp(-z * w * dt)
+        a = [1.0, -2 * rho * np.cos(w * np.sqrt(1 - z ** 2) * dt), rho ** 2]
+        burn = int(min(20 * n, np.ceil(8.0 / (z * w * dt))))   # e^-8 of the start forgotten
+        e = rng.standard_normal((n_records, burn + n))
+        x = signal.lfilter([1.0], a, e, axis=1)[:, burn:]
+        x *= model.modal_std[k] / x.std(axis=1, keepdims=True).clip(1e-300)
+        out += x[:, :, None] * model.shapes[k][None, None, :]
+    return out
+
+
+def match_modes(reference: Sequence[ModeEstimate], found: Sequence[ModeEstimate], *,
+                by_order: bool, min_mac: float = 0.8, max_rel: float = 0.1) -> list:
+    """Each reference mode's counterpart in ``found`` (or None).
+
+    By order (one mode per band: the same index) or, without bands, the found
+    mode minimising ((f − f_ref)/f_ref)² + (1 − MAC) among those with MAC ≥
+    ``min_mac`` within ``max_rel`` in frequency, each used once.
+    """
+    if by_order:
+        return [found[k] if k < len(found) else None for k in range(len(reference))]
+    out, used = [], set()
+    for r in reference:
+        best, cost = None, np.inf
+        for j, m in enumerate(found):
+            if j in used or not np.isfinite(m.frequency_efdd):
+                continue
+            df = (m.frequency_efdd - r.frequency_efdd) / r.frequency_efdd
+            c = mac(m.shape, r.shape)
+            if c >= min_mac and abs(df) <= max_rel and df ** 2 + 1 - c < cost:
+                best, cost = j, df ** 2 + 1 - c
+        out.append(None if best is None else found[best])
+        if best is not None:
+            used.add(best)
+    return out
+
+
+def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
+                    identify: Callable[[np.ndarray], Sequence[ModeEstimate]], *,
+                    n_boot: int = 100, level: float = 0.90, nperseg: int = 512,
+                    by_order: bool = True, seed: int = 0, return_samples: bool = False):
+    """Standard errors and intervals of every identified mode (module docstring).
+
+    Parameters
+    ----------
+    y : ndarray, shape (n_time, ch)
+        The record.
+    fs : float
+        Sampling rate [Hz].
+    modes : sequence of ModeEstimate
+        What ``identify(y)`` gave.
+    identify : callable
+        ``identify(record) -> list of ModeEstimate``: the estimator, as it was
+        run on ``y``.
+    n_boot : int, optional
+        Bootstrap records B.
+    level : float, optional
+        Nominal interval level, in (0, 1).
+    nperseg : int, optional
+        Welch segment of the model fit [samples].
+    by_order : bool, optional
+        Modes returned one per band, in order (True) or found (False, matched).
+    seed : int, optional
+        Seed of the bootstrap records.
+    return_samples : bool, optional
+        Also return the bootstrap estimates.
+
+    Returns
+    -------
+    list of ModeUncertainty
+        One per mode of ``modes``.
+    samples : dict, optional
+        ``frequency`` and ``damping`` (B, K) and ``shape`` (B, K, ch), NaN where
+        a mode was missed.
+
+    Raises
+    ------
+    ModalIDError
+        As :func:`record_model`; fewer than 10 records, or a level outside (0, 1).
+    """
+    if n_boot < 10:
+        raise ModalIDError(f"n_boot must be at least 10, got {n_boot}")
+    if not 0 < level < 1:
+        raise ModalIDError(f"level must be in (0, 1), got {level}")
+    model = record_model(y, fs, modes, nperseg=nperseg)
+    K, ch = model.shapes.shape
+    F = np.full((n_boot, K), np.nan)
+    Z = np.full((n_boot, K), np.nan)
+    S = np.full((n_boot, K, ch), np.nan)
+    import warnings
+
+    for b, rec in enumerate(simulate_records(model, n_boot, seed=seed)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                got = identify(rec)
+            except ModalIDError:
+                continue
+        for k, m in enumerate(match_modes(modes, got, by_order=by_order)):
+            if m is None:
+                continue
+            F[b, k], Z[b, k] = m.frequency_efdd, m.damping_efdd
+            s = np.real(m.shape) / np.linalg.norm(m.shape)
+            S[b, k] = s * np.sign(s @ model.shapes[k] or 1.0)
+    zq = stats.norm.ppf(0.5 + level / 2)
+    out = []
+    for k, m in enumerate(modes):
+        shape0 = np.real(m.shape) / np.linalg.norm(m.shape)
+
+        def stat(x, x0):
+            ok = np.isfinite(x)
+            if ok.sum(axis=0).min() < 5:
+                nan = np.full(np.shape(x0), np.nan)
+                return nan, nan, (nan, nan)
+            se = np.nanstd(x, axis=0, ddof=1)
+            bias = np.nanmean(x, axis=0) - x0
+            centre = x0 - bias
+            return se, bias, (centre - zq * se, centre + zq * se)
+        fse, fb, fci = stat(F[:, k], m.frequency_efdd)
+        zse, zb, zci = stat(Z[:, k], m.damping_efdd)
+        sse, _, sci = stat(S[:, k], shape0)
+        out.append(ModeUncertainty(float(fse), float(fb), (float(fci[0]), float(fci[1])),
+                                   float(zse), float(zb), (float(zci[0]), float(zci[1])),
+                                   np.asarray(sse), np.vstack(sci), float(level), int(n_boot),
+                                   int(np.sum(~np.isfinite(F[:, k])))))
+    if return_samples:
+        return out, {"frequency": F, "damping": Z, "shape": S}
+    return out
