@@ -95,3 +95,39 @@ if not user:
                               'camera EFDD [Hz]': t4.camera_frequency_efdd.values,
                               'damaged twin [Hz]': dt.frequency.values},
                              index=['mode 1', 'mode 2', 'mode 3']).round(3))
+
+# %% [markdown]
+# ## Is there damage, and where (issue 18)
+# This case's modes against the undamaged case's (a user case: against its baseline visit), beyond their bootstrap uncertainty: one-sided frequency falls (a stiffness loss lowers every frequency) and MAC deficits, the smallest p Šidák-adjusted, so testing several modes does not multiply false alarms (`trussnb.method.detection`). Then every member of the twin tuned on the undamaged case is screened for the one stiffness loss (0–0.95 of E) that best explains the changes (`trussnb.method.localisation`); members the data cannot tell apart are one group, and the best one's reduction has an interval. Nothing here reads the damage the case was made with.
+
+# %%
+from trussnb.stages.damage import assess_damage, damage_summary
+
+dmg = None if is_reference(case) else assess_damage(params)
+if dmg is None:
+    print('the undamaged (baseline) case: nothing to compare with' if (is_reference(case) or not user)
+          else 'a user case without a baseline visit or a structure.yaml: nothing to compare with')
+else:
+    print(f"damage {'DETECTED' if dmg.attrs['detected'] else 'not detected'}: p = {dmg.attrs['p_value']:.3g} (level {dmg.attrs['alpha']}); "
+          f"best member {int(dmg.candidate_member[0])} (Table 1 index {int(dmg.candidate_index[0])}), "
+          f"E reduced by {float(dmg.candidate_reduction[0]):.2f}, interval {dmg.attrs['reduction_interval']}"
+          + ("" if dmg.attrs['single_member_fits'] else
+             f"; but no single member's loss explains the changes within their errors (J = {float(dmg.candidate_objective[0]):.0f} for {dmg.attrs['n_observations']} observations): read the ranking with care"))
+    modes_t, cand_t = damage_summary(dmg)
+    display(modes_t.round(4))
+    display(cand_t.round(3))
+
+# %% [markdown]
+# The truth's member marked (evaluation: the case's Table 1 damage, read only here).
+
+# %%
+if dmg is not None:
+    true = None
+    if not user:
+        from trussnb.evaluate.damage import true_rank
+        from trussnb.model.structure import build_truss
+
+        true = build_truss().member_by_index(params['damage.member'])
+        print(f"true member {true} (Table 1 index {params['damage.member']}), reduction {params['damage.reduction']}: "
+              f"its group's rank {true_rank(dmg, true) or '> 10'}")
+    plots.plot_localisation(dmg, true_member=true);

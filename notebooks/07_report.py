@@ -165,6 +165,24 @@ else:
     print('no damaged case has results yet')
 
 # %% [markdown]
+# ## Is there damage, and where (issue 18)
+# Per damaged case and vertical mode: the true (FE exact) frequency shift and its size in standard errors, the measured shift with its interval, whether the test detected the case, and the rank of the true member's group among the localisation's candidates (1: first) with the top three (Table 1 indices).
+
+# %%
+from trussnb.evaluate.damage import damage_table
+
+dt_ = damage_table(profile, found, world=world)
+if len(dt_):
+    dt_ = dt_.rename(index=label, level='case')
+    display(dt_.round(3))
+    per_case = dt_.groupby(level='case').first()
+    rank = per_case["true member's rank"]
+    print(f"detected {int(per_case.detected.sum())} of {len(per_case)}; true member first in "
+          f"{int((rank == 1).sum())}, in the top 3 in {int(rank.between(1, 3).sum())}")
+else:
+    print('no damaged case has a damage assessment yet')
+
+# %% [markdown]
 # ## Measuring on a site: each compensation switched off in turn
 #
 # Table 3's mean error with every site compensation on (`all`), off (`none`: the pipeline before issue 16) and all but one (`tools/ablation.py`, `docs/site_measurement.md`); the cut is against un-optimised INV with none.

@@ -60,7 +60,7 @@ def test_every_captured_member_is_found(truss_twin, index):
         assert mem in loc.group[0], (index, r, loc.members[:3])
         assert abs(loc.reduction[0] - r) <= 0.011
         assert loc.interval[0] - 0.011 <= r <= loc.interval[1] + 0.011
-        assert loc.detectable and loc.objective[0] < 1e-3
+        assert loc.detectable and loc.objective[0] < 1e-3 and loc.fits
 
 
 def _beam(tmp_path, n_el=12, L=6.0):

@@ -44,22 +44,31 @@ def runs():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             m = _identify(y)
-            u = bootstrap_modes(y, FS, m, _identify, n_boot=30, nperseg=NPERSEG, seed=seed)
-        out.append((m, u))
+            u, smp = bootstrap_modes(y, FS, m, _identify, n_boot=30, nperseg=NPERSEG,
+                                     seed=seed, return_samples=True)
+        out.append((m, u, smp))
     return out
+
+
+def _mode_set(m, smp):
+    from trussnb.method.detection import ModeSet
+
+    shapes = np.array([e.shape / np.linalg.norm(e.shape) for e in m])
+    return ModeSet(np.array([e.frequency_efdd for e in m]), shapes, smp["frequency"],
+                   smp["shape"])
 
 
 def test_the_90_percent_frequency_interval_covers_the_exact_value(runs):
     for k, f_true in enumerate(CASE.frequencies):
-        hits = sum(u[k].frequency_ci[0] <= f_true <= u[k].frequency_ci[1] for _, u in runs)
+        hits = sum(u[k].frequency_ci[0] <= f_true <= u[k].frequency_ci[1] for _, u, _ in runs)
         p = stats.binomtest(hits, len(runs), 0.90).pvalue
         assert p > 0.05, (k, hits / len(runs), p)
 
 
 def test_the_standard_error_is_the_estimates_scatter(runs):
     for k in range(2):
-        est = np.array([m[k].frequency_efdd for m, _ in runs])
-        se = np.array([u[k].frequency_se for _, u in runs])
+        est = np.array([m[k].frequency_efdd for m, _, _ in runs])
+        se = np.array([u[k].frequency_se for _, u, _ in runs])
         ratio = np.median(se) / est.std(ddof=1)
         assert 0.75 < ratio < 1.33, (k, ratio)
         # and it is not the textbook √(ζ/(2π f T)) alone (the estimator's own scatter)
@@ -97,3 +106,37 @@ def test_bad_requests_are_refused():
         bootstrap_modes(y, FS, [], _identify)
     with pytest.raises(ModalIDError, match="level"):
         bootstrap_modes(y, FS, m, _identify, level=1.5)
+
+
+def test_the_change_test_keeps_its_false_alarm_rate(runs):
+    """100 pairs of independent undamaged records: the one-sided Šidák test of
+    frequencies and MAC deficits at 5 % must not alarm significantly more often."""
+    from trussnb.method.detection import detect_change
+
+    alarms = 0
+    for a, b in zip(runs[0::2], runs[1::2]):
+        alarms += detect_change(_mode_set(a[0], a[2]), _mode_set(b[0], b[2])).detected
+    # P(X >= alarms | n = 100, p = 0.05) must not be below 1 %
+    assert stats.binom.sf(alarms - 1, 100, 0.05) > 0.01, alarms
+
+
+def test_the_change_test_sees_a_frequency_fall_of_four_standard_errors(runs):
+    """The first mode 4 σ_δ lower (σ_δ from the undamaged pairs' own bootstraps): a
+    one-sided z of 4 against a Šidák threshold of 2.6 (four p-values at 5 %) is
+    detected with probability Φ(1.4) ≈ 0.92; at least 80 of 100 records."""
+    from trussnb.method.detection import detect_change, relative_change
+
+    se = np.median([relative_change(_mode_set(a[0], a[2]), _mode_set(b[0], b[2]))[1][0]
+                    for a, b in zip(runs[0::2], runs[1::2])])
+    low = ModalCase(CASE.frequencies * np.array([1 - 4 * se, 1.0]), CASE.damping,
+                    CASE.shapes, CASE.force_std, CASE.noise)
+    hits = 0
+    for k, (m, _, smp) in enumerate(runs[:100]):
+        y = modal_record(low, FS, N, seed=90_000 + k, burn_in=1500)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            md = _identify(y)
+            _, sd = bootstrap_modes(y, FS, md, _identify, n_boot=30, nperseg=NPERSEG,
+                                    seed=k, return_samples=True)
+        hits += detect_change(_mode_set(m, smp), _mode_set(md, sd)).detected
+    assert hits >= 80, hits

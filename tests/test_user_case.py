@@ -160,6 +160,13 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
     np.testing.assert_allclose(tv.frequency_change.values, 0.0, atol=1e-9)
     np.testing.assert_allclose(tv.tuned_frequency.values, cv.open_dataset(
         ws / "twin.nc").tuned_frequency.values)
+    # the same record is no damage: p = 1 and nothing to localise
+    dv = cv.open_dataset(v2 / "damage.nc")
+    assert dv.attrs["detected"] == 0 and dv.attrs["p_value"] > 0.5
+    assert dv.attrs["localisable"] == 0
+    np.testing.assert_allclose(dv.frequency_change.values, 0.0, atol=1e-12)
+    # each mode's uncertainty is in the modes' record
+    assert np.all(mv.frequency_se.values[-1] > 0)
 
 
 def _new(files, name="bridge2", **kw):

@@ -677,3 +677,43 @@ def plot_found_modes(modal: xr.Dataset):
     a2.legend(fontsize=LEGEND_SIZE)
     fig.tight_layout()
     return fig
+
+
+def plot_localisation(damage: xr.Dataset, *, true_member: int | None = None):
+    """Where is the damage (issue 18): the ranked members' least J, and J of the best
+    member over the reductions with the interval's threshold.
+
+    damage : the ``damage`` dataset of stage 06b; true_member : a member position to
+    mark (evaluation only).
+    """
+    from scipy import stats
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 3.6))
+    J = damage.candidate_objective.values
+    names = [f"{m}" + (f"\n(#{i})" if i else "") for m, i in
+             zip(damage.candidate_member.values, damage.candidate_index.values)]
+    colours = [SOURCE_COLOURS["camera"]] * len(J)
+    if true_member is not None:
+        colours = [SOURCE_COLOURS["truth"] if int(m) == true_member else c
+                   for m, c in zip(damage.candidate_member.values, colours)]
+    a1.bar(np.arange(len(J)), J - J.min() + 1e-3, color=colours)
+    a1.set_yscale("log")
+    a1.set_xticks(np.arange(len(J)), names, fontsize=7)
+    a1.set_xlabel("member (Table 1 index)")
+    a1.set_ylabel("J − J_min")
+    chi = stats.chi2.ppf(damage.attrs["level"], 1)
+    a1.axhline(chi, color="k", lw=0.7, ls="--", label=f"χ²₁({damage.attrs['level']:.0%})")
+    a1.legend(fontsize=LEGEND_SIZE)
+    a1.set_title("ranked candidates" + (" (truth's member marked)" if true_member is not None
+                                        else ""), fontsize=10)
+    r, prof = damage.reduction.values, damage.profile.values
+    a2.plot(r, prof, color=SOURCE_COLOURS["camera"])
+    a2.axhline(np.nanmin(prof) + chi, color="k", lw=0.7, ls="--")
+    lo, hi = damage.attrs["reduction_interval"]
+    a2.axvspan(lo, hi, color=SOURCE_COLOURS["camera"], alpha=0.15, lw=0, label="interval")
+    a2.set_yscale("log")
+    a2.set_xlabel("reduction of E of the best member")
+    a2.set_ylabel("J")
+    a2.legend(fontsize=LEGEND_SIZE)
+    fig.tight_layout()
+    return fig

@@ -45,6 +45,7 @@ FILES: dict[str, str] = {
     "displacement": "displacement.nc",
     "modal_id": "modal_id.nc",
     "twin": "twin.nc",
+    "damage": "damage.nc",                     # detection and localisation (issue 18)
     # evaluation against the truth
     "table3": "table3.nc",
     "table4": "table4.nc",

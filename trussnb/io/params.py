@@ -324,6 +324,15 @@ SCHEMA: dict[str, Spec] = {
     "twin.pair_min_mac": Spec("float", "a user case: least MAC of a found mode with its "
                               "structure FE mode for the mode to enter Eq. 13 (and between "
                               "a visit's modes and its baseline's)", 0.0, 1.0),
+    # is there damage, and where (issue 18, notebook 06)
+    "detection.alpha": Spec("float", "level (false-alarm rate) of the test of a case's modes "
+                            "against the undamaged case's", 0.001, 0.5),
+    "detection.frequency_allowance": Spec("float", "relative frequency fall not counted as "
+                                          "damage (e.g. 0.0015: +-10 degC of steel)", 0.0, 0.1),
+    "detection.use_shapes": Spec("bool", "test the mode shapes' MAC deficits too"),
+    "localisation.level": Spec("float", "level of the reduction's interval and of 'cannot "
+                               "tell apart'", 0.5, 0.999),
+    "localisation.n_refine": Spec("int", "best screened members re-solved exactly", 1, 50),
     # evaluation against the truth (never read by a measurement stage)
     "evaluation.long_record_s": Spec("float", "length of notebook 05's truth-only long record "
                                      "[s]; 0: none", 0.0, 7200.0),

@@ -26,6 +26,7 @@ range the site's temperature explains).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,7 +140,8 @@ def _scaled_chi2_sf(x: float, null: np.ndarray) -> float:
 
 
 def detect_change(u: ModeSet, d: ModeSet, *, alpha: float = 0.05,
-                  frequency_allowance: float = 0.0, use_shapes: bool = True) -> ChangeTest:
+                  frequency_allowance: float = 0.0, use_shapes: bool = True,
+                  use=None) -> ChangeTest:
     """Whether the damaged case's modes differ from the baseline's beyond their scatter.
 
     Parameters
@@ -154,11 +156,20 @@ def detect_change(u: ModeSet, d: ModeSet, *, alpha: float = 0.05,
         steel); the fall is reduced by it before its z.
     use_shapes : bool, optional
         Test the MAC deficits too (default) or the frequencies alone.
+    use : array_like of bool, shape (K,), optional
+        The modes tested (default all); e.g. not a mode whose band reaches the
+        Nyquist frequency, where the estimator may take another peak.
 
     Returns
     -------
     ChangeTest
     """
+    with warnings.catch_warnings():          # a point lost in every bootstrap record: NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _detect_change(u, d, alpha, frequency_allowance, use_shapes, use)
+
+
+def _detect_change(u, d, alpha, frequency_allowance, use_shapes, use) -> ChangeTest:
     if u.frequency.shape != d.frequency.shape or u.shapes.shape != d.shapes.shape:
         raise ValueError(f"the two cases' modes differ in number or points: "
                          f"{u.shapes.shape} and {d.shapes.shape}")
@@ -180,7 +191,8 @@ def detect_change(u: ModeSet, d: ModeSet, *, alpha: float = 0.05,
               - np.nanmean(d.shape_boot * np.where(sign == 0, 1.0, sign)[None], axis=0))
         null = 1.0 - _mac(phi_d[None] + eu, phi_d[None] + ed)      # (B, K)
         p_m = np.array([_scaled_chi2_sf(deficit[k], null[:, k]) for k in range(len(deficit))])
-    ps = np.concatenate([p_f, p_m[np.isfinite(p_m)]])
+    use = np.ones(len(delta), bool) if use is None else np.asarray(use, bool)
+    ps = np.concatenate([p_f[use], p_m[use][np.isfinite(p_m[use])]])
     ps = ps[np.isfinite(ps)]
     if not len(ps):
         raise ValueError("no mode has a bootstrap spread to test against")

@@ -260,6 +260,13 @@ class Localisation:
     detectable : bool
         Whether the best J is below J at r = 0 by more than χ²₁(level) (a
         change the data show at all).
+    n_obs : int
+        Observations in J (frequencies and shape components used).
+    fits : bool
+        Whether the best J is within the 99 % point of χ² with n_obs − 2 degrees
+        of freedom: one member's loss explains the changes as well as the errors
+        allow (if not, the damage is of another kind, or the errors are larger
+        than their standard errors say).
     """
 
     members: np.ndarray
@@ -270,6 +277,8 @@ class Localisation:
     profile: np.ndarray
     level: float
     detectable: bool
+    n_obs: int = 0
+    fits: bool = True
 
 
 def _objective(delta, dphi, d_obs, p_obs, sd, sp):
@@ -375,7 +384,9 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
     if not len(inside):
         inside = np.array([rbest[b]])
     J0 = float(_objective(np.zeros_like(d_obs), np.zeros_like(p_obs), d_obs, p_obs, sd, sp))
+    n_obs = int(np.sum(np.isfinite(d_obs) & np.isfinite(sd)) + np.sum(use))
+    fits = bool(Jbest[b] <= stats.chi2.ppf(0.99, max(n_obs - 2, 1)))
     return Localisation(members[order[:n_ranked]], rbest[order[:n_ranked]],
                         Jbest[order[:n_ranked]], groups,
                         (float(inside.min()), float(inside.max())), prof, float(level),
-                        bool(J0 - Jbest[b] > chi))
+                        bool(J0 - Jbest[b] > chi), n_obs, fits)

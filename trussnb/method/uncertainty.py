@@ -10,7 +10,8 @@ record into independent blocks. So the uncertainty is taken from the record
 itself by a **parametric bootstrap**:
 
 1. **the record's own model**: the identified modes (frequency f_k, damping ζ_k,
-   real shape φ_k); each mode's modal variance σ_k² from its modal coordinate
+   real shape φ_k) and the other modes the record shows (their neighbours, found
+   by automatic detection, which leak into their estimates); each mode's modal variance σ_k² from its modal coordinate
    q_k = (Φ⁺ y)_k — Φ⁺ the pseudo-inverse of the found shapes — by fitting the
    expected Welch spectrum of a sampled SDOF oscillator
    (:func:`trussnb.method.modal_id.sdof_model_spectrum`) to q_k's spectrum near
@@ -19,9 +20,10 @@ itself by a **parametric bootstrap**:
    divided by 1 − P_cc, the share of channel c's noise the projection P onto
    the shapes leaves in the residual);
 2. **B records like it**: each mode an AR(2) process with the poles of the
-   sampled oscillator, exp((−ζ ± i √(1 − ζ²)) ω Δt), started stationary,
-   scaled to σ_k, times its shape, plus the channels' noise — of the record's
-   length and rate;
+   oscillator sampled at 4 times the rate, exp((−ζ ± i √(1 − ζ²)) ω Δt), started
+   stationary and taken every fourth step (so its spectrum folds at fs/2 as a
+   sampled oscillator's does), scaled to σ_k, times its shape, plus the
+   channels' noise — of the record's length and rate;
 3. **the same estimator on each** (the caller's ``identify``, so the bands, the
    prior, the detection criterion and the EFDD settings are those of the
    estimate itself), each mode matched to the original one it is (by band, or
@@ -47,8 +49,8 @@ from scipy import signal, stats
 from trussnb.method.modal_basics import ModalIDError, mac
 from trussnb.method.modal_id import ModeEstimate, sdof_model_spectrum
 
-__all__ = ["RecordModel", "ModeUncertainty", "record_model", "simulate_records",
-           "bootstrap_modes", "match_modes"]
+__all__ = ["RecordModel", "ModeUncertainty", "record_model", "other_modes",
+           "simulate_records", "bootstrap_modes", "match_modes"]
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,36 @@ def _floor(p: np.ndarray) -> float:
     return float(np.median(p))
 
 
+def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
+                nperseg: int = 512) -> list[ModeEstimate]:
+    """The modes the record shows besides ``modes`` (automatic detection,
+    :func:`trussnb.method.mode_detection.detect_modes`): a tracked mode's neighbours,
+    which leak into its estimate and so belong in the bootstrap's model. A found mode
+    within two lines of a tracked one with MAC ≥ 0.8 is that mode, not another."""
+    from trussnb.method.modal_id import identify_modes
+
+    try:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            found = identify_modes(y, fs, nperseg=min(nperseg, len(y)))
+    except ModalIDError:
+        return []
+    df = fs / min(nperseg, len(y))
+    out = []
+    for m in found:
+        if not np.isfinite(m.frequency_efdd):
+            continue
+        same = any(abs(m.frequency_efdd - t.frequency_efdd) <= 2 * df
+                   and mac(m.shape, t.shape) >= 0.8 for t in modes)
+        if not same:
+            out.append(m)
+    return out
+
+
 def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
-                 nperseg: int = 512) -> RecordModel:
+                 nperseg: int = 512, others: Sequence[ModeEstimate] = ()) -> RecordModel:
     """Fit the bootstrap's generating model to a record (module docstring, step 1).
 
     Parameters
@@ -143,6 +173,9 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
         Its identified modes (EFDD frequency and damping, shapes over ``ch``).
     nperseg : int, optional
         Welch segment of the spectra fitted [samples] (the identification's).
+    others : sequence of ModeEstimate, optional
+        Further modes the record shows (:func:`other_modes`), simulated too; they
+        come after ``modes`` in the model.
 
     Returns
     -------
@@ -157,6 +190,8 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     y = np.asarray(y, float)
     if not len(modes):
         raise ModalIDError("no mode to bootstrap")
+    n_ch = np.asarray(y).shape[1]
+    modes = list(modes) + list(others)[:max(0, n_ch - len(modes) - 1)]
     f = np.array([m.frequency_efdd for m in modes], float)
     if not np.isfinite(f).all():
         raise ModalIDError(f"modes without an EFDD frequency: {np.round(f, 3).tolist()} Hz")
@@ -191,23 +226,29 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     return RecordModel(f, z, phi, modal_std, noise_std, float(fs), int(n))
 
 
-def simulate_records(model: RecordModel, n_records: int, *, seed: int = 0) -> np.ndarray:
+def simulate_records(model: RecordModel, n_records: int, *, seed: int = 0, sub: int = 4
+                     ) -> np.ndarray:
     """B records of the model (module docstring, step 2).
+
+    Each modal coordinate is an AR(2) process at ``sub`` times the sampling rate
+    (the sampled oscillator's poles), then sampled every ``sub``-th step without a
+    filter: the spectrum of a sampled continuous oscillator, folded at fs/2 as a
+    camera's record is, not the AR(2) of the sampling rate's own skirts.
 
     Returns
     -------
     ndarray, shape (n_records, n_samples, ch)
     """
     rng = np.random.default_rng(seed)
-    n, dt = model.n_samples, 1.0 / model.fs
+    n, dt = model.n_samples, 1.0 / (model.fs * sub)
     out = rng.standard_normal((n_records, n, len(model.noise_std))) * model.noise_std
     for k in range(len(model.frequency)):
         w, z = 2 * np.pi * model.frequency[k], model.damping[k]
         rho = np.exp(-z * w * dt)
         a = [1.0, -2 * rho * np.cos(w * np.sqrt(1 - z ** 2) * dt), rho ** 2]
-        burn = int(min(20 * n, np.ceil(8.0 / (z * w * dt))))   # e^-8 of the start forgotten
-        e = rng.standard_normal((n_records, burn + n))
-        x = signal.lfilter([1.0], a, e, axis=1)[:, burn:]
+        burn = int(min(20 * n * sub, np.ceil(8.0 / (z * w * dt))))   # e^-8 of the start gone
+        e = rng.standard_normal((n_records, burn + n * sub))
+        x = signal.lfilter([1.0], a, e, axis=1)[:, burn::sub]   # sampled, aliasing and all
         x *= model.modal_std[k] / x.std(axis=1, keepdims=True).clip(1e-300)
         out += x[:, :, None] * model.shapes[k][None, None, :]
     return out
@@ -242,7 +283,8 @@ def match_modes(reference: Sequence[ModeEstimate], found: Sequence[ModeEstimate]
 def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
                     identify: Callable[[np.ndarray], Sequence[ModeEstimate]], *,
                     n_boot: int = 100, level: float = 0.90, nperseg: int = 512,
-                    by_order: bool = True, seed: int = 0, return_samples: bool = False):
+                    by_order: bool = True, seed: int = 0, return_samples: bool = False,
+                    others: bool = True):
     """Standard errors and intervals of every identified mode (module docstring).
 
     Parameters
@@ -268,6 +310,9 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
         Seed of the bootstrap records.
     return_samples : bool, optional
         Also return the bootstrap estimates.
+    others : bool, optional
+        Simulate the record's other modes too (:func:`other_modes`: the tracked
+        modes' neighbours leak into their estimates, shapes above all).
 
     Returns
     -------
@@ -286,8 +331,9 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
         raise ModalIDError(f"n_boot must be at least 10, got {n_boot}")
     if not 0 < level < 1:
         raise ModalIDError(f"level must be in (0, 1), got {level}")
-    model = record_model(y, fs, modes, nperseg=nperseg)
-    K, ch = model.shapes.shape
+    extra = other_modes(y, fs, modes, nperseg=nperseg) if others else []
+    model = record_model(y, fs, modes, nperseg=nperseg, others=extra)
+    K, ch = len(modes), model.shapes.shape[1]
     F = np.full((n_boot, K), np.nan)
     Z = np.full((n_boot, K), np.nan)
     S = np.full((n_boot, K, ch), np.nan)

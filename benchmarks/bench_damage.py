@@ -1,0 +1,162 @@
+"""How sure, is it damage, and where — over seeds of truth records (issue 18, items 1, 2, 4).
+
+    .venv/bin/python benchmarks/bench_damage.py --world paper --seeds 20
+    .venv/bin/python benchmarks/bench_damage.py --world field --seeds 5 --lengths 12 60 600 --camera-noise 1.34e-4
+
+Per seed: an undamaged truth record, a second undamaged one (the false alarms), two more
+at +10 and −10 °C (steel: E −0.03 %/°C), and one of each of Table 1's ten damaged cases
+(``trussnb.evaluate.damage_study``: modal superposition of the world's truth model —
+the paper world's as-built FE, the field world's OpenSeesPy model — at 120 Hz). Every
+record is identified by stage 05's estimator with its parametric bootstrap; the twin is
+tuned (Eq. 13) on the first undamaged record and localises each damaged one.
+
+Printed: the coverage of each vertical mode's nominal 90 % frequency interval over every
+record (each its own case's exact value), with a two-sided binomial test; the false-alarm
+rate (same temperature, ±10 °C); the detection rate per case with its true shift in
+standard errors; the localisation's true-member rank (first, top 3) per case and length;
+the time per localisation. ``--camera-noise`` adds the camera's measured error as white
+noise per sensor — a simulation of the camera, not a rendered video. Seeds are the
+report seeds' range (10_000 + k); no choice in the methods was made on them. Written:
+``outputs/benchmarks/damage_<world>.nc`` and a figure of localisation against length.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import xarray as xr
+from scipy import stats
+
+from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_record,
+                                           tested_modes, truth_modes, truth_record,
+                                           tuned_twin)
+from trussnb.io.params import load_params
+from trussnb.io.paths import outputs_dir
+from trussnb.method.detection import detect_change
+from trussnb.model.structure import build_truss
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--world", default="paper", choices=("paper", "field"))
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--lengths", type=float, nargs="+", default=[12.0])
+    ap.add_argument("--n-boot", type=int, default=100)
+    ap.add_argument("--camera-noise", type=float, default=0.0, metavar="M",
+                    help="white noise std per sensor [m] (the camera's measured error)")
+    a = ap.parse_args()
+    truss = build_truss()
+    cases = damaged_cases()
+    t0 = time.time()
+    modes = {c: truth_modes(a.world, c) for c in ["undamaged", *cases]}
+    print(f"truth models ({a.world}): {time.time() - t0:.0f} s")
+    true_member = {c: truss.member_by_index(load_params(c, "full")["damage.member"])
+                   for c in cases}
+    f_u = modes["undamaged"].exact
+    L, S, C = len(a.lengths), a.seeds, len(cases)
+    cover = np.zeros((L, S, C + 1, 3), bool)
+    z_true = np.zeros((L, S, C, 3))
+    detected = np.zeros((L, S, C), bool)
+    fa = np.zeros((L, S, 3), bool)                # same temperature, +10, -10 degC
+    rank = np.zeros((L, S, C), int)
+    red_est = np.zeros((L, S, C))
+    red_in = np.zeros((L, S, C), bool)
+    t_loc = []
+    for il, T in enumerate(a.lengths):
+        for s in range(S):
+            seed = 10_000 + 100 * s
+            kw = dict(noise_std_m=a.camera_noise)
+            u, unc_u = identify_record(truth_record(modes["undamaged"], T, seed, **kw),
+                                       n_boot=a.n_boot, seed=seed)
+            cover[il, s, 0] = [lo <= f <= hi for (lo, hi), f in
+                               zip([x.frequency_ci for x in unc_u], f_u)]
+            dm = tuned_twin(u)
+            dm.screen()
+            for j, temp in enumerate((0.0, 10.0, -10.0)):
+                u2, _ = identify_record(truth_record(modes["undamaged"], T, seed + 50 + j,
+                                                     temperature_c=temp, **kw),
+                                        n_boot=a.n_boot, seed=seed + 50 + j)
+                fa[il, s, j] = detect_change(u, u2, use=tested_modes()).detected
+            for ic, c in enumerate(cases):
+                d, unc_d = identify_record(truth_record(modes[c], T, seed + 1 + ic, **kw),
+                                           n_boot=a.n_boot, seed=seed + 1 + ic)
+                ex = modes[c].exact
+                cover[il, s, ic + 1] = [lo <= f <= hi for (lo, hi), f in
+                                        zip([x.frequency_ci for x in unc_d], ex)]
+                t1 = time.time()
+                test, loc = assess(u, d, dm)
+                t_loc.append(time.time() - t1)
+                z_true[il, s, ic] = np.abs(ex / f_u - 1) / test.frequency_change_se
+                detected[il, s, ic] = test.detected
+                m = true_member[c]
+                rank[il, s, ic] = next((k + 1 for k, g in enumerate(loc.group) if m in g), 0)
+                red_est[il, s, ic] = loc.reduction[0]
+                red_in[il, s, ic] = loc.interval[0] <= load_params(c, "full")[
+                    "damage.reduction"] <= loc.interval[1]
+            print(f"T = {T:g} s, seed {s + 1}/{S}: {time.time() - t0:.0f} s", flush=True)
+    noise = (f"camera noise model: white, {a.camera_noise:.3g} m per sensor"
+             if a.camera_noise else "no camera noise (truth records)")
+    print(f"\n== {a.world} world, {S} seeds, {noise} ==")
+    for il, T in enumerate(a.lengths):
+        n = cover[il].reshape(-1, 3).shape[0]
+        print(f"\n-- record {T:g} s --")
+        print("coverage of the nominal 90 % frequency interval (each record's own exact):")
+        for k in range(3):
+            hits = int(cover[il, :, :, k].sum())
+            p = stats.binomtest(hits, n, 0.9).pvalue
+            print(f"  V{k + 1}: {hits}/{n} = {hits / n:.3f}  (binomial p = {p:.3f}"
+                  f"{', rejected' if p < 0.05 else ''})")
+        for j, name in enumerate(("same temperature", "+10 degC", "-10 degC")):
+            print(f"false alarms, {name}: {int(fa[il, :, j].sum())}/{S} = "
+                  f"{fa[il, :, j].mean():.3f}")
+        print(f"{'case':10s} {'member':>6s} {'max true/SE':>11s} {'detected':>9s} "
+              f"{'first':>6s} {'top 3':>6s} {'reduction (true)':>17s}")
+        for ic, c in enumerate(cases):
+            p = load_params(c, "full")
+            rk = rank[il, :, ic]
+            print(f"{c:10s} {p['damage.member']:6d} {np.median(z_true[il, :, ic].max(1)):11.2f} "
+                  f"{detected[il, :, ic].mean():9.2f} {(rk == 1).mean():6.2f} "
+                  f"{((rk >= 1) & (rk <= 3)).mean():6.2f}"
+                  f" {np.median(red_est[il, :, ic]):8.2f} ({p['damage.reduction']:.2f})")
+        first = (rank[il] == 1).mean(0)
+        top3 = ((rank[il] >= 1) & (rank[il] <= 3)).mean(0)
+        print(f"cases with the true member first in most seeds: {int((first > 0.5).sum())} of "
+              f"{C}; in the top 3: {int((top3 > 0.5).sum())} of {C}")
+    print(f"\nlocalisation: median {np.median(t_loc):.2f} s per case after the twin's "
+          f"screen (160 members x 96 reductions)")
+    out = outputs_dir() / "benchmarks"
+    out.mkdir(parents=True, exist_ok=True)
+    ds = xr.Dataset({"coverage": (("length", "seed", "case", "mode"), cover),
+                     "true_over_se": (("length", "seed", "damaged", "mode"), z_true),
+                     "detected": (("length", "seed", "damaged"), detected),
+                     "false_alarm": (("length", "seed", "temperature"), fa),
+                     "rank": (("length", "seed", "damaged"), rank),
+                     "reduction": (("length", "seed", "damaged"), red_est),
+                     "reduction_covered": (("length", "seed", "damaged"), red_in)},
+                    coords={"length": a.lengths, "case": ["undamaged", *cases],
+                            "damaged": cases, "temperature": [0.0, 10.0, -10.0]},
+                    attrs={"world": a.world, "noise": noise, "n_boot": a.n_boot})
+    path = out / f"damage_{a.world}.nc"
+    ds.to_netcdf(path)
+    if L > 1:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        ax.plot(a.lengths, [(rank[il] == 1).mean() for il in range(L)], "o-", label="first")
+        ax.plot(a.lengths, [((rank[il] >= 1) & (rank[il] <= 3)).mean() for il in range(L)],
+                "s--", label="top 3")
+        ax.set_xscale("log")
+        ax.set_xlabel("record length [s]")
+        ax.set_ylabel("share of case-seeds")
+        ax.set_title(f"localisation, {a.world} world ({noise})", fontsize=9)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / f"localisation_vs_length_{a.world}.png", dpi=120)
+    print(f"written: {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,180 @@
+"""How sure, is it damage, and where — over many seeds of truth records (issue 18, items
+1, 2 and 4; evaluation).
+
+Rendering hundreds of videos is out of reach on two cores, so the seeds here are
+**truth records**: the vertical displacement at the 16 sensors by modal superposition
+of the truth model's own modes — the paper world's as-built FE model (its PBGM), or the
+field world's OpenSeesPy model (never the twin that localises: no inverse crime) — under
+white modal forces, at the video's rate. Optionally the camera's own measured error is
+added as a **noise model** (white, of a given std per sensor): a simulation of the
+camera, not a rendered video, and labelled so.
+
+Each record goes through the pipeline's estimator (stage 05's bands and nominal FE prior,
+EFDD) with its parametric bootstrap (:mod:`trussnb.method.uncertainty`); the undamaged
+record's modes tune the twin (Eq. 13); each damaged case's modes are tested against an
+undamaged record's (:mod:`trussnb.method.detection`) and localised on that twin
+(:mod:`trussnb.method.localisation`).
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from trussnb.io.params import CASES, load_params
+from trussnb.method.detection import ModeSet, detect_change
+from trussnb.method.localisation import damage_model, localise
+from trussnb.method.modal_id import identify_modes
+from trussnb.method.twin import exhaustive_search, sweep_shear_ratio
+from trussnb.method.uncertainty import bootstrap_modes
+from trussnb.model.fe import FEModel
+from trussnb.model.prior import fe_prior
+from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
+from trussnb.synth.oma_records import ModalCase, modal_record
+
+__all__ = ["TruthModes", "truth_modes", "truth_record", "identify_record", "tuned_twin",
+           "tested_modes", "damaged_cases", "assess", "STEEL_E_PER_DEGC"]
+
+#: Steel's Young's modulus changes by about −0.03 % per °C.
+STEEL_E_PER_DEGC = -3e-4
+
+
+@dataclass(frozen=True)
+class TruthModes:
+    """A truth model's modes at the sensors (vertical), for records and for scoring.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    frequency, damping : ndarray, shape (n,)
+        All modes below the cut-off [Hz], [1].
+    shapes : ndarray, shape (n, 16)
+        Their vertical (uz) shapes at the sensors [1].
+    force_std : ndarray, shape (n,)
+        Modal force std (participation in a vertical and a lateral deck load) [1].
+    vertical : ndarray of int, shape (3,)
+        Indices of the first three vertical bending modes.
+    """
+
+    frequency: np.ndarray
+    damping: np.ndarray
+    shapes: np.ndarray
+    force_std: np.ndarray
+    vertical: np.ndarray
+
+    @property
+    def exact(self) -> np.ndarray:
+        """The first three vertical modes' exact frequencies [Hz]."""
+        return self.frequency[self.vertical]
+
+
+def _participation(shape_nodes: np.ndarray) -> np.ndarray:
+    """Modal force std of each mode under independent vertical and (0.4×) lateral white
+    loads at every joint: √(Σ φ_z² + 0.16 Σ φ_y²)."""
+    return np.sqrt(np.sum(shape_nodes[:, :, 2] ** 2, axis=1)
+                   + 0.16 * np.sum(shape_nodes[:, :, 1] ** 2, axis=1))
+
+
+def truth_modes(world: str, case: str, *, max_hz: float = 60.0) -> TruthModes:
+    """The truth model's modes of ``case`` in ``world`` ("paper": the PBGM's as-built FE;
+    "field": the OpenSeesPy model, Rayleigh damping 2 % at 8 Hz and 1 % at 50 Hz)."""
+    p = load_params(case, "full", world=world)
+    sensors = build_truss().sensor_nodes
+    if world == "field":
+        from trussnb.synth.opensees_truth import (FieldModelOptions, build_field_model,
+                                                  field_modes, rayleigh_coefficients)
+
+        f = FEModel.from_truss(build_truss()).damage_factors(p["damage.member"],
+                                                            p["damage.reduction"])
+        m = field_modes(build_field_model(e_factors=f), 40)
+        opt = FieldModelOptions()
+        a, b = rayleigh_coefficients(*opt.damping_ratios, *opt.damping_anchor_hz)
+        w = 2 * np.pi * m.frequency.values
+        zeta = a / (2 * w) + b * w / 2
+    else:
+        from trussnb.synth.world import case_model
+
+        m = case_model(p).modes(40)
+        rng = np.random.default_rng(int(p["case.seed"]))
+        zeta = rng.uniform(p["excitation.damping_min"], p["excitation.damping_max"],
+                           m.sizes["mode"])
+    keep = m.frequency.values < max_hz
+    vert = np.flatnonzero(m.vertical_order.values[keep] > 0)[:3]
+    sh = m.shape.values[keep]
+    return TruthModes(m.frequency.values[keep], np.asarray(zeta)[keep],
+                      m.shape.sel(node=sensors, dof="uz").values[keep],
+                      _participation(sh), vert)
+
+
+def truth_record(modes: TruthModes, duration_s: float, seed: int, *, fs: float = 120.0,
+                 temperature_c: float = 0.0, noise_std_m: float = 0.0,
+                 rms_m: float = 1e-3) -> np.ndarray:
+    """A record (time, 16) [m] of the modes: white modal forces, exact integration at 8
+    steps a sample, stationary; frequencies scaled by √(1 + E change) for a temperature
+    change [°C]; the midspan-ish RMS ``rms_m``; plus the camera noise model's white
+    noise of std ``noise_std_m`` [m] per sensor."""
+    scale = np.sqrt(1.0 + STEEL_E_PER_DEGC * temperature_c)
+    burn = int(np.ceil(8.0 / (modes.damping.min() * 2 * np.pi * modes.frequency.min()) * fs))
+    case = ModalCase(modes.frequency * scale, modes.damping, modes.shapes, modes.force_std,
+                     0.0)
+    y = modal_record(case, fs, int(round(duration_s * fs)), seed=seed, burn_in=burn)
+    y *= rms_m / np.sqrt(np.mean(y ** 2))
+    if noise_std_m:
+        y = y + noise_std_m * np.random.default_rng(seed + 7_777_777).standard_normal(y.shape)
+    return y
+
+
+def identify_record(y: np.ndarray, *, fs: float = 120.0, nperseg: int = 512,
+                    n_boot: int = 100, seed: int = 0):
+    """Stage 05's estimator (bands and shapes of the nominal FE prior, robust EFDD) and its
+    bootstrap: (ModeSet, the ModeUncertainty list)."""
+    _, bands, refs = fe_prior(fs, components=("z",))
+
+    def identify(rec):
+        return identify_modes(rec, fs, bands, nperseg=min(nperseg, len(rec)),
+                              reference_shapes=refs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        modes = identify(y)
+        unc, smp = bootstrap_modes(y, fs, modes, identify, n_boot=n_boot,
+                                   nperseg=min(nperseg, len(y)), seed=seed,
+                                   return_samples=True)
+    shapes = np.array([np.real(e.shape) / np.linalg.norm(e.shape) for e in modes])
+    return ModeSet(np.array([e.frequency_efdd for e in modes]), shapes, smp["frequency"],
+                   smp["shape"]), unc
+
+
+def tuned_twin(undamaged: ModeSet):
+    """Eq. 13 on an undamaged record's modes, then the twin ready to localise on."""
+    truss = build_truss()
+    model = FEModel.from_truss(truss)
+    sweep = sweep_shear_ratio(model, truss.sensor_nodes)
+    res = exhaustive_search(sweep, undamaged.frequency, undamaged.shapes)
+    a, b, c = res.ties[0]
+    return damage_model(model, truss.sensor_nodes, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
+                        density=b * DENSITY)
+
+
+def damaged_cases() -> list[str]:
+    """Table 1's ten damaged cases."""
+    return [c for c in CASES if c != "undamaged"]
+
+
+def tested_modes(fs: float = 120.0) -> np.ndarray:
+    """The modes stage 06b tests: not one whose prior band is capped at the Nyquist
+    frequency (the estimator may take another peak there)."""
+    return np.array([hi < 0.499 * fs * (1 - 1e-9) for _, hi in fe_prior(fs)[1]])
+
+
+def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float = 0.0,
+           fs: float = 120.0):
+    """Detection and localisation of one damaged record against one undamaged one, as
+    stage 06b runs them (:func:`trussnb.stages.damage.assess_damage`)."""
+    use = tested_modes(fs)
+    test = detect_change(u, d, alpha=alpha, frequency_allowance=allowance, use=use)
+    loc = localise(dm, test.frequency_change, test.shape_change,
+                   np.where(use, test.frequency_change_se, np.inf),
+                   np.where(use[:, None], test.shape_change_se, np.inf))
+    return test, loc

@@ -1,0 +1,199 @@
+"""Stage 06b (notebook ``06_twin_tuning``): is there damage, and where (issue 18).
+
+On a damaged case — any Table 1 case but the undamaged one, or a user case's later
+visit — its identified modes are tested against the undamaged (baseline) case's
+(:func:`trussnb.method.detection.detect_change`), and every member of the twin tuned on
+the undamaged case is screened for the one stiffness loss that best explains the
+changes (:func:`trussnb.method.localisation.localise`). Nothing here reads the damage a
+synthetic case was made with; the evaluation compares after the fact
+(:func:`trussnb.evaluate.damage.damage_table`).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from trussnb.io import conventions as cv
+from trussnb.io.case import case_file
+from trussnb.method.detection import ModeSet, detect_change
+from trussnb.method.localisation import REDUCTIONS, damage_model, localise
+from trussnb.stages.table import USER_WORLD, folder_of, open_input, reference_dataset
+
+__all__ = ["assess_damage", "twin_damage_model", "damage_summary"]
+
+#: Damage models built this session, by twin (the screen of every member is kept).
+_MODELS: dict = {}
+
+
+def twin_damage_model(twin: xr.Dataset, sensors, structure=None):
+    """The undamaged twin (its tuned E, G, ρ) ready for localisation: the SPEC truss or,
+    with ``structure`` (a :class:`~trussnb.model.structure_file.StructureFile`), a
+    user's, its tracked modes those of the twin (``fe_mode``)."""
+    from trussnb.model.fe import FEModel, modal_analysis
+    from trussnb.model.structure import build_truss
+
+    a = twin.attrs
+    key = (a["tuned_E_Pa"], a["tuned_G_Pa"], a["tuned_rho"], tuple(np.asarray(sensors)),
+           None if structure is None else str(structure.path))
+    if key not in _MODELS:
+        if structure is None:
+            model, start = FEModel.from_truss(build_truss()), None
+        else:
+            model = structure.fe_model()
+            fe = modal_analysis(model, n_modes=min(40, int((~structure.fixed).sum())),
+                                E=a["tuned_E_Pa"], G=a["tuned_G_Pa"], density=a["tuned_rho"])
+            start = fe.shape.sel(node=np.asarray(sensors), dof="uz").values[
+                twin.fe_mode.values.astype(int) - 1]
+        _MODELS[key] = damage_model(model, sensors, E=a["tuned_E_Pa"], G=a["tuned_G_Pa"],
+                                    density=a["tuned_rho"], start_shapes=start)
+    return _MODELS[key]
+
+
+def assess_damage(params, folder: str | Path | None = None, *, record: str = "whole"
+                  ) -> xr.Dataset | None:
+    """Detection and localisation on a damaged case (module docstring).
+
+    Parameters
+    ----------
+    params : trussnb.io.params.Params
+        ``detection.*`` (the test's level, an allowance for a frequency fall that is
+        not damage, whether shapes are tested) and ``localisation.*`` (the
+        interval's level, the candidates refined by exact solves).
+    folder : path, optional
+        The case folder (default: that of ``params``).
+    record : str
+        The ``modal_id`` record used.
+
+    Returns
+    -------
+    xarray.Dataset or None
+        Written as ``damage``; None for a user case without a baseline or a structure
+        (nothing to compare with, or no twin to localise on).
+    """
+    folder = folder_of(params, folder)
+    user = params.world == USER_WORLD
+    if user:
+        from trussnb.io.case import USER_FILES
+        from trussnb.io.conventions import open_dataset
+        from trussnb.io.paths import case_dir
+        from trussnb.model.structure_file import read_structure
+
+        baseline = params["case.baseline"]
+        path = folder / USER_FILES["structure"]
+        if not baseline or not path.exists():
+            return None
+        base = case_dir(baseline, params.profile, params.world)
+        m_u = open_dataset(case_file(base, "modal_id"))
+        twin = open_dataset(case_file(base, "twin"))
+        structure = read_structure(path)
+        visit = open_input(folder, "twin")           # stage 06a: this visit's modes matched
+        found = visit.found_mode.values.astype(int)
+        if not (found > 0).any():
+            return None
+        twin = twin.isel(mode=np.flatnonzero(found > 0))
+        modes_u, sel_d = twin.mode.values, found[found > 0]
+        m_d = open_input(folder, "modal_id")
+    else:
+        m_u = reference_dataset(folder, "modal_id")
+        twin = reference_dataset(folder, "twin")
+        structure = None
+        m_d = open_input(folder, "modal_id")
+        modes_u = sel_d = m_d.mode.values
+    disp = open_input(folder, "displacement")
+    sensors = np.asarray(disp.node.values, int)
+    d_cfg, l_cfg = params.section("detection"), params.section("localisation")
+    mu = ModeSet.from_modal_id(m_u.sel(mode=list(modes_u)), record)
+    md = ModeSet.from_modal_id(m_d.sel(mode=[int(k) for k in sel_d]), record)
+    use = np.ones(len(mu.frequency), bool)
+    if not user:        # a band capped at the Nyquist frequency: another peak may be taken
+        from trussnb.model.prior import fe_prior
+
+        fs = float(m_d.attrs["fs"])
+        use = np.array([hi < 0.499 * fs * (1 - 1e-9) for _, hi in fe_prior(fs)[1]])
+    test = detect_change(mu, md, alpha=float(d_cfg["alpha"]),
+                         frequency_allowance=float(d_cfg["frequency_allowance"]),
+                         use_shapes=bool(d_cfg["use_shapes"]), use=use)
+    measured = np.isfinite(mu.shapes).all(axis=0) & np.isfinite(md.shapes).all(axis=0)
+    if structure is not None:                   # points on the structure's nodes only
+        measured &= (sensors >= 1) & (sensors <= len(structure.xyz))
+    dm = twin_damage_model(twin, sensors[measured], structure)
+    sp = test.shape_change_se[:, measured] if d_cfg["use_shapes"] else \
+        np.full((len(mu.frequency), int(measured.sum())), np.inf)
+    sp = np.where(use[:, None], sp, np.inf)
+    loc = localise(dm, test.frequency_change, test.shape_change[:, measured],
+                   np.where(use, test.frequency_change_se, np.inf), sp,
+                   level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]))
+    n_rank = len(loc.members)
+    index = _captured_index(loc.members) if structure is None else np.zeros(n_rank, int)
+    ds = xr.Dataset(
+        {"frequency_change": ("mode", test.frequency_change,
+                              cv.attrs("1", "f_damaged / f_undamaged - 1")),
+         "frequency_change_se": ("mode", test.frequency_change_se,
+                                 cv.attrs("1", "its standard error (bootstraps)")),
+         "frequency_p": ("mode", test.frequency_p, cv.attrs("1", "one-sided p of the fall")),
+         "mac_deficit": ("mode", test.mac_deficit, cv.attrs("1", "1 - MAC with the undamaged")),
+         "mac_p": ("mode", test.mac_p, cv.attrs("1", "p of the deficit")),
+         "candidate_member": ("rank", loc.members, cv.attrs("1", "member position (0-based) "
+                                                             "in the model's member list")),
+         "candidate_index": ("rank", index, cv.attrs("1", "captured-region member index "
+                                                      "(Table 1's; 0: outside)")),
+         "candidate_reduction": ("rank", loc.reduction, cv.attrs("1", "best E reduction")),
+         "candidate_objective": ("rank", loc.objective, cv.attrs("1", "least J")),
+         "candidate_group": ("rank", [" ".join(map(str, g)) for g in loc.group],
+                             cv.attrs("1", "members the data cannot tell from it")),
+         "profile": ("reduction", loc.profile, cv.attrs("1", "J of the best member"))},
+        coords={"mode": ("mode", np.arange(1, len(mu.frequency) + 1),
+                         cv.attrs("1", "tracked mode")),
+                "tested": ("mode", use.astype(np.int8),
+                           cv.attrs("1", "used in the test and the localisation (0: its "
+                                         "band reaches the Nyquist frequency)")),
+                "rank": ("rank", np.arange(1, n_rank + 1), cv.attrs("1", "candidate rank")),
+                "reduction": ("reduction", REDUCTIONS, cv.attrs("1", "E reduction"))},
+        attrs={"detected": int(test.detected), "p_value": test.p_value,
+               "alpha": test.alpha, "record": record,
+               "reduction_interval": list(loc.interval), "level": loc.level,
+               "localisable": int(loc.detectable), "n_observations": loc.n_obs,
+               "single_member_fits": int(loc.fits),
+               "statistic": "one-sided frequency falls and MAC deficits, Sidak-adjusted "
+                            "smallest p (trussnb.method.detection)"})
+    cv.write_dataset(ds, case_file(folder, "damage"), settings=params.to_dict())
+    return ds
+
+
+def _captured_index(members) -> np.ndarray:
+    """Table 1's captured-region member index of member positions (0 outside it)."""
+    from trussnb.model.structure import build_truss
+
+    t = build_truss()
+    pos = {t.member_by_index(i): i for i in range(1, 30)}
+    return np.array([pos.get(int(m), 0) for m in members], int)
+
+
+def damage_summary(ds: xr.Dataset):
+    """The ``damage`` dataset as two tables: per mode the frequency change with its
+    interval and p-values, and the ranked members with their reduction and group.
+
+    Returns
+    -------
+    tuple of pandas.DataFrame
+        (modes, candidates).
+    """
+    import pandas as pd
+    from scipy import stats
+
+    z = stats.norm.ppf(0.5 + ds.attrs["level"] / 2)
+    d, se = ds.frequency_change.values, ds.frequency_change_se.values
+    modes = pd.DataFrame({"change [%]": 100 * d, "SE [%]": 100 * se,
+                          "CI low [%]": 100 * (d - z * se), "CI high [%]": 100 * (d + z * se),
+                          "p (fall)": ds.frequency_p.values,
+                          "1 - MAC": ds.mac_deficit.values, "p (shape)": ds.mac_p.values},
+                         index=pd.Index(ds.mode.values, name="mode"))
+    cand = pd.DataFrame({"member": ds.candidate_member.values,
+                         "Table 1 index": ds.candidate_index.values,
+                         "reduction": ds.candidate_reduction.values,
+                         "J": ds.candidate_objective.values,
+                         "cannot tell from": ds.candidate_group.values},
+                        index=pd.Index(ds["rank"].values, name="rank"))
+    return modes, cand
