@@ -34,6 +34,7 @@ from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_recor
 from trussnb.io.params import load_params
 from trussnb.io.paths import outputs_dir
 from trussnb.method.detection import detect_change
+from trussnb.method.modal_basics import ModalIDError
 from trussnb.model.structure import build_truss
 
 
@@ -43,6 +44,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--lengths", type=float, nargs="+", default=[12.0])
     ap.add_argument("--n-boot", type=int, default=100)
+    ap.add_argument("--allowance", type=float, default=0.0,
+                    help="detection.frequency_allowance: a relative fall not counted as "
+                         "damage (0.0015: +-10 degC of steel)")
     ap.add_argument("--camera-noise", type=float, default=0.0, metavar="M",
                     help="white noise std per sensor [m] (the camera's measured error)")
     a = ap.parse_args()
@@ -63,29 +67,48 @@ def main() -> None:
     red_est = np.zeros((L, S, C))
     red_in = np.zeros((L, S, C), bool)
     t_loc = []
+    failed: list = []
+    done = np.zeros((L, S, C + 1), bool)        # records identified (the others failed)
     for il, T in enumerate(a.lengths):
         for s in range(S):
             seed = 10_000 + 100 * s
             kw = dict(noise_std_m=a.camera_noise)
-            u, unc_u = identify_record(truth_record(modes["undamaged"], T, seed, **kw),
-                                       n_boot=a.n_boot, seed=seed)
+            try:
+                u, unc_u = identify_record(truth_record(modes["undamaged"], T, seed, **kw),
+                                           n_boot=a.n_boot, seed=seed)
+            except ModalIDError as exc:          # the estimator failed on this record
+                failed.append((T, s, "undamaged", str(exc)))
+                continue
             cover[il, s, 0] = [lo <= f <= hi for (lo, hi), f in
                                zip([x.frequency_ci for x in unc_u], f_u)]
+            done[il, s, 0] = True
             dm = tuned_twin(u)
             dm.screen()
             for j, temp in enumerate((0.0, 10.0, -10.0)):
-                u2, _ = identify_record(truth_record(modes["undamaged"], T, seed + 50 + j,
-                                                     temperature_c=temp, **kw),
-                                        n_boot=a.n_boot, seed=seed + 50 + j)
-                fa[il, s, j] = detect_change(u, u2, use=tested_modes()).detected
+                try:
+                    u2, _ = identify_record(truth_record(modes["undamaged"], T,
+                                                         seed + 50 + j, temperature_c=temp,
+                                                         **kw),
+                                            n_boot=a.n_boot, seed=seed + 50 + j)
+                except ModalIDError as exc:
+                    failed.append((T, s, f"undamaged {temp:+g} degC", str(exc)))
+                    fa[il, s, j] = False
+                    continue
+                fa[il, s, j] = detect_change(u, u2, use=tested_modes(),
+                                             frequency_allowance=a.allowance).detected
             for ic, c in enumerate(cases):
-                d, unc_d = identify_record(truth_record(modes[c], T, seed + 1 + ic, **kw),
-                                           n_boot=a.n_boot, seed=seed + 1 + ic)
+                try:
+                    d, unc_d = identify_record(truth_record(modes[c], T, seed + 1 + ic, **kw),
+                                               n_boot=a.n_boot, seed=seed + 1 + ic)
+                except ModalIDError as exc:
+                    failed.append((T, s, c, str(exc)))
+                    continue
                 ex = modes[c].exact
                 cover[il, s, ic + 1] = [lo <= f <= hi for (lo, hi), f in
                                         zip([x.frequency_ci for x in unc_d], ex)]
+                done[il, s, ic + 1] = True
                 t1 = time.time()
-                test, loc = assess(u, d, dm)
+                test, loc = assess(u, d, dm, allowance=a.allowance)
                 t_loc.append(time.time() - t1)
                 z_true[il, s, ic] = np.abs(ex / f_u - 1) / test.frequency_change_se
                 detected[il, s, ic] = test.detected
@@ -97,30 +120,37 @@ def main() -> None:
             print(f"T = {T:g} s, seed {s + 1}/{S}: {time.time() - t0:.0f} s", flush=True)
     noise = (f"camera noise model: white, {a.camera_noise:.3g} m per sensor"
              if a.camera_noise else "no camera noise (truth records)")
-    print(f"\n== {a.world} world, {S} seeds, {noise} ==")
+    print(f"\n== {a.world} world, {S} seeds, {noise}, frequency allowance {a.allowance:g} ==")
     for il, T in enumerate(a.lengths):
-        n = cover[il].reshape(-1, 3).shape[0]
+        n = int(done[il].sum())
         print(f"\n-- record {T:g} s --")
+        print(f"records the estimator failed on: {sum(f[0] == T for f in failed)} "
+              f"(left out of every count below)")
         print("coverage of the nominal 90 % frequency interval (each record's own exact):")
         for k in range(3):
-            hits = int(cover[il, :, :, k].sum())
+            hits = int(cover[il, :, :, k][done[il]].sum())
             p = stats.binomtest(hits, n, 0.9).pvalue
             print(f"  V{k + 1}: {hits}/{n} = {hits / n:.3f}  (binomial p = {p:.3f}"
                   f"{', rejected' if p < 0.05 else ''})")
         for j, name in enumerate(("same temperature", "+10 degC", "-10 degC")):
-            print(f"false alarms, {name}: {int(fa[il, :, j].sum())}/{S} = "
-                  f"{fa[il, :, j].mean():.3f}")
+            ok = done[il, :, 0]
+            print(f"false alarms, {name}: {int(fa[il, ok, j].sum())}/{int(ok.sum())} = "
+                  f"{fa[il, ok, j].mean():.3f}")
         print(f"{'case':10s} {'member':>6s} {'max true/SE':>11s} {'detected':>9s} "
               f"{'first':>6s} {'top 3':>6s} {'reduction (true)':>17s}")
         for ic, c in enumerate(cases):
             p = load_params(c, "full")
             rk = rank[il, :, ic]
-            print(f"{c:10s} {p['damage.member']:6d} {np.median(z_true[il, :, ic].max(1)):11.2f} "
-                  f"{detected[il, :, ic].mean():9.2f} {(rk == 1).mean():6.2f} "
+            ok = done[il, :, ic + 1]
+            rk = rk[ok]
+            print(f"{c:10s} {p['damage.member']:6d} {np.median(z_true[il, ok, ic].max(1)):11.2f} "
+                  f"{detected[il, ok, ic].mean():9.2f} {(rk == 1).mean():6.2f} "
                   f"{((rk >= 1) & (rk <= 3)).mean():6.2f}"
-                  f" {np.median(red_est[il, :, ic]):8.2f} ({p['damage.reduction']:.2f})")
-        first = (rank[il] == 1).mean(0)
-        top3 = ((rank[il] >= 1) & (rank[il] <= 3)).mean(0)
+                  f" {np.median(red_est[il, ok, ic]):8.2f} ({p['damage.reduction']:.2f})")
+        okd = done[il, :, 1:]
+        first = np.array([(rank[il, okd[:, i], i] == 1).mean() for i in range(C)])
+        top3 = np.array([((rank[il, okd[:, i], i] >= 1) & (rank[il, okd[:, i], i] <= 3)).mean()
+                         for i in range(C)])
         print(f"cases with the true member first in most seeds: {int((first > 0.5).sum())} of "
               f"{C}; in the top 3: {int((top3 > 0.5).sum())} of {C}")
     print(f"\nlocalisation: median {np.median(t_loc):.2f} s per case after the twin's "
@@ -133,11 +163,12 @@ def main() -> None:
                      "false_alarm": (("length", "seed", "temperature"), fa),
                      "rank": (("length", "seed", "damaged"), rank),
                      "reduction": (("length", "seed", "damaged"), red_est),
-                     "reduction_covered": (("length", "seed", "damaged"), red_in)},
+                     "reduction_covered": (("length", "seed", "damaged"), red_in),
+                     "identified": (("length", "seed", "case"), done)},
                     coords={"length": a.lengths, "case": ["undamaged", *cases],
                             "damaged": cases, "temperature": [0.0, 10.0, -10.0]},
                     attrs={"world": a.world, "noise": noise, "n_boot": a.n_boot})
-    path = out / f"damage_{a.world}.nc"
+    path = out / f"damage_{a.world}{'_allowance' if a.allowance else ''}.nc"
     ds.to_netcdf(path)
     if L > 1:
         import matplotlib

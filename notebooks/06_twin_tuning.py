@@ -105,8 +105,9 @@ from trussnb.stages.damage import assess_damage, damage_summary
 
 dmg = None if is_reference(case) else assess_damage(params)
 if dmg is None:
-    print('the undamaged (baseline) case: nothing to compare with' if (is_reference(case) or not user)
-          else 'a user case without a baseline visit or a structure.yaml: nothing to compare with')
+    print('the undamaged case: nothing to compare with' if is_reference(case)
+          else 'a user case without a baseline visit or a structure.yaml: nothing to compare with' if user
+          else 'no modal uncertainty (modal.bootstrap: 0): no test of damage')
 else:
     print(f"damage {'DETECTED' if dmg.attrs['detected'] else 'not detected'}: p = {dmg.attrs['p_value']:.3g} (level {dmg.attrs['alpha']}); "
           f"best member {int(dmg.candidate_member[0])} (Table 1 index {int(dmg.candidate_index[0])}), "

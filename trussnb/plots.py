@@ -19,7 +19,8 @@ __all__ = ["plot_ablation", "plot_found_modes", "plot_truss", "plot_vertical_mod
            "plot_truth_midspan", "contact_sheet", "plot_refined_points", "plot_convergence",
            "plot_roi_features", "plot_track_comparison", "plot_node_errors",
            "plot_psd_compare", "plot_mode_shapes", "plot_table3", "plot_correlation_heatmap",
-           "plot_twin_comparison", "plot_record_convergence", "plot_realism", "SOURCE_COLOURS",
+           "plot_twin_comparison", "plot_record_convergence", "plot_realism", "plot_localisation",
+           "SOURCE_COLOURS",
            "LEGEND_SIZE"]
 
 #: The colour of each source of a number, the same in every figure.
@@ -409,8 +410,8 @@ def plot_mode_shapes(shapes_a: np.ndarray, shapes_b: np.ndarray, labels, *,
             ax.plot(stations, b[sl], ls, color=cb, marker="x", ms=5)
             if intervals_b is not None:
                 lo, hi = np.sort(sg * np.asarray(intervals_b[k])[:, sl], axis=0)
-                ax.errorbar(stations, b[sl], yerr=[b[sl] - lo, hi - b[sl]], fmt="none",
-                            ecolor=cb, elinewidth=0.8, capsize=2)
+                # the interval is bias-corrected: it need not hold the estimate itself
+                ax.vlines(stations, lo, hi, color=cb, lw=0.8)
         t = f"mode {k + 1}" + (f", MAC {macs[k]:.3f}" if macs is not None else "")
         ax.set_title(t, fontsize=10)
         ax.set_xlabel("station along the span")
@@ -496,9 +497,9 @@ def plot_twin_comparison(cases, truth, camera, twin, *, camera_ci=None):
                 label="truth (same estimator)")
         ax.plot(x, camera[:, k], "x", color=SOURCE_COLOURS["camera"], ms=8, label="camera")
         if camera_ci is not None:
-            ci = np.asarray(camera_ci)[:, k]
-            ax.errorbar(x, camera[:, k], yerr=[camera[:, k] - ci[:, 0], ci[:, 1] - camera[:, k]],
-                        fmt="none", ecolor=SOURCE_COLOURS["camera"], elinewidth=0.9, capsize=3)
+            ci = np.asarray(camera_ci)[:, k]          # bias-corrected: need not hold the x
+            ax.vlines(x, ci[:, 0], ci[:, 1], color=SOURCE_COLOURS["camera"], lw=1.0,
+                      label="camera's interval" if k == 0 else None)
         ax.plot(x, twin[:, k], "s", mfc="none", color=SOURCE_COLOURS["twin"],
                 label="tuned twin, damaged")
         ax.set_xticks(x, cases, rotation=60, fontsize=9)

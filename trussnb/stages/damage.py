@@ -70,7 +70,8 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
     -------
     xarray.Dataset or None
         Written as ``damage``; None for a user case without a baseline or a structure
-        (nothing to compare with, or no twin to localise on).
+        (nothing to compare with, or no twin to localise on), or without the modes'
+        bootstrap (``modal.bootstrap: 0``, with a warning).
     """
     folder = folder_of(params, folder)
     user = params.world == USER_WORLD
@@ -101,6 +102,13 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
         structure = None
         m_d = open_input(folder, "modal_id")
         modes_u = sel_d = m_d.mode.values
+    if "frequency_boot" not in m_u or "frequency_boot" not in m_d:
+        import warnings
+
+        warnings.warn("no bootstrap in the modes (modal.bootstrap: 0): without the modes' "
+                      "uncertainty there is no test of damage and no localisation",
+                      stacklevel=2)
+        return None
     disp = open_input(folder, "displacement")
     sensors = np.asarray(disp.node.values, int)
     d_cfg, l_cfg = params.section("detection"), params.section("localisation")

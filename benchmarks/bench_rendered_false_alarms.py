@@ -1,0 +1,110 @@
+"""False alarms and interval coverage on rendered videos (issue 18, items 1 and 2).
+
+    .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--profile quick] [--world field]
+
+Renders the undamaged structure for ``--seeds`` seeds at three camera poses — the
+undamaged case's and those of damage01 and damage05 (their Table 1 capture angles, the
+structure undamaged) — runs stages 01–05 on each (each its own reference: its own
+contact sensors and Eq. 10), and reports
+
+* the coverage of each vertical mode's nominal 90 % frequency interval over every
+  rendered record (the truth model's exact value; reported, not tested);
+* the false-alarm rate of stage 06b's test: each seed's undamaged-pose record against
+  the next seed's at the same pose, and against the same seed's records at the two
+  other poses.
+
+The seeds are the report seeds' range (case.seed 20_000 + k); no choice was made on
+them. The quick profile's records are 2 s long (2 Welch segments): their intervals are
+wide and the test has little power; they say whether it alarms without damage.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from trussnb.evaluate.damage_study import tested_modes, truth_modes
+from trussnb.io.params import load_params
+from trussnb.method.detection import ModeSet, detect_change
+
+POSES = ("undamaged", "damage01", "damage05")
+CAMERA_KEYS = ("yaw_deg", "pitch_deg", "roll_deg", "distance_m", "aim_dx_m", "aim_dz_m",
+               "principal_dx_px", "principal_dy_px")
+
+
+def _run(params, folder: Path):
+    from trussnb.stages.calibrate import calibrate_case
+    from trussnb.stages.convert import convert_case, geometry_optimisation
+    from trussnb.stages.identify import identify_case
+    from trussnb.stages.refine import refine_case
+    from trussnb.stages.track import track_case, track_tutorial_ha
+    from trussnb.synth.pbgm import generate_case
+
+    generate_case(params, folder, jobs=1, progress=False)
+    calibrate_case(params, folder)
+    refine_case(params, folder, progress=False)
+    track_case(params, folder, progress=False)
+    track_tutorial_ha(params, folder)
+    geometry_optimisation(params, folder, progress=False)
+    convert_case(params, folder)
+    return identify_case(params, folder)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--profile", default="quick", choices=("quick", "full"))
+    ap.add_argument("--world", default="field", choices=("paper", "field"))
+    a = ap.parse_args()
+    exact = truth_modes(a.world, "undamaged").exact
+    root = Path(tempfile.mkdtemp(prefix="trussnb-rendered-"))
+    sets: dict = {}
+    cover = []
+    t0 = time.time()
+    for k in range(a.seeds):
+        for pose in POSES:
+            cam = load_params(pose, a.profile, world=a.world)
+            over = {"case.seed": 20_000 + k,
+                    **{f"camera.{c}": cam[f"camera.{c}"] for c in CAMERA_KEYS}}
+            p = load_params("undamaged", a.profile, world=a.world, overrides=over)
+            folder = root / f"seed{k}_{pose}" / "undamaged"
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                m = _run(p, folder)
+            r = m.isel(record=-1)
+            cover.append([lo <= f <= hi for lo, hi, f in
+                          zip(r.frequency_ci_low.values, r.frequency_ci_high.values, exact)])
+            sets[(k, pose)] = ModeSet.from_modal_id(m)
+        print(f"seed {k + 1}/{a.seeds}: {time.time() - t0:.0f} s", flush=True)
+    cover = np.array(cover)
+    print(f"\n== rendered {a.world} world, {a.profile} profile, {a.seeds} seeds x 3 poses ==")
+    print("coverage of the nominal 90 % frequency interval (reported, not tested):")
+    for j in range(3):
+        hits, n = int(cover[:, j].sum()), len(cover)
+        print(f"  V{j + 1}: {hits}/{n} = {hits / n:.3f} (binomial p = "
+              f"{stats.binomtest(hits, n, 0.9).pvalue:.3f})")
+    use = tested_modes(float(load_params("undamaged", a.profile)["video.fps"]))
+    for pose in POSES:
+        if pose == "undamaged":
+            pairs = [((k, pose), (k + 1, pose)) for k in range(a.seeds - 1)]
+        else:
+            pairs = [((k, "undamaged"), (k, pose)) for k in range(a.seeds)]
+        if not pairs:
+            continue
+        tests = [detect_change(sets[u], sets[d], use=use) for u, d in pairs]
+        alarms = [t.detected for t in tests]
+        print(f"false alarms, undamaged pose against {pose}'s pose: {sum(alarms)}/"
+              f"{len(alarms)} = {np.mean(alarms):.3f}")
+        for t in tests:
+            if t.detected:
+                print(f"   an alarm: frequency z {np.round(t.frequency_z, 2)}, "
+                      f"MAC deficits {np.round(t.mac_deficit, 4)} (p {np.round(t.mac_p, 4)})")
+
+
+if __name__ == "__main__":
+    main()
