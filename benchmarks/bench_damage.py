@@ -47,6 +47,8 @@ def main() -> None:
     ap.add_argument("--allowance", type=float, default=0.0,
                     help="detection.frequency_allowance: a relative fall not counted as "
                          "damage (0.0015: +-10 degC of steel)")
+    ap.add_argument("--shapes", action="store_true",
+                    help="test and localise on the shapes too (detection.use_shapes)")
     ap.add_argument("--camera-noise", type=float, default=0.0, metavar="M",
                     help="white noise std per sensor [m] (the camera's measured error)")
     a = ap.parse_args()
@@ -95,7 +97,8 @@ def main() -> None:
                     fa[il, s, j] = False
                     continue
                 fa[il, s, j] = detect_change(u, u2, use=tested_modes(),
-                                             frequency_allowance=a.allowance).detected
+                                             frequency_allowance=a.allowance,
+                                             use_shapes=a.shapes).detected
             for ic, c in enumerate(cases):
                 try:
                     d, unc_d = identify_record(truth_record(modes[c], T, seed + 1 + ic, **kw),
@@ -108,7 +111,7 @@ def main() -> None:
                                         zip([x.frequency_ci for x in unc_d], ex)]
                 done[il, s, ic + 1] = True
                 t1 = time.time()
-                test, loc = assess(u, d, dm, allowance=a.allowance)
+                test, loc = assess(u, d, dm, allowance=a.allowance, use_shapes=a.shapes)
                 t_loc.append(time.time() - t1)
                 z_true[il, s, ic] = np.abs(ex / f_u - 1) / test.frequency_change_se
                 detected[il, s, ic] = test.detected
@@ -120,7 +123,8 @@ def main() -> None:
             print(f"T = {T:g} s, seed {s + 1}/{S}: {time.time() - t0:.0f} s", flush=True)
     noise = (f"camera noise model: white, {a.camera_noise:.3g} m per sensor"
              if a.camera_noise else "no camera noise (truth records)")
-    print(f"\n== {a.world} world, {S} seeds, {noise}, frequency allowance {a.allowance:g} ==")
+    print(f"\n== {a.world} world, {S} seeds, {noise}, frequency allowance {a.allowance:g}, "
+          f"{'frequencies and shapes' if a.shapes else 'frequencies alone'} ==")
     for il, T in enumerate(a.lengths):
         n = int(done[il].sum())
         print(f"\n-- record {T:g} s --")
@@ -168,7 +172,8 @@ def main() -> None:
                     coords={"length": a.lengths, "case": ["undamaged", *cases],
                             "damaged": cases, "temperature": [0.0, 10.0, -10.0]},
                     attrs={"world": a.world, "noise": noise, "n_boot": a.n_boot})
-    path = out / f"damage_{a.world}{'_allowance' if a.allowance else ''}.nc"
+    path = out / (f"damage_{a.world}{'_allowance' if a.allowance else ''}"
+                  f"{'_shapes' if a.shapes else ''}.nc")
     ds.to_netcdf(path)
     if L > 1:
         import matplotlib

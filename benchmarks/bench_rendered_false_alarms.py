@@ -60,6 +60,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--profile", default="quick", choices=("quick", "full"))
     ap.add_argument("--world", default="field", choices=("paper", "field"))
+    ap.add_argument("--shapes", action="store_true", help="test the shapes too")
     a = ap.parse_args()
     exact = truth_modes(a.world, "undamaged").exact
     root = Path(tempfile.mkdtemp(prefix="trussnb-rendered-"))
@@ -96,7 +97,8 @@ def main() -> None:
             pairs = [((k, "undamaged"), (k, pose)) for k in range(a.seeds)]
         if not pairs:
             continue
-        tests = [detect_change(sets[u], sets[d], use=use) for u, d in pairs]
+        tests = [detect_change(sets[u], sets[d], use=use, use_shapes=a.shapes)
+                 for u, d in pairs]
         alarms = [t.detected for t in tests]
         print(f"false alarms, undamaged pose against {pose}'s pose: {sum(alarms)}/"
               f"{len(alarms)} = {np.mean(alarms):.3f}")

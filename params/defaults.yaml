@@ -136,11 +136,14 @@ twin:                    # Eq. 13 (notebook 06)
 detection:               # is there damage: a case's modes against the undamaged case's (06)
   alpha: 0.05            # the test's level: its false-alarm rate
   frequency_allowance: 0.0   # a relative fall not counted as damage (0.0015: +-10 degC of steel)
-  use_shapes: true       # the MAC deficits too, not the frequencies alone
+  use_shapes: false      # the MAC deficits too: off, their bootstrap null is far too narrow
+                         # for camera records (29 of 29 undamaged rendered pairs alarmed)
 
 localisation:            # where: every member screened for one stiffness loss (06)
   level: 0.9             # the reduction's interval; members within it cannot be told apart
   n_refine: 5            # best screened members re-solved exactly
+  use_shapes: true       # the shape changes too: without them two frequencies cannot tell
+                         # members apart (their standard errors are too small on camera records)
 
 evaluation:              # against the truth, after the fact
   long_record_s: 0.0     # notebook 05's truth-only long record (the full undamaged and damage10: 600)

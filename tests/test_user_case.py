@@ -165,8 +165,12 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
     assert dv.attrs["detected"] == 0 and dv.attrs["p_value"] > 0.5
     assert dv.attrs["localisable"] == 0
     np.testing.assert_allclose(dv.frequency_change.values, 0.0, atol=1e-12)
-    # each mode's uncertainty is in the modes' record
-    assert np.all(mv.frequency_se.values[-1] > 0)
+    # each mode's uncertainty is in the modes' record: a standard error wherever at
+    # least 5 of the bootstrap records found the mode, NaN (not a number made up) where not
+    B = mv.sizes["boot"]
+    found = mv.n_missed.values[-1] <= B - 5
+    se = mv.frequency_se.values[-1]
+    assert found[0] and np.all(se[found] > 0) and np.all(np.isnan(se[~found]))
 
 
 def _new(files, name="bridge2", **kw):

@@ -169,12 +169,14 @@ def tested_modes(fs: float = 120.0) -> np.ndarray:
 
 
 def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float = 0.0,
-           fs: float = 120.0):
+           fs: float = 120.0, use_shapes: bool = False):
     """Detection and localisation of one damaged record against one undamaged one, as
     stage 06b runs them (:func:`trussnb.stages.damage.assess_damage`)."""
     use = tested_modes(fs)
-    test = detect_change(u, d, alpha=alpha, frequency_allowance=allowance, use=use)
+    test = detect_change(u, d, alpha=alpha, frequency_allowance=allowance, use=use,
+                         use_shapes=use_shapes)
+    sp = test.shape_change_se              # localisation: always with the shapes
     loc = localise(dm, test.frequency_change, test.shape_change,
                    np.where(use, test.frequency_change_se, np.inf),
-                   np.where(use[:, None], test.shape_change_se, np.inf))
+                   np.where(use[:, None], sp, np.inf))
     return test, loc

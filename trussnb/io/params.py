@@ -332,6 +332,8 @@ SCHEMA: dict[str, Spec] = {
     "detection.use_shapes": Spec("bool", "test the mode shapes' MAC deficits too"),
     "localisation.level": Spec("float", "level of the reduction's interval and of 'cannot "
                                "tell apart'", 0.5, 0.999),
+    "localisation.use_shapes": Spec("bool", "fit the shape changes too (not the frequencies "
+                                    "alone)"),
     "localisation.n_refine": Spec("int", "best screened members re-solved exactly", 1, 50),
     # evaluation against the truth (never read by a measurement stage)
     "evaluation.long_record_s": Spec("float", "length of notebook 05's truth-only long record "

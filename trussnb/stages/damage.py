@@ -127,7 +127,7 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
     if structure is not None:                   # points on the structure's nodes only
         measured &= (sensors >= 1) & (sensors <= len(structure.xyz))
     dm = twin_damage_model(twin, sensors[measured], structure)
-    sp = test.shape_change_se[:, measured] if d_cfg["use_shapes"] else \
+    sp = test.shape_change_se[:, measured] if l_cfg["use_shapes"] else \
         np.full((len(mu.frequency), int(measured.sum())), np.inf)
     sp = np.where(use[:, None], sp, np.inf)
     loc = localise(dm, test.frequency_change, test.shape_change[:, measured],
