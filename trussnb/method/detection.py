@@ -179,7 +179,8 @@ def _detect_change(u, d, alpha, frequency_allowance, use_shapes, use) -> ChangeT
     z = (-delta - float(frequency_allowance)) / se      # a fall beyond the allowance
     p_f = stats.norm.sf(z)
     sign = np.sign(np.nansum(u.shapes * d.shapes, axis=1))[:, None]
-    phi_d = d.shapes * np.where(sign == 0, 1.0, sign)
+    sign = np.where(sign == 0, 1.0, sign)       # d's shapes turned to u's signs
+    phi_d = d.shapes * sign
     dphi = phi_d - u.shapes
     dphi_se = np.sqrt(np.nanvar(u.shape_boot, axis=0, ddof=1)
                       + np.nanvar(d.shape_boot, axis=0, ddof=1))
@@ -187,8 +188,8 @@ def _detect_change(u, d, alpha, frequency_allowance, use_shapes, use) -> ChangeT
     p_m = np.full(len(deficit), np.nan)
     if use_shapes:
         eu = u.shape_boot - np.nanmean(u.shape_boot, axis=0)
-        ed = (d.shape_boot * np.where(sign == 0, 1.0, sign)[None]
-              - np.nanmean(d.shape_boot * np.where(sign == 0, 1.0, sign)[None], axis=0))
+        sd = d.shape_boot * sign[None]
+        ed = sd - np.nanmean(sd, axis=0)
         null = 1.0 - _mac(phi_d[None] + eu, phi_d[None] + ed)      # (B, K)
         p_m = np.array([_scaled_chi2_sf(deficit[k], null[:, k]) for k in range(len(deficit))])
     use = np.ones(len(delta), bool) if use is None else np.asarray(use, bool)

@@ -40,6 +40,7 @@ records is measured, not assumed (``benchmarks/bench_mode_uncertainty.py``).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -47,7 +48,7 @@ import numpy as np
 from scipy import signal, stats
 
 from trussnb.method.modal_basics import ModalIDError, mac
-from trussnb.method.modal_id import ModeEstimate, sdof_model_spectrum
+from trussnb.method.modal_id import ModeEstimate, identify_modes, sdof_model_spectrum
 
 __all__ = ["RecordModel", "ModeUncertainty", "record_model", "other_modes",
            "simulate_records", "bootstrap_modes", "match_modes"]
@@ -137,11 +138,7 @@ def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     :func:`trussnb.method.mode_detection.detect_modes`): a tracked mode's neighbours,
     which leak into its estimate and so belong in the bootstrap's model. A found mode
     within two lines of a tracked one with MAC ≥ 0.8 is that mode, not another."""
-    from trussnb.method.modal_id import identify_modes
-
     try:
-        import warnings
-
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             found = identify_modes(y, fs, nperseg=min(nperseg, len(y)))
@@ -337,8 +334,6 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
     F = np.full((n_boot, K), np.nan)
     Z = np.full((n_boot, K), np.nan)
     S = np.full((n_boot, K, ch), np.nan)
-    import warnings
-
     for b, rec in enumerate(simulate_records(model, n_boot, seed=seed)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

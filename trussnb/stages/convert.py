@@ -15,7 +15,7 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
-from trussnb.method.conversion import (align_reference, correction_factors,
+from trussnb.method.conversion import (DEPTH_BARS, align_reference, correction_factors,
                                        fit_reference_clock, reference_clock_offset,
                                        depth_interpolated_calibration, error_std,
                                        homography_tr, inv_displacement,
@@ -158,6 +158,26 @@ def _clock_attrs(offset_s, offset_corr, clock) -> dict:
                 "reference_clock_drift_applied": int(clock.drift_applied)})}
 
 
+def _fit_eq10(params, folder: Path, inp: dict, bars, progress: bool):
+    """Eq. 10's GA on the reference (put on the video's clock first) with Eq. 11's
+    ``bars``: (optimum, reference, (error, per point) before, the same after,
+    (clock offset, its correlation, the clock fit or None))."""
+    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
+    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
+    ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
+    g = params.section("conversion")
+    opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                      inp["uv0"], inp["xyz0"], inp["d_px"], ref,
+                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
+                                      n_int_max=g["n_int_max"], seed=params.seed,
+                                      progress=progress, bars=bars)
+    cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
+                                         scale=opt.scale, n_int=opt.n_int, bars=bars)
+    after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
+    return (opt, ref, error_std(before, ref), error_std(after, ref),
+            (offset_s, offset_corr, clock))
+
+
 def geometry_optimisation(params, folder: str | Path | None = None, *,
                           progress: bool = True) -> xr.Dataset:
     """Stage 04a on the reference case: Eq. 10's GA, OPTTR's corrections and
@@ -185,20 +205,9 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                          "(the one with reference displacements)")
     folder = folder_of(params, folder)
     inp = _inputs(folder)
-    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
-    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
-    ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
     g = params.section("conversion")
-    opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
-                                      inp["uv0"], inp["xyz0"], inp["d_px"], ref,
-                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
-                                      n_int_max=g["n_int_max"], seed=params.seed,
-                                      progress=progress)
-    cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
-                                         scale=opt.scale, n_int=opt.n_int)
-    after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
-    e0, per0 = error_std(before, ref)
-    e1, per1 = error_std(after, ref)
+    opt, ref, (e0, per0), (e1, per1), (offset_s, offset_corr, clock) = _fit_eq10(
+        params, folder, inp, DEPTH_BARS, progress)
     H, factor = _tr(inp)
     c_me = correction_factors(tr_displacement(H, factor, inp["uv0"], inp["d_px"]), ref,
                               joint=True)[0]
@@ -209,6 +218,7 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     # the modal expansion (beyond the paper): per-axis factors on the same reference
     n_mx = expansion_modes(g["expansion_modes"], 1.0 / float(np.median(np.diff(inp["time"]))))
     phi = nominal_mode_shapes(inp["nodes"], n_mx)[0]
+    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
     c_mx = fit_expansion_factors(plain, inp["uv0"], inp["xyz0"], inp["d_px"], phi, ref)
     nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
     ds = xr.Dataset(
@@ -349,21 +359,9 @@ def user_geometry_optimisation(params, folder: str | Path | None = None, *,
         case_file(folder, "geometry_optimisation").unlink(missing_ok=True)
         return None
     inp = _inputs(folder)
-    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
-    before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
-    ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
     bars = depth_bars_of(inp["cal_xyz"], inp["cal_nodes"])
-    g = params.section("conversion")
-    opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
-                                      inp["uv0"], inp["xyz0"], inp["d_px"], ref,
-                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
-                                      n_int_max=g["n_int_max"], seed=params.seed,
-                                      progress=progress, bars=bars)
-    cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
-                                         scale=opt.scale, n_int=opt.n_int, bars=bars)
-    after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
-    e0, per0 = error_std(before, ref)
-    e1, per1 = error_std(after, ref)
+    opt, _, (e0, per0), (e1, per1), (offset_s, offset_corr, clock) = _fit_eq10(
+        params, folder, inp, bars, progress)
     ds = xr.Dataset(
         {"scale_factor": ("direction", np.asarray(opt.scale),
                           cv.attrs("1", "optimised scale factor l (Eq. 10)")),
