@@ -33,6 +33,7 @@ from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_recor
                                            tuned_twin)
 from trussnb.io.params import load_params
 from trussnb.io.paths import outputs_dir
+from trussnb.method.cross_frames import CROSS_FRAME_KINDS
 from trussnb.method.detection import detect_change
 from trussnb.method.modal_basics import ModalIDError
 from trussnb.model.structure import build_truss
@@ -51,8 +52,12 @@ def main() -> None:
                     help="test and localise on the shapes too (detection.use_shapes)")
     ap.add_argument("--camera-noise", type=float, default=0.0, metavar="M",
                     help="white noise std per sensor [m] (the camera's measured error)")
+    ap.add_argument("--no-cross-frames", dest="cross_frames", action="store_false",
+                    help="localise on Eq. 13's twin alone (the cross frames' factor, tuned "
+                         "on V2's lateral-torsional neighbour, left at 1)")
     a = ap.parse_args()
     truss = build_truss()
+    cf_mask = np.array([m.kind in CROSS_FRAME_KINDS for m in truss.members])
     cases = damaged_cases()
     t0 = time.time()
     modes = {c: truth_modes(a.world, c) for c in ["undamaged", *cases]}
@@ -68,6 +73,7 @@ def main() -> None:
     rank = np.zeros((L, S, C), int)
     red_est = np.zeros((L, S, C))
     red_in = np.zeros((L, S, C), bool)
+    cf_factor = np.ones((L, S))
     t_loc = []
     failed: list = []
     done = np.zeros((L, S, C + 1), bool)        # records identified (the others failed)
@@ -76,15 +82,17 @@ def main() -> None:
             seed = 10_000 + 100 * s
             kw = dict(noise_std_m=a.camera_noise)
             try:
-                u, unc_u = identify_record(truth_record(modes["undamaged"], T, seed, **kw),
-                                           n_boot=a.n_boot, seed=seed)
+                u, unc_u, others = identify_record(
+                    truth_record(modes["undamaged"], T, seed, **kw), n_boot=a.n_boot,
+                    seed=seed, return_others=True)
             except ModalIDError as exc:          # the estimator failed on this record
                 failed.append((T, s, "undamaged", str(exc)))
                 continue
             cover[il, s, 0] = [lo <= f <= hi for (lo, hi), f in
                                zip([x.frequency_ci for x in unc_u], f_u)]
             done[il, s, 0] = True
-            dm = tuned_twin(u)
+            dm = tuned_twin(u, others if a.cross_frames else None)
+            cf_factor[il, s] = float(dm.e_factors[cf_mask].mean())
             dm.screen()
             for j, temp in enumerate((0.0, 10.0, -10.0)):
                 try:
@@ -155,6 +163,9 @@ def main() -> None:
         first = np.array([(rank[il, okd[:, i], i] == 1).mean() for i in range(C)])
         top3 = np.array([((rank[il, okd[:, i], i] >= 1) & (rank[il, okd[:, i], i] <= 3)).mean()
                          for i in range(C)])
+        print(f"the cross frames' factor: median {np.median(cf_factor[il]):.3f} "
+              f"(range {cf_factor[il].min():.3f}-{cf_factor[il].max():.3f})"
+              f"{'' if a.cross_frames else ', not tuned'}")
         print(f"cases with the true member first in most seeds: {int((first > 0.5).sum())} of "
               f"{C}; in the top 3: {int((top3 > 0.5).sum())} of {C}")
     print(f"\nlocalisation: median {np.median(t_loc):.2f} s per case after the twin's "
@@ -168,12 +179,13 @@ def main() -> None:
                      "rank": (("length", "seed", "damaged"), rank),
                      "reduction": (("length", "seed", "damaged"), red_est),
                      "reduction_covered": (("length", "seed", "damaged"), red_in),
-                     "identified": (("length", "seed", "case"), done)},
+                     "identified": (("length", "seed", "case"), done),
+                     "cross_frame_factor": (("length", "seed"), cf_factor)},
                     coords={"length": a.lengths, "case": ["undamaged", *cases],
                             "damaged": cases, "temperature": [0.0, 10.0, -10.0]},
                     attrs={"world": a.world, "noise": noise, "n_boot": a.n_boot})
     path = out / (f"damage_{a.world}{'_allowance' if a.allowance else ''}"
-                  f"{'_shapes' if a.shapes else ''}.nc")
+                  f"{'_shapes' if a.shapes else ''}{'' if a.cross_frames else '_eq13'}.nc")
     ds.to_netcdf(path)
     if L > 1:
         import matplotlib
@@ -190,7 +202,8 @@ def main() -> None:
         ax.set_title(f"localisation, {a.world} world ({noise})", fontsize=9)
         ax.legend()
         fig.tight_layout()
-        fig.savefig(out / f"localisation_vs_length_{a.world}.png", dpi=120)
+        fig.savefig(out / f"localisation_vs_length_{a.world}"
+                          f"{'' if a.cross_frames else '_eq13'}.png", dpi=120)
     print(f"written: {path}")
 
 

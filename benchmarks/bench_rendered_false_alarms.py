@@ -1,6 +1,7 @@
 """False alarms and interval coverage on rendered videos (issue 18, items 1 and 2).
 
-    .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--profile quick] [--world field]
+    .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--first-seed 20000]
+        [--profile quick] [--world field]
 
 Renders the undamaged structure for ``--seeds`` seeds at three camera poses — the
 undamaged case's and those of damage01 and damage05 (their Table 1 capture angles, the
@@ -11,7 +12,7 @@ contact sensors and Eq. 10), and reports
   rendered record (the truth model's exact value; reported, not tested);
 * the false-alarm rate of stage 06b's test: each seed's undamaged-pose record against
   the next seed's at the same pose, and against the same seed's records at the two
-  other poses.
+  other poses; with the frequencies alone (the default test) and with the shapes too.
 
 The seeds are the report seeds' range (case.seed 20_000 + k); no choice was made on
 them. The quick profile's records are 2 s long (2 Welch segments): their intervals are
@@ -60,7 +61,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--profile", default="quick", choices=("quick", "full"))
     ap.add_argument("--world", default="field", choices=("paper", "field"))
-    ap.add_argument("--shapes", action="store_true", help="test the shapes too")
+    ap.add_argument("--first-seed", type=int, default=20_000,
+                    help="case.seed of the first seed (report seeds: 20 000 and up)")
     a = ap.parse_args()
     exact = truth_modes(a.world, "undamaged").exact
     root = Path(tempfile.mkdtemp(prefix="trussnb-rendered-"))
@@ -70,7 +72,7 @@ def main() -> None:
     for k in range(a.seeds):
         for pose in POSES:
             cam = load_params(pose, a.profile, world=a.world)
-            over = {"case.seed": 20_000 + k,
+            over = {"case.seed": a.first_seed + k,
                     **{f"camera.{c}": cam[f"camera.{c}"] for c in CAMERA_KEYS}}
             p = load_params("undamaged", a.profile, world=a.world, overrides=over)
             folder = root / f"seed{k}_{pose}" / "undamaged"
@@ -97,15 +99,18 @@ def main() -> None:
             pairs = [((k, "undamaged"), (k, pose)) for k in range(a.seeds)]
         if not pairs:
             continue
-        tests = [detect_change(sets[u], sets[d], use=use, use_shapes=a.shapes)
-                 for u, d in pairs]
-        alarms = [t.detected for t in tests]
-        print(f"false alarms, undamaged pose against {pose}'s pose: {sum(alarms)}/"
-              f"{len(alarms)} = {np.mean(alarms):.3f}")
-        for t in tests:
-            if t.detected:
-                print(f"   an alarm: frequency z {np.round(t.frequency_z, 2)}, "
-                      f"MAC deficits {np.round(t.mac_deficit, 4)} (p {np.round(t.mac_p, 4)})")
+        for shapes in (False, True):
+            tests = [detect_change(sets[u], sets[d], use=use, use_shapes=shapes)
+                     for u, d in pairs]
+            alarms = [t.detected for t in tests]
+            label = "frequencies and shapes" if shapes else "frequencies alone"
+            print(f"false alarms ({label}), undamaged pose against {pose}'s pose: "
+                  f"{sum(alarms)}/{len(alarms)} = {np.mean(alarms):.3f}; largest tested z "
+                  f"{max(np.nanmax(np.where(use, t.frequency_z, np.nan)) for t in tests):.2f}")
+            for t in tests:
+                if t.detected:
+                    print(f"   an alarm: frequency z {np.round(t.frequency_z, 2)}, "
+                          f"MAC deficits {np.round(t.mac_deficit, 4)} (p {np.round(t.mac_p, 4)})")
 
 
 if __name__ == "__main__":

@@ -18,23 +18,25 @@ undamaged record's (:mod:`trussnb.method.detection`) and localised on that twin
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from trussnb.io.params import CASES, load_params
+from trussnb.method.cross_frames import cross_frame_factors, tune_cross_frames
 from trussnb.method.detection import ModeSet, detect_change
-from trussnb.method.localisation import damage_model, localise
+from trussnb.method.localisation import _exact, _objective, damage_model, localise
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.twin import exhaustive_search, sweep_shear_ratio
-from trussnb.method.uncertainty import bootstrap_modes
+from trussnb.method.uncertainty import bootstrap_modes, other_modes
 from trussnb.model.fe import FEModel
 from trussnb.model.prior import fe_prior
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
 from trussnb.synth.oma_records import ModalCase, modal_record
 
 __all__ = ["TruthModes", "truth_modes", "truth_record", "identify_record", "tuned_twin",
-           "tested_modes", "damaged_cases", "assess", "STEEL_E_PER_DEGC"]
+           "tested_modes", "damaged_cases", "assess", "exact_mode_set", "exact_others", "LocalisationLimit",
+           "localisation_limit", "STEEL_E_PER_DEGC"]
 
 #: Steel's Young's modulus changes by about −0.03 % per °C.
 STEEL_E_PER_DEGC = -3e-4
@@ -77,17 +79,20 @@ def _participation(shape_nodes: np.ndarray) -> np.ndarray:
                    + 0.16 * np.sum(shape_nodes[:, :, 1] ** 2, axis=1))
 
 
-def truth_modes(world: str, case: str, *, max_hz: float = 60.0) -> TruthModes:
+def truth_modes(world: str, case: str, *, max_hz: float = 60.0,
+                e_factors=None) -> TruthModes:
     """The truth model's modes of ``case`` in ``world`` ("paper": the PBGM's as-built FE;
-    "field": the OpenSeesPy model, Rayleigh damping 2 % at 8 Hz and 1 % at 50 Hz)."""
+    "field": the OpenSeesPy model, Rayleigh damping 2 % at 8 Hz and 1 % at 50 Hz);
+    ``e_factors`` (one per member) replaces the case's damage by another."""
     p = load_params(case, "full", world=world)
     sensors = build_truss().sensor_nodes
+    f = (FEModel.from_truss(build_truss()).damage_factors(p["damage.member"],
+                                                         p["damage.reduction"])
+         if e_factors is None else np.asarray(e_factors, float))
     if world == "field":
         from trussnb.synth.opensees_truth import (FieldModelOptions, build_field_model,
                                                   field_modes, rayleigh_coefficients)
 
-        f = FEModel.from_truss(build_truss()).damage_factors(p["damage.member"],
-                                                            p["damage.reduction"])
         m = field_modes(build_field_model(e_factors=f), 40)
         opt = FieldModelOptions()
         a, b = rayleigh_coefficients(*opt.damping_ratios, *opt.damping_anchor_hz)
@@ -96,7 +101,7 @@ def truth_modes(world: str, case: str, *, max_hz: float = 60.0) -> TruthModes:
     else:
         from trussnb.synth.world import case_model
 
-        m = case_model(p).modes(40)
+        m = replace(case_model(p), e_factors=f).modes(40)
         rng = np.random.default_rng(int(p["case.seed"]))
         zeta = rng.uniform(p["excitation.damping_min"], p["excitation.damping_max"],
                            m.sizes["mode"])
@@ -127,9 +132,10 @@ def truth_record(modes: TruthModes, duration_s: float, seed: int, *, fs: float =
 
 
 def identify_record(y: np.ndarray, *, fs: float = 120.0, nperseg: int = 512,
-                    n_boot: int = 100, seed: int = 0):
+                    n_boot: int = 100, seed: int = 0, return_others: bool = False):
     """Stage 05's estimator (bands and shapes of the nominal FE prior, robust EFDD) and its
-    bootstrap: (ModeSet, the ModeUncertainty list)."""
+    bootstrap: (ModeSet, the ModeUncertainty list), and with ``return_others`` the other
+    modes the record shows as stage 05 stores them (frequencies, unit shapes)."""
     _, bands, refs = fe_prior(fs, components=("z",))
 
     def identify(rec):
@@ -142,19 +148,46 @@ def identify_record(y: np.ndarray, *, fs: float = 120.0, nperseg: int = 512,
                                    nperseg=min(nperseg, len(y)), seed=seed,
                                    return_samples=True)
     shapes = np.array([np.real(e.shape) / np.linalg.norm(e.shape) for e in modes])
-    return ModeSet(np.array([e.frequency_efdd for e in modes]), shapes, smp["frequency"],
-                   smp["shape"]), unc
+    out = ModeSet(np.array([e.frequency_efdd for e in modes]), shapes, smp["frequency"],
+                  smp["shape"]), unc
+    if not return_others:
+        return out
+    oth = other_modes(y, fs, modes, nperseg=nperseg)
+    return (*out, (np.array([o.frequency_efdd for o in oth]),
+                   np.array([_unit(np.real(o.shape)) for o in oth]).reshape(len(oth), -1)))
 
 
-def tuned_twin(undamaged: ModeSet):
-    """Eq. 13 on an undamaged record's modes, then the twin ready to localise on."""
+def _unit(s):
+    return s / np.linalg.norm(s)
+
+
+def tuned_twin(undamaged: ModeSet, others=None):
+    """Eq. 13 on an undamaged record's modes, then (given the record's ``others``:
+    frequencies and shapes of the other modes it shows) the cross frames' factor on V2's
+    lateral–torsional neighbour (:mod:`trussnb.method.cross_frames`), as stage 06 tunes
+    them; the twin ready to localise on."""
     truss = build_truss()
     model = FEModel.from_truss(truss)
     sweep = sweep_shear_ratio(model, truss.sensor_nodes)
     res = exhaustive_search(sweep, undamaged.frequency, undamaged.shapes)
     a, b, c = res.ties[0]
-    return damage_model(model, truss.sensor_nodes, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
-                        density=b * DENSITY)
+    E, G, rho = a * YOUNGS_MODULUS, c * SHEAR_MODULUS, b * DENSITY
+    e = None
+    if others is not None and len(others[0]):
+        t = tune_cross_frames(model, truss.sensor_nodes, E=E, G=G, density=rho,
+                              tracked_frequency=undamaged.frequency[1],
+                              tracked_shape=undamaged.shapes[1], found_frequency=others[0],
+                              found_shapes=others[1])
+        e = cross_frame_factors(model, t.factor)
+    return damage_model(model, truss.sensor_nodes, E=E, G=G, density=rho, e_factors=e)
+
+
+def exact_others(modes: TruthModes):
+    """The truth's modes besides the three vertical ones (frequencies, unit sensor shapes):
+    what an endless record shows."""
+    oth = [j for j in range(len(modes.frequency)) if j not in set(modes.vertical)]
+    sh = modes.shapes[oth]
+    return modes.frequency[oth], sh / np.linalg.norm(sh, axis=1, keepdims=True)
 
 
 def damaged_cases() -> list[str]:
@@ -180,3 +213,118 @@ def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float 
                    np.where(use, test.frequency_change_se, np.inf),
                    np.where(use[:, None], sp, np.inf))
     return test, loc
+
+
+def exact_mode_set(modes: TruthModes, like: ModeSet) -> ModeSet:
+    """The truth's exact vertical modes as a ModeSet carrying the spread of a record's
+    bootstrap ``like`` (its samples moved onto the exact values): the observations of an
+    endless record, with the uncertainty of a record of ``like``'s length."""
+    f = modes.exact
+    sh = modes.shapes[modes.vertical]
+    sh = sh / np.linalg.norm(sh, axis=1, keepdims=True)
+    sh = sh * np.sign(np.sum(sh * like.shapes, axis=1, keepdims=True))
+    return ModeSet(f, sh, like.frequency_boot - like.frequency + f,
+                   like.shape_boot - like.shapes[None] + sh[None])
+
+
+@dataclass(frozen=True)
+class LocalisationLimit:
+    """What the localisation can do with exact changes (:func:`localisation_limit`).
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    rank : int
+        The true member's group's rank (1: first; 0: not among the ranked).
+    best : int
+        The twin's first member (position into the members).
+    objective_best, objective_true : float
+        J of the twin's first member, and of the true member at its best reduction.
+    n_obs : int
+        Observations in J.
+    truth_separation : float
+        To first order, the least J between the truth model's changes with the true
+        member's loss and those with the twin's first member's loss at the same
+        reduction, any scaling (|v*|² (1 − cos²) of the whitened changes): below
+        χ²₁(0.9) = 2.71 the data could not tell the two apart whatever the twin.
+    cosine_truth : float
+        The cosine of those two whitened change vectors in the truth model.
+    twin_misfit : float
+        J of the twin's own prediction of the true member at the true reduction against
+        the exact changes: the model-form error in units of the measurement's.
+    """
+
+    rank: int
+    best: int
+    objective_best: float
+    objective_true: float
+    n_obs: int
+    truth_separation: float
+    cosine_truth: float
+    twin_misfit: float
+
+    @property
+    def verdict(self) -> str:
+        """"found", "indistinguishable" (the truth cannot tell the two members apart:
+        collinear sensitivities) or "model-form" (the truth can, the twin cannot)."""
+        if self.rank == 1:
+            return "found"
+        return "indistinguishable" if self.truth_separation < CHI2_1_90 else "model-form"
+
+
+#: χ²₁ at 0.9: the least J that tells two candidates apart.
+CHI2_1_90 = 2.7055
+
+
+def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *,
+                       fs: float = 120.0, damage=None) -> LocalisationLimit:
+    """Localise ``case`` from its exact changes (an endless record) with a record's
+    uncertainty, and say why the true member is missed if it is.
+
+    Parameters
+    ----------
+    world, case : str
+        The truth model and the damaged case.
+    u : ModeSet
+        The undamaged case's exact modes (:func:`exact_mode_set`).
+    d_like : ModeSet
+        A record's modes whose bootstrap spread the damaged case's exact modes carry.
+    dm : DamageModel
+        The twin (tuned on ``u``).
+    damage : tuple, optional
+        (captured member index 1..29, reduction) instead of the case's.
+    """
+    p = load_params(case, "full", world=world)
+    truss = build_truss()
+    idx, r_true = ((p["damage.member"], float(p["damage.reduction"])) if damage is None
+                   else (int(damage[0]), float(damage[1])))
+    true_m = truss.member_by_index(idx)
+    e_true = FEModel.from_truss(truss).damage_factors(idx, r_true)
+    d = exact_mode_set(truth_modes(world, case, e_factors=e_true), d_like)
+    test, loc = assess(u, d, dm, fs=fs)
+    use = tested_modes(fs)
+    sd = np.where(use, test.frequency_change_se, np.inf)
+    sp = np.where(use[:, None], test.shape_change_se, np.inf)
+    rank = next((k + 1 for k, g in enumerate(loc.group) if true_m in g), 0)
+    own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m])
+    de, pe = _exact(dm, true_m, [r_true])
+    misfit = float(_objective(de[0], pe[0], test.frequency_change, test.shape_change, sd, sp))
+    best = int(loc.members[0])
+
+    def whitened(dset: ModeSet):
+        t = detect_change(u, dset, use=use, use_shapes=False)
+        a = t.frequency_change / sd
+        b = np.where(np.isfinite(sp), t.shape_change / np.where(np.isfinite(sp), sp, 1.0), 0.0)
+        return np.concatenate([a, b.ravel()])
+    v_true = whitened(d)
+    if best == true_m or rank == 1:
+        sep, cos = 0.0, 1.0
+    else:
+        e = np.ones(len(truss.members))
+        e[best] = 1.0 - r_true
+        v_b = whitened(exact_mode_set(truth_modes(world, case, e_factors=e), d_like))
+        cos = float(v_true @ v_b / (np.linalg.norm(v_true) * np.linalg.norm(v_b)))
+        sep = float(v_true @ v_true * (1.0 - cos ** 2))
+    return LocalisationLimit(rank, best, float(loc.objective[0]), float(own.objective[0]),
+                             int(loc.n_obs), sep, cos, misfit)

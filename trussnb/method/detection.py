@@ -135,6 +135,8 @@ def _scaled_chi2_sf(x: float, null: np.ndarray) -> float:
     if len(null) < 5 or not np.var(null) > 0:
         return float("nan")
     m, v = float(np.mean(null)), float(np.var(null, ddof=1))
+    if not m > 0:                      # a null of rounding error only
+        return float("nan")
     c, nu = v / (2 * m), 2 * m * m / v
     return float(stats.chi2.sf(x / c, nu))
 

@@ -69,6 +69,10 @@ class DamageModel:
         The undamaged lowest modes (free DOFs), mass-normalised.
     free : ndarray of bool, shape (n_dof,)
         The unsupported DOFs.
+    e_factors : ndarray, shape (n_members,)
+        The undamaged twin's factor on each member's E [1] (1 but for a tuned part, e.g.
+        the cross frames of :func:`trussnb.method.twin.tune_cross_frames`); a member's
+        loss r leaves (1 − r) of its factor.
     """
 
     model: FEModel
@@ -80,6 +84,7 @@ class DamageModel:
     shapes: np.ndarray
     basis: np.ndarray
     free: np.ndarray
+    e_factors: np.ndarray = None
     _K0: np.ndarray = None
     _M: np.ndarray = None
     _chol: tuple = None
@@ -99,7 +104,8 @@ def _unit(s):
 
 
 def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
-                 start_shapes=None, n_vertical: int = 3, n_ritz: int = 12) -> DamageModel:
+                 start_shapes=None, n_vertical: int = 3, n_ritz: int = 12,
+                 e_factors=None) -> DamageModel:
     """The twin (undamaged, its tuned E, G, ρ) ready for :func:`screen_members`.
 
     Parameters
@@ -118,14 +124,21 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     n_ritz : int, optional
         Fewest undamaged modes in the screening basis (it holds every one up to
         (1 + 2 × :data:`BAND`) times the highest tracked frequency, and two more).
+    e_factors : array_like, shape (n_members,), optional
+        The undamaged twin's factor on each member's E (default 1 everywhere).
     """
     sensors = np.asarray(sensors, int)
-    KE, KG, M0 = model.matrices()
+    base = (np.ones(len(model.ke_el)) if e_factors is None
+            else np.asarray(e_factors, float).copy())
+    if base.shape != (len(model.ke_el),) or not np.all(base > 0):
+        raise ValueError(f"e_factors must be {len(model.ke_el)} positive factors")
+    KE, KG, M0 = model.matrices(e_factors=base)
     free = ~model.fixed
     K0 = (E * KE + G * KG)[np.ix_(free, free)]
     M = (density * M0)[np.ix_(free, free)]
     n_all = K0.shape[0]
-    m = modal_analysis(model, n_modes=min(60, n_all), E=E, G=G, density=density)
+    m = modal_analysis(model, n_modes=min(60, n_all), E=E, G=G, density=density,
+                       e_factors=base)
     uz = m.shape.sel(node=sensors, dof="uz").values
     if start_shapes is None:
         idx = np.flatnonzero(m.vertical_order.values > 0)[:n_vertical]
@@ -148,7 +161,7 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     sel = np.zeros((len(sensors), int(free.sum())))
     sel[np.arange(len(sensors)), where[dof]] = 1.0
     dm = DamageModel(model, sensors, float(E), float(G), float(density),
-                     m.frequency.values[idx], shapes, vec, free)
+                     m.frequency.values[idx], shapes, vec, free, base)
     dm._K0, dm._M, dm._chol, dm._uz = K0, M, scipy.linalg.cho_factor(K0), sel
     return dm
 
@@ -159,7 +172,7 @@ def _member_stiffness(dm: DamageModel, member: int) -> tuple[np.ndarray, np.ndar
     where[dm.free] = np.arange(dm.free.sum())
     d = where[dm.model.dof_index[member]]
     keep = d >= 0
-    return d[keep], dm.E * dm.model.ke_el[member][np.ix_(keep, keep)]
+    return d[keep], dm.E * dm.e_factors[member] * dm.model.ke_el[member][np.ix_(keep, keep)]
 
 
 #: A tracked mode is looked for within ±15 % of its undamaged frequency (stage 05's
@@ -222,8 +235,8 @@ def _exact(dm: DamageModel, member: int, reductions) -> tuple[np.ndarray, np.nda
     """The same predictions by full eigen solves."""
     out_d, out_p = [], []
     for r in reductions:
-        e = np.ones(len(dm.model.ke_el))
-        e[member] = 1.0 - r
+        e = dm.e_factors.copy()
+        e[member] *= 1.0 - r
         m = modal_analysis(dm.model, n_modes=dm.basis.shape[1], E=dm.E, G=dm.G,
                            density=dm.density, e_factors=e)
         s = m.shape.sel(node=dm.sensors, dof="uz").values.T       # (n_sens, n)

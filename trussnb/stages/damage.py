@@ -28,7 +28,8 @@ _MODELS: dict = {}
 
 
 def twin_damage_model(twin: xr.Dataset, sensors, structure=None):
-    """The undamaged twin (its tuned E, G, ρ) ready for localisation: the SPEC truss or,
+    """The undamaged twin (its tuned E, G, ρ; the SPEC truss's with its cross frames'
+    factor, ``cross_frame_factor`` of stage 06) ready for localisation: the SPEC truss or,
     with ``structure`` (a :class:`~trussnb.model.structure_file.StructureFile`), a
     user's, its tracked modes those of the twin (``fe_mode``)."""
     from trussnb.model.fe import FEModel, modal_analysis
@@ -36,7 +37,8 @@ def twin_damage_model(twin: xr.Dataset, sensors, structure=None):
 
     a = twin.attrs
     key = (a["tuned_E_Pa"], a["tuned_G_Pa"], a["tuned_rho"], tuple(np.asarray(sensors)),
-           None if structure is None else str(structure.path))
+           None if structure is None else str(structure.path),
+           float(a.get("cross_frame_factor", 1.0)))
     if key not in _MODELS:
         if structure is None:
             model, start = FEModel.from_truss(build_truss()), None
@@ -46,8 +48,13 @@ def twin_damage_model(twin: xr.Dataset, sensors, structure=None):
                                 E=a["tuned_E_Pa"], G=a["tuned_G_Pa"], density=a["tuned_rho"])
             start = fe.shape.sel(node=np.asarray(sensors), dof="uz").values[
                 twin.fe_mode.values.astype(int) - 1]
+        e = None
+        if structure is None and float(a.get("cross_frame_factor", 1.0)) != 1.0:
+            from trussnb.method.cross_frames import cross_frame_factors
+
+            e = cross_frame_factors(model, float(a["cross_frame_factor"]))
         _MODELS[key] = damage_model(model, sensors, E=a["tuned_E_Pa"], G=a["tuned_G_Pa"],
-                                    density=a["tuned_rho"], start_shapes=start)
+                                    density=a["tuned_rho"], start_shapes=start, e_factors=e)
     return _MODELS[key]
 
 

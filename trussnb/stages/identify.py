@@ -157,6 +157,20 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         ds.attrs.update(ci_level=float(m["ci_level"]), bootstrap=n_boot,
                         uncertainty="parametric bootstrap of the record "
                                     "(trussnb.method.uncertainty)")
+    if not user and rec[-1]:
+        # the other modes the whole record shows (V2's lateral-torsional neighbour tunes
+        # the localisation twin's cross frames in stage 06: trussnb.method.cross_frames)
+        from trussnb.method.uncertainty import other_modes
+
+        oth = other_modes(y_all, fs, rec[-1], nperseg=min(nperseg, len(y_all)))
+        ds["other_frequency"] = ("other", [o.frequency_efdd for o in oth],
+                                 cv.attrs("Hz", "EFDD frequency of another mode the record "
+                                          "shows (automatic detection)"))
+        ds["other_shape"] = (("other", "point"),
+                             np.array([vertical(o.shape) for o in oth]).reshape(len(oth), n_pt),
+                             cv.attrs("1", "its vertical shape at the sensors (unit norm)"))
+        ds = ds.assign_coords(other=("other", np.arange(1, len(oth) + 1),
+                                     cv.attrs("1", "other mode (ascending frequency)")))
     if user:
         ds = _pair_with_structure(ds, disp, folder)
     if user:   # the spectrum the modes were found on (the whole record), to look at

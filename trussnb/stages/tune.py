@@ -58,8 +58,32 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
     model = FEModel.from_truss(truss)
     sweep = sweep_shear_ratio(model, truss.sensor_nodes[measured])
     res = exhaustive_search(sweep, f_exp, phi)
+    cf = _cross_frames(model, truss.sensor_nodes[measured], res, f_exp, phi,
+                       open_input(folder, "modal_id"), measured)
     return _write_twin(params, folder, res, sweep, f_exp, phi_all, measured, [1, 2, 3],
-                       m.point.values, YOUNGS_MODULUS, SHEAR_MODULUS, DENSITY, record=record)
+                       m.point.values, YOUNGS_MODULUS, SHEAR_MODULUS, DENSITY, record=record,
+                       attrs={"cross_frame_factor": cf.factor,
+                              "cross_frame_neighbour_hz": cf.measured_hz,
+                              "cross_frame_initial_hz": cf.initial_hz,
+                              "cross_frame_mac": cf.mac, "cross_frame_note": cf.note})
+
+
+def _cross_frames(model, sensors, res, f_exp, phi, modal_id, measured):
+    """The localisation twin's fourth factor (:func:`trussnb.method.cross_frames.
+    tune_cross_frames`) on V2's neighbour among the other modes stage 05 found; factor 1
+    (and the note says why) without them."""
+    from trussnb.method.cross_frames import CrossFrameTuning, tune_cross_frames
+
+    if "other_frequency" not in modal_id or not modal_id.sizes.get("other", 0):
+        return CrossFrameTuning(1.0, np.nan, np.nan, np.nan, np.nan,
+                                "stage 05 found no other mode in the record: the cross "
+                                "frames keep their nominal stiffness")
+    a, b, c = res.ties[0]
+    return tune_cross_frames(model, sensors, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
+                             density=b * DENSITY, tracked_frequency=float(f_exp[1]),
+                             tracked_shape=phi[1],
+                             found_frequency=modal_id.other_frequency.values,
+                             found_shapes=modal_id.other_shape.values[:, measured])
 
 
 def _at_measured(shapes: np.ndarray, measured: np.ndarray) -> np.ndarray:
