@@ -98,7 +98,7 @@ if not user:
 
 # %% [markdown]
 # ## Is there damage, and where (issue 18)
-# This case's modes against the undamaged case's (a user case: against its baseline visit), beyond their bootstrap uncertainty: one-sided frequency falls (a stiffness loss lowers every frequency) and MAC deficits, the smallest p Šidák-adjusted, so testing several modes does not multiply false alarms (`trussnb.method.detection`). Then every member of the twin tuned on the undamaged case is screened for the one stiffness loss (0–0.95 of E) that best explains the changes (`trussnb.method.localisation`); members the data cannot tell apart are one group, and the best one's reduction has an interval. Nothing here reads the damage the case was made with.
+# This case's modes against the undamaged case's (a user case: against its baseline visit), beyond their bootstrap uncertainty: one-sided frequency falls (a stiffness loss lowers every frequency) and MAC deficits, the smallest p Šidák-adjusted, so testing several modes does not multiply false alarms (`trussnb.method.detection`). Then every member of the twin tuned on the undamaged case (Eq. 13's E, G, ρ, and its cross frames' stiffness set on V2's lateral–torsional neighbour that the record shows, `trussnb.method.cross_frames`) is screened for the one stiffness loss (0–0.95 of E) that best explains the changes (`trussnb.method.localisation`); members the data cannot tell apart are one group, and the best one's reduction has an interval. Nothing here reads the damage the case was made with.
 
 # %%
 from trussnb.stages.damage import assess_damage, damage_summary
@@ -109,6 +109,7 @@ if dmg is None:
           else 'a user case without a baseline visit or a structure.yaml: nothing to compare with' if user
           else 'no modal uncertainty (modal.bootstrap: 0): no test of damage')
 else:
+    print(f"the localisation twin: {dmg.attrs['cross_frame_note']}")
     print(f"damage {'DETECTED' if dmg.attrs['detected'] else 'not detected'}: p = {dmg.attrs['p_value']:.3g} (level {dmg.attrs['alpha']}); "
           f"best member {int(dmg.candidate_member[0])} (Table 1 index {int(dmg.candidate_index[0])}), "
           f"E reduced by {float(dmg.candidate_reduction[0]):.2f}, interval {dmg.attrs['reduction_interval']}"

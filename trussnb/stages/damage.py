@@ -171,6 +171,9 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
                "reduction_interval": list(loc.interval), "level": loc.level,
                "localisable": int(loc.detectable), "n_observations": loc.n_obs,
                "single_member_fits": int(loc.fits),
+               "cross_frame_factor": float(twin.attrs.get("cross_frame_factor", 1.0)),
+               "cross_frame_note": str(twin.attrs.get("cross_frame_note",
+                                                      "the twin of Eq. 13 alone")),
                "statistic": "one-sided frequency falls and MAC deficits, Sidak-adjusted "
                             "smallest p (trussnb.method.detection)"})
     cv.write_dataset(ds, case_file(folder, "damage"), settings=params.to_dict())
