@@ -33,7 +33,6 @@ from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_recor
                                            tuned_twin)
 from trussnb.io.params import load_params
 from trussnb.io.paths import outputs_dir
-from trussnb.method.cross_frames import CROSS_FRAME_KINDS
 from trussnb.method.detection import detect_change
 from trussnb.method.modal_basics import ModalIDError
 from trussnb.model.structure import build_truss
@@ -57,13 +56,12 @@ def main() -> None:
                          "on V2's lateral-torsional neighbour, left at 1)")
     a = ap.parse_args()
     truss = build_truss()
-    cf_mask = np.array([m.kind in CROSS_FRAME_KINDS for m in truss.members])
     cases = damaged_cases()
     t0 = time.time()
     modes = {c: truth_modes(a.world, c) for c in ["undamaged", *cases]}
     print(f"truth models ({a.world}): {time.time() - t0:.0f} s")
-    true_member = {c: truss.member_by_index(load_params(c, "full")["damage.member"])
-                   for c in cases}
+    case_params = {c: load_params(c, "full") for c in cases}
+    true_member = {c: truss.member_by_index(case_params[c]["damage.member"]) for c in cases}
     f_u = modes["undamaged"].exact
     L, S, C = len(a.lengths), a.seeds, len(cases)
     cover = np.zeros((L, S, C + 1, 3), bool)
@@ -91,8 +89,8 @@ def main() -> None:
             cover[il, s, 0] = [lo <= f <= hi for (lo, hi), f in
                                zip([x.frequency_ci for x in unc_u], f_u)]
             done[il, s, 0] = True
-            dm = tuned_twin(u, others if a.cross_frames else None)
-            cf_factor[il, s] = float(dm.e_factors[cf_mask].mean())
+            dm, tuning = tuned_twin(u, others if a.cross_frames else None)
+            cf_factor[il, s] = 1.0 if tuning is None else tuning.factor
             dm.screen()
             for j, temp in enumerate((0.0, 10.0, -10.0)):
                 try:
@@ -126,8 +124,8 @@ def main() -> None:
                 m = true_member[c]
                 rank[il, s, ic] = next((k + 1 for k, g in enumerate(loc.group) if m in g), 0)
                 red_est[il, s, ic] = loc.reduction[0]
-                red_in[il, s, ic] = loc.interval[0] <= load_params(c, "full")[
-                    "damage.reduction"] <= loc.interval[1]
+                red_in[il, s, ic] = (loc.interval[0] <= case_params[c]["damage.reduction"]
+                                      <= loc.interval[1])
             print(f"T = {T:g} s, seed {s + 1}/{S}: {time.time() - t0:.0f} s", flush=True)
     noise = (f"camera noise model: white, {a.camera_noise:.3g} m per sensor"
              if a.camera_noise else "no camera noise (truth records)")
@@ -151,7 +149,7 @@ def main() -> None:
         print(f"{'case':10s} {'member':>6s} {'max true/SE':>11s} {'detected':>9s} "
               f"{'first':>6s} {'top 3':>6s} {'reduction (true)':>17s}")
         for ic, c in enumerate(cases):
-            p = load_params(c, "full")
+            p = case_params[c]
             rk = rank[il, :, ic]
             ok = done[il, :, ic + 1]
             rk = rk[ok]

@@ -51,9 +51,9 @@ def main() -> None:
     rec, _ = identify_record(truth_record(tu, a.length, 10_000, noise_std_m=a.camera_noise),
                              n_boot=a.n_boot, seed=10_000)
     u = exact_mode_set(tu, rec)
-    dm = tuned_twin(u, exact_others(tu) if a.cross_frames else None)
+    dm, tuning = tuned_twin(u, exact_others(tu) if a.cross_frames else None)
     dm.screen()
-    cf = float(dm.e_factors.max() if dm.e_factors.max() != 1 else dm.e_factors.min())
+    cf = 1.0 if tuning is None else tuning.factor
     print(f"the twin: Eq. 13's E, G, rho; the cross frames' factor {cf:.3f}"
           f"{'' if a.cross_frames else ' (not tuned: --no-cross-frames)'}")
     print(f"twin and the {a.length:g}-s record's bootstrap: {time.time() - t0:.0f} s")

@@ -107,17 +107,24 @@ def _uz_modes(st, nodes, n=4):
     return list(np.flatnonzero(share > 0.5)[:n] + 1)
 
 
-def test_eq13_on_a_user_structure_gives_back_the_factor_ratios(outputs):
+def _girder_case(outputs, name, baseline=""):
+    """A user case of the girder: (params, folder, structure, sensor nodes, its vertical
+    FE modes)."""
     from trussnb.io.paths import case_dir
-    from trussnb.stages.tune import tune_user_twin
 
-    p = _case(outputs, "girder")
-    folder = case_dir("girder", "quick", "user")
+    p = _case(outputs, name, baseline=baseline)
+    folder = case_dir(name, "quick", "user")
     folder.mkdir(parents=True)
     (folder / "structure.yaml").write_text(_girder_yaml())
     st = read_structure(folder / "structure.yaml")
     nodes = _sensor_nodes()
-    modes = _uz_modes(st, nodes)
+    return p, folder, st, nodes, _uz_modes(st, nodes)
+
+
+def test_eq13_on_a_user_structure_gives_back_the_factor_ratios(outputs):
+    from trussnb.stages.tune import tune_user_twin
+
+    p, folder, st, nodes, modes = _girder_case(outputs, "girder")
     assert len(modes) >= 3
     a, b, c = 1.05, 1.0, 1.10                      # E, ρ, G factors of the "real" girder
     _modal_id(folder, st, nodes, modes, E=a * st.E, G=c * st.G, rho=b * st.density)
@@ -139,13 +146,7 @@ def test_a_later_visit_reuses_the_baseline_twin_and_shows_the_shift(outputs):
     from trussnb.io.paths import case_dir
     from trussnb.stages.tune import tune_user_twin
 
-    p0 = _case(outputs, "visit0")
-    base = case_dir("visit0", "quick", "user")
-    base.mkdir(parents=True)
-    (base / "structure.yaml").write_text(_girder_yaml())
-    st = read_structure(base / "structure.yaml")
-    nodes = _sensor_nodes()
-    modes = _uz_modes(st, nodes)
+    p0, base, st, nodes, modes = _girder_case(outputs, "visit0")
     f0 = _modal_id(base, st, nodes, modes, E=st.E, G=st.G, rho=st.density)
     p1 = _case(outputs, "visit1", baseline="visit0")
     with pytest.raises(FileNotFoundError, match="run the batch on the baseline case 'visit0'"):

@@ -23,20 +23,20 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from trussnb.io.params import CASES, load_params
-from trussnb.method.cross_frames import cross_frame_factors, tune_cross_frames
+from trussnb.method.cross_frames import cross_frame_factors, tune_after_eq13
 from trussnb.method.detection import ModeSet, detect_change
-from trussnb.method.localisation import _exact, _objective, damage_model, localise
+from trussnb.method.localisation import damage_model, exact_changes, localise, objective
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.twin import exhaustive_search, sweep_shear_ratio
 from trussnb.method.uncertainty import bootstrap_modes, other_modes
 from trussnb.model.fe import FEModel
-from trussnb.model.prior import fe_prior
+from trussnb.model.prior import fe_prior, tested_modes
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
 from trussnb.synth.oma_records import ModalCase, modal_record
 
 __all__ = ["TruthModes", "truth_modes", "truth_record", "identify_record", "tuned_twin",
-           "tested_modes", "damaged_cases", "assess", "exact_mode_set", "exact_others", "LocalisationLimit",
-           "localisation_limit", "STEEL_E_PER_DEGC"]
+           "tested_modes", "damaged_cases", "assess", "exact_mode_set", "exact_others",
+           "LocalisationLimit", "localisation_limit", "STEEL_E_PER_DEGC"]
 
 #: Steel's Young's modulus changes by about −0.03 % per °C.
 STEEL_E_PER_DEGC = -3e-4
@@ -144,61 +144,54 @@ def identify_record(y: np.ndarray, *, fs: float = 120.0, nperseg: int = 512,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         modes = identify(y)
+        oth = other_modes(y, fs, modes, nperseg=min(nperseg, len(y)))
         unc, smp = bootstrap_modes(y, fs, modes, identify, n_boot=n_boot,
                                    nperseg=min(nperseg, len(y)), seed=seed,
-                                   return_samples=True)
-    shapes = np.array([np.real(e.shape) / np.linalg.norm(e.shape) for e in modes])
+                                   return_samples=True, others=oth)
+    shapes = _unit_rows(np.array([np.real(e.shape) for e in modes]))
     out = ModeSet(np.array([e.frequency_efdd for e in modes]), shapes, smp["frequency"],
                   smp["shape"]), unc
     if not return_others:
         return out
-    oth = other_modes(y, fs, modes, nperseg=nperseg)
     return (*out, (np.array([o.frequency_efdd for o in oth]),
-                   np.array([_unit(np.real(o.shape)) for o in oth]).reshape(len(oth), -1)))
+                   _unit_rows(np.array([np.real(o.shape) for o in oth]).reshape(len(oth),
+                                                                                 -1))))
 
 
-def _unit(s):
-    return s / np.linalg.norm(s)
+def _unit_rows(a: np.ndarray) -> np.ndarray:
+    """Each row at unit norm."""
+    return a / np.linalg.norm(a, axis=-1, keepdims=True)
 
 
 def tuned_twin(undamaged: ModeSet, others=None):
     """Eq. 13 on an undamaged record's modes, then (given the record's ``others``:
     frequencies and shapes of the other modes it shows) the cross frames' factor on V2's
     lateral–torsional neighbour (:mod:`trussnb.method.cross_frames`), as stage 06 tunes
-    them; the twin ready to localise on."""
+    them: (the twin ready to localise on, the CrossFrameTuning or None)."""
     truss = build_truss()
     model = FEModel.from_truss(truss)
     sweep = sweep_shear_ratio(model, truss.sensor_nodes)
     res = exhaustive_search(sweep, undamaged.frequency, undamaged.shapes)
     a, b, c = res.ties[0]
     E, G, rho = a * YOUNGS_MODULUS, c * SHEAR_MODULUS, b * DENSITY
-    e = None
+    e, t = None, None
     if others is not None and len(others[0]):
-        t = tune_cross_frames(model, truss.sensor_nodes, E=E, G=G, density=rho,
-                              tracked_frequency=undamaged.frequency[1],
-                              tracked_shape=undamaged.shapes[1], found_frequency=others[0],
-                              found_shapes=others[1])
+        t = tune_after_eq13(model, truss.sensor_nodes, res, undamaged.frequency,
+                            undamaged.shapes, *others)
         e = cross_frame_factors(model, t.factor)
-    return damage_model(model, truss.sensor_nodes, E=E, G=G, density=rho, e_factors=e)
+    return damage_model(model, truss.sensor_nodes, E=E, G=G, density=rho, e_factors=e), t
 
 
 def exact_others(modes: TruthModes):
     """The truth's modes besides the three vertical ones (frequencies, unit sensor shapes):
     what an endless record shows."""
     oth = [j for j in range(len(modes.frequency)) if j not in set(modes.vertical)]
-    sh = modes.shapes[oth]
-    return modes.frequency[oth], sh / np.linalg.norm(sh, axis=1, keepdims=True)
+    return modes.frequency[oth], _unit_rows(modes.shapes[oth])
 
 
 def damaged_cases() -> list[str]:
     """Table 1's ten damaged cases."""
     return [c for c in CASES if c != "undamaged"]
-
-
-def tested_modes(fs: float = 120.0) -> np.ndarray:
-    """The modes stage 06b tests: not one whose prior band is capped at the Nyquist
-    frequency (the estimator may take another peak there)."""
-    return np.array([hi < 0.499 * fs * (1 - 1e-9) for _, hi in fe_prior(fs)[1]])
 
 
 def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float = 0.0,
@@ -220,8 +213,7 @@ def exact_mode_set(modes: TruthModes, like: ModeSet) -> ModeSet:
     bootstrap ``like`` (its samples moved onto the exact values): the observations of an
     endless record, with the uncertainty of a record of ``like``'s length."""
     f = modes.exact
-    sh = modes.shapes[modes.vertical]
-    sh = sh / np.linalg.norm(sh, axis=1, keepdims=True)
+    sh = _unit_rows(modes.shapes[modes.vertical])
     sh = sh * np.sign(np.sum(sh * like.shapes, axis=1, keepdims=True))
     return ModeSet(f, sh, like.frequency_boot - like.frequency + f,
                    like.shape_boot - like.shapes[None] + sh[None])
@@ -308,22 +300,22 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
     sp = np.where(use[:, None], test.shape_change_se, np.inf)
     rank = next((k + 1 for k, g in enumerate(loc.group) if true_m in g), 0)
     own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m])
-    de, pe = _exact(dm, true_m, [r_true])
-    misfit = float(_objective(de[0], pe[0], test.frequency_change, test.shape_change, sd, sp))
+    de, pe = exact_changes(dm, true_m, [r_true])
+    misfit = float(objective(de[0], pe[0], test.frequency_change, test.shape_change, sd, sp))
     best = int(loc.members[0])
 
-    def whitened(dset: ModeSet):
-        t = detect_change(u, dset, use=use, use_shapes=False)
+    def whitened(t):
         a = t.frequency_change / sd
         b = np.where(np.isfinite(sp), t.shape_change / np.where(np.isfinite(sp), sp, 1.0), 0.0)
         return np.concatenate([a, b.ravel()])
-    v_true = whitened(d)
+    v_true = whitened(test)
     if best == true_m or rank == 1:
         sep, cos = 0.0, 1.0
     else:
         e = np.ones(len(truss.members))
         e[best] = 1.0 - r_true
-        v_b = whitened(exact_mode_set(truth_modes(world, case, e_factors=e), d_like))
+        v_b = whitened(detect_change(u, exact_mode_set(truth_modes(world, case, e_factors=e),
+                                                       d_like), use=use, use_shapes=False))
         cos = float(v_true @ v_b / (np.linalg.norm(v_true) * np.linalg.norm(v_b)))
         sep = float(v_true @ v_true * (1.0 - cos ** 2))
     return LocalisationLimit(rank, best, float(loc.objective[0]), float(own.objective[0]),

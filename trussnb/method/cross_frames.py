@@ -29,9 +29,10 @@ from scipy import optimize
 
 from trussnb.method.modal_id import mac
 from trussnb.model.fe import FEModel, modal_analysis
+from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
 
 __all__ = ["CROSS_FRAME_KINDS", "CrossFrameTuning", "cross_frame_factors",
-           "tune_cross_frames"]
+           "tune_cross_frames", "tune_after_eq13"]
 
 #: The members whose E the fourth factor scales: the cross frames' transverse members.
 CROSS_FRAME_KINDS = ("bottom_transverse", "top_transverse")
@@ -166,3 +167,16 @@ def tune_cross_frames(model: FEModel, sensors, *, E: float, G: float, density: f
         note = (f"the cross frames' E x {x:.3f} puts the twin's neighbour of the tracked "
                 f"mode at the found {f_meas:.2f} Hz (it was {f_n:.2f} Hz)")
     return CrossFrameTuning(x, f_meas, f_n, twin_neighbour(x), float(mac_best), note)
+
+
+def tune_after_eq13(model: FEModel, sensors, result, frequency, shapes, found_frequency,
+                    found_shapes) -> CrossFrameTuning:
+    """:func:`tune_cross_frames` on the twin of Eq. 13's optimum ``result``
+    (:class:`trussnb.method.twin.SearchResult`, its first tie) with the identified
+    vertical modes (``frequency`` (3,), ``shapes`` (3, n_sensors): V2 is tracked) and the
+    record's other found modes — as stage 06 tunes it, and the evaluation."""
+    a, b, c = result.ties[0]
+    return tune_cross_frames(model, sensors, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
+                             density=b * DENSITY, tracked_frequency=float(frequency[1]),
+                             tracked_shape=shapes[1], found_frequency=found_frequency,
+                             found_shapes=found_shapes)

@@ -41,7 +41,7 @@ from scipy import stats
 from trussnb.model.fe import FEModel, modal_analysis
 
 __all__ = ["REDUCTIONS", "DamageModel", "Localisation", "damage_model", "screen_members",
-           "localise"]
+           "exact_changes", "objective", "localise"]
 
 #: The screened reductions of a member's E: 0 … 0.95, step 0.01.
 REDUCTIONS = np.round(np.arange(0, 96) * 0.01, 2)
@@ -231,8 +231,9 @@ def screen_members(dm: DamageModel, members=None, reductions=REDUCTIONS
     return delta, dphi
 
 
-def _exact(dm: DamageModel, member: int, reductions) -> tuple[np.ndarray, np.ndarray]:
-    """The same predictions by full eigen solves."""
+def exact_changes(dm: DamageModel, member: int, reductions) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`screen_members`'s predictions of one member by full eigen solves: δ
+    (n_r, K) and Δφ (n_r, K, n_sensors)."""
     out_d, out_p = [], []
     for r in reductions:
         e = dm.e_factors.copy()
@@ -294,8 +295,10 @@ class Localisation:
     fits: bool = True
 
 
-def _objective(delta, dphi, d_obs, p_obs, sd, sp):
-    """J of predictions (…, K) and (…, K, n_s) against observations (K,), (K, n_s)."""
+def objective(delta, dphi, d_obs, p_obs, sd, sp):
+    """J(m, r) of the module docstring (a χ² of the measurement errors) of predictions
+    (…, K) and (…, K, n_s) against observations (K,), (K, n_s); a shape component with
+    a NaN observation or an infinite error is left out."""
     use = np.isfinite(p_obs) & np.isfinite(sp)
     pj = np.where(use, (dphi - np.nan_to_num(p_obs)) / np.where(use, sp, 1.0), 0.0)
     return np.sum(((delta - d_obs) / sd) ** 2, axis=-1) + np.sum(pj ** 2, axis=(-1, -2))
@@ -342,7 +345,7 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
     else:
         members = np.arange(len(dm.model.ke_el)) if members is None else np.asarray(members)
         delta, dphi = screen_members(dm, members, r)
-    J = _objective(delta, dphi, d_obs, p_obs, sd, sp)              # (n_m, n_r)
+    J = objective(delta, dphi, d_obs, p_obs, sd, sp)              # (n_m, n_r)
     best_r = np.argmin(J, axis=1)
     Jmin = J[np.arange(len(members)), best_r]
     order = np.argsort(Jmin)
@@ -354,8 +357,8 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
         for _ in range(4):                 # walk on while the optimum is at the window's edge
             todo = [k for k in range(lo, hi) if k not in got]
             if todo:
-                de, pe = _exact(dm, int(members[i]), r[todo])
-                got.update(zip(todo, _objective(de, pe, d_obs, p_obs, sd, sp)))
+                de, pe = exact_changes(dm, int(members[i]), r[todo])
+                got.update(zip(todo, objective(de, pe, d_obs, p_obs, sd, sp)))
             k = min(got, key=got.get)
             if 0 < k == lo:
                 lo, hi = max(0, lo - 4), lo
@@ -390,13 +393,13 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
     near = np.union1d(near, np.arange(max(0, k0 - 2), min(len(r), k0 + 3)))
     if len(near) > 16:
         near = near[::int(np.ceil(len(near) / 16))]
-    de, pe = _exact(dm, int(members[b]), r[near])
-    prof[near] = _objective(de, pe, d_obs, p_obs, sd, sp)
+    de, pe = exact_changes(dm, int(members[b]), r[near])
+    prof[near] = objective(de, pe, d_obs, p_obs, sd, sp)
     Jb = min(float(prof.min()), float(Jbest[b]))
     inside = r[near][prof[near] <= Jb + chi]
     if not len(inside):
         inside = np.array([rbest[b]])
-    J0 = float(_objective(np.zeros_like(d_obs), np.zeros_like(p_obs), d_obs, p_obs, sd, sp))
+    J0 = float(objective(np.zeros_like(d_obs), np.zeros_like(p_obs), d_obs, p_obs, sd, sp))
     n_obs = int(np.sum(np.isfinite(d_obs) & np.isfinite(sd)) + np.sum(use))
     fits = bool(Jbest[b] <= stats.chi2.ppf(0.99, max(n_obs - 2, 1)))
     return Localisation(members[order[:n_ranked]], rbest[order[:n_ranked]],

@@ -281,7 +281,7 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
                     identify: Callable[[np.ndarray], Sequence[ModeEstimate]], *,
                     n_boot: int = 100, level: float = 0.90, nperseg: int = 512,
                     by_order: bool = True, seed: int = 0, return_samples: bool = False,
-                    others: bool = True):
+                    others=True):
     """Standard errors and intervals of every identified mode (module docstring).
 
     Parameters
@@ -307,9 +307,10 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
         Seed of the bootstrap records.
     return_samples : bool, optional
         Also return the bootstrap estimates.
-    others : bool, optional
+    others : bool or sequence of ModeEstimate, optional
         Simulate the record's other modes too (:func:`other_modes`: the tracked
-        modes' neighbours leak into their estimates, shapes above all).
+        modes' neighbours leak into their estimates, shapes above all); a sequence:
+        those, already found on ``y`` by :func:`other_modes`.
 
     Returns
     -------
@@ -328,7 +329,8 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
         raise ModalIDError(f"n_boot must be at least 10, got {n_boot}")
     if not 0 < level < 1:
         raise ModalIDError(f"level must be in (0, 1), got {level}")
-    extra = other_modes(y, fs, modes, nperseg=nperseg) if others else []
+    extra = (other_modes(y, fs, modes, nperseg=nperseg) if others is True
+             else list(others) if others is not False else [])
     model = record_model(y, fs, modes, nperseg=nperseg, others=extra)
     K, ch = len(modes), model.shapes.shape[1]
     F = np.full((n_boot, K), np.nan)

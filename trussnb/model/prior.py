@@ -113,3 +113,10 @@ def fe_prior(fs: float = 120.0, n_modes: int = 3, *, components=("z",)):
     shapes = [s / np.linalg.norm(s) for s in shapes]
     bands = [(0.85 * f, min(1.15 * f, 0.499 * fs)) for f in fe]
     return fe, bands, shapes
+
+
+def tested_modes(fs: float = 120.0) -> np.ndarray:
+    """Which of :func:`fe_prior`'s vertical modes stage 06b tests and localises on: not
+    one whose band is capped at the Nyquist frequency (the estimator may take another
+    peak there: V3 at 120 fps)."""
+    return np.array([hi < 0.499 * fs * (1 - 1e-9) for _, hi in fe_prior(fs)[1]])

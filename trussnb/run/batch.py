@@ -540,7 +540,7 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
     code = code_fingerprint()
     if world == USER_WORLD:   # a user case stands alone, or on its baseline visit (issue 17)
         plans = validate(cases, profile, overrides, render_jobs=render_jobs, settings=settings)
-        base = {c: _baseline_of(c, profile, overrides, settings) for c in cases}
+        base = {c: _baseline_of(c, profile, settings) for c in cases}
         lost = {c: b for c, b in base.items() if b and not user_case_file(b).exists()}
         if lost:
             raise BatchError("baseline visits that are not user cases: " + ", ".join(
@@ -594,7 +594,7 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
     return tasks, fp, up_to_date
 
 
-def _baseline_of(case: str, profile: str, overrides, settings) -> str:
+def _baseline_of(case: str, profile: str, settings) -> str:
     """A user case's ``case.baseline`` ("" for none)."""
     return str(load_params(case, profile, overrides=settings)["case.baseline"])
 

@@ -123,10 +123,9 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
     md = ModeSet.from_modal_id(m_d.sel(mode=[int(k) for k in sel_d]), record)
     use = np.ones(len(mu.frequency), bool)
     if not user:        # a band capped at the Nyquist frequency: another peak may be taken
-        from trussnb.model.prior import fe_prior
+        from trussnb.model.prior import tested_modes
 
-        fs = float(m_d.attrs["fs"])
-        use = np.array([hi < 0.499 * fs * (1 - 1e-9) for _, hi in fe_prior(fs)[1]])
+        use = tested_modes(float(m_d.attrs["fs"]))
     test = detect_change(mu, md, alpha=float(d_cfg["alpha"]),
                          frequency_allowance=float(d_cfg["frequency_allowance"]),
                          use_shapes=bool(d_cfg["use_shapes"]), use=use)

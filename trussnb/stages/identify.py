@@ -121,11 +121,21 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         out[keep] = z / np.linalg.norm(z)
         return out
 
+    # the other modes the whole record shows: the bootstrap simulates them, and V2's
+    # lateral-torsional neighbour tunes the localisation twin's cross frames in stage 06
+    # (trussnb.method.cross_frames)
+    oth = None
+    if not user and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
+        from trussnb.method.uncertainty import other_modes
+
+        oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=min(nperseg, len(y_all)))
     # how sure: a parametric bootstrap of each record with the same estimator (issue 18)
     n_boot = int(m["bootstrap"])
     unc = [_bootstrap(y_all[:n], fs, r, bands, refs, nperseg, method, n_boot,
-                      float(m["ci_level"]), params.seed, vertical) if n_boot and r else None
-           for n, r in zip(n_samples, rec)]
+                      float(m["ci_level"]), params.seed, vertical,
+                      others=oth if k == len(rec) - 1 and oth is not None else True)
+           if n_boot and r else None
+           for k, (n, r) in enumerate(zip(n_samples, rec))]
     lengths = [len(y_all) if n is None else min(n, len(y_all)) for n in n_samples]
     dims = ("record", "mode")
     ds = xr.Dataset(
@@ -157,12 +167,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         ds.attrs.update(ci_level=float(m["ci_level"]), bootstrap=n_boot,
                         uncertainty="parametric bootstrap of the record "
                                     "(trussnb.method.uncertainty)")
-    if not user and rec[-1]:
-        # the other modes the whole record shows (V2's lateral-torsional neighbour tunes
-        # the localisation twin's cross frames in stage 06: trussnb.method.cross_frames)
-        from trussnb.method.uncertainty import other_modes
-
-        oth = other_modes(y_all, fs, rec[-1], nperseg=min(nperseg, len(y_all)))
+    if oth is not None:
         ds["other_frequency"] = ("other", [o.frequency_efdd for o in oth],
                                  cv.attrs("Hz", "EFDD frequency of another mode the record "
                                           "shows (automatic detection)"))
@@ -251,9 +256,16 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
         fe_frequency=(dims, fe_freq, cv.attrs("Hz", "that FE mode's frequency (nominal)")))
 
 
-def _bootstrap(y, fs, modes, bands, refs, nperseg, method, n_boot, level, seed, vertical):
+def _finite(modes):
+    """The modes with an EFDD frequency (those the bootstrap models)."""
+    return [e for e in modes if np.isfinite(e.frequency_efdd)]
+
+
+def _bootstrap(y, fs, modes, bands, refs, nperseg, method, n_boot, level, seed, vertical,
+               others=True):
     """One record's bootstrap: per mode its uncertainties, and the samples of the
-    frequencies, damping ratios and vertical shapes at the points (B, K[, point])."""
+    frequencies, damping ratios and vertical shapes at the points (B, K[, point]);
+    ``others`` as :func:`trussnb.method.uncertainty.bootstrap_modes` takes them."""
     nper = min(nperseg, len(y))
 
     def identify(rec):
@@ -264,7 +276,8 @@ def _bootstrap(y, fs, modes, bands, refs, nperseg, method, n_boot, level, seed, 
         return None
     use = [modes[k] for k in ok]
     u, smp = bootstrap_modes(y, fs, use, identify, n_boot=n_boot, level=level, nperseg=nper,
-                             by_order=bands is not None, seed=seed, return_samples=True)
+                             by_order=bands is not None, seed=seed, return_samples=True,
+                             others=others)
     K = len(modes)
     F = np.full((n_boot, K), np.nan)
     Z = np.full((n_boot, K), np.nan)

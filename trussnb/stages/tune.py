@@ -72,18 +72,14 @@ def _cross_frames(model, sensors, res, f_exp, phi, modal_id, measured):
     """The localisation twin's fourth factor (:func:`trussnb.method.cross_frames.
     tune_cross_frames`) on V2's neighbour among the other modes stage 05 found; factor 1
     (and the note says why) without them."""
-    from trussnb.method.cross_frames import CrossFrameTuning, tune_cross_frames
+    from trussnb.method.cross_frames import CrossFrameTuning, tune_after_eq13
 
     if "other_frequency" not in modal_id or not modal_id.sizes.get("other", 0):
         return CrossFrameTuning(1.0, np.nan, np.nan, np.nan, np.nan,
                                 "stage 05 found no other mode in the record: the cross "
                                 "frames keep their nominal stiffness")
-    a, b, c = res.ties[0]
-    return tune_cross_frames(model, sensors, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
-                             density=b * DENSITY, tracked_frequency=float(f_exp[1]),
-                             tracked_shape=phi[1],
-                             found_frequency=modal_id.other_frequency.values,
-                             found_shapes=modal_id.other_shape.values[:, measured])
+    return tune_after_eq13(model, sensors, res, f_exp, phi, modal_id.other_frequency.values,
+                           modal_id.other_shape.values[:, measured])
 
 
 def _at_measured(shapes: np.ndarray, measured: np.ndarray) -> np.ndarray:
