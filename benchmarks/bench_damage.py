@@ -29,12 +29,12 @@ import xarray as xr
 from scipy import stats
 
 from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_record,
-                                           tested_modes, truth_modes, truth_record,
-                                           tuned_twin)
+                                           truth_modes, truth_record, tuned_twin)
 from trussnb.io.params import load_params
 from trussnb.io.paths import outputs_dir
 from trussnb.method.detection import detect_change
 from trussnb.method.modal_basics import ModalIDError
+from trussnb.model.prior import tested_modes
 from trussnb.model.structure import build_truss
 
 

@@ -29,9 +29,10 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from trussnb.evaluate.damage_study import tested_modes, truth_modes
+from trussnb.evaluate.damage_study import truth_modes
 from trussnb.io.params import load_params
 from trussnb.method.detection import ModeSet, detect_change
+from trussnb.model.prior import tested_modes
 
 POSES = ("undamaged", "damage01", "damage05")
 CAMERA_KEYS = ("yaw_deg", "pitch_deg", "roll_deg", "distance_m", "aim_dx_m", "aim_dz_m",

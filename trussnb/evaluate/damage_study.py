@@ -26,6 +26,7 @@ from trussnb.io.params import CASES, load_params
 from trussnb.method.cross_frames import cross_frame_factors, tune_after_eq13
 from trussnb.method.detection import ModeSet, detect_change
 from trussnb.method.localisation import damage_model, exact_changes, localise, objective
+from trussnb.method.modal_basics import aligned
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.twin import exhaustive_search, sweep_shear_ratio
 from trussnb.method.uncertainty import bootstrap_modes, other_modes
@@ -35,7 +36,7 @@ from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, buil
 from trussnb.synth.oma_records import ModalCase, modal_record
 
 __all__ = ["TruthModes", "truth_modes", "truth_record", "identify_record", "tuned_twin",
-           "tested_modes", "damaged_cases", "assess", "exact_mode_set", "exact_others",
+           "damaged_cases", "assess", "exact_mode_set", "exact_others",
            "LocalisationLimit", "localisation_limit", "STEEL_E_PER_DEGC"]
 
 #: Steel's Young's modulus changes by about −0.03 % per °C.
@@ -214,7 +215,7 @@ def exact_mode_set(modes: TruthModes, like: ModeSet) -> ModeSet:
     endless record, with the uncertainty of a record of ``like``'s length."""
     f = modes.exact
     sh = _unit_rows(modes.shapes[modes.vertical])
-    sh = sh * np.sign(np.sum(sh * like.shapes, axis=1, keepdims=True))
+    sh = aligned(sh, like.shapes)
     return ModeSet(f, sh, like.frequency_boot - like.frequency + f,
                    like.shape_boot - like.shapes[None] + sh[None])
 

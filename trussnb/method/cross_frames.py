@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from trussnb.method.modal_id import mac
+from trussnb.method.modal_basics import best_match, mac
 from trussnb.model.fe import FEModel, modal_analysis
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
 
@@ -136,20 +136,13 @@ def tune_cross_frames(model: FEModel, sensors, *, E: float, G: float, density: f
     f_n, s_n = float(f0[k_n]), s0[k_n]
     ff = np.asarray(found_frequency, float)
     fs_ = np.asarray(found_shapes, float).reshape(len(ff), -1)
-    best, cost, mac_best = None, np.inf, np.nan
-    for f, s in zip(ff, fs_):
-        if not (np.isfinite(f) and np.all(np.isfinite(s))):
-            continue
-        c = mac(s, s_n)
-        d = f / f_n - 1.0
-        if c >= min_mac and abs(d) <= max_rel and d * d + 1.0 - c < cost:
-            best, cost, mac_best = (f, s), d * d + 1.0 - c, c
-    if best is None:
+    j, mac_best = best_match(f_n, s_n, ff, fs_, min_mac=min_mac, max_rel=max_rel)
+    if j is None:
         return CrossFrameTuning(1.0, np.nan, f_n, f_n, np.nan,
                                 f"no found mode within {100 * max_rel:.0f} % of the twin's "
                                 f"neighbour ({f_n:.2f} Hz) with MAC >= {min_mac}: the cross "
                                 f"frames keep their nominal stiffness")
-    f_meas, s_meas = float(best[0]), best[1]
+    f_meas, s_meas = float(ff[j]), fs_[j]
 
     def twin_neighbour(x):
         f, s = _sensor_modes(model, sensors, E, G, density, cross_frame_factors(model, x, kinds))

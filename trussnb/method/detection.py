@@ -32,6 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from trussnb.method.modal_basics import sign_to
+
 __all__ = ["ModeSet", "ChangeTest", "detect_change", "relative_change"]
 
 
@@ -180,8 +182,7 @@ def _detect_change(u, d, alpha, frequency_allowance, use_shapes, use) -> ChangeT
     delta, se = relative_change(u, d)
     z = (-delta - float(frequency_allowance)) / se      # a fall beyond the allowance
     p_f = stats.norm.sf(z)
-    sign = np.sign(np.nansum(u.shapes * d.shapes, axis=1))[:, None]
-    sign = np.where(sign == 0, 1.0, sign)       # d's shapes turned to u's signs
+    sign = sign_to(d.shapes, u.shapes)          # d's shapes turned to u's signs
     phi_d = d.shapes * sign
     dphi = phi_d - u.shapes
     dphi_se = np.sqrt(np.nanvar(u.shape_boot, axis=0, ddof=1)

@@ -38,6 +38,7 @@ import numpy as np
 import scipy.linalg
 from scipy import stats
 
+from trussnb.method.modal_basics import aligned
 from trussnb.model.fe import FEModel, modal_analysis
 
 __all__ = ["REDUCTIONS", "DamageModel", "Localisation", "damage_model", "screen_members",
@@ -151,7 +152,7 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     n = min(n_all, max(n_ritz, int(np.sum(m.frequency.values <= f_top)) + 2))
     lam, vec = scipy.linalg.eigh(K0, M, subset_by_index=[0, n - 1], driver="gvx")
     if start_shapes is not None:
-        shapes *= np.sign(np.sum(shapes * np.asarray(start_shapes), axis=1))[:, None]
+        shapes = aligned(shapes, np.asarray(start_shapes))
     # the sensors' uz rows of the free DOFs
     dof = (sensors - 1) * 6 + 2
     where = -np.ones(model.n_dof, int)
@@ -190,7 +191,7 @@ def _predict(dm: DamageModel, f: np.ndarray, s: np.ndarray) -> tuple[np.ndarray,
     pick = np.argmax(np.where(near, macs, -1.0), axis=-1)      # (…, K)
     fk = np.take_along_axis(f, pick, axis=-1)
     sk = np.take_along_axis(su, pick[..., None], axis=-2)      # (…, K, n_sens)
-    sk *= np.sign(np.sum(sk * dm.shapes, axis=-1, keepdims=True))
+    sk = aligned(sk, dm.shapes)
     return fk / dm.frequency - 1.0, sk - dm.shapes
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ModalIDError", "mac"]
+__all__ = ["ModalIDError", "mac", "best_match", "sign_to", "aligned"]
 
 
 class ModalIDError(ValueError):
@@ -51,3 +51,59 @@ def _mac_rows(U: np.ndarray, ref: np.ndarray) -> np.ndarray:
     ref = np.asarray(ref).ravel()
     return (np.abs(U.conj() @ ref) ** 2
             / (np.sum(np.abs(U) ** 2, -1) * np.vdot(ref, ref).real))
+
+
+def best_match(f_ref: float, s_ref, frequencies, shapes, *, min_mac: float = 0.0,
+               max_rel: float = np.inf, skip=()) -> tuple[int | None, float]:
+    """The candidate mode most like a reference one by Eq. 13's term of one mode,
+    ((f − f_ref) / f_ref)² + (1 − MAC(φ, φ_ref)).
+
+    Parameters
+    ----------
+    f_ref : float
+        The reference frequency [Hz].
+    s_ref : array_like, shape (n,)
+        The reference shape.
+    frequencies : array_like, shape (m,)
+        The candidates' frequencies [Hz]; a NaN one is passed over.
+    shapes : array_like, shape (m, n)
+        Their shapes; one with a NaN entry is passed over.
+    min_mac, max_rel : float, optional
+        The least MAC and the largest |f / f_ref − 1| a candidate may have.
+    skip : collection of int, optional
+        Candidates already taken.
+
+    Returns
+    -------
+    index : int or None
+        The best candidate's (the first on a tie); None if none qualifies.
+    mac : float
+        Its MAC with the reference (NaN for none).
+    """
+    best, cost, m_best = None, np.inf, float("nan")
+    for j, (f, s) in enumerate(zip(frequencies, shapes)):
+        if j in skip or not np.isfinite(f) or not np.all(np.isfinite(s)):
+            continue
+        c = mac(s, s_ref)
+        d = f / f_ref - 1.0
+        if c >= min_mac and abs(d) <= max_rel and d * d + 1.0 - c < cost:
+            best, cost, m_best = j, d * d + 1.0 - c, c
+    return best, m_best
+
+
+def sign_to(shapes, reference) -> np.ndarray:
+    """±1 per shape (…, n): the sign that turns it to its reference (…, n) — a
+    non-negative dot product over the finite entries; +1 where the product is 0.
+
+    Returns
+    -------
+    ndarray, shape (…, 1)
+    """
+    s = np.sign(np.nansum(np.asarray(shapes) * np.asarray(reference), axis=-1,
+                          keepdims=True))
+    return np.where(s == 0, 1.0, s)
+
+
+def aligned(shapes, reference) -> np.ndarray:
+    """``shapes`` turned to their references' signs (:func:`sign_to`)."""
+    return np.asarray(shapes) * sign_to(shapes, reference)

@@ -47,11 +47,11 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy import signal, stats
 
-from trussnb.method.modal_basics import ModalIDError, mac
+from trussnb.method.modal_basics import ModalIDError, aligned, best_match, mac
 from trussnb.method.modal_id import ModeEstimate, identify_modes, sdof_model_spectrum
 
 __all__ = ["RecordModel", "ModeUncertainty", "record_model", "other_modes",
-           "simulate_records", "bootstrap_modes", "match_modes"]
+           "simulate_records", "bias_corrected_interval", "bootstrap_modes", "match_modes"]
 
 
 @dataclass(frozen=True)
@@ -262,19 +262,47 @@ def match_modes(reference: Sequence[ModeEstimate], found: Sequence[ModeEstimate]
     if by_order:
         return [found[k] if k < len(found) else None for k in range(len(reference))]
     out, used = [], set()
+    f_found = [m.frequency_efdd for m in found]
+    s_found = [m.shape for m in found]
     for r in reference:
-        best, cost = None, np.inf
-        for j, m in enumerate(found):
-            if j in used or not np.isfinite(m.frequency_efdd):
-                continue
-            df = (m.frequency_efdd - r.frequency_efdd) / r.frequency_efdd
-            c = mac(m.shape, r.shape)
-            if c >= min_mac and abs(df) <= max_rel and df ** 2 + 1 - c < cost:
-                best, cost = j, df ** 2 + 1 - c
+        best, _ = best_match(r.frequency_efdd, r.shape, f_found, s_found, min_mac=min_mac,
+                             max_rel=max_rel, skip=used)
         out.append(None if best is None else found[best])
         if best is not None:
             used.add(best)
     return out
+
+
+def bias_corrected_interval(samples: np.ndarray, estimate, level: float):
+    """Standard error, bias and the bias-corrected normal interval of an estimate from its
+    bootstrap samples: θ̂ − b̂ ± z σ̂ (the module docstring).
+
+    Parameters
+    ----------
+    samples : ndarray, shape (B, …)
+        Bootstrap estimates (NaN: missed).
+    estimate : float or ndarray, shape (…)
+        The record's own estimate x₀.
+    level : float
+        Nominal level, in (0, 1).
+
+    Returns
+    -------
+    se, bias : ndarray, shape (…)
+        NaN where fewer than 5 samples are finite.
+    interval : tuple of ndarray
+        (x₀ − bias − z se, x₀ − bias + z se), z the normal quantile of ``level``.
+    """
+    x = np.asarray(samples, float)
+    x0 = np.asarray(estimate, float)
+    few = np.isfinite(x).sum(axis=0) < 5
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)       # all-NaN columns
+        se = np.where(few, np.nan, np.nanstd(x, axis=0, ddof=1))
+        bias = np.where(few, np.nan, np.nanmean(x, axis=0) - x0)
+    z = stats.norm.ppf(0.5 + level / 2)
+    centre = x0 - bias
+    return se, bias, (centre - z * se, centre + z * se)
 
 
 def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
@@ -348,24 +376,14 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
                 continue
             F[b, k], Z[b, k] = m.frequency_efdd, m.damping_efdd
             s = np.real(m.shape) / np.linalg.norm(m.shape)
-            S[b, k] = s * np.sign(s @ model.shapes[k] or 1.0)
-    zq = stats.norm.ppf(0.5 + level / 2)
+            S[b, k] = aligned(s, model.shapes[k])
     out = []
     for k, m in enumerate(modes):
         shape0 = np.real(m.shape) / np.linalg.norm(m.shape)
 
-        def stat(x, x0):
-            ok = np.isfinite(x)
-            if ok.sum(axis=0).min() < 5:
-                nan = np.full(np.shape(x0), np.nan)
-                return nan, nan, (nan, nan)
-            se = np.nanstd(x, axis=0, ddof=1)
-            bias = np.nanmean(x, axis=0) - x0
-            centre = x0 - bias
-            return se, bias, (centre - zq * se, centre + zq * se)
-        fse, fb, fci = stat(F[:, k], m.frequency_efdd)
-        zse, zb, zci = stat(Z[:, k], m.damping_efdd)
-        sse, _, sci = stat(S[:, k], shape0)
+        fse, fb, fci = bias_corrected_interval(F[:, k], m.frequency_efdd, level)
+        zse, zb, zci = bias_corrected_interval(Z[:, k], m.damping_efdd, level)
+        sse, _, sci = bias_corrected_interval(S[:, k], shape0, level)
         out.append(ModeUncertainty(float(fse), float(fb), (float(fci[0]), float(fci[1])),
                                    float(zse), float(zb), (float(zci[0]), float(zci[1])),
                                    np.asarray(sse), np.vstack(sci), float(level), int(n_boot),

@@ -13,7 +13,8 @@ import numpy as np
 from trussnb.model.fe import FEModel, modal_analysis
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
 
-__all__ = ["sensor_mode_shapes", "nominal_mode_shapes", "modes_below_nyquist", "fe_prior"]
+__all__ = ["sensor_mode_shapes", "nominal_mode_shapes", "modes_below_nyquist", "fe_prior",
+           "tested_modes"]
 
 
 def sensor_mode_shapes(modes, nodes, n_modes: int | None = None) -> tuple[np.ndarray,

@@ -8,9 +8,10 @@ import xarray as xr
 
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
+from trussnb.method.modal_basics import aligned, best_match
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.timing import frame_clock_report, to_uniform_clock
-from trussnb.method.uncertainty import bootstrap_modes
+from trussnb.method.uncertainty import bias_corrected_interval, bootstrap_modes, other_modes
 from trussnb.model.prior import fe_prior
 from trussnb.stages.table import USER_WORLD, folder_of, open_input
 
@@ -126,8 +127,6 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     # (trussnb.method.cross_frames)
     oth = None
     if not user and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
-        from trussnb.method.uncertainty import other_modes
-
         oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=min(nperseg, len(y_all)))
     # how sure: a parametric bootstrap of each record with the same estimator (issue 18)
     n_boot = int(m["bootstrap"])
@@ -215,7 +214,6 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
     with the 48 Hz FE mode); the frequency term tells them apart, as it does in the
     twin's objective."""
     from trussnb.io.case import USER_FILES
-    from trussnb.method.modal_id import mac
     from trussnb.model.fe import modal_analysis
     from trussnb.model.structure_file import read_structure
 
@@ -243,12 +241,13 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
             use = on & np.isfinite(phi)
             if use.sum() < 3:
                 continue
-            macs = np.array([mac(phi[use], z[j, nodes[use] - 1]) for j in range(len(fe.mode))])
             f = ds.frequency_efdd.values[r, k]
             if not np.isfinite(f):
                 f = ds.frequency_fdd.values[r, k]
-            j = int(np.argmin(((fe.frequency.values - f) / f) ** 2 + (1.0 - macs)))
-            fe_mode[r, k], fe_freq[r, k], best[r, k] = j + 1, fe.frequency.values[j], macs[j]
+            j, m_j = best_match(f, phi[use], fe.frequency.values, z[:, nodes[use] - 1])
+            if j is None:                  # no FE mode moves at these points
+                continue
+            fe_mode[r, k], fe_freq[r, k], best[r, k] = j + 1, fe.frequency.values[j], m_j
     dims = ("record", "mode")
     return ds.assign(
         mac_prior=(dims, best, cv.attrs("1", "MAC with the structure's FE mode most like it")),
@@ -289,15 +288,13 @@ def _bootstrap(y, fs, modes, bands, refs, nperseg, method, n_boot, level, seed, 
         for b in range(n_boot):
             if np.isfinite(smp["shape"][b, j]).all():
                 v = vertical(smp["shape"][b, j])
-                S[b, k] = v * np.sign(np.nansum(v * ref) or 1.0)
+                S[b, k] = aligned(v, ref)
     per = {k: u[j] for j, k in enumerate(ok)}
     return per, F, Z, S
 
 
 def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int) -> xr.Dataset:
     """The bootstrap's results as variables of ``modal_id`` (record, mode[, point])."""
-    from scipy import stats
-
     R, K, P = ds.sizes["record"], ds.sizes["mode"], ds.sizes["point"]
     nan = lambda *s: np.full(s, np.nan)  # noqa: E731
     out = {k: nan(R, K) for k in ("frequency_se", "frequency_bias", "frequency_ci_low",
@@ -316,12 +313,8 @@ def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int) -> xr.Dataset:
             out["damping_se"][r, k], out["damping_bias"][r, k] = u.damping_se, u.damping_bias
             out["damping_ci_low"][r, k], out["damping_ci_high"][r, k] = u.damping_ci
             out["n_missed"][r, k] = u.n_missed
-            zq = stats.norm.ppf(0.5 + u.level / 2)
-            x0 = ds.shape.values[r, k]
-            with np.errstate(invalid="ignore"):
-                se = np.nanstd(S[:, k], axis=0, ddof=1)
-                centre = x0 - (np.nanmean(S[:, k], axis=0) - x0)
-            shape_se[r, k], shape_lo[r, k], shape_hi[r, k] = se, centre - zq * se, centre + zq * se
+            se, _, (lo, hi) = bias_corrected_interval(S[:, k], ds.shape.values[r, k], u.level)
+            shape_se[r, k], shape_lo[r, k], shape_hi[r, k] = se, lo, hi
     dims = ("record", "mode")
     unit = {"frequency": "Hz", "damping": "1"}
     data = {}
