@@ -139,7 +139,7 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     M = (density * M0)[np.ix_(free, free)]
     n_all = K0.shape[0]
     m = modal_analysis(model, n_modes=min(60, n_all), E=E, G=G, density=density,
-                       e_factors=base)
+                       matrices=(KE, KG, M0))
     uz = m.shape.sel(node=sensors, dof="uz").values
     if start_shapes is None:
         idx = np.flatnonzero(m.vertical_order.values > 0)[:n_vertical]
@@ -150,7 +150,10 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     # the basis: every undamaged mode up to beyond the tracked ones' bands, at least n_ritz
     f_top = (1 + 2 * BAND) * float(m.frequency.values[idx].max())
     n = min(n_all, max(n_ritz, int(np.sum(m.frequency.values <= f_top)) + 2))
-    lam, vec = scipy.linalg.eigh(K0, M, subset_by_index=[0, n - 1], driver="gvx")
+    if n <= m.sizes["mode"]:    # the same solve's mass-normalised vectors, free DOFs
+        vec = m.shape.values.reshape(m.sizes["mode"], -1)[:n][:, free].T
+    else:
+        _, vec = scipy.linalg.eigh(K0, M, subset_by_index=[0, n - 1], driver="gvx")
     if start_shapes is not None:
         shapes = aligned(shapes, np.asarray(start_shapes))
     # the sensors' uz rows of the free DOFs
