@@ -7,6 +7,7 @@ every case, by every method of Table 3.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -158,10 +159,23 @@ def _clock_attrs(offset_s, offset_corr, clock) -> dict:
                 "reference_clock_drift_applied": int(clock.drift_applied)})}
 
 
-def _fit_eq10(params, folder: Path, inp: dict, bars, progress: bool):
+@dataclass(frozen=True)
+class _Eq10Fit:
+    """What :func:`_fit_eq10` found: the GA's optimum, the reference on the video's
+    clock, plain INV's calibration, the error std (whole, per point) before and after,
+    and the clock's offset, its correlation and its fit (or None)."""
+
+    opt: object
+    ref: np.ndarray
+    plain: object
+    before: tuple
+    after: tuple
+    clock: tuple
+
+
+def _fit_eq10(params, folder: Path, inp: dict, bars, progress: bool) -> _Eq10Fit:
     """Eq. 10's GA on the reference (put on the video's clock first) with Eq. 11's
-    ``bars``: (optimum, reference, (error, per point) before, the same after,
-    (clock offset, its correlation, the clock fit or None))."""
+    ``bars``."""
     plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
     before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
     ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
@@ -174,8 +188,39 @@ def _fit_eq10(params, folder: Path, inp: dict, bars, progress: bool):
     cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                          scale=opt.scale, n_int=opt.n_int, bars=bars)
     after = inv_displacement(cal, inp["uv0"], inp["xyz0"] * np.asarray(opt.scale), inp["d_px"])
-    return (opt, ref, error_std(before, ref), error_std(after, ref),
-            (offset_s, offset_corr, clock))
+    return _Eq10Fit(opt, ref, plain, error_std(before, ref), error_std(after, ref),
+                    (offset_s, offset_corr, clock))
+
+
+def _eq10_dataset(fit: _Eq10Fit, inp: dict, variables: dict, coords: dict,
+                  attrs: dict) -> xr.Dataset:
+    """The ``geometry_optimisation`` dataset: Eq. 10's results (Table 2, Fig. 6b, 6c)
+    with a caller's further ``variables``, ``coords`` and ``attrs``."""
+    opt, (e0, per0), (e1, per1) = fit.opt, fit.before, fit.after
+    return xr.Dataset(
+        {"scale_factor": ("direction", np.asarray(opt.scale),
+                          cv.attrs("1", "optimised scale factor l (Eq. 10)")),
+         "n_int": ((), opt.n_int, cv.attrs("1", "depth-interpolation points (Eq. 11)")),
+         "eq10_best": ("generation", opt.history, cv.attrs("m", "best Eq. 10 per generation")),
+         "error_initial": ((), e0, cv.attrs("m", "error std against the reference, INV "
+                                            "before optimisation")),
+         "error_optimised": ((), e1, cv.attrs("m", "error std against the reference, "
+                                              "optimised INV")),
+         "node_error_initial": (("point", "error_component"), per0,
+                                cv.attrs("m", "per-point error std before (Fig. 6c)")),
+         "node_error_optimised": (("point", "error_component"), per1,
+                                  cv.attrs("m", "per-point error std after (Fig. 6c)")),
+         **variables},
+        coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
+                              cv.attrs("1", "bay direction (X, Y, Z)")),
+                "generation": ("generation", np.arange(1, len(opt.history) + 1),
+                               cv.attrs("1", "GA generation")),
+                "point": ("point", inp["points"], cv.attrs("1", "sensor")),
+                "error_component": ("error_component", ["x", "z"],
+                                    cv.attrs("1", "component of the error measure")),
+                **coords},
+        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
+               **_clock_attrs(*fit.clock), **attrs})
 
 
 def geometry_optimisation(params, folder: str | Path | None = None, *,
@@ -206,8 +251,8 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     folder = folder_of(params, folder)
     inp = _inputs(folder)
     g = params.section("conversion")
-    opt, ref, (e0, per0), (e1, per1), (offset_s, offset_corr, clock) = _fit_eq10(
-        params, folder, inp, DEPTH_BARS, progress)
+    fit = _fit_eq10(params, folder, inp, DEPTH_BARS, progress)
+    opt, ref = fit.opt, fit.ref
     H, factor = _tr(inp)
     c_me = correction_factors(tr_displacement(H, factor, inp["uv0"], inp["d_px"]), ref,
                               joint=True)[0]
@@ -218,39 +263,20 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     # the modal expansion (beyond the paper): per-axis factors on the same reference
     n_mx = expansion_modes(g["expansion_modes"], 1.0 / float(np.median(np.diff(inp["time"]))))
     phi = nominal_mode_shapes(inp["nodes"], n_mx)[0]
-    plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
-    c_mx = fit_expansion_factors(plain, inp["uv0"], inp["xyz0"], inp["d_px"], phi, ref)
+    c_mx = fit_expansion_factors(fit.plain, inp["uv0"], inp["xyz0"], inp["d_px"], phi, ref)
     nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
-    ds = xr.Dataset(
-        {"scale_factor": ("direction", np.asarray(opt.scale),
-                          cv.attrs("1", "optimised scale factor l (Eq. 10)")),
-         "bay_initial": ("direction", nominal, cv.attrs("m", "nominal bay dimension")),
+    ds = _eq10_dataset(
+        fit, inp,
+        {"bay_initial": ("direction", nominal, cv.attrs("m", "nominal bay dimension")),
          "bay_optimised": ("direction", nominal * np.asarray(opt.scale),
                            cv.attrs("m", "optimised bay dimension")),
-         "n_int": ((), opt.n_int, cv.attrs("1", "depth-interpolation points (Eq. 11)")),
-         "eq10_best": ("generation", opt.history, cv.attrs("m", "best Eq. 10 per generation")),
-         "error_initial": ((), e0, cv.attrs("m", "error std, INV before optimisation")),
-         "error_optimised": ((), e1, cv.attrs("m", "error std, optimised INV")),
-         "node_error_initial": (("point", "error_component"), per0,
-                                cv.attrs("m", "per-node error std before (Fig. 6c)")),
-         "node_error_optimised": (("point", "error_component"), per1,
-                                  cv.attrs("m", "per-node error std after (Fig. 6c)")),
          "opttr_correction_me": ((), c_me, cv.attrs("1", "OPTTR correction, ME tracks")),
          "opttr_correction_ha": ((), c_ha, cv.attrs("1", "OPTTR correction, HA tracks")),
          "expansion_factor": ("component", c_mx,
                               cv.attrs("1", "modal-expansion factor per axis (OPTME_MX)")),
          "expansion_n_modes": ((), n_mx, cv.attrs("1", "nominal modes of the expansion"))},
-        coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
-                              cv.attrs("1", "bay direction")),
-                "generation": ("generation", np.arange(1, len(opt.history) + 1),
-                               cv.attrs("1", "GA generation")),
-                "point": ("point", inp["points"], cv.attrs("1", "sensor")),
-                "error_component": ("error_component", ["x", "z"],
-                                    cv.attrs("1", "component of the error measure")),
-                "component": ("component", ["x", "y", "z"],
-                              cv.attrs("1", "displacement component"))},
-        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
-               **_clock_attrs(offset_s, offset_corr, clock)})
+        {"component": ("component", ["x", "y", "z"], cv.attrs("1", "displacement component"))},
+        {})
     cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
                      settings={**params.to_dict(), "ga": opt.settings})
     return ds
@@ -360,37 +386,16 @@ def user_geometry_optimisation(params, folder: str | Path | None = None, *,
         return None
     inp = _inputs(folder)
     bars = depth_bars_of(inp["cal_xyz"], inp["cal_nodes"])
-    opt, _, (e0, per0), (e1, per1), (offset_s, offset_corr, clock) = _fit_eq10(
-        params, folder, inp, bars, progress)
-    ds = xr.Dataset(
-        {"scale_factor": ("direction", np.asarray(opt.scale),
-                          cv.attrs("1", "optimised scale factor l (Eq. 10)")),
-         "n_int": ((), opt.n_int, cv.attrs("1", "depth-interpolation points (Eq. 11)")),
-         "depth_bars": (("bar", "end"), np.asarray(bars, int).reshape(-1, 2),
-                        cv.attrs("1", "(near, far) point numbers of Eq. 11's bars")),
-         "eq10_best": ("generation", opt.history, cv.attrs("m", "best Eq. 10 per generation")),
-         "error_initial": ((), e0, cv.attrs("m", "error std against the sensors, INV "
-                                            "before optimisation")),
-         "error_optimised": ((), e1, cv.attrs("m", "error std against the sensors, "
-                                              "optimised INV")),
-         "node_error_initial": (("point", "error_component"), per0,
-                                cv.attrs("m", "per-point error std before")),
-         "node_error_optimised": (("point", "error_component"), per1,
-                                  cv.attrs("m", "per-point error std after"))},
-        coords={"direction": ("direction", ["longitudinal", "lateral", "vertical"],
-                              cv.attrs("1", "axis (X, Y, Z)")),
-                "generation": ("generation", np.arange(1, len(opt.history) + 1),
-                               cv.attrs("1", "GA generation")),
-                "point": ("point", inp["points"], cv.attrs("1", "measurement point")),
-                "error_component": ("error_component", ["x", "z"],
-                                    cv.attrs("1", "component of the error measure")),
-                "end": ("end", ["near", "far"], cv.attrs("1", "bar end"))},
-        attrs={"eq10_initial_m": opt.initial, "eq10_final_m": opt.final,
-               "note": "fitted on the user's contact sensors, which the same video's "
-                       "error is measured against (not an independent check)",
-               **_clock_attrs(offset_s, offset_corr, clock)})
+    fit = _fit_eq10(params, folder, inp, bars, progress)
+    ds = _eq10_dataset(
+        fit, inp,
+        {"depth_bars": (("bar", "end"), np.asarray(bars, int).reshape(-1, 2),
+                        cv.attrs("1", "(near, far) point numbers of Eq. 11's bars"))},
+        {"end": ("end", ["near", "far"], cv.attrs("1", "bar end"))},
+        {"note": "fitted on the user's contact sensors, which the same video's error is "
+                 "measured against (not an independent check)"})
     cv.write_dataset(ds, case_file(folder, "geometry_optimisation"),
-                     settings={**params.to_dict(), "ga": opt.settings})
+                     settings={**params.to_dict(), "ga": fit.opt.settings})
     return ds
 
 
