@@ -122,7 +122,7 @@ def main() -> None:
                 z_true[il, s, ic] = np.abs(ex / f_u - 1) / test.frequency_change_se
                 detected[il, s, ic] = test.detected
                 m = true_member[c]
-                rank[il, s, ic] = next((k + 1 for k, g in enumerate(loc.group) if m in g), 0)
+                rank[il, s, ic] = loc.rank_of(m)
                 red_est[il, s, ic] = loc.reduction[0]
                 red_in[il, s, ic] = (loc.interval[0] <= case_params[c]["damage.reduction"]
                                       <= loc.interval[1])

@@ -76,8 +76,7 @@ def main() -> None:
         if damage is not None and len(verdicts) == 10:
             print(f"-- {a.random} damages at random (member, reduction) --")
         first = truss.members[lim.best]
-        idx = next((k for k in range(1, 30) if truss.member_by_index(k) == lim.best), None)
-        name = f"#{idx}" if idx else f"({first.i}-{first.j})"
+        name = f"#{first.index}" if first.index else f"({first.i}-{first.j})"
         verdicts.append(lim.verdict)
         print(f"{c:9s} {p['damage.member']:6d} {lim.rank:4d} {name:>8s} "
               f"{lim.objective_best:7.1f} {lim.objective_true:7.1f} {lim.n_obs:5d} "

@@ -299,7 +299,7 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
     use = tested_modes(fs)
     sd = np.where(use, test.frequency_change_se, np.inf)
     sp = np.where(use[:, None], test.shape_change_se, np.inf)
-    rank = next((k + 1 for k, g in enumerate(loc.group) if true_m in g), 0)
+    rank = loc.rank_of(true_m)
     own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m])
     de, pe = exact_changes(dm, true_m, [r_true])
     misfit = float(objective(de[0], pe[0], test.frequency_change, test.shape_change, sd, sp))

@@ -298,6 +298,10 @@ class Localisation:
     n_obs: int = 0
     fits: bool = True
 
+    def rank_of(self, member: int) -> int:
+        """The first rank (1-based) whose group holds ``member``; 0: not ranked."""
+        return next((k + 1 for k, g in enumerate(self.group) if member in g), 0)
+
 
 def objective(delta, dphi, d_obs, p_obs, sd, sp):
     """J(m, r) of the module docstring (a χ² of the measurement errors) of predictions

@@ -184,8 +184,7 @@ def _captured_index(members) -> np.ndarray:
     from trussnb.model.structure import build_truss
 
     t = build_truss()
-    pos = {t.member_by_index(i): i for i in range(1, 30)}
-    return np.array([pos.get(int(m), 0) for m in members], int)
+    return np.array([t.members[int(m)].index for m in members], int)
 
 
 def damage_summary(ds: xr.Dataset):
