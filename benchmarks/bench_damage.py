@@ -14,7 +14,9 @@ Printed: the coverage of each vertical mode's nominal 90 % frequency interval ov
 record (each its own case's exact value), with a two-sided binomial test; the false-alarm
 rate (same temperature, ±10 °C); the detection rate per case with its true shift in
 standard errors; the localisation's true-member rank (first, top 3) per case and length;
-the time per localisation. ``--camera-noise`` adds the camera's measured error as white
+the time per localisation. Beside each localisation, its baseline: the same on every
+tracked mode's shape changes (``min_shape_gap`` 0: the rule of
+:data:`trussnb.method.localisation.MIN_SHAPE_GAP` off). ``--camera-noise`` adds the camera's measured error as white
 noise per sensor — a simulation of the camera, not a rendered video. Seeds are the
 report seeds' range (10_000 + k); no choice in the methods was made on them. Written:
 ``outputs/benchmarks/damage_<world>.nc`` and a figure of localisation against length.
@@ -69,6 +71,7 @@ def main() -> None:
     detected = np.zeros((L, S, C), bool)
     fa = np.zeros((L, S, 3), bool)                # same temperature, +10, -10 degC
     rank = np.zeros((L, S, C), int)
+    rank_all = np.zeros((L, S, C), int)           # baseline: every mode's shape changes
     red_est = np.zeros((L, S, C))
     red_in = np.zeros((L, S, C), bool)
     cf_factor = np.ones((L, S))
@@ -123,6 +126,9 @@ def main() -> None:
                 detected[il, s, ic] = test.detected
                 m = true_member[c]
                 rank[il, s, ic] = loc.rank_of(m)
+                rank_all[il, s, ic] = assess(u, d, dm, allowance=a.allowance,
+                                             use_shapes=a.shapes,
+                                             min_shape_gap=0.0)[1].rank_of(m)
                 red_est[il, s, ic] = loc.reduction[0]
                 red_in[il, s, ic] = (loc.interval[0] <= case_params[c]["damage.reduction"]
                                       <= loc.interval[1])
@@ -147,7 +153,8 @@ def main() -> None:
             print(f"false alarms, {name}: {int(fa[il, ok, j].sum())}/{int(ok.sum())} = "
                   f"{fa[il, ok, j].mean():.3f}")
         print(f"{'case':10s} {'member':>6s} {'max true/SE':>11s} {'detected':>9s} "
-              f"{'first':>6s} {'top 3':>6s} {'reduction (true)':>17s}")
+              f"{'first':>6s} {'top 3':>6s} {'reduction (true)':>17s} "
+              f"{'first, all shapes':>17s}")
         for ic, c in enumerate(cases):
             p = case_params[c]
             rk = rank[il, :, ic]
@@ -156,7 +163,8 @@ def main() -> None:
             print(f"{c:10s} {p['damage.member']:6d} {np.median(z_true[il, ok, ic].max(1)):11.2f} "
                   f"{detected[il, ok, ic].mean():9.2f} {(rk == 1).mean():6.2f} "
                   f"{((rk >= 1) & (rk <= 3)).mean():6.2f}"
-                  f" {np.median(red_est[il, ok, ic]):8.2f} ({p['damage.reduction']:.2f})")
+                  f" {np.median(red_est[il, ok, ic]):8.2f} ({p['damage.reduction']:.2f})"
+                  f" {(rank_all[il, ok, ic] == 1).mean():17.2f}")
         okd = done[il, :, 1:]
         first = np.array([(rank[il, okd[:, i], i] == 1).mean() for i in range(C)])
         top3 = np.array([((rank[il, okd[:, i], i] >= 1) & (rank[il, okd[:, i], i] <= 3)).mean()
@@ -166,6 +174,13 @@ def main() -> None:
               f"{'' if a.cross_frames else ', not tuned'}")
         print(f"cases with the true member first in most seeds: {int((first > 0.5).sum())} of "
               f"{C}; in the top 3: {int((top3 > 0.5).sum())} of {C}")
+        ra = rank_all[il]
+        first_all = np.array([(ra[okd[:, i], i] == 1).mean() for i in range(C)])
+        top3_all = np.array([((ra[okd[:, i], i] >= 1) & (ra[okd[:, i], i] <= 3)).mean()
+                             for i in range(C)])
+        print(f"  baseline, every mode's shape changes: first {int((first_all > 0.5).sum())} of "
+              f"{C}, top 3 {int((top3_all > 0.5).sum())} of {C}; share of case-seeds first "
+              f"{(rank[il][okd] == 1).mean():.2f} against {(ra[okd] == 1).mean():.2f}")
     print(f"\nlocalisation: median {np.median(t_loc):.2f} s per case after the twin's "
           f"screen (160 members x 96 reductions)")
     out = outputs_dir() / "benchmarks"
@@ -175,6 +190,7 @@ def main() -> None:
                      "detected": (("length", "seed", "damaged"), detected),
                      "false_alarm": (("length", "seed", "temperature"), fa),
                      "rank": (("length", "seed", "damaged"), rank),
+                     "rank_all_shapes": (("length", "seed", "damaged"), rank_all),
                      "reduction": (("length", "seed", "damaged"), red_est),
                      "reduction_covered": (("length", "seed", "damaged"), red_in),
                      "identified": (("length", "seed", "case"), done),
@@ -194,11 +210,17 @@ def main() -> None:
         ax.plot(a.lengths, [(rank[il] == 1).mean() for il in range(L)], "o-", label="first")
         ax.plot(a.lengths, [((rank[il] >= 1) & (rank[il] <= 3)).mean() for il in range(L)],
                 "s--", label="top 3")
+        ax.plot(a.lengths, [(rank_all[il] == 1).mean() for il in range(L)], "o-", color="0.6",
+                label="first, every mode's shape changes (baseline)")
+        ax.plot(a.lengths, [((rank_all[il] >= 1) & (rank_all[il] <= 3)).mean()
+                            for il in range(L)], "s--", color="0.6",
+                label="top 3, every mode's shape changes")
         ax.set_xscale("log")
         ax.set_xlabel("record length [s]")
         ax.set_ylabel("share of case-seeds")
+        ax.set_ylim(0, 1.02)
         ax.set_title(f"localisation, {a.world} world ({noise})", fontsize=9)
-        ax.legend()
+        ax.legend(fontsize=7, loc="lower right")
         fig.tight_layout()
         fig.savefig(out / f"localisation_vs_length_{a.world}"
                           f"{'' if a.cross_frames else '_eq13'}.png", dpi=120)

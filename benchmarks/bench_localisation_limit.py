@@ -42,8 +42,10 @@ def main() -> None:
     ap.add_argument("--no-cross-frames", dest="cross_frames", action="store_false",
                     help="the twin of Eq. 13 alone (the cross frames' factor not tuned)")
     ap.add_argument("--random", type=int, default=0, metavar="N",
-                    help="also N single-member damages drawn at random (seed 10 000): "
+                    help="also N single-member damages drawn at random (--draw-seed): "
                          "captured members, reductions 0.3-0.7 (no choice looked at them)")
+    ap.add_argument("--draw-seed", type=int, default=10_000,
+                    help="generator seed of the random damages (report range: >= 10 000)")
     a = ap.parse_args()
     t0 = time.time()
     truss = build_truss()
@@ -63,7 +65,7 @@ def main() -> None:
           f"{'J true':>7s} {'n_obs':>5s} {'truth sep.':>10s} {'cos':>6s} {'twin misfit':>11s}"
           f"  verdict")
     verdicts = []
-    rng = np.random.default_rng(10_000)
+    rng = np.random.default_rng(a.draw_seed)
     drawn = [(int(rng.integers(1, 30)), float(np.round(rng.uniform(0.3, 0.7), 2)))
              for _ in range(a.random)]
     scenarios = [(c, None) for c in damaged_cases()] + [
@@ -74,7 +76,8 @@ def main() -> None:
         p = (load_params(c, "full") if damage is None
              else {"damage.member": damage[0], "damage.reduction": damage[1]})
         if damage is not None and len(verdicts) == 10:
-            print(f"-- {a.random} damages at random (member, reduction) --")
+            print(f"-- {a.random} damages at random (member, reduction; generator seed "
+                  f"{a.draw_seed}) --")
         first = truss.members[lim.best]
         name = f"#{first.index}" if first.index else f"({first.i}-{first.j})"
         verdicts.append(lim.verdict)

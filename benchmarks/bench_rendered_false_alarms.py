@@ -1,7 +1,7 @@
 """False alarms and interval coverage on rendered videos (issue 18, items 1 and 2).
 
     .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--first-seed 20000]
-        [--profile quick] [--world field]
+        [--profile quick] [--world field] [--duration 12] [--poses undamaged]
 
 Renders the undamaged structure for ``--seeds`` seeds at three camera poses — the
 undamaged case's and those of damage01 and damage05 (their Table 1 capture angles, the
@@ -17,6 +17,9 @@ contact sensors and Eq. 10), and reports
 The seeds are the report seeds' range (case.seed 20_000 + k); no choice was made on
 them. The quick profile's records are 2 s long (2 Welch segments): their intervals are
 wide and the test has little power; they say whether it alarms without damage.
+``--duration 12`` renders the video's own length (12 s) at the profile's frame size (the
+quick profile's 640 × 360: a coarser camera than the full 1920 × 1080), and ``--poses``
+keeps some of the three poses (the undamaged one alone: coverage and the same-pose pairs).
 """
 from __future__ import annotations
 
@@ -64,17 +67,24 @@ def main() -> None:
     ap.add_argument("--world", default="field", choices=("paper", "field"))
     ap.add_argument("--first-seed", type=int, default=20_000,
                     help="case.seed of the first seed (report seeds: 20 000 and up)")
+    ap.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="video.duration_s (default: the profile's)")
+    ap.add_argument("--poses", nargs="+", default=list(POSES), choices=POSES,
+                    help="camera poses rendered (the undamaged one is always kept)")
     a = ap.parse_args()
+    poses = ["undamaged"] + [q for q in POSES[1:] if q in a.poses]
     exact = truth_modes(a.world, "undamaged").exact
     root = Path(tempfile.mkdtemp(prefix="trussnb-rendered-"))
     sets: dict = {}
     cover = []
     t0 = time.time()
     for k in range(a.seeds):
-        for pose in POSES:
+        for pose in poses:
             cam = load_params(pose, a.profile, world=a.world)
             over = {"case.seed": a.first_seed + k,
                     **{f"camera.{c}": cam[f"camera.{c}"] for c in CAMERA_KEYS}}
+            if a.duration is not None:
+                over["video.duration_s"] = float(a.duration)
             p = load_params("undamaged", a.profile, world=a.world, overrides=over)
             folder = root / f"seed{k}_{pose}" / "undamaged"
             with warnings.catch_warnings():
@@ -86,14 +96,16 @@ def main() -> None:
             sets[(k, pose)] = ModeSet.from_modal_id(m)
         print(f"seed {k + 1}/{a.seeds}: {time.time() - t0:.0f} s", flush=True)
     cover = np.array(cover)
-    print(f"\n== rendered {a.world} world, {a.profile} profile, {a.seeds} seeds x 3 poses ==")
+    length = f", {a.duration:g}-s videos" if a.duration is not None else ""
+    print(f"\n== rendered {a.world} world, {a.profile} profile{length}, {a.seeds} seeds x "
+          f"{len(poses)} poses ==")
     print("coverage of the nominal 90 % frequency interval (reported, not tested):")
     for j in range(3):
         hits, n = int(cover[:, j].sum()), len(cover)
         print(f"  V{j + 1}: {hits}/{n} = {hits / n:.3f} (binomial p = "
               f"{stats.binomtest(hits, n, 0.9).pvalue:.3f})")
     use = tested_modes(float(load_params("undamaged", a.profile)["video.fps"]))
-    for pose in POSES:
+    for pose in poses:
         if pose == "undamaged":
             pairs = [((k, pose), (k + 1, pose)) for k in range(a.seeds - 1)]
         else:

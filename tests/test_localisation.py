@@ -8,7 +8,9 @@ frequencies alike returns them as one group.
 import numpy as np
 import pytest
 
-from trussnb.method.localisation import REDUCTIONS, damage_model, localise, screen_members
+from trussnb.method.cross_frames import cross_frame_factors
+from trussnb.method.localisation import (MIN_SHAPE_GAP, REDUCTIONS, damage_model,
+                                         exact_changes, localise, screen_members)
 from trussnb.model.fe import FEModel, modal_analysis
 from trussnb.model.structure import build_truss
 from trussnb.model.structure_file import read_structure
@@ -52,11 +54,14 @@ def test_the_screen_matches_exact_solves(truss_twin):
 
 @pytest.mark.parametrize("index", range(1, 30))
 def test_every_captured_member_is_found(truss_twin, index):
+    """The observations are the twin's own model: no model-form error, so every mode's
+    shape changes are used (min_shape_gap 0; the default's rule is tested below)."""
     t, model, dm = truss_twin
     mem = t.member_by_index(index)
     for r in (0.3, 0.6):
         d, p = _observed(dm, model, t.sensor_nodes, mem, r)
-        loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), n_refine=3)
+        loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), n_refine=3,
+                       min_shape_gap=0.0)
         assert mem in loc.group[0], (index, r, loc.members[:3])
         assert abs(loc.reduction[0] - r) <= 0.011
         assert loc.interval[0] - 0.011 <= r <= loc.interval[1] + 0.011
@@ -118,3 +123,43 @@ def test_no_change_is_not_detectable(truss_twin):
                    np.full((3, 16), SIGMA_PHI))
     assert not loc.detectable and loc.reduction[0] <= 0.05
     assert len(REDUCTIONS) == 96 and REDUCTIONS[-1] == 0.95
+
+
+def test_a_close_neighbour_makes_a_shape_change_depend_on_the_neighbours_place(truss_twin):
+    """Why the shape changes of a mode with a close neighbour are left out: to first order
+    a loss mixes mode k with mode j by (φ_jᵀ ΔK φ_k) / (λ_k − λ_j). The SPEC twin's V2 has
+    its lateral–torsional neighbour 1.7 % away; V1's nearest mode is 18 % away. Moving the
+    neighbour (the cross frames' E × 1.1, 1.2: V2 itself moves < 0.1 %) must change V2's
+    predicted shape change by a large share of itself, and V1's hardly."""
+    t, model, dm = truss_twin
+    assert dm.neighbour_gap[1] < MIN_SHAPE_GAP < dm.neighbour_gap[0]
+    for cf in (1.1, 1.2):
+        moved = damage_model(model, t.sensor_nodes, E=dm.E, G=dm.G, density=dm.density,
+                             e_factors=cross_frame_factors(model, cf))
+        assert abs(moved.frequency[1] / dm.frequency[1] - 1) < 1e-3
+        for index in (2, 5, 11):
+            mem = t.member_by_index(index)
+            _, p0 = exact_changes(dm, mem, [0.5])
+            _, p1 = exact_changes(moved, mem, [0.5])
+            rel = np.linalg.norm(p1[0] - p0[0], axis=1) / np.linalg.norm(p0[0], axis=1)
+            assert rel[1] > 0.4, (cf, index, rel)
+            assert rel[0] < 0.03, (cf, index, rel)
+
+
+def test_shapes_of_a_mode_with_a_close_neighbour_are_left_out(truss_twin):
+    t, model, dm = truss_twin
+    m = modal_analysis(model, n_modes=40, E=dm.E, G=dm.G, density=dm.density)
+    f = m.frequency.values
+    gaps = [np.min(np.abs(np.delete(f, k) / f[k] - 1)) for k in
+            (int(np.argmin(np.abs(f - fk))) for fk in dm.frequency)]
+    np.testing.assert_allclose(dm.neighbour_gap, gaps, rtol=1e-6)
+    mem = t.member_by_index(5)
+    d, p = _observed(dm, model, t.sensor_nodes, mem, 0.5)
+    sd, sp = np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI)
+    used = np.asarray(gaps) >= MIN_SHAPE_GAP
+    loc = localise(dm, d, p, sd, sp, n_refine=3)
+    np.testing.assert_array_equal(loc.shapes_used, used)
+    assert loc.n_obs == 3 + p.shape[1] * int(used.sum())
+    assert mem in loc.group[0] and abs(loc.reduction[0] - 0.5) <= 0.011
+    every = localise(dm, d, p, sd, sp, n_refine=3, min_shape_gap=0.0)
+    assert every.shapes_used.all() and every.n_obs == 3 + p.size

@@ -25,7 +25,8 @@ import numpy as np
 from trussnb.io.params import CASES, load_params
 from trussnb.method.cross_frames import cross_frame_factors, tune_after_eq13
 from trussnb.method.detection import ModeSet, detect_change
-from trussnb.method.localisation import damage_model, exact_changes, localise, objective
+from trussnb.method.localisation import (MIN_SHAPE_GAP, damage_model, exact_changes, localise,
+                                         objective, shape_errors_used)
 from trussnb.method.modal_basics import aligned
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.twin import exhaustive_search, sweep_shear_ratio
@@ -196,16 +197,18 @@ def damaged_cases() -> list[str]:
 
 
 def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float = 0.0,
-           fs: float = 120.0, use_shapes: bool = False):
+           fs: float = 120.0, use_shapes: bool = False,
+           min_shape_gap: float = MIN_SHAPE_GAP):
     """Detection and localisation of one damaged record against one undamaged one, as
-    stage 06b runs them (:func:`trussnb.stages.damage.assess_damage`)."""
+    stage 06b runs them (:func:`trussnb.stages.damage.assess_damage`); ``min_shape_gap``
+    0 localises on every tracked mode's shape changes (the baseline of the rule)."""
     use = tested_modes(fs)
     test = detect_change(u, d, alpha=alpha, frequency_allowance=allowance, use=use,
                          use_shapes=use_shapes)
     sp = test.shape_change_se              # localisation: always with the shapes
     loc = localise(dm, test.frequency_change, test.shape_change,
                    np.where(use, test.frequency_change_se, np.inf),
-                   np.where(use[:, None], sp, np.inf))
+                   np.where(use[:, None], sp, np.inf), min_shape_gap=min_shape_gap)
     return test, loc
 
 
@@ -298,7 +301,7 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
     test, loc = assess(u, d, dm, fs=fs)
     use = tested_modes(fs)
     sd = np.where(use, test.frequency_change_se, np.inf)
-    sp = np.where(use[:, None], test.shape_change_se, np.inf)
+    sp = shape_errors_used(dm, np.where(use[:, None], test.shape_change_se, np.inf))
     rank = loc.rank_of(true_m)
     own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m])
     de, pe = exact_changes(dm, true_m, [r_true])

@@ -335,6 +335,9 @@ SCHEMA: dict[str, Spec] = {
     "localisation.use_shapes": Spec("bool", "fit the shape changes too (not the frequencies "
                                     "alone)"),
     "localisation.n_refine": Spec("int", "best screened members re-solved exactly", 1, 50),
+    "localisation.min_shape_gap": Spec("float", "a tracked mode's shape changes are left out "
+                                       "if the twin has another mode within this relative "
+                                       "distance of it (0: all used)", 0.0, 1.0),
     # evaluation against the truth (never read by a measurement stage)
     "evaluation.long_record_s": Spec("float", "length of notebook 05's truth-only long record "
                                      "[s]; 0: none", 0.0, 7200.0),

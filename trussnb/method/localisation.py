@@ -25,6 +25,19 @@ limit): a 30-odd-dimensional problem per reduction, all reductions of a member i
 batched solve (:func:`screen_members`). The best candidates are then solved exactly on
 the full model (:func:`localise`).
 
+**Shape changes the twin cannot predict.** To first order a loss ΔK turns mode k's shape
+by Σ_j (φ_jᵀ ΔK φ_k) / (λ_k − λ_j) φ_j: a mode with another one close by mixes with it, by
+an amount set by their gap and by the neighbour's strain energy in the lost member — both
+model-form in a twin whose neighbours Eq. 13 does not tune. So the shape changes of a
+tracked mode whose twin has another mode within :data:`MIN_SHAPE_GAP` (10 %) of it are
+left out of J (its frequency change stays in). Measured on 20 single-member damages drawn
+at random (tune seed 500; the field world's exact changes with a 600-s record's errors):
+with every tracked mode's shapes the true member is first in 10 of 20; with V2's shape
+changes alone (the twin's lateral–torsional neighbour 5.8 % above V2) in 1 of 20; with
+V1's (its nearest mode 15 % away) in 20 of 20. The field world's cause is its truth
+model's connection eccentricities (0.25 D at every member end, seeded directions): with
+them removed from the truth, all shapes localise every member.
+
 **Members the data cannot tell apart** (a symmetric pair, or members whose changes the
 sensors see alike) are reported as one group: two members are grouped when their
 predicted changes differ by less than one unit of J at every reduction of the grid —
@@ -41,11 +54,14 @@ from scipy import stats
 from trussnb.method.modal_basics import aligned
 from trussnb.model.fe import FEModel, modal_analysis
 
-__all__ = ["REDUCTIONS", "DamageModel", "Localisation", "damage_model", "screen_members",
-           "exact_changes", "objective", "localise"]
+__all__ = ["REDUCTIONS", "MIN_SHAPE_GAP", "DamageModel", "Localisation", "damage_model",
+           "screen_members", "exact_changes", "shape_errors_used", "objective", "localise"]
 
 #: The screened reductions of a member's E: 0 … 0.95, step 0.01.
 REDUCTIONS = np.round(np.arange(0, 96) * 0.01, 2)
+#: A tracked mode's shape changes are used only if the twin's nearest other mode is at
+#: least this far from it, |f_j / f_k − 1| (the module docstring).
+MIN_SHAPE_GAP = 0.10
 
 
 @dataclass
@@ -74,6 +90,9 @@ class DamageModel:
         The undamaged twin's factor on each member's E [1] (1 but for a tuned part, e.g.
         the cross frames of :func:`trussnb.method.twin.tune_cross_frames`); a member's
         loss r leaves (1 − r) of its factor.
+    neighbour_gap : ndarray, shape (K,)
+        Each tracked mode's relative distance to the twin's nearest other mode,
+        min |f_j / f_k − 1| [1] (:data:`MIN_SHAPE_GAP`).
     """
 
     model: FEModel
@@ -86,6 +105,7 @@ class DamageModel:
     basis: np.ndarray
     free: np.ndarray
     e_factors: np.ndarray = None
+    neighbour_gap: np.ndarray = None
     _K0: np.ndarray = None
     _M: np.ndarray = None
     _chol: tuple = None
@@ -164,8 +184,10 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
         raise ValueError("a sensor's vertical DOF is supported")
     sel = np.zeros((len(sensors), int(free.sum())))
     sel[np.arange(len(sensors)), where[dof]] = 1.0
+    fr = m.frequency.values
+    gap = np.array([np.min(np.abs(np.delete(fr, i) / fr[i] - 1.0)) for i in idx])
     dm = DamageModel(model, sensors, float(E), float(G), float(density),
-                     m.frequency.values[idx], shapes, vec, free, base)
+                     fr[idx], shapes, vec, free, base, gap)
     dm._K0, dm._M, dm._chol, dm._uz = K0, M, scipy.linalg.cho_factor(K0), sel
     return dm
 
@@ -280,6 +302,9 @@ class Localisation:
         change the data show at all).
     n_obs : int
         Observations in J (frequencies and shape components used).
+    shapes_used : ndarray of bool, shape (K,)
+        Whether each tracked mode's shape changes are in J (not: none given, or the
+        twin has another mode within ``min_shape_gap`` of it).
     fits : bool
         Whether the best J is within the 99 % point of χ² with n_obs − 2 degrees
         of freedom: one member's loss explains the changes as well as the errors
@@ -297,10 +322,21 @@ class Localisation:
     detectable: bool
     n_obs: int = 0
     fits: bool = True
+    shapes_used: np.ndarray = None
 
     def rank_of(self, member: int) -> int:
         """The first rank (1-based) whose group holds ``member``; 0: not ranked."""
         return next((k + 1 for k, g in enumerate(self.group) if member in g), 0)
+
+
+def shape_errors_used(dm: DamageModel, sigma_dphi, min_shape_gap: float = MIN_SHAPE_GAP):
+    """The shape changes' standard errors (K, n_s) with the rows of the tracked modes
+    whose twin has another mode within ``min_shape_gap`` set to inf: the shape changes J
+    uses (the module docstring)."""
+    sp = np.asarray(sigma_dphi, float)
+    if dm.neighbour_gap is None:
+        return sp
+    return np.where((np.asarray(dm.neighbour_gap) < min_shape_gap)[:, None], np.inf, sp)
 
 
 def objective(delta, dphi, d_obs, p_obs, sd, sp):
@@ -314,7 +350,7 @@ def objective(delta, dphi, d_obs, p_obs, sd, sp):
 
 def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
              members=None, reductions=REDUCTIONS, level: float = 0.90, n_refine: int = 5,
-             n_ranked: int = 10) -> Localisation:
+             n_ranked: int = 10, min_shape_gap: float = MIN_SHAPE_GAP) -> Localisation:
     """Rank the members by how well one stiffness loss in each explains the changes.
 
     Parameters
@@ -339,6 +375,9 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
         Best candidates re-solved exactly (full eigen solves near their best r).
     n_ranked : int, optional
         Candidates returned.
+    min_shape_gap : float, optional
+        A tracked mode's shape changes are left out where the twin's nearest other mode
+        is closer than this (:data:`MIN_SHAPE_GAP`; 0 keeps them all).
 
     Returns
     -------
@@ -346,6 +385,7 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
     """
     d_obs, p_obs = np.asarray(delta_obs, float), np.asarray(dphi_obs, float)
     sd, sp = np.asarray(sigma_delta, float), np.asarray(sigma_dphi, float)
+    sp = shape_errors_used(dm, sp, min_shape_gap)
     r = np.asarray(reductions, float)
     if members is None and np.array_equal(r, REDUCTIONS):
         members = np.arange(len(dm.model.ke_el))
@@ -413,4 +453,5 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
     return Localisation(members[order[:n_ranked]], rbest[order[:n_ranked]],
                         Jbest[order[:n_ranked]], groups,
                         (float(inside.min()), float(inside.max())), prof, float(level),
-                        bool(J0 - Jbest[b] > chi), n_obs, fits)
+                        bool(J0 - Jbest[b] > chi), n_obs, fits,
+                        (np.isfinite(p_obs) & np.isfinite(sp)).any(axis=1))

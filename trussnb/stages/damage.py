@@ -138,7 +138,8 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
     sp = np.where(use[:, None], sp, np.inf)
     loc = localise(dm, test.frequency_change, test.shape_change[:, measured],
                    np.where(use, test.frequency_change_se, np.inf), sp,
-                   level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]))
+                   level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]),
+                   min_shape_gap=float(l_cfg["min_shape_gap"]))
     n_rank = len(loc.members)
     index = _captured_index(loc.members) if structure is None else np.zeros(n_rank, int)
     ds = xr.Dataset(
@@ -163,6 +164,13 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
                 "tested": ("mode", use.astype(np.int8),
                            cv.attrs("1", "used in the test and the localisation (0: its "
                                          "band reaches the Nyquist frequency)")),
+                "shape_used": ("mode", loc.shapes_used.astype(np.int8),
+                               cv.attrs("1", "its shape changes in the localisation (0: not "
+                                             "used, or the twin has another mode within "
+                                             "localisation.min_shape_gap of it)")),
+                "neighbour_gap": ("mode", dm.neighbour_gap,
+                                  cv.attrs("1", "the twin's nearest other mode, "
+                                                "min |f_j / f_k - 1|")),
                 "rank": ("rank", np.arange(1, n_rank + 1), cv.attrs("1", "candidate rank")),
                 "reduction": ("reduction", REDUCTIONS, cv.attrs("1", "E reduction"))},
         attrs={"detected": int(test.detected), "p_value": test.p_value,
@@ -189,7 +197,8 @@ def _captured_index(members) -> np.ndarray:
 
 def damage_summary(ds: xr.Dataset):
     """The ``damage`` dataset as two tables: per mode the frequency change with its
-    interval and p-values, and the ranked members with their reduction and group.
+    interval and p-values, the twin's nearest other mode and whether its shape changes are
+    in the localisation; and the ranked members with their reduction and group.
 
     Returns
     -------
@@ -204,7 +213,9 @@ def damage_summary(ds: xr.Dataset):
     modes = pd.DataFrame({"change [%]": 100 * d, "SE [%]": 100 * se,
                           "CI low [%]": 100 * (d - z * se), "CI high [%]": 100 * (d + z * se),
                           "p (fall)": ds.frequency_p.values,
-                          "1 - MAC": ds.mac_deficit.values, "p (shape)": ds.mac_p.values},
+                          "1 - MAC": ds.mac_deficit.values, "p (shape)": ds.mac_p.values,
+                          "twin's nearest mode [%]": 100 * ds.neighbour_gap.values,
+                          "shape changes localise": ds.shape_used.values.astype(bool)},
                          index=pd.Index(ds.mode.values, name="mode"))
     cand = pd.DataFrame({"member": ds.candidate_member.values,
                          "Table 1 index": ds.candidate_index.values,
