@@ -136,6 +136,8 @@ twin:                    # Eq. 13 (notebook 06)
 detection:               # is there damage: a case's modes against the undamaged case's (06)
   alpha: 0.05            # the test's level: its false-alarm rate
   frequency_allowance: 0.0   # a relative fall not counted as damage (0.0015: +-10 degC of steel)
+                         # set it when visits differ in temperature: without it 8 of 60
+                         # undamaged field-world pairs 10 degC apart alarmed (6 of 60 with it)
   use_shapes: false      # the MAC deficits too: off, their bootstrap null is far too narrow
                          # for camera records (29 of 29 undamaged rendered pairs alarmed)
 
