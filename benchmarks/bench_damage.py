@@ -15,9 +15,10 @@ record (each its own case's exact value), with a two-sided binomial test; the fa
 rate (same temperature, ±10 °C); the detection rate per case with its true shift in
 standard errors; the localisation's true-member rank (first, top 3) per case and length;
 the time per localisation. Beside each localisation, its baseline: the same on every
-tracked mode's shape changes (``min_shape_gap`` 0: the rule of
-:data:`trussnb.method.localisation.MIN_SHAPE_GAP` off). ``--camera-noise`` adds the camera's measured error as white
-noise per sensor — a simulation of the camera, not a rendered video. Seeds are the
+tracked mode's shape changes (``min_shape_gap`` 0, the rule of
+``trussnb.method.localisation.MIN_SHAPE_GAP`` off). ``--camera-noise`` adds the camera's
+measured error as white noise per sensor — a simulation of the camera, not a rendered
+video. Seeds are the
 report seeds' range (10_000 + k); no choice in the methods was made on them. Written:
 ``outputs/benchmarks/damage_<world>.nc`` and a figure of localisation against length.
 """

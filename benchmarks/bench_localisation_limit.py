@@ -28,6 +28,7 @@ from trussnb.evaluate.damage_study import (CHI2_1_90, damaged_cases, exact_mode_
                                            exact_others, identify_record, localisation_limit,
                                            truth_modes, truth_record, tuned_twin)
 from trussnb.io.params import load_params
+from trussnb.method.localisation import MIN_SHAPE_GAP
 from trussnb.model.structure import build_truss
 
 
@@ -44,6 +45,9 @@ def main() -> None:
     ap.add_argument("--random", type=int, default=0, metavar="N",
                     help="also N single-member damages drawn at random (--draw-seed): "
                          "captured members, reductions 0.3-0.7 (no choice looked at them)")
+    ap.add_argument("--min-shape-gap", type=float, default=MIN_SHAPE_GAP, metavar="G",
+                    help="leave out the shape changes of a mode whose twin has a neighbour "
+                         "within G (0: every mode's shapes, the rule's baseline)")
     ap.add_argument("--draw-seed", type=int, default=10_000,
                     help="generator seed of the random damages (report range: >= 10 000)")
     a = ap.parse_args()
@@ -58,6 +62,8 @@ def main() -> None:
     cf = 1.0 if tuning is None else tuning.factor
     print(f"the twin: Eq. 13's E, G, rho; the cross frames' factor {cf:.3f}"
           f"{'' if a.cross_frames else ' (not tuned: --no-cross-frames)'}")
+    print(f"shape changes in J: the modes whose twin has no neighbour within "
+          f"{a.min_shape_gap:g} (twin's nearest modes {np.round(dm.neighbour_gap, 3)})")
     print(f"twin and the {a.length:g}-s record's bootstrap: {time.time() - t0:.0f} s")
     print(f"\n== {a.world} world, exact changes, standard errors of a {a.length:g}-s record "
           f"(camera noise model {a.camera_noise:.3g} m; a simulation, not a video) ==")
@@ -72,7 +78,7 @@ def main() -> None:
         (f"random{k + 1:02d}", d) for k, d in enumerate(drawn)]
     for c, damage in scenarios:
         lim = localisation_limit(a.world, c if damage is None else "undamaged", u, rec, dm,
-                                 damage=damage)
+                                 damage=damage, min_shape_gap=a.min_shape_gap)
         p = (load_params(c, "full") if damage is None
              else {"damage.member": damage[0], "damage.reduction": damage[1]})
         if damage is not None and len(verdicts) == 10:

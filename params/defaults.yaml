@@ -146,9 +146,10 @@ localisation:            # where: every member screened for one stiffness loss (
   n_refine: 5            # best screened members re-solved exactly
   use_shapes: true       # the shape changes too: without them two frequencies cannot tell
                          # members apart (their standard errors are too small on camera records)
-  min_shape_gap: 0.10     # a mode's shape changes are left out if the twin has another mode
-                         # within 10 % of it: a loss mixes the two by an amount the twin's
-                         # untuned neighbour gets wrong (trussnb.method.localisation)
+  min_shape_gap: 0.10    # a mode's shape changes are left out if the twin has another mode
+                         # (one the sensors see) within 10 % of it: a loss mixes the two by
+                         # an amount the twin's untuned neighbour gets wrong
+                         # (trussnb.method.localisation)
 
 evaluation:              # against the truth, after the fact
   long_record_s: 0.0     # notebook 05's truth-only long record (the full undamaged and damage10: 600)

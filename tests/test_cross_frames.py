@@ -85,7 +85,10 @@ def test_the_tuned_twin_localises_where_the_untuned_one_veers(stiff_frames):
     d, p = _predict(tuned, md.frequency.values,
                     md.shape.sel(node=t.sensor_nodes, dof="uz").values.T)
     sd, sp = np.full(3, 0.002), np.full(p.shape, 0.005)
-    loc = localise(tuned, d, p, sd, sp, n_refine=3)
+    # every mode's shapes (min_shape_gap 0): this is a test of the cross frames' effect on
+    # V2's shape prediction, which the default rule leaves out (V2's neighbour is close)
+    loc = localise(tuned, d, p, sd, sp, n_refine=3, min_shape_gap=0.0)
+    assert loc.shapes_used.all()
     assert mem in loc.group[0] and abs(loc.reduction[0] - r) <= 0.011 and loc.fits
     # the untuned twin: V2's predicted shape change at the true loss is far larger
     untuned = damage_model(model, t.sensor_nodes, E=YOUNGS_MODULUS, G=SHEAR_MODULUS,

@@ -68,14 +68,17 @@ def test_every_captured_member_is_found(truss_twin, index):
         assert loc.detectable and loc.objective[0] < 1e-3 and loc.fits
 
 
-def _beam(tmp_path, n_el=12, L=6.0):
+def _beam(tmp_path, n_el=12, L=6.0, *, torsion=False):
     """A simply supported beam bending in the x–z plane only (uy, rx, rz held at every
-    node), so its bending modes are not the tube's degenerate y/z pairs."""
+    node), so its bending modes are not the tube's degenerate y/z pairs; ``torsion``:
+    free to twist (rx held at node 1 only), so it has torsional modes, which vertical
+    sensors on its axis do not see."""
     nodes = "\n".join(f"  {k + 1}: [{L * k / n_el}, 0.0, 0.0]" for k in range(n_el + 1))
     members = "\n".join(f"  - [{k + 1}, {k + 2}]" for k in range(n_el))
-    sup = [f"  {k + 1}: [uy, rx, rz]" for k in range(n_el + 1)]
+    held = "uy, rz" if torsion else "uy, rx, rz"
+    sup = [f"  {k + 1}: [{held}]" for k in range(n_el + 1)]
     sup[0] = "  1: [ux, uy, uz, rx, rz]"
-    sup[-1] = f"  {n_el + 1}: [uy, uz, rx, rz]"
+    sup[-1] = f"  {n_el + 1}: [uy, uz, {held.replace('uy, ', '')}]"
     p = tmp_path / "beam.yaml"
     p.write_text("units: SI\nmaterial: {E: 2.1e11, G: 8.1e10, density: 7850.0}\n"
                  "section: {outer_diameter: 0.06, inner_diameter: 0.05}\n"
@@ -163,3 +166,55 @@ def test_shapes_of_a_mode_with_a_close_neighbour_are_left_out(truss_twin):
     assert mem in loc.group[0] and abs(loc.reduction[0] - 0.5) <= 0.011
     every = localise(dm, d, p, sd, sp, n_refine=3, min_shape_gap=0.0)
     assert every.shapes_used.all() and every.n_obs == 3 + p.size
+
+
+def test_a_mode_the_sensors_do_not_see_is_no_neighbour(tmp_path):
+    """A 6.6-m beam free to twist: its first torsional mode (about 122 Hz) lies 7.5 %
+    below its sixth bending mode (132 Hz), but vertical sensors on its axis do not see it,
+    so mixing with it cannot change the measured shape: it is no neighbour, and that
+    mode's shape changes stay in J. The tracked modes are found by their sensor shapes,
+    the lowest alike (eleven sensors alias high bending modes onto low ones)."""
+    st = _beam(tmp_path, L=6.6, torsion=True)
+    model = st.fe_model()
+    sensors = np.arange(2, 13)
+    fe = modal_analysis(model, n_modes=12, E=st.E, G=st.G, density=st.density)
+    z = fe.shape.sel(node=sensors, dof="uz").values
+    f = fe.frequency.values
+    seen = np.sum(z ** 2, axis=1) > 1e-6
+    bend = np.flatnonzero(seen)[3:6]               # bending modes 4, 5, 6
+    twist = np.flatnonzero(~seen)[0]
+    assert abs(f[twist] / f[bend[2]] - 1) < MIN_SHAPE_GAP
+    dm = damage_model(model, sensors, E=st.E, G=st.G, density=st.density,
+                      start_shapes=z[bend] / np.linalg.norm(z[bend], axis=1, keepdims=True))
+    np.testing.assert_allclose(dm.frequency, f[bend], rtol=1e-9)
+    np.testing.assert_allclose(dm.neighbour_gap[2], 1 - f[bend[1]] / f[bend[2]], rtol=1e-9)
+    assert dm.neighbour_gap.min() > MIN_SHAPE_GAP
+    from trussnb.method.localisation import _predict
+
+    e = np.ones(len(model.ke_el))
+    e[2] = 0.6
+    m = modal_analysis(model, n_modes=dm.basis.shape[1], E=st.E, G=st.G, density=st.density,
+                       e_factors=e)
+    d, p = _predict(dm, m.frequency.values, m.shape.sel(node=sensors, dof="uz").values.T)
+    loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI))
+    assert loc.shapes_used.all() and loc.members[0] == 2 and 9 not in loc.group[0]
+
+
+def test_the_left_out_shapes_do_not_steer_the_result(truss_twin):
+    """V2's shape changes (its twin neighbour 1.7 % away) corrupted by a pattern that
+    points at another member: with every mode's shapes the corruption moves the result;
+    with the rule J ignores it, and the result is that of the clean observations."""
+    t, model, dm = truss_twin
+    mem, other = t.member_by_index(5), t.member_by_index(11)
+    d, p = _observed(dm, model, t.sensor_nodes, mem, 0.5)
+    _, p_other = _observed(dm, model, t.sensor_nodes, other, 0.9)
+    bad = p.copy()
+    bad[1] = 20 * p_other[1]                      # V2's shape change: another member's, ×20
+    sd, sp = np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI)
+    clean = localise(dm, d, p, sd, sp, n_refine=3)
+    ruled = localise(dm, d, bad, sd, sp, n_refine=3)
+    every = localise(dm, d, bad, sd, sp, n_refine=3, min_shape_gap=0.0)
+    assert not ruled.shapes_used[1]
+    assert ruled.members[0] == clean.members[0] == mem
+    np.testing.assert_allclose(ruled.objective[0], clean.objective[0], atol=1e-9)
+    assert every.objective[0] > clean.objective[0] + 100

@@ -274,7 +274,8 @@ CHI2_1_90 = 2.7055
 
 
 def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *,
-                       fs: float = 120.0, damage=None) -> LocalisationLimit:
+                       fs: float = 120.0, damage=None,
+                       min_shape_gap: float = MIN_SHAPE_GAP) -> LocalisationLimit:
     """Localise ``case`` from its exact changes (an endless record) with a record's
     uncertainty, and say why the true member is missed if it is.
 
@@ -290,6 +291,9 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
         The twin (tuned on ``u``).
     damage : tuple, optional
         (captured member index 1..29, reduction) instead of the case's.
+    min_shape_gap : float, optional
+        The localisation's rule (:data:`trussnb.method.localisation.MIN_SHAPE_GAP`; 0:
+        every tracked mode's shape changes).
     """
     p = load_params(case, "full", world=world)
     truss = build_truss()
@@ -298,12 +302,14 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
     true_m = truss.member_by_index(idx)
     e_true = FEModel.from_truss(truss).damage_factors(idx, r_true)
     d = exact_mode_set(truth_modes(world, case, e_factors=e_true), d_like)
-    test, loc = assess(u, d, dm, fs=fs)
+    test, loc = assess(u, d, dm, fs=fs, min_shape_gap=min_shape_gap)
     use = tested_modes(fs)
     sd = np.where(use, test.frequency_change_se, np.inf)
-    sp = shape_errors_used(dm, np.where(use[:, None], test.shape_change_se, np.inf))
+    sp = shape_errors_used(dm, np.where(use[:, None], test.shape_change_se, np.inf),
+                           min_shape_gap)
     rank = loc.rank_of(true_m)
-    own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m])
+    own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m],
+                   min_shape_gap=min_shape_gap)
     de, pe = exact_changes(dm, true_m, [r_true])
     misfit = float(objective(de[0], pe[0], test.frequency_change, test.shape_change, sd, sp))
     best = int(loc.members[0])

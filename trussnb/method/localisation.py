@@ -29,14 +29,17 @@ the full model (:func:`localise`).
 by Σ_j (φ_jᵀ ΔK φ_k) / (λ_k − λ_j) φ_j: a mode with another one close by mixes with it, by
 an amount set by their gap and by the neighbour's strain energy in the lost member — both
 model-form in a twin whose neighbours Eq. 13 does not tune. So the shape changes of a
-tracked mode whose twin has another mode within :data:`MIN_SHAPE_GAP` (10 %) of it are
-left out of J (its frequency change stays in). Measured on 20 single-member damages drawn
-at random (tune seed 500; the field world's exact changes with a 600-s record's errors):
-with every tracked mode's shapes the true member is first in 10 of 20; with V2's shape
-changes alone (the twin's lateral–torsional neighbour 5.8 % above V2) in 1 of 20; with
-V1's (its nearest mode 15 % away) in 20 of 20. The field world's cause is its truth
-model's connection eccentricities (0.25 D at every member end, seeded directions): with
-them removed from the truth, all shapes localise every member.
+tracked mode whose twin has another mode the sensors see within :data:`MIN_SHAPE_GAP`
+(10 % in frequency, about 20 % in λ) of it are left out of J (its frequency change stays
+in). On the SPEC truss's twin that keeps V1's shapes (its nearest mode 15–18 % away) and
+leaves out V2's (its lateral–torsional neighbour 1.7 % away on the nominal model, 5.8 %
+after the cross frames' tuning) and V3's (7–8 %; at 120 fps V3 is not used anyway).
+Measured on 20 single-member damages drawn at random (tune seed 500; the field world's
+exact changes with a 600-s record's errors, ``benchmarks/bench_localisation_limit.py
+--random 20 --draw-seed 500 [--min-shape-gap 0]``): with every tracked mode's shapes the
+true member is first in 10 of 20, with the rule in 20 of 20. The field world's cause is
+its truth model's connection eccentricities (0.25 D at every member end, seeded
+directions): with them removed from the truth, all shapes localise every member.
 
 **Members the data cannot tell apart** (a symmetric pair, or members whose changes the
 sensors see alike) are reported as one group: two members are grouped when their
@@ -54,14 +57,20 @@ from scipy import stats
 from trussnb.method.modal_basics import aligned
 from trussnb.model.fe import FEModel, modal_analysis
 
-__all__ = ["REDUCTIONS", "MIN_SHAPE_GAP", "DamageModel", "Localisation", "damage_model",
-           "screen_members", "exact_changes", "shape_errors_used", "objective", "localise"]
+__all__ = ["REDUCTIONS", "MIN_SHAPE_GAP", "MIN_SEEN_SHARE", "DamageModel", "Localisation",
+           "damage_model", "screen_members", "exact_changes", "shape_errors_used", "objective",
+           "localise"]
 
 #: The screened reductions of a member's E: 0 … 0.95, step 0.01.
 REDUCTIONS = np.round(np.arange(0, 96) * 0.01, 2)
 #: A tracked mode's shape changes are used only if the twin's nearest other mode is at
 #: least this far from it, |f_j / f_k − 1| (the module docstring).
 MIN_SHAPE_GAP = 0.10
+#: A neighbour counts only if the sensors see it: its shape's norm at the sensors is at
+#: least this share of the tracked mode's (mass-normalised modes). Mixing with a mode the
+#: sensors do not see (a symmetric tube's lateral twin of a vertical bending mode, which
+#: the loss does not couple anyway) cannot change the measured shape.
+MIN_SEEN_SHARE = 0.01
 
 
 @dataclass
@@ -91,8 +100,8 @@ class DamageModel:
         the cross frames of :func:`trussnb.method.twin.tune_cross_frames`); a member's
         loss r leaves (1 − r) of its factor.
     neighbour_gap : ndarray, shape (K,)
-        Each tracked mode's relative distance to the twin's nearest other mode,
-        min |f_j / f_k − 1| [1] (:data:`MIN_SHAPE_GAP`).
+        Each tracked mode's relative distance to the twin's nearest other mode that the
+        sensors see, min |f_j / f_k − 1| [1] (:data:`MIN_SHAPE_GAP`, :data:`MIN_SEEN_SHARE`).
     """
 
     model: FEModel
@@ -126,7 +135,7 @@ def _unit(s):
 
 def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
                  start_shapes=None, n_vertical: int = 3, n_ritz: int = 12,
-                 e_factors=None) -> DamageModel:
+                 e_factors=None, modes=None) -> DamageModel:
     """The twin (undamaged, its tuned E, G, ρ) ready for :func:`screen_members`.
 
     Parameters
@@ -138,8 +147,10 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     E, G, density : float
         The twin's properties.
     start_shapes : ndarray, shape (K, n_sensors), optional
-        The tracked modes' sensor shapes (a user structure's paired modes); default
-        the FE classification's first ``n_vertical`` vertical modes.
+        The tracked modes' sensor shapes (a user structure's paired modes): each is the
+        twin's mode of most alike sensor shape, the lowest of those alike within 1e-9
+        (sensors alias a high mode onto a low one); default the FE classification's
+        first ``n_vertical`` vertical modes. Their signs set the tracked shapes' signs.
     n_vertical : int, optional
         Tracked vertical modes without ``start_shapes``.
     n_ritz : int, optional
@@ -147,6 +158,9 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
         (1 + 2 × :data:`BAND`) times the highest tracked frequency, and two more).
     e_factors : array_like, shape (n_members,), optional
         The undamaged twin's factor on each member's E (default 1 everywhere).
+    modes : array_like of int, shape (K,), optional
+        The tracked modes' 0-based indices in the twin's modal analysis (a user
+        structure's paired FE modes), instead of finding them by ``start_shapes``.
     """
     sensors = np.asarray(sensors, int)
     base = (np.ones(len(model.ke_el)) if e_factors is None
@@ -161,11 +175,16 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     m = modal_analysis(model, n_modes=min(60, n_all), E=E, G=G, density=density,
                        matrices=(KE, KG, M0))
     uz = m.shape.sel(node=sensors, dof="uz").values
-    if start_shapes is None:
+    seen = np.linalg.norm(uz, axis=1)           # each mode's shape norm at the sensors
+    if modes is not None:
+        idx = [int(k) for k in modes]
+    elif start_shapes is None:
         idx = np.flatnonzero(m.vertical_order.values > 0)[:n_vertical]
-    else:
-        idx = [int(np.argmax([abs(np.dot(_unit(s), _unit(p))) for s in uz]))
-               for p in np.asarray(start_shapes)]
+    else:                   # the most alike of the modes the sensors see (not a 0/0 one)
+        cos = (np.abs(uz @ _unit(np.asarray(start_shapes, float)).T)
+               / np.maximum(seen, 1e-300)[:, None])
+        cos[seen < MIN_SEEN_SHARE * seen.max()] = -1.0
+        idx = [int(np.flatnonzero(c >= c.max() - 1e-9)[0]) for c in cos.T]
     shapes = _unit(uz[idx])
     # the basis: every undamaged mode up to beyond the tracked ones' bands, at least n_ritz
     f_top = (1 + 2 * BAND) * float(m.frequency.values[idx].max())
@@ -185,7 +204,11 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     sel = np.zeros((len(sensors), int(free.sum())))
     sel[np.arange(len(sensors)), where[dof]] = 1.0
     fr = m.frequency.values
-    gap = np.array([np.min(np.abs(np.delete(fr, i) / fr[i] - 1.0)) for i in idx])
+    gap = []
+    for i in idx:                               # the nearest other mode the sensors see
+        near = (np.arange(len(fr)) != i) & (seen >= MIN_SEEN_SHARE * seen[i])
+        gap.append(float(np.min(np.abs(fr[near] / fr[i] - 1.0))) if near.any() else np.inf)
+    gap = np.array(gap)
     dm = DamageModel(model, sensors, float(E), float(G), float(density),
                      fr[idx], shapes, vec, free, base, gap)
     dm._K0, dm._M, dm._chol, dm._uz = K0, M, scipy.linalg.cho_factor(K0), sel

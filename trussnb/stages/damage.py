@@ -41,20 +41,21 @@ def twin_damage_model(twin: xr.Dataset, sensors, structure=None):
            float(a.get("cross_frame_factor", 1.0)))
     if key not in _MODELS:
         if structure is None:
-            model, start = FEModel.from_truss(build_truss()), None
+            model, start, modes = FEModel.from_truss(build_truss()), None, None
         else:
             model = structure.fe_model()
             fe = modal_analysis(model, n_modes=min(40, int((~structure.fixed).sum())),
                                 E=a["tuned_E_Pa"], G=a["tuned_G_Pa"], density=a["tuned_rho"])
-            start = fe.shape.sel(node=np.asarray(sensors), dof="uz").values[
-                twin.fe_mode.values.astype(int) - 1]
+            modes = twin.fe_mode.values.astype(int) - 1     # the same solve's first 40
+            start = fe.shape.sel(node=np.asarray(sensors), dof="uz").values[modes]
         e = None
         if structure is None and float(a.get("cross_frame_factor", 1.0)) != 1.0:
             from trussnb.method.cross_frames import cross_frame_factors
 
             e = cross_frame_factors(model, float(a["cross_frame_factor"]))
         _MODELS[key] = damage_model(model, sensors, E=a["tuned_E_Pa"], G=a["tuned_G_Pa"],
-                                    density=a["tuned_rho"], start_shapes=start, e_factors=e)
+                                    density=a["tuned_rho"], start_shapes=start, e_factors=e,
+                                    modes=modes)
     return _MODELS[key]
 
 
@@ -140,6 +141,14 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
                    np.where(use, test.frequency_change_se, np.inf), sp,
                    level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]),
                    min_shape_gap=float(l_cfg["min_shape_gap"]))
+    if l_cfg["use_shapes"] and np.all(dm.neighbour_gap[use] < float(l_cfg["min_shape_gap"])):
+        import warnings
+
+        warnings.warn("the localisation uses no mode's shape changes: every tracked mode has "
+                      "another twin mode within localisation.min_shape_gap "
+                      f"({float(l_cfg['min_shape_gap']):g}; nearest "
+                      f"{np.round(dm.neighbour_gap, 3).tolist()}), so it rests on the "
+                      "frequency changes alone (see damage.nc's shape_used)", stacklevel=2)
     n_rank = len(loc.members)
     index = _captured_index(loc.members) if structure is None else np.zeros(n_rank, int)
     ds = xr.Dataset(
