@@ -148,7 +148,7 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
                       "another twin mode within localisation.min_shape_gap "
                       f"({float(l_cfg['min_shape_gap']):g}; nearest "
                       f"{np.round(dm.neighbour_gap, 3).tolist()}), so it rests on the "
-                      "frequency changes alone (see damage.nc's shape_used)", stacklevel=2)
+                      "frequency changes alone (the damage dataset's shape_used)", stacklevel=2)
     n_rank = len(loc.members)
     index = _captured_index(loc.members) if structure is None else np.zeros(n_rank, int)
     ds = xr.Dataset(
