@@ -36,6 +36,7 @@ from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_recor
 from trussnb.io.params import load_params
 from trussnb.io.paths import outputs_dir
 from trussnb.method.detection import detect_change
+from trussnb.method.localisation import localise_change
 from trussnb.method.modal_basics import ModalIDError
 from trussnb.model.prior import tested_modes
 from trussnb.model.structure import build_truss
@@ -127,9 +128,8 @@ def main() -> None:
                 detected[il, s, ic] = test.detected
                 m = true_member[c]
                 rank[il, s, ic] = loc.rank_of(m)
-                rank_all[il, s, ic] = assess(u, d, dm, allowance=a.allowance,
-                                             use_shapes=a.shapes,
-                                             min_shape_gap=0.0)[1].rank_of(m)
+                rank_all[il, s, ic] = localise_change(dm, test, tested_modes(),
+                                                      min_shape_gap=0.0).rank_of(m)
                 red_est[il, s, ic] = loc.reduction[0]
                 red_in[il, s, ic] = (loc.interval[0] <= case_params[c]["damage.reduction"]
                                       <= loc.interval[1])

@@ -25,8 +25,8 @@ import numpy as np
 from trussnb.io.params import CASES, load_params
 from trussnb.method.cross_frames import cross_frame_factors, tune_after_eq13
 from trussnb.method.detection import ModeSet, detect_change
-from trussnb.method.localisation import (MIN_SHAPE_GAP, damage_model, exact_changes, localise,
-                                         objective, shape_errors_used)
+from trussnb.method.localisation import (MIN_SHAPE_GAP, change_errors, damage_model,
+                                         exact_changes, localise, localise_change, objective)
 from trussnb.method.modal_basics import aligned
 from trussnb.method.modal_id import identify_modes
 from trussnb.method.twin import exhaustive_search, sweep_shear_ratio
@@ -204,12 +204,8 @@ def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float 
     0 localises on every tracked mode's shape changes (the baseline of the rule)."""
     use = tested_modes(fs)
     test = detect_change(u, d, alpha=alpha, frequency_allowance=allowance, use=use,
-                         use_shapes=use_shapes)
-    sp = test.shape_change_se              # localisation: always with the shapes
-    loc = localise(dm, test.frequency_change, test.shape_change,
-                   np.where(use, test.frequency_change_se, np.inf),
-                   np.where(use[:, None], sp, np.inf), min_shape_gap=min_shape_gap)
-    return test, loc
+                         use_shapes=use_shapes)   # localisation: always with the shapes
+    return test, localise_change(dm, test, use, min_shape_gap=min_shape_gap)
 
 
 def exact_mode_set(modes: TruthModes, like: ModeSet) -> ModeSet:
@@ -304,9 +300,7 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
     d = exact_mode_set(truth_modes(world, case, e_factors=e_true), d_like)
     test, loc = assess(u, d, dm, fs=fs, min_shape_gap=min_shape_gap)
     use = tested_modes(fs)
-    sd = np.where(use, test.frequency_change_se, np.inf)
-    sp = shape_errors_used(dm, np.where(use[:, None], test.shape_change_se, np.inf),
-                           min_shape_gap)
+    sd, sp = change_errors(test, use, dm=dm, min_shape_gap=min_shape_gap)
     rank = loc.rank_of(true_m)
     own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m],
                    min_shape_gap=min_shape_gap)

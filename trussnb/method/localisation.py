@@ -59,7 +59,7 @@ from trussnb.model.fe import FEModel, modal_analysis
 
 __all__ = ["REDUCTIONS", "MIN_SHAPE_GAP", "MIN_SEEN_SHARE", "DamageModel", "Localisation",
            "damage_model", "screen_members", "exact_changes", "shape_errors_used", "objective",
-           "localise"]
+           "localise", "change_errors", "localise_change"]
 
 #: The screened reductions of a member's E: 0 … 0.95, step 0.01.
 REDUCTIONS = np.round(np.arange(0, 96) * 0.01, 2)
@@ -478,3 +478,41 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
                         (float(inside.min()), float(inside.max())), prof, float(level),
                         bool(J0 - Jbest[b] > chi), n_obs, fits,
                         (np.isfinite(p_obs) & np.isfinite(sp)).any(axis=1))
+
+
+def change_errors(test, use, *, columns=None, use_shapes: bool = True,
+                  dm: DamageModel | None = None, min_shape_gap: float = MIN_SHAPE_GAP):
+    """The standard errors J weighs a change test's observations by: (σ_δ (K,), σ_φ
+    (K, n_s)), inf where not used — a mode not in ``use`` (its band reaches the Nyquist
+    frequency), every shape without ``use_shapes``, and (given the twin ``dm``) the shapes
+    of a mode with a close neighbour (:func:`shape_errors_used`).
+
+    Parameters
+    ----------
+    test : trussnb.method.detection.ChangeTest
+        The damaged case's changes against the undamaged case's, with their errors.
+    use : array_like of bool, shape (K,)
+        The tested modes.
+    columns : array_like of bool, optional
+        The sensors (columns of the shape changes) the twin has (default all).
+    """
+    use = np.asarray(use, bool)
+    cols = slice(None) if columns is None else np.asarray(columns, bool)
+    sp = np.asarray(test.shape_change_se, float)[:, cols]
+    if not use_shapes:
+        sp = np.full(sp.shape, np.inf)
+    sp = np.where(use[:, None], sp, np.inf)
+    if dm is not None:
+        sp = shape_errors_used(dm, sp, min_shape_gap)
+    return np.where(use, test.frequency_change_se, np.inf), sp
+
+
+def localise_change(dm: DamageModel, test, use, *, columns=None, use_shapes: bool = True,
+                    **kwargs) -> Localisation:
+    """:func:`localise` on a change test's observations (:func:`change_errors`): as stage
+    06b runs it, and the evaluation of :mod:`trussnb.evaluate.damage_study` the same way.
+    ``kwargs`` go to :func:`localise` (``level``, ``n_refine``, ``min_shape_gap`` …)."""
+    cols = slice(None) if columns is None else np.asarray(columns, bool)
+    sd, sp = change_errors(test, use, columns=columns, use_shapes=use_shapes)
+    return localise(dm, test.frequency_change, np.asarray(test.shape_change)[:, cols], sd, sp,
+                    **kwargs)

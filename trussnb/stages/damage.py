@@ -18,7 +18,7 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.detection import ModeSet, detect_change
-from trussnb.method.localisation import REDUCTIONS, damage_model, localise
+from trussnb.method.localisation import REDUCTIONS, damage_model, localise_change
 from trussnb.stages.table import USER_WORLD, folder_of, open_input, reference_dataset
 
 __all__ = ["assess_damage", "twin_damage_model", "damage_summary"]
@@ -134,13 +134,9 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
     if structure is not None:                   # points on the structure's nodes only
         measured &= (sensors >= 1) & (sensors <= len(structure.xyz))
     dm = twin_damage_model(twin, sensors[measured], structure)
-    sp = test.shape_change_se[:, measured] if l_cfg["use_shapes"] else \
-        np.full((len(mu.frequency), int(measured.sum())), np.inf)
-    sp = np.where(use[:, None], sp, np.inf)
-    loc = localise(dm, test.frequency_change, test.shape_change[:, measured],
-                   np.where(use, test.frequency_change_se, np.inf), sp,
-                   level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]),
-                   min_shape_gap=float(l_cfg["min_shape_gap"]))
+    loc = localise_change(dm, test, use, columns=measured, use_shapes=bool(l_cfg["use_shapes"]),
+                          level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]),
+                          min_shape_gap=float(l_cfg["min_shape_gap"]))
     if l_cfg["use_shapes"] and np.all(dm.neighbour_gap[use] < float(l_cfg["min_shape_gap"])):
         import warnings
 
