@@ -17,3 +17,154 @@ def test_modes_command_prints_case_frequencies(capsys):
         assert abs(float(f) - fe) < 1e-3
         assert (tag != "no") == bool(order)
     assert "member 3" in out
+
+
+# ----- identify: modes of records in a CSV -------------------------------------------------
+import numpy as np
+import pytest
+
+FS, NPERSEG = 100.0, 512
+TWO_MODES = (3.1, 8.7)
+
+
+def _two_mode_record(n=12_000, seed=3):
+    """Bending 1 and 2 of a deck on 8 channels, at 3.1 and 8.7 Hz, 1.5 % damping."""
+    from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+
+    f = np.array(TWO_MODES)
+    case = ModalCase(f, np.full(2, 0.015), deck_shapes([1, 2], []),
+                     np.array([1.0, 0.5 * (f[1] / f[0]) ** 2]), 0.05)
+    return modal_record(case, FS, n, seed=seed, burn_in=2000), case.shapes
+
+
+def _write_records(path, y, *, time=True, names=None, encoding="utf-8"):
+    names = names or [f"ch{k}" for k in range(y.shape[1])]
+    lines = [",".join((["time"] if time else []) + names)]
+    for k, row in enumerate(y):
+        lines.append(",".join(([f"{k / FS:.4f}"] if time else []) + [f"{v:.6e}" for v in row]))
+    path.write_bytes(("\n".join(lines) + "\n").encode(encoding))
+    return path
+
+
+@pytest.fixture(scope="module")
+def record():
+    return _two_mode_record()
+
+
+def test_identify_command_finds_two_known_modes_and_writes_the_files(record, tmp_path, capsys):
+    import pyuff
+
+    from trussnb.io import conventions as cv
+    from trussnb.method.modal_id import mac
+
+    y, shapes = record
+    csv_path = _write_records(tmp_path / "rec.csv", y)
+    out = tmp_path / "out"
+    assert main(["identify", str(csv_path), "--out", str(out)]) == 0   # fs from 'time'
+    text = capsys.readouterr().out
+    assert "8 channels, 12000 samples at 100 Hz" in text and "2 mode(s)" in text
+    with open(out / "modes.csv") as fh:
+        rows = [line.strip().split(",") for line in fh][1:]
+    df = FS / NPERSEG
+    assert len(rows) == 2
+    for row, f, phi in zip(rows, TWO_MODES, shapes):
+        assert abs(float(row[2]) - f) <= df and abs(float(row[3]) - f) <= df, (row, f)
+        assert mac(np.array(row[5:], float), phi) > 0.99
+    uff = pyuff.UFF(str(out / "modes.uff"))
+    types = list(uff.get_set_types())
+    assert types[0] == 15 and types.count(55) == 2 and types.count(58) == 8
+    assert abs(uff.read_sets(1)["freq"] - float(rows[0][3])) < 1e-3
+    nc = cv.open_dataset(out / "modes.nc")
+    assert list(nc.point.values) == [f"ch{k}" for k in range(8)] and nc.attrs["fs"] == FS
+    np.testing.assert_allclose(nc.frequency_efdd.values[0], [float(r[3]) for r in rows],
+                               atol=1e-6)
+    assert (out / "modes.png").stat().st_size > 10_000
+    # --fs without a time column, and bands: the same two modes
+    plain = _write_records(tmp_path / "plain.csv", y, time=False)
+    out2 = tmp_path / "out2"
+    assert main(["identify", str(plain), "--fs", "100", "--bands", "2:5", "7:10",
+                 "--out", str(out2)]) == 0
+    with open(out2 / "modes.csv") as fh:
+        rows2 = [line.strip().split(",") for line in fh][1:]
+    assert [abs(float(r[3]) - f) <= df for r, f in zip(rows2, TWO_MODES)] == [True, True]
+    # default folder: beside the CSV
+    assert main(["identify", str(plain), "--fs", "100"]) == 0
+    assert (tmp_path / "plain_modes" / "modes.nc").exists()
+
+
+@pytest.mark.filterwarnings("ignore::trussnb.method.mode_detection.MergedModesWarning")
+def test_identify_reads_a_byte_order_mark(record, tmp_path):
+    y, _ = record
+    f = _write_records(tmp_path / "bom.csv", y[:2048], encoding="utf-8-sig")
+    assert f.read_bytes()[:3] == b"\xef\xbb\xbf"
+    from trussnb.stages.user_case import identify_records, read_records
+
+    rec = read_records(f)
+    assert rec.channels == [f"ch{k}" for k in range(8)] and rec.time is not None
+    modal, files = identify_records(f, write=False)
+    assert modal.attrs["fs"] == pytest.approx(FS) and files == {}
+
+
+def _bad(tmp_path, y):
+    """name → (file contents or None for no file, extra arguments, expected message)."""
+    head = "time," + ",".join(f"ch{k}" for k in range(y.shape[1]))
+    body = [f"{k / FS:.4f}," + ",".join(f"{v:.6e}" for v in row) for k, row in enumerate(y)]
+
+    def with_line(k, line):
+        b = list(body)
+        b[k] = line
+        return "\n".join([head] + b) + "\n"
+    n_ch = y.shape[1]
+    return {
+        "missing": (None, [], "records file not found: {path}"),
+        "not numeric": (with_line(5, f"{5 / FS:.4f},abc" + ",0" * (n_ch - 1)), [],
+                        "{path}: column 'ch0' is not numeric: line 7 holds 'abc'"),
+        "nan": (with_line(9, f"{9 / FS:.4f},nan" + ",0" * (n_ch - 1)), [],
+                "{path}: column 'ch0' has 1 NaN or infinite value(s), at line(s) 11"),
+        "semicolons": ("\n".join([head.replace(",", ";")] + [r.replace(",", ";")
+                                                             for r in body]) + "\n", [],
+                       "{path}: one column only; the file looks like ';'-separated"),
+        "decimal commas": ("\n".join([head] + [r.replace(",", ";").replace(".", ",")
+                                               for r in body]) + "\n", [],
+                           "{path}: line 2 has 10 values, the header 9; the file looks "
+                           "like ';'-separated"),
+        "short": ("\n".join([head] + body[:300]) + "\n", [],
+                  "{path}: 300 samples, fewer than the Welch segment length 512"),
+        "no rate": ("\n".join([head[5:]] + [r.split(",", 1)[1] for r in body]) + "\n", [],
+                    "{path}: no sampling rate: give it (fs, --fs F [Hz]) or add a 'time' "
+                    "column"),
+        "gap": ("\n".join([head] + body[:1000] + body[1001:]) + "\n", [],
+                "{path}: the time column is not uniformly spaced: sample"),
+        "rate disagrees": ("\n".join([head] + body) + "\n", ["--fs", "120"],
+                           "{path}: fs 120 Hz, but the time column's spacing 0.01 s gives "
+                           "100 Hz"),
+        "one channel": ("time,ch0\n" + "\n".join(r.split(",")[0] + "," + r.split(",")[1]
+                                                 for r in body) + "\n", [],
+                        "automatic mode picking (no bands) needs at least 2 channels"),
+        "empty": ("", [], "{path}: empty"),
+    }
+
+
+@pytest.mark.parametrize("what", ["missing", "not numeric", "nan", "semicolons",
+                                  "decimal commas", "short", "no rate", "gap", "rate disagrees",
+                                  "one channel", "empty"])
+def test_identify_command_errors_name_the_problem_and_write_nothing(record, tmp_path, capsys,
+                                                                    what):
+    y, _ = record
+    content, extra, message = _bad(tmp_path, y[:2000])[what]
+    path = tmp_path / "records.csv"
+    if content is not None:
+        path.write_text(content)
+    out = tmp_path / "out"
+    assert main(["identify", str(path), "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    assert message.format(path=path) in err, err
+    assert not out.exists() and not (tmp_path / "records_modes").exists()
+
+
+def test_identify_command_refuses_bad_arguments(tmp_path, capsys):
+    for args, msg in ((["--fs", "0"], "must be positive"), (["--bands", "5"], "lo:hi"),
+                      (["--bands", "5:4"], "lo < hi"), (["--nperseg", "0"], "at least 1")):
+        with pytest.raises(SystemExit) as e:
+            main(["identify", str(tmp_path / "r.csv"), *args])
+        assert e.value.code == 2 and msg in capsys.readouterr().err

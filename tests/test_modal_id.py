@@ -198,3 +198,60 @@ def test_bad_records():
         identify_modes(y, FS, [(5, 10)], reference_shapes=[np.ones(3)])
     with pytest.raises(ModalIDError, match="1 bands but 2"):
         identify_modes(y, FS, [(5, 10)], reference_shapes=[np.ones(4)] * 2)
+
+
+# ----- inputs checked before any computation -------------------------------------------------
+@pytest.fixture()
+def no_spectrum(monkeypatch):
+    """Any spectrum computed fails the test: the checks must come first."""
+    import trussnb.method.modal_id as mid
+
+    def fail(*a, **k):
+        raise AssertionError("the spectrum was computed before the inputs were checked")
+    monkeypatch.setattr(mid, "svd_spectrum", fail)
+    monkeypatch.setattr(mid, "welch_csd", fail)
+
+
+@pytest.mark.parametrize("fs", [0.0, -120.0, float("nan"), float("inf"), np.float64(0.0)])
+def test_a_bad_sampling_rate_is_a_modal_id_error(no_spectrum, fs):
+    y = np.random.default_rng(0).normal(size=(2000, 4))
+    with pytest.raises(ModalIDError, match=r"fs must be a finite sampling rate > 0 Hz, got "):
+        identify_modes(y, fs, [(5, 10)])
+    with pytest.raises(ModalIDError, match="fs must be"):
+        identify_modes(y, fs)
+
+
+def test_a_sampling_rate_that_is_not_a_number(no_spectrum):
+    with pytest.raises(ModalIDError, match=r"fs must be the sampling rate in Hz \(a number\), "
+                                           r"got 'fast'"):
+        identify_modes(np.zeros((2000, 4)), "fast")
+
+
+def test_a_transposed_record_gets_a_hint(no_spectrum):
+    y = np.random.default_rng(0).normal(size=(6, 5000))
+    msg = (r"the record has 6 samples × 5000 channels, fewer samples than the segment length "
+           r"512: did you pass \(channels, samples\)\? pass Y\.T")
+    with pytest.raises(ModalIDError, match=msg):
+        identify_modes(y, FS)
+    with pytest.raises(ModalIDError, match=msg):
+        identify_modes(y, FS, [(5, 10)])
+
+
+def test_band_errors_come_before_the_spectrum(no_spectrum):
+    y = np.zeros((2000, 4))
+    with pytest.raises(ModalIDError, match="overlap"):
+        identify_modes(y, FS, [(5, 10), (8, 12)])
+    with pytest.raises(ModalIDError, match="lo < hi"):
+        identify_modes(y, FS, [(10, 5)])
+    with pytest.raises(ModalIDError, match="1 bands but 2"):
+        identify_modes(y, FS, [(5, 10)], reference_shapes=[np.ones(4)] * 2)
+
+
+def test_the_transposed_hint_is_not_given_to_a_long_record():
+    """Many channels but enough samples: the record is analysed, no hint."""
+    y = np.random.default_rng(1).normal(size=(100, 120))      # more channels than samples
+    f, S, U = fdd(y, FS, nperseg=64)                         # but more samples than nperseg
+    assert S.shape == (33, 120)
+    with pytest.raises(ModalIDError, match="fewer than the segment length") as e:
+        fdd(np.zeros((300, 4)), FS)
+    assert "Y.T" not in str(e.value)

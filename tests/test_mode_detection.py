@@ -185,3 +185,27 @@ def test_one_mode_whose_efdd_fails_does_not_lose_the_others(monkeypatch):
     bad = [m for m in modes if np.isnan(m.frequency_efdd)]
     assert len(bad) == 1 and abs(bad[0].frequency_fdd - 8.5) < 0.2
     assert sum(np.isfinite(m.frequency_efdd) for m in modes) == len(modes) - 1
+
+
+# ----- one channel: automatic picking refused, bands allowed --------------------------------
+@pytest.mark.parametrize("shape", [(5000,), (5000, 1)])
+def test_one_channel_of_noise_is_refused_without_bands(shape):
+    """One channel cannot tell a mode from noise (every 'shape' is one value, coherent at
+    every line): on white noise the automatic picker found modes; it now refuses."""
+    y = np.random.default_rng(0).standard_normal(shape)
+    with pytest.raises(ModalIDError, match=r"automatic mode picking \(no bands\) needs at "
+                                           r"least 2 channels.*cannot be told from noise"):
+        identify_modes(y, FS)
+    from trussnb.method.modal_id import svd_spectrum
+
+    spec = svd_spectrum(y, FS)
+    with pytest.raises(ModalIDError, match="at least 2 channels"):
+        identify_modes(None, FS, spectrum=spec)
+
+
+def test_one_channel_with_a_band_is_identified():
+    """A band says where the mode is: on one channel its frequency is found, within a line."""
+    case = ModalCase(np.array([7.3]), np.array([0.012]), np.ones((1, 1)), np.ones(1), 0.05)
+    y = modal_record(case, FS, 30_000, seed=4, burn_in=2000)
+    m = identify_modes(y, FS, [(5.0, 10.0)], nperseg=NPERSEG)
+    assert len(m) == 1 and abs(m[0].frequency_efdd - 7.3) <= DF

@@ -10,6 +10,7 @@ key is :data:`trussnb.stages.table.STAGES`.
 from __future__ import annotations
 
 import csv
+import io
 import os
 from pathlib import Path
 from typing import Sequence
@@ -17,7 +18,7 @@ from typing import Sequence
 import numpy as np
 
 __all__ = ["FILES", "USER_FILES", "USER_INPUTS", "EVALUATION_ONLY", "CaseError", "case_file", "case_video", "read_points", "point_rois",
-           "PointsTable"]
+           "PointsTable", "read_csv_text", "separator_hint"]
 
 #: Dataset key -> file name in the case folder.
 FILES: dict[str, str] = {
@@ -33,6 +34,7 @@ FILES: dict[str, str] = {
     "reference_displacement": "reference_displacement.nc",  # the reference case's sensors
     "truth": "truth.nc",                       # evaluation only
     "truth_camera": "truth_camera.json",       # evaluation only
+    "truth_modes": "truth_modes.nc",           # evaluation only: the truth's model's modes
     "manifest": "manifest.json",               # written last by stage 00
     # the measurement stages
     "calibration": "calibration.nc",
@@ -62,7 +64,7 @@ USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
               "fixed_points": FILES["fixed_points"], "structure": "structure.yaml",
               "reference_sensors": "reference_sensors.csv", "rois": FILES["rois"]}
 #: The keys only evaluation code may open.
-EVALUATION_ONLY = ("truth", "truth_camera")
+EVALUATION_ONLY = ("truth", "truth_camera", "truth_modes")
 #: The video's stem; its suffix follows the codec (``video.avi`` for MJPG).
 VIDEO_STEM = "video"
 
@@ -126,6 +128,39 @@ def case_video(folder: str | os.PathLike, video_file: str = "", *,
     return vids[0]
 
 
+def read_csv_text(path: str | os.PathLike) -> str:
+    """The text of a CSV file, a UTF-8 byte-order mark (as spreadsheet programs write
+    it) removed.
+
+    Raises
+    ------
+    CaseError
+        The file is not UTF-8 text (e.g. UTF-16, "Unicode text" of a spreadsheet);
+        the message names it.
+    """
+    path = Path(path)
+    raw = path.read_bytes()
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise CaseError(f"{path}: the file is UTF-16 text; save it as CSV in UTF-8 "
+                        f"(comma-separated)")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save it "
+                        f"as CSV in UTF-8 (comma-separated)") from None
+
+
+def separator_hint(header: Sequence[str]) -> str:
+    """A hint for a header read with ',' that holds ';' or tabs (a CSV written with
+    another separator, as spreadsheets in many locales do); "" if none applies."""
+    text = ",".join(header)
+    for sep, name in ((";", "';'"), ("\t", "tab")):
+        if sep in text:
+            return (f"; the file looks like {name}-separated (header {text!r}): the columns "
+                    f"must be separated by ',' (and decimals written with '.')")
+    return ""
+
+
 class PointsTable:
     """Rows of a points CSV: ``label`` and ``u, v`` [px], optionally
     ``X, Y, Z`` [m] and ``node``.
@@ -164,21 +199,23 @@ def read_points(path: str | os.PathLike, *, require: Sequence[str] = ("label", "
     Raises
     ------
     CaseError
-        Missing file or column, no rows, a repeated label, a non-numeric value.
+        Missing file or column (with a hint for a ';'-separated file), no rows, a
+        repeated label, a non-numeric value, a file that is not UTF-8 text. A
+        UTF-8 byte-order mark is ignored.
     """
     path = Path(path)
     if not path.exists():
         raise CaseError(f"points file not found: {path}")
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        cols = [c.strip() for c in (reader.fieldnames or [])]   # "label, u, v" reads too
-        reader.fieldnames = cols
-        rows = [{k: (v.strip() if isinstance(v, str) else v) for k, v in r.items()}
-                for r in reader]
+    reader = csv.DictReader(io.StringIO(read_csv_text(path), newline=""))
+    cols = [c.strip() for c in (reader.fieldnames or [])]   # "label, u, v" reads too
+    reader.fieldnames = cols
+    rows = [{k: (v.strip() if isinstance(v, str) else v) for k, v in r.items()}
+            for r in reader]
     missing = [c for c in require if c not in cols]
     if not cols or missing:
         raise CaseError(f"{path}: needs a header with columns {','.join(require)}"
-                        + (f" (missing {', '.join(missing)})" if missing and cols else ""))
+                        + (f" (missing {', '.join(missing)})" if missing and cols else "")
+                        + separator_hint(cols))
     if not rows:
         raise CaseError(f"{path}: has a header ({','.join(cols)}) but no rows of points")
     labels = [r["label"] for r in rows]
@@ -222,8 +259,8 @@ def point_rois(path: str | os.PathLike, labels: Sequence[str], uv) -> dict[str, 
         several, or a point inside two ROIs (each named).
     """
     t = read_points(path, require=("label", "u", "v", "width", "height"))
-    with open(path, newline="") as fh:
-        rows = [{k.strip(): v for k, v in r.items()} for r in csv.DictReader(fh)]
+    rows = [{k.strip(): v for k, v in r.items()}
+            for r in csv.DictReader(io.StringIO(read_csv_text(path), newline=""))]
     try:
         size = np.array([[float(r["width"]), float(r["height"])] for r in rows])
     except ValueError as exc:

@@ -28,7 +28,7 @@ import numpy as np
 
 __all__ = ["CODECS", "VideoWriter", "VideoReader", "VideoError", "video_suffix",
            "h264_bitrate", "H264_ANCHOR", "H264_PRESET", "retime_video", "frame_timestamps",
-           "TIMESTAMP_RATE"]
+           "TIMESTAMP_RATE", "check_decodes", "short_tolerance"]
 
 #: Time base of the stamps :func:`retime_video` writes [1/s] (MPEG's 90 kHz clock).
 TIMESTAMP_RATE = 90000
@@ -388,3 +388,62 @@ class VideoReader:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def short_tolerance(declared: int) -> float:
+    """Frames a video may decode short of the count its container declares: 2 or 1 %,
+    whichever is more (some MP4 containers estimate the count from the duration); the
+    tolerance :func:`trussnb.method.tracking.track_video` also applies."""
+    return max(2.0, 0.01 * declared)
+
+
+def check_decodes(path: str | os.PathLike) -> int:
+    """Check that a video decodes to (about) the frame count its container declares.
+
+    A truncated file — a copy cut short, a faststart MP4 (its index first) whose
+    tail is missing — still declares the full count, and OpenCV opens it; it then
+    ends early, many frames short. The check first seeks to the last frame that
+    must exist (:func:`short_tolerance` before the declared end) and reads it, so a
+    complete video costs one seek; only if that fails is every frame decoded
+    (``grab``) and counted, to tell a seek the container cannot do from a truncated
+    file, and to name the count.
+
+    Parameters
+    ----------
+    path : path-like
+        The video file.
+
+    Returns
+    -------
+    n_frames : int
+        The declared frame count if the last frame was read, else the frames that
+        decode (within :func:`short_tolerance` of the declared count); 0 if the
+        container declares no count (nothing to compare).
+
+    Raises
+    ------
+    VideoError
+        The video cannot be opened (:class:`VideoReader`), or it decodes fewer
+        frames than it declares, beyond the tolerance; the message names the file
+        and both counts.
+    """
+    with VideoReader(path) as v:
+        declared = v.n_frames
+        if declared <= 0:
+            return 0
+        last = max(0, int(np.ceil(declared - short_tolerance(declared))) - 1)
+        cap = v._cap
+        cap.set(cv2.CAP_PROP_POS_FRAMES, last)
+        ok = cap.grab()
+        # a truncated faststart MP4 "seeks" to the last frame it has: check where it landed
+        if ok and int(round(cap.get(cv2.CAP_PROP_POS_FRAMES))) == last + 1:
+            return declared
+        cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+        decoded = 0
+        while cap.grab():
+            decoded += 1
+    if declared - decoded > short_tolerance(declared):
+        raise VideoError(f"{path}: only {decoded} of the {declared} frames its container "
+                         f"declares decode; the file is truncated or damaged (a copy cut "
+                         f"short?): give the complete video")
+    return decoded

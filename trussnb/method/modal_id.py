@@ -101,11 +101,36 @@ def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
     Raises
     ------
     ModalIDError
-        The record is not (time, ch), has NaN or infinite samples, or is
-        shorter than ``nperseg``.
+        ``fs`` is not a finite positive rate, or the record is not (time, ch)
+        (with a hint when it looks transposed), has NaN or infinite samples,
+        or is shorter than ``nperseg``.
     """
-    y = _check(y, nperseg)
+    fs = _check_rate(fs)
+    y = _check_record(y, nperseg)
     return welch_csd(y.T, y.T, fs, nperseg)
+
+
+def _check_rate(fs) -> float:
+    """``fs`` as a float, or a :class:`ModalIDError` if it is not a finite positive rate."""
+    try:
+        rate = float(fs)
+    except (TypeError, ValueError):
+        raise ModalIDError(f"fs must be the sampling rate in Hz (a number), got {fs!r}") from None
+    if not (np.isfinite(rate) and rate > 0):
+        raise ModalIDError(f"fs must be a finite sampling rate > 0 Hz, got {rate:g}")
+    return rate
+
+
+def _check_record(y, nperseg: int) -> np.ndarray:
+    """The record as (time, ch) floats (:func:`~trussnb.method.modal_basics._check`); a
+    record with fewer samples than channels and than ``nperseg`` gets the hint that it
+    may be (channels, samples)."""
+    a = np.asarray(y, float)
+    if a.ndim == 2 and a.shape[0] < a.shape[1] and a.shape[0] < nperseg:
+        raise ModalIDError(f"the record has {a.shape[0]} samples × {a.shape[1]} channels, fewer "
+                           f"samples than the segment length {nperseg}: did you pass "
+                           f"(channels, samples)? pass Y.T (the record is (time, channel))")
+    return _check(a, nperseg)
 
 
 def welch_csd(a: np.ndarray, b: np.ndarray, fs: float, nperseg: int
@@ -222,6 +247,15 @@ def _reference(reference_shape, n_ch: int) -> np.ndarray:
     return ref
 
 
+def _band_text(band) -> str:
+    """A band (lo, hi) as text, "6-10 Hz", with plain floats (never numpy reprs)."""
+    try:
+        lo, hi = (float(x) for x in band)
+    except (TypeError, ValueError):
+        return f"{band!r} (not (lo, hi))"
+    return f"{lo:g}-{hi:g} Hz"
+
+
 # ----- picking -----------------------------------------------------------------
 def pick_peak(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, band: tuple[float, float], *,
               reference_shape: np.ndarray | None = None, min_mac: float = 0.0) -> int:
@@ -263,7 +297,7 @@ def pick_peak(f: np.ndarray, s1: np.ndarray, u1: np.ndarray, band: tuple[float, 
     """
     inb = np.flatnonzero((f >= band[0]) & (f <= band[1]))
     if len(inb) == 0:
-        raise ModalIDError(f"no frequency line in the band {band} Hz")
+        raise ModalIDError(f"no frequency line in the band {_band_text(band)}")
     s = s1[inb]
     peaks = [i for i in range(len(inb)) if (i == 0 or s[i] >= s[i - 1])
              and (i == len(inb) - 1 or s[i] >= s[i + 1])]
@@ -363,11 +397,11 @@ def pick_mode(f: np.ndarray, s: np.ndarray, mac_ref: np.ndarray, band: tuple[flo
         No line qualifies; the best match is taken.
     """
     if band[0] >= band[1]:
-        raise ModalIDError(f"empty band {band} Hz")
+        raise ModalIDError(f"empty band {_band_text(band)}")
     inb = np.flatnonzero((f >= band[0]) & (f <= band[1]) & (np.arange(len(f)) > 0)
                          & (np.arange(len(f)) < len(f) - 1))
     if len(inb) == 0:
-        raise ModalIDError(f"no frequency line in the band {band} Hz")
+        raise ModalIDError(f"no frequency line in the band {_band_text(band)}")
     def peaks(x, lines):
         xs = np.convolve(x, [0.25, 0.5, 0.25], mode="same") if smooth else np.asarray(x)
         return xs, [k for k in lines if xs[k] > 0 and xs[k] >= xs[k - 1] and xs[k] >= xs[k + 1]]
@@ -709,14 +743,15 @@ def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
 
     Parameters
     ----------
-    y : array_like, shape (n_time, ch)
-        The record, in any unit (displacements [m], accelerations …).
+    y : array_like, shape (n_time, ch) or (n_time,)
+        The record, in any unit (displacements [m], accelerations …); a 1-D
+        record is one channel (which needs ``bands``).
     fs : float
-        Sampling rate [Hz].
+        Sampling rate [Hz], finite and > 0.
     bands : sequence of tuple of float, optional
         (lo, hi) of each expected mode [Hz]; lo < hi, and no two bands may
         overlap (a mode in the shared stretch would be returned twice).
-        None: every mode the record shows.
+        None: every mode the record shows (at least 2 channels).
     nperseg : int, optional
         Welch segment length [samples] (resolution fs / nperseg).
     reference_shapes : sequence of ndarray, shape (ch,), optional
@@ -758,9 +793,13 @@ def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
     Raises
     ------
     ModalIDError
-        ``method`` is unknown, ``reference_shapes`` and ``bands`` differ in
-        length, a band is empty or overlaps another, the record cannot be
-        analysed, or a mode cannot be picked or fitted.
+        ``method`` is unknown, ``fs`` is not a finite positive rate,
+        ``reference_shapes`` and ``bands`` differ in length, a band is empty or
+        overlaps another, the record cannot be analysed (too short, NaN, or
+        apparently transposed: (channels, samples), named with a hint), the
+        record has one channel and no bands are given (one channel cannot tell
+        a mode from noise), or a mode cannot be picked or fitted. Every input
+        is checked before the spectrum is computed.
 
     Warns
     -----
@@ -769,24 +808,50 @@ def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
     MergedModesWarning
         Without bands: two modes the resolution may have merged.
     """
+    # every input is checked before the spectrum is computed
     if method not in METHODS:
         raise ModalIDError(f"method must be one of {METHODS}, got {method!r}")
-    f, S, U, G = spectrum if spectrum is not None else svd_spectrum(y, fs, nperseg=nperseg)
+    fs = _check_rate(fs)
+    if spectrum is None:
+        y = _check_record(y, nperseg)
+        n_ch = y.shape[1]
+    else:
+        n_ch = np.shape(spectrum[2])[1]          # U (n_freq, ch, n): the shapes' length
     if bands is None:
         if reference_shapes is not None:
             raise ModalIDError("reference_shapes need bands (one shape per band)")
+        # One channel cannot tell a mode from noise, so automatic picking is refused
+        # rather than given a damping or bandwidth test. The criterion that separates
+        # them (mode_detection) is the coherence of the singular vector from line to
+        # line, and with one channel every vector is the same scalar: every peak is
+        # "coherent" (MAC 1), so each random peak of the Welch spectrum passes. A
+        # bandwidth or damping test does not rescue it: a lightly damped mode's bell is
+        # a few lines wide, as is a random peak of a spectrum of few averages, and the
+        # EFDD fit returns a damping for either. Given bands, the user asserts that a
+        # mode is there, and the fit in each band is still meaningful.
+        if n_ch < 2:
+            raise ModalIDError(
+                "automatic mode picking (no bands) needs at least 2 channels: with one "
+                "channel every peak of the spectrum has a coherent 'shape' (a single "
+                "value), so a mode cannot be told from noise; give the bands where modes "
+                "are expected (bands=[(lo, hi), ...], or --bands lo:hi), or record more "
+                "channels")
+    else:
+        bands = [tuple(map(float, b)) for b in bands]
+        for b in bands:
+            if len(b) != 2 or not b[0] < b[1]:
+                raise ModalIDError(f"a band is (lo, hi) with lo < hi, got {b}")
+        order = sorted(range(len(bands)), key=lambda i: bands[i])
+        for i, j in zip(order, order[1:]):
+            if bands[j][0] <= bands[i][1]:
+                raise ModalIDError(f"the bands {bands[i]} and {bands[j]} Hz overlap (or share "
+                                   f"an edge line): one mode would be returned for both")
+        if reference_shapes is not None and len(reference_shapes) != len(bands):
+            raise ModalIDError(f"{len(bands)} bands but {len(reference_shapes)} reference "
+                               f"shapes")
+    f, S, U, G = spectrum if spectrum is not None else svd_spectrum(y, fs, nperseg=nperseg)
+    if bands is None:
         return _identify_found(f, S, U, G, fs, level=level, detection=detection)
-    bands = [tuple(map(float, b)) for b in bands]
-    for b in bands:
-        if len(b) != 2 or not b[0] < b[1]:
-            raise ModalIDError(f"a band is (lo, hi) with lo < hi, got {b}")
-    order = sorted(range(len(bands)), key=lambda i: bands[i])
-    for i, j in zip(order, order[1:]):
-        if bands[j][0] <= bands[i][1]:
-            raise ModalIDError(f"the bands {bands[i]} and {bands[j]} Hz overlap (or share an "
-                               f"edge line): one mode would be returned for both")
-    if reference_shapes is not None and len(reference_shapes) != len(bands):
-        raise ModalIDError(f"{len(bands)} bands but {len(reference_shapes)} reference shapes")
     out = []
     if method == "classic":
         mm = 0.5 if min_mac is None else min_mac

@@ -398,8 +398,11 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
         msg = (f"{video}: {decoded} frames decode but the container declares {declared}; "
                f"the file may be truncated or damaged")
         if not allow_short:
-            raise VideoError(msg + f" (allow_short=True, or --allow-short, tracks the {decoded} "
-                                   f"that exist)")
+            raise VideoError(msg + f"; to track the {decoded} that exist: allow_short=True "
+                                   f"(track_video, track_points_file), --allow-short (the "
+                                   f"track command), or the parameter video.allow_short "
+                                   f"(a case's YAML, or --set video.allow_short=true for a "
+                                   f"batch)")
         warnings.warn(msg + f"; tracking the {decoded} that exist", stacklevel=2)
     T = np.stack(tracks).astype(np.float64)                     # (time, feature, 2)
     dropped = np.where(alive, "", "lost").astype(object)

@@ -30,7 +30,7 @@ from trussnb.stages.table import folder_of, open_input, video_of
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
            "track_points_file", "remove_camera_motion", "rolling_shutter_correction",
-           "with_frame_stamps", "ideal_positions",
+           "with_frame_stamps", "ideal_positions", "lost_points",
            "STATION_PAIRS"]
 
 #: (bottom, top) sensors of one station each: the pairs of Eq. 1's factor.
@@ -92,6 +92,39 @@ def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
         ds.attrs["frame_clock"] = "nominal (k / fps)"
         return ds
     return with_frame_stamps(ds, video)
+
+
+def lost_points(ds: xr.Dataset) -> list[str]:
+    """The points of a tracking that were measured in no frame.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tracking (:func:`~trussnb.method.tracking.track_video` or the DIC
+        tracker's), with ``displacement_px`` (time, point, axis) [px].
+
+    Returns
+    -------
+    list of str
+        The points whose ``displacement_px`` is NaN in every frame after the
+        first (frame 0 is the reference; a DIC tracking holds 0 there).
+    """
+    d = ds.displacement_px.values[1:]
+    return [str(p) for p, ok in zip(ds.point.values,
+                                    np.isfinite(d).all(-1).any(0)) if not ok]
+
+
+def _refuse_lost(ds: xr.Dataset, allow_lost: bool) -> None:
+    """A point measured in no frame is an error unless ``allow_lost`` (then a warning
+    has already named it)."""
+    lost = lost_points(ds)
+    if lost and not allow_lost:
+        raise TrackingError(
+            f"{len(lost)} of {ds.sizes['point']} points have no valid frame (no feature in "
+            f"the ROI, or every track lost or filtered out): {', '.join(lost)}; nothing is "
+            f"measured there. Move the point onto texture, or change the ROI (--roi) or "
+            f"the filters (--no-rmse, --no-svd); allow_lost=True (--allow-lost) keeps them "
+            f"as NaN")
 
 
 def with_frame_stamps(ds: xr.Dataset, video: str | Path) -> xr.Dataset:
@@ -292,6 +325,8 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     comp = params.section("compensation")
     rois_file = case_file(folder, "rois")   # a user's own ROI rectangles (picking widget)
     rois = point_rois(rois_file, labels, uv) if rois_file.exists() else None
+    # a sensor with no valid frame stays NaN here (track_video warns): stage 05 identifies
+    # the modes on the sensors measured throughout, and says so when fewer than 3 are
     ds = _track(video, uv, labels, settings, progress=progress,
                 allow_short=params["video.allow_short"], stamps=comp["frame_stamps"],
                 rois=rois)
@@ -346,8 +381,8 @@ def track_tutorial_ha(params, folder: str | Path | None = None) -> xr.Dataset:
 def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path | None = None,
                       *, settings: TrackingSettings | None = None, progress: bool = True,
                       allow_short: bool = False, fixed: str | Path | None = None,
-                      camera_model: str | None = None, readout_s: float = 0.0
-                      ) -> xr.Dataset:
+                      camera_model: str | None = None, readout_s: float = 0.0,
+                      allow_lost: bool = False) -> xr.Dataset:
     """Track the points of a ``label,u,v`` CSV through a video of your own, in one call.
 
     Parameters
@@ -371,12 +406,21 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     readout_s : float
         The camera's rolling-shutter readout time [s]: every sample is moved
         to its frame's stamp (:func:`rolling_shutter_correction`); 0: none.
+    allow_lost : bool
+        Keep a point with no valid frame (its displacement NaN throughout, with
+        a warning) instead of refusing the tracking (:func:`lost_points`).
 
     Returns
     -------
     xarray.Dataset
         ``displacement_px`` (time, point, axis) [px], axis = [u, v], time in
         seconds from the frame rate, relative to the first frame.
+
+    Raises
+    ------
+    trussnb.method.tracking.TrackingError
+        A point has no valid frame (unless ``allow_lost``), or as
+        :func:`~trussnb.method.tracking.track_video`; nothing is written.
     """
     pts = read_points(points_csv)
     if settings is None:
@@ -384,6 +428,7 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
             settings = tracking_settings(None, v.width)
     model = camera_model or schema_defaults("compensation")["camera_model"]
     ds = _track(video, pts.uv, pts.labels, settings, progress=progress, allow_short=allow_short)
+    _refuse_lost(ds, allow_lost)
     if readout_s > 0:
         with VideoReader(video) as v:
             ds = rolling_shutter_correction(ds, readout_s, v.height)

@@ -16,6 +16,12 @@ stage notebooks on it, its results in ``<outputs>/user/<profile>/NAME/``.
 Stage 00 there is :func:`import_case`: the inputs checked again and put in the
 pipeline's form — nothing rendered, no truth written.
 
+Records without a case: ``python -m trussnb identify RECORDS.csv [--fs F]
+[--bands lo:hi ...]`` (:func:`identify_records`) finds the modes of records a
+user already has (``time,<channel>,…`` or ``<channel>,…``, see
+:func:`read_records`) and writes them as stage 05 does for a case
+(``modes.csv``, ``modes.uff``, ``modes.nc``).
+
 Input files (CSV with a header row; more columns allowed)
 ---------------------------------------------------------
 ``control_points.csv``: ``label,u,v,X,Y,Z``
@@ -61,11 +67,13 @@ from pathlib import Path
 
 import numpy as np
 
-from trussnb.io.case import FILES, USER_FILES, VIDEO_STEM, CaseError, read_points
+from trussnb.io.case import (FILES, USER_FILES, VIDEO_STEM, CaseError, read_csv_text,
+                             read_points, separator_hint)
+from trussnb.stages.export import MODES_CSV, MODES_UFF
 
 __all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_user_inputs",
            "new_case", "import_case", "user_input_dir", "read_reference_sensors",
-           "ReferenceSensors"]
+           "ReferenceSensors", "Records", "read_records", "identify_records", "RECORD_OUTPUTS"]
 
 #: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
 MIN_CONTROL_POINTS = 6
@@ -92,6 +100,11 @@ def _check_name(name: str) -> None:
                         f"'cases' are reserved)")
 
 
+def _nums(values) -> str:
+    """Numbers as plain text, "(1.1811, 0, 2.5)" (never numpy reprs)."""
+    return "(" + ", ".join(f"{float(x):g}" for x in np.ravel(values)) + ")"
+
+
 def _in_frame(path, labels, uv, size) -> None:
     w, h = size
     bad = [lab for lab, (u, v) in zip(labels, uv) if not (0 <= u <= w - 1 and 0 <= v <= h - 1)]
@@ -99,10 +112,34 @@ def _in_frame(path, labels, uv, size) -> None:
         raise CaseError(f"{path}: points outside the {w}×{h} frame: {', '.join(bad)}")
 
 
-def _finite(path, labels, arr, what) -> None:
-    bad = [lab for lab, row in zip(labels, arr) if not np.isfinite(row).all()]
+def _finite(path, labels, arr, columns) -> None:
+    """Refuse a value that is not a finite number (NaN, inf), naming each point and column.
+
+    Parameters
+    ----------
+    path : path
+        The file, named in the message.
+    labels : sequence of str
+        The points (rows).
+    arr : ndarray, shape (n, len(columns))
+        Their values.
+    columns : str
+        The columns' names, comma-separated (``"u, v"``, ``"X, Y, Z"``).
+
+    Raises
+    ------
+    CaseError
+        ``"<path>: not a finite number (NaN or inf) in column X for S3; in columns
+        Y, Z for S5"``.
+    """
+    names = [c.strip() for c in columns.split(",")]
+    bad = []
+    for lab, row in zip(labels, np.asarray(arr, float)):
+        cols = [c for c, x in zip(names, row) if not np.isfinite(x)]
+        if cols:
+            bad.append(f"in column{'s' if len(cols) > 1 else ''} {', '.join(cols)} for {lab}")
     if bad:
-        raise CaseError(f"{path}: {what} not finite for {', '.join(bad)}")
+        raise CaseError(f"{path}: not a finite number (NaN or inf) {'; '.join(bad)}")
 
 
 def _with_nodes(path, table, structure):
@@ -120,6 +157,8 @@ def _with_nodes(path, table, structure):
                         f"{', '.join(bad)}")
     xyz = structure.xyz[np.asarray(table.nodes) - 1]
     if table.xyz is not None:
+        # given besides the node, X, Y, Z are compared with it: a NaN would pass unseen
+        _finite(path, table.labels, table.xyz, "X, Y, Z")
         off = [lab for lab, a, b in zip(table.labels, table.xyz, xyz) if np.abs(a - b).max() > 1e-3]
         if off:
             raise CaseError(f"{path}: X, Y, Z differ from the structure's node by more than "
@@ -165,17 +204,19 @@ def read_reference_sensors(path, measurement_labels) -> ReferenceSensors:
         increase, a value that is not finite, or fewer than 10 samples (each named).
     """
     import csv
+    import io
 
     path = Path(path)
     if not path.is_file():
         raise CaseError(f"reference sensors file not found: {path}")
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    rows = [r for r in csv.reader(io.StringIO(read_csv_text(path), newline=""))
+            if r and any(c.strip() for c in r)]
     if not rows:
         raise CaseError(f"{path}: empty")
     head = [c.strip() for c in rows[0]]
     if not head or head[0] != "time":
-        raise CaseError(f"{path}: the first column must be 'time' [s], got {head[:1]}")
+        raise CaseError(f"{path}: the first column must be 'time' [s], got {head[:1]}"
+                        + separator_hint(head))
     labels, dirs = [], []
     known = set(measurement_labels)
     for col in head[1:]:
@@ -209,6 +250,258 @@ def read_reference_sensors(path, measurement_labels) -> ReferenceSensors:
     return ReferenceSensors(data[:, 0], labels, dirs, data[:, 1:])
 
 
+@dataclass(frozen=True)
+class Records:
+    """Records as read from a CSV by :func:`read_records`.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    channels : list of str
+        The channels' names (the header, without ``time``).
+    data : ndarray, shape (n, n_channels)
+        The samples, finite.
+    time : ndarray, shape (n,) or None
+        The ``time`` column [s], if the file has one.
+    """
+
+    path: Path
+    channels: list
+    data: np.ndarray
+    time: np.ndarray | None
+
+
+def read_records(path) -> Records:
+    """Read a records CSV: a header of channel names, then one row per sample.
+
+    A column named ``time`` [s] (anywhere) is the samples' instants; every other
+    column is a channel. A UTF-8 byte-order mark is ignored.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file (comma-separated, '.' decimals).
+
+    Returns
+    -------
+    Records
+
+    Raises
+    ------
+    CaseError
+        The file is missing, empty, not UTF-8, ';'- or tab-separated (a hint says
+        so), has an empty or repeated column name, no channel, a row with the
+        wrong number of values, a value that is not a number (column, row and
+        value named) or one that is NaN or infinite (column and rows named).
+    """
+    import csv
+    import io
+
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"records file not found: {path}")
+    reader = csv.reader(io.StringIO(read_csv_text(path), newline=""))
+    rows, lines = [], []
+    for r in reader:
+        if r and any(c.strip() for c in r):
+            rows.append([c.strip() for c in r])
+            lines.append(reader.line_num)
+    if not rows:
+        raise CaseError(f"{path}: empty (a header of channel names, then one row per sample)")
+    head = rows[0]
+    hint = separator_hint(head)
+    if hint and len(head) == 1:
+        raise CaseError(f"{path}: one column only{hint}")
+    if any(not h for h in head):
+        raise CaseError(f"{path}: the header has an empty column name (column "
+                        f"{head.index('') + 1}); name every column")
+    dup = sorted({h for h in head if head.count(h) > 1})
+    if dup:
+        raise CaseError(f"{path}: column names must be unique; repeated: {', '.join(dup)}")
+    channels = [h for h in head if h != "time"]
+    if not channels:
+        raise CaseError(f"{path}: no channel column (only 'time')")
+    body, body_lines = rows[1:], lines[1:]
+    for r, line in zip(body, body_lines):
+        if len(r) != len(head):
+            raise CaseError(f"{path}: line {line} has {len(r)} values, the header "
+                            f"{len(head)}" + separator_hint(r))
+    cols = {}
+    for j, name in enumerate(head):
+        vals = np.empty(len(body))
+        for k, (r, line) in enumerate(zip(body, body_lines)):
+            try:
+                vals[k] = float(r[j])
+            except ValueError:
+                raise CaseError(f"{path}: column {name!r} is not numeric: line {line} holds "
+                                f"{r[j]!r}" + ("; decimals are written with '.'"
+                                               if "," in r[j] else "")) from None
+        bad = np.flatnonzero(~np.isfinite(vals))
+        if len(bad):
+            where = ", ".join(str(body_lines[k]) for k in bad[:5]) + (" …" if len(bad) > 5
+                                                                       else "")
+            raise CaseError(f"{path}: column {name!r} has {len(bad)} NaN or infinite "
+                            f"value(s), at line(s) {where}: every sample must be a number "
+                            f"(fill or cut the gap)")
+        cols[name] = vals
+    data = (np.column_stack([cols[c] for c in channels]) if body
+            else np.zeros((0, len(channels))))
+    return Records(path, channels, data, cols.get("time"))
+
+
+#: The files :func:`identify_records` writes into its folder (the first two by
+#: :func:`trussnb.stages.export.export_modes`, as for a user case).
+RECORD_OUTPUTS = {"csv": MODES_CSV, "uff": MODES_UFF, "nc": "modes.nc"}
+
+
+def _records_rate(rec: Records, fs: float | None) -> float:
+    """The sampling rate: ``fs``, or the ``time`` column's (which must be uniform, and
+    agree with ``fs`` within 1 % when both are given)."""
+    if rec.time is None:
+        if fs is None:
+            raise CaseError(f"{rec.path}: no sampling rate: give it (fs, --fs F [Hz]) or add "
+                            f"a 'time' column [s]")
+        return float(fs)
+    t = rec.time
+    if len(t) < 2:
+        raise CaseError(f"{rec.path}: {len(t)} sample(s): the time column gives no rate")
+    dt_k = np.diff(t)
+    if not np.all(dt_k > 0):
+        k = int(np.flatnonzero(dt_k <= 0)[0])
+        raise CaseError(f"{rec.path}: time does not increase at sample {k + 2} "
+                        f"({float(t[k]):g} s then {float(t[k + 1]):g} s)")
+    dt = float(t[-1] - t[0]) / (len(t) - 1)
+    off = np.abs(t - (t[0] + dt * np.arange(len(t)))) / dt
+    if off.max() > 0.1:      # rounding of printed times passes; a dropped sample does not
+        k = int(np.argmax(off))
+        raise CaseError(f"{rec.path}: the time column is not uniformly spaced: sample "
+                        f"{k + 1} ({float(t[k]):g} s) is {float(off[k]):.2f} steps off the "
+                        f"uniform clock of {dt:g} s (a gap or a dropped sample?); FDD needs "
+                        f"uniform samples: resample the records first")
+    if fs is not None and abs(float(fs) * dt - 1) > 0.01:
+        raise CaseError(f"{rec.path}: fs {float(fs):g} Hz, but the time column's spacing "
+                        f"{dt:g} s gives {1 / dt:g} Hz; give one or make them agree")
+    return float(fs) if fs is not None else 1.0 / dt
+
+
+def identify_records(path, fs: float | None = None, bands=None, *, out=None,
+                     nperseg: int = 512, write: bool = True):
+    """The modes of records in a CSV: :func:`~trussnb.method.modal_id.identify_modes`,
+    written as stage 05 writes a user case's.
+
+    Every input is checked, and the modes found, before anything is written.
+
+    Parameters
+    ----------
+    path : path
+        The records (:func:`read_records`); taken as displacements [m] where a unit
+        is written (the UFF's records, the spectrum's label) — the frequencies,
+        damping ratios and unit-norm shapes do not depend on it.
+    fs : float, optional
+        Sampling rate [Hz]; default: from the ``time`` column (uniform).
+    bands : sequence of (lo, hi), optional
+        [Hz] one mode per band; default: every mode the records show (at least 2
+        channels).
+    out : path, optional
+        The folder written (created): :data:`RECORD_OUTPUTS`; default
+        ``<stem>_modes`` beside the CSV.
+    nperseg : int, optional
+        Welch segment length [samples] (resolution fs / nperseg); the records
+        need at least this many samples.
+    write : bool, optional
+        Write the files (False: only return the dataset).
+
+    Returns
+    -------
+    modal : xarray.Dataset
+        As stage 05's ``modal_id`` of a user case (one record, ``whole``):
+        ``frequency_fdd``, ``frequency_efdd`` [Hz], ``damping_efdd``,
+        ``singular_index``, ``shape`` (record, mode, point) with the channels as
+        points, and the singular values (frequency, singular).
+    files : dict
+        ``{"csv", "uff", "nc"}`` → path written (empty without ``write``).
+
+    Raises
+    ------
+    CaseError
+        As :func:`read_records`; no rate, a non-uniform or contradicting time
+        column, fewer samples than ``nperseg``.
+    trussnb.method.modal_basics.ModalIDError
+        From :func:`~trussnb.method.modal_id.identify_modes` (a bad band, one
+        channel without bands, …), or no mode found.
+    """
+    import xarray as xr
+
+    from trussnb.io import conventions as cv
+    from trussnb.method.modal_basics import ModalIDError
+    from trussnb.method.modal_id import identify_modes, svd_spectrum
+    from trussnb.stages.export import export_modes
+
+    rec = read_records(path)
+    rate = _records_rate(rec, fs)
+    n, n_ch = rec.data.shape
+    if n < nperseg:
+        raise CaseError(f"{rec.path}: {n} samples, fewer than the Welch segment length "
+                        f"{nperseg} (nperseg, --nperseg): give a longer record, or a shorter "
+                        f"segment (a coarser resolution)")
+    y = rec.data
+    modes = identify_modes(y, rate, bands, nperseg=nperseg)
+    if not modes:
+        raise ModalIDError(f"{rec.path}: no mode found (the singular values have no peak of "
+                           f"a coherent shape); a longer record or more channels may show one"
+                           + ("" if bands is None else ", or other bands"))
+    f, S, _, _ = svd_spectrum(y, rate, nperseg=nperseg)
+    n_sv = min(3, S.shape[1])
+    dims = ("record", "mode")
+    time = rec.time if rec.time is not None else np.arange(n) / rate
+    modal = xr.Dataset(
+        {"frequency_fdd": (dims, [[m.frequency_fdd for m in modes]],
+                           cv.attrs("Hz", "FDD peak frequency")),
+         "frequency_efdd": (dims, [[m.frequency_efdd for m in modes]],
+                            cv.attrs("Hz", "EFDD natural frequency")),
+         "damping_efdd": (dims, [[m.damping_efdd for m in modes]],
+                          cv.attrs("1", "EFDD damping ratio")),
+         "singular_index": (dims, [[m.singular_index for m in modes]],
+                            cv.attrs("1", "singular vector picked (0: the first)")),
+         "shape": (("record", "mode", "point"), [[np.real(m.shape) for m in modes]],
+                   cv.attrs("1", "mode shape at the channels (unit norm)")),
+         "singular_values": (("frequency", "singular"), S[:, :n_sv],
+                             cv.attrs("m2/Hz", "singular values of the CSD matrix"))},
+        coords={"record": ("record", ["whole"], cv.attrs("1", "samples analysed")),
+                "n_samples": ("record", [n], cv.attrs("1", "samples in the record")),
+                "mode": ("mode", np.arange(1, len(modes) + 1),
+                         cv.attrs("1", "mode (in band order)" if bands is not None
+                                  else "mode found (ascending frequency)")),
+                "point": ("point", list(rec.channels), cv.attrs("1", "channel")),
+                "frequency": ("frequency", f, cv.attrs("Hz", "frequency line")),
+                "singular": ("singular", np.arange(1, n_sv + 1),
+                             cv.attrs("1", "singular value number"))},
+        attrs={"records": str(rec.path), "fs": rate, "nperseg": nperseg,
+               "bands": "" if bands is None else ";".join(f"{float(a):g}:{float(b):g}"
+                                                          for a, b in bands),
+               "conversion": "records", "method": "robust"})
+    if not write:
+        return modal, {}
+    folder = Path(out) if out is not None else rec.path.with_name(f"{rec.path.stem}_modes")
+    folder.mkdir(parents=True, exist_ok=True)
+    # the records as the UFF's time histories (dataset 58), in stage 04's form
+    disp = xr.Dataset(
+        {"displacement": (("conversion", "time", "point", "component"),
+                          y[None, :, :, None], cv.attrs("m", "the records"))},
+        coords={"conversion": ("conversion", ["records"], cv.attrs("1", "source")),
+                "time": ("time", time, cv.attrs("s", "time")),
+                "point": ("point", list(rec.channels), cv.attrs("1", "channel")),
+                "component": ("component", ["z"], cv.attrs("1", "component"))})
+    files = export_modes(modal, disp, folder)
+    files["nc"] = cv.write_dataset(modal, folder / RECORD_OUTPUTS["nc"],
+                                   settings={"records": str(rec.path), "fs": rate,
+                                             "nperseg": nperseg,
+                                             "bands": [] if bands is None else
+                                             [[float(a), float(b)] for a, b in bands]})
+    return modal, files
+
+
 def check_user_inputs(video, control_points, measurement_points, fixed_points=None,
                       structure=None, reference_sensors=None, rois=None) -> dict:
     """Every check of a user case's inputs, before anything is written.
@@ -234,17 +527,21 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
     Raises
     ------
     trussnb.io.video.VideoError
-        The video cannot be read.
+        The video cannot be read, or it decodes fewer frames than its container
+        declares (a truncated file; :func:`trussnb.io.video.check_decodes`).
     CaseError
-        A file missing, a column missing or not numeric, a repeated label, fewer than
+        A file missing, a column missing or not numeric, a value that is not finite
+        (NaN: named with its column, also where a node column gives the
+        coordinates), a repeated label, fewer than
         6 control or 3 measurement points, control points on one plane, a point
         outside the frame, or a label given differently in the two files (each
         names the file and the points).
     """
-    from trussnb.io.video import VideoReader
+    from trussnb.io.video import VideoReader, check_decodes
 
     with VideoReader(video) as v:
         size, fps, n_frames = (v.width, v.height), v.fps, v.n_frames
+    check_decodes(video)     # a truncated file still declares every frame: decode to the end
     if structure is not None and not hasattr(structure, "xyz"):
         from trussnb.model.structure_file import StructureError, read_structure
 
@@ -274,14 +571,15 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
         i, j = c.labels.index(lab), m.labels.index(lab)
         if not (np.allclose(c.uv[i], m.uv[j]) and np.allclose(c.xyz[i], m.xyz[j])):
             raise CaseError(f"point {lab!r} is in {control_points} and {measurement_points} "
-                            f"with different pixels or coordinates ({c.uv[i]}, {c.xyz[i]} "
-                            f"against {m.uv[j]}, {m.xyz[j]}); a point is clicked once")
+                            f"with different pixels or coordinates ({_nums(c.uv[i])}, "
+                            f"{_nums(c.xyz[i])} against {_nums(m.uv[j])}, {_nums(m.xyz[j])}); "
+                            f"a point is clicked once")
     pts = {**dict(zip(m.labels, map(tuple, m.xyz))), **dict(zip(c.labels, map(tuple, c.xyz)))}
     seen: dict[tuple, str] = {}
     for lab, xyz in pts.items():
         key = tuple(np.round(xyz, 6))
         if key in seen:
-            raise CaseError(f"{seen[key]!r} and {lab!r} are the same point {xyz} under two "
+            raise CaseError(f"{seen[key]!r} and {lab!r} are the same point {_nums(xyz)} under two "
                             f"labels (in {control_points} / {measurement_points}); give a "
                             f"point one label in both files")
         seen[key] = lab
@@ -372,12 +670,19 @@ def new_case(name: str, video, control_points, measurement_points, *, fixed_poin
     CaseError
         As :func:`check_user_inputs`, a bad name, a case that exists (without
         ``force``), a lens target that is missing, or a negative readout.
+    trussnb.io.video.VideoError
+        The video or the lens target cannot be read, or is truncated (fewer
+        frames decode than its container declares).
     """
     _check_name(name)
     if not readout_s >= 0:
         raise CaseError(f"readout_s must be >= 0 s, got {readout_s}")
     if lens_target is not None and not Path(lens_target).is_file():
         raise CaseError(f"lens target video not found: {lens_target}")
+    if lens_target is not None:
+        from trussnb.io.video import check_decodes
+
+        check_decodes(lens_target)          # opens, and is not truncated
     info = check_user_inputs(video, control_points, measurement_points, fixed_points, structure,
                              reference_sensors, rois)
     if baseline:
