@@ -1,7 +1,7 @@
 """False alarms and interval coverage on rendered videos (issue 18, items 1 and 2).
 
-    .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--first-seed 20000]
-        [--profile quick] [--world field] [--duration 12] [--poses undamaged]
+    .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--report]
+        [--first-seed N] [--profile quick] [--world field] [--duration 12] [--poses undamaged]
 
 Renders the undamaged structure for ``--seeds`` seeds at three camera poses — the
 undamaged case's and those of damage01 and damage05 (their Table 1 capture angles, the
@@ -14,8 +14,11 @@ contact sensors and Eq. 10), and reports
   the next seed's at the same pose, and against the same seed's records at the two
   other poses; with the frequencies alone (the default test) and with the shapes too.
 
-The seeds are the report seeds' range (case.seed 20_000 + k); no choice was made on
-them. The quick profile's records are 2 s long (2 Welch segments): their intervals are
+By default the seeds are **tune** seeds (``seeds.role: tune``, case.seed 60_000 + k:
+run seeds no other benchmark or batch draws): a choice made by looking at this
+benchmark's output (such as ``detection.use_shapes``) is made on them. ``--report``
+draws report seeds (``seeds.role: report``, case.seed 20_000 + k by default) for the
+numbers one reports; no choice may be made on those. The quick profile's records are 2 s long (2 Welch segments): their intervals are
 wide and the test has little power; they say whether it alarms without damage.
 ``--duration 12`` renders the video's own length (12 s) at the profile's frame size (the
 quick profile's 640 × 360: a coarser camera than the full 1920 × 1080), and ``--poses``
@@ -65,28 +68,34 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--profile", default="quick", choices=("quick", "full"))
     ap.add_argument("--world", default="field", choices=("paper", "field"))
-    ap.add_argument("--first-seed", type=int, default=20_000,
-                    help="case.seed of the first seed (report seeds: 20 000 and up)")
+    ap.add_argument("--report", action="store_true",
+                    help="report seeds (seeds.role report) instead of the default tune seeds")
+    ap.add_argument("--first-seed", type=int, default=None,
+                    help="case.seed of the first seed (default 60 000 for tune seeds, "
+                         "20 000 for report seeds)")
     ap.add_argument("--duration", type=float, default=None, metavar="S",
                     help="video.duration_s (default: the profile's)")
     ap.add_argument("--poses", nargs="+", default=list(POSES), choices=POSES,
                     help="camera poses rendered (the undamaged one is always kept)")
     a = ap.parse_args()
+    role = "report" if a.report else "tune"
+    first = a.first_seed if a.first_seed is not None else (20_000 if a.report else 60_000)
     poses = ["undamaged"] + [q for q in POSES[1:] if q in a.poses]
     exact = truth_modes(a.world, "undamaged").exact
     root = Path(tempfile.mkdtemp(prefix="trussnb-rendered-"))
     sets: dict = {}
-    cover = []
+    cover, run_seeds = [], []
     t0 = time.time()
     for k in range(a.seeds):
         for pose in poses:
             cam = load_params(pose, a.profile, world=a.world)
-            over = {"case.seed": a.first_seed + k,
+            over = {"case.seed": first + k, "seeds.role": role,
                     **{f"camera.{c}": cam[f"camera.{c}"] for c in CAMERA_KEYS}}
             if a.duration is not None:
                 over["video.duration_s"] = float(a.duration)
             p = load_params("undamaged", a.profile, world=a.world, overrides=over)
             folder = root / f"seed{k}_{pose}" / "undamaged"
+            run_seeds.append(p.seed)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 m = _run(p, folder)
@@ -98,7 +107,7 @@ def main() -> None:
     cover = np.array(cover)
     length = f", {a.duration:g}-s videos" if a.duration is not None else ""
     print(f"\n== rendered {a.world} world, {a.profile} profile{length}, {a.seeds} seeds x "
-          f"{len(poses)} poses ==")
+          f"{len(poses)} poses; {role} seeds, run seeds {min(run_seeds)}-{max(run_seeds)} ==")
     print("coverage of the nominal 90 % frequency interval (reported, not tested):")
     for j in range(3):
         hits, n = int(cover[:, j].sum()), len(cover)

@@ -49,7 +49,7 @@ from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
 from trussnb.model.structure import node_number
 from trussnb.synth import pbgm
-from trussnb.synth.world import case_model
+from trussnb.evaluate.truth import truth_vertical_modes
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
@@ -81,15 +81,14 @@ plots.plot_frame_with_points(frame0, sensors=(sensors.labels, sensors.uv),
 
 # %% [markdown]
 # ## The truth at mid-span and its spectrum
-# Evaluation only: no measurement stage reads the truth. Dashed lines: the as-built FE model's vertical bending frequencies of this case.
+# Evaluation only: no measurement stage reads the truth. Dashed lines: the vertical bending frequencies of the model the truth was made from (stage 00 stores its modes: trussnb's as-built FE model in the paper world, the OpenSeesPy model in the field world).
 
 # %%
 if user:
     print('a user case has no truth: nothing to show here')
 else:
     truth = cv.open_dataset(case_file(folder, 'truth'))
-    modes = case_model(params).modes(20)
-    fv = modes.frequency.values[modes.vertical_order.values > 0][:3]
+    fv = truth_vertical_modes(folder).frequency.values   # the truth's own model's
     d = truth.displacement
     mid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)
     plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, nperseg=min(512, truth.sizes['time']));

@@ -108,5 +108,8 @@ else:
 # %%
 if not user:
     print(f'{case}: error std [1e-4 m] per method')
-    for m, e in zip(t3.conversion.values, t3.error_std.values):
-        print(f'  {m:<15} {1e4 * e:6.3f}')
+    for m, e, r in zip(t3.conversion.values, t3.error_std.values, t3.floor_ratio.values):
+        print(f'  {m:<15} {1e4 * e:6.3f}   {r:5.2f} × the floor')
+    print(f"tracking-noise floor: {t3.attrs['tracking_error_px']:.4f} px × "
+          f"{1e3 * t3.attrs['metres_per_pixel']:.3f} mm/px = {1e4 * float(t3.floor):.3f}e-4 m "
+          f"(what no conversion of one point can beat)")

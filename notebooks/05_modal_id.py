@@ -68,6 +68,7 @@ else:
 if not user:
     table = pd.DataFrame({
         'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),
+        'nominal FE [Hz]': np.tile(t4.nominal_fe_frequency.values, t4.sizes['record']),
         'truth FDD': t4.truth_frequency_fdd.values.ravel(),
         'camera FDD': t4.camera_frequency_fdd.values.ravel(),
         'truth EFDD': t4.truth_frequency_efdd.values.ravel(),
@@ -139,16 +140,19 @@ if not user:
 
 # %% [markdown]
 # ## Long records: does the refined estimator converge on the FE exact value?
-# Error of EFDD against the as-built FE model's frequency, for growing lengths of one long truth record, with the random-error limit √(ζ / (2π f T)). The default forces are band-limited at 58 Hz, just above V3; a 100 Hz band shows what that edge costs.
+# Paper world only. Error of EFDD against the as-built FE model's frequency, for growing lengths of one long truth record of the paper world's modal superposition (nothing rendered), with the random-error limit √(ζ / (2π f T)). The forces are band-limited at `excitation.band_hz` (the paper world's default is just above V3); a 100 Hz band shows what that edge costs. The field world's truth is an OpenSeesPy integration, not this superposition, so it has no long record here.
 
 # %%
 long_record_s = params['evaluation.long_record_s']
 if user:
     print('a user case: no truth, no long record')
+elif params.world == 'field' and long_record_s > 0:
+    print('the field world: no long record (it would be the paper world\'s modal superposition, '
+          'not this world\'s OpenSeesPy truth; run the paper world to see the convergence)')
 elif long_record_s > 0:
     from trussnb.evaluate.long_record import long_truth_record, record_convergence
     T = [t for t in (30, 60, 150, 300, 600, 1200) if t <= long_record_s]
     conv = [record_convergence(long_truth_record(params, duration_s=long_record_s, band_hz=b), durations=T) for b in (None, 100.0)]
-    plots.plot_record_convergence(conv, labels=['force band 58 Hz', 'force band 100 Hz'])
+    plots.plot_record_convergence(conv, labels=[f"force band {params['excitation.band_hz']:g} Hz", 'force band 100 Hz'])
 else:
     print('evaluation.long_record_s = 0: no long record (the full batch runs 600 s for the undamaged case and damage10)')

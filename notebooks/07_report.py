@@ -96,7 +96,15 @@ t3.round(3)
 m = t3.loc['mean']
 print(f"proposed, mean over {len(t3) - 1} case(s): {m[('proposed', 'ours')]:.3f}e-4 m (paper, all 11 cases: {1e4 * paper.TABLE3_MEAN_PROPOSED:.3f}e-4 m); un-optimised INV {m[('OPTME/INV', 'ours')]:.3f}e-4 m, cut by {100 * (1 - m[('proposed', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % (paper: {100 * (1 - m[('proposed', 'paper')] / m[('OPTME/INV', 'paper')]):.0f} %){profile_caveat(profile, short=True)}")
 print(f"modal expansion OPTME/MX (beyond the paper): {m[('OPTME/MX', 'ours')]:.3f}e-4 m, {100 * (1 - m[('OPTME/MX', 'ours')] / m[('OPTME/INV', 'ours')]):.0f} % below INV")
-plots.plot_table3(t3);
+floors = report.floor_table(profile, found, world=world)
+plots.plot_table3(t3, floor=floors.loc['mean', 'floor [1e-4 m]'] if len(floors) else None);
+
+# %% [markdown]
+# ### Table 3 against the tracking-noise floor
+# The measured tracking error at the sensors times the calibration's metres per pixel there is the error a conversion of one point cannot beat, whatever its geometry (evaluation: the tracking error needs the truth). Each method's error over that floor: near 1, only better tracking can help; the modal expansion combines points and can go below (the white-noise limit of projecting 32 coordinates onto 11 modes is √(11/32) = 0.59).
+
+# %%
+floors.rename(index=label).round(3) if len(floors) else print('no floor stored: rerun notebook 04')
 
 # %% [markdown]
 # ### Table 3 in both worlds
@@ -108,7 +116,7 @@ display(both.round(3)) if len(both) else print('only one world has results in th
 
 # %% [markdown]
 # ## Table 4: modal properties, camera vs truth vs the FE model
-# Same estimator on the same samples for camera and truth; the FE exact frequency is that of the case's as-built, damaged model. Paper's columns: its exact, identified and MAC.
+# Same estimator on the same samples for camera and truth. "FE exact" is the model the truth was made from (stage 00 stores its modes): trussnb's as-built, damaged FE model in the paper world, the OpenSeesPy model in the field world; "nominal FE" is trussnb's FE model as built, the one the pipeline's models come from (the same as FE exact in the paper world). Paper's columns: its exact, identified and MAC.
 
 # %%
 t4 = report.table4_table(profile, found, world=world).rename(index=label, level='case')

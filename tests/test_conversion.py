@@ -145,3 +145,37 @@ def test_the_reference_clock_offset_of_a_known_shift_is_found_to_one_sample():
         np.testing.assert_allclose(back[..., [0, 2]][ok], true[..., [0, 2]][ok], atol=1e-15)
     same = align_reference(true, fs, 0.0)
     assert np.array_equal(same, true)                     # the exact reference: unchanged
+
+
+def test_the_tracking_floor_is_white_pixel_noise_through_the_metres_per_pixel():
+    """A known camera (2000 px focal length, fronto-parallel at 4 m) and a known white
+    tracking error: the floor is σ × (depth / f) per axis (the pinhole's metres per
+    pixel), within 2 % of the sampled σ; and INV's actual error of that noisy record
+    is the floor (it is the one-point conversion the floor describes)."""
+    from trussnb.method.conversion import pixel_to_metre_jacobian, tracking_floor
+
+    truss = build_truss()
+    P = _cam()
+    nodes, X = _point_set(truss)
+    cal = dlt(_proj(P, X), X)
+    sensors = truss.xyz[truss.sensor_nodes - 1]          # near and far plane, 16 points
+    depth = sensors[:, 1] + 4.0                          # camera at y = -4 m, looking along +y
+    rng = np.random.default_rng(7)
+    sigma = np.array([0.05, 0.08])                       # px, u and v
+    noise = rng.normal(size=(6000, len(sensors), 2)) * sigma
+    measured = noise.std(axis=0)
+    figure, per = tracking_floor(cal, sensors, measured)
+    expected = measured * (depth / 2000.0)[:, None]      # x with u, z with v [m]
+    np.testing.assert_allclose(per, expected, rtol=0.02)
+    assert figure == pytest.approx(float(expected.mean()), rel=0.02)
+    # metres per pixel per point, against the pinhole's depth / f
+    J = pixel_to_metre_jacobian(cal, sensors)
+    np.testing.assert_allclose(np.abs(J[:, 0, 0]), depth / 2000.0, rtol=1e-3)
+    # the INV conversion of the noisy (motionless) record has exactly that error
+    uv0 = _proj(P, sensors)
+    est = inv_displacement(cal, uv0, sensors, noise)
+    err, _ = error_std(est, np.zeros_like(est))
+    assert err == pytest.approx(figure, rel=0.02)
+    # a point without a measurement is left out, not NaN for the case
+    measured[3] = np.nan
+    assert np.isfinite(tracking_floor(cal, sensors, measured)[0])

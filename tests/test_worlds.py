@@ -57,10 +57,19 @@ def test_the_report_says_which_seeds_its_numbers_come_from(tmp_path, monkeypatch
     seeds = sorted(load_params(c, "quick", overrides={"seeds.role": "report"}).seed
                    for c in ("undamaged", "damage01"))
     assert note.startswith("seeds shown: report") and f"{seeds[0]}-{seeds[1]}" in note
+    assert "never on these" in note
     p = load_params("damage01", "quick", overrides={"seeds.role": "tune"})
     cv.write_dataset(ds, case_file(case_dir("damage01", "quick"), "table3"),
                      settings=p.to_dict())
-    assert "tune" in report.seed_note("quick", ["undamaged", "damage01"])
+    mixed = report.seed_note("quick", ["undamaged", "damage01"])
+    assert "mixed" in mixed and "damage01: tune" in mixed and "never on these" not in mixed
+    # a tune run says so, and never claims its numbers are free of choices
+    tune = report.seed_note("quick", ["damage01"])
+    assert tune.startswith(f"seeds shown: tune {p.seed}") and "not for reporting" in tune
+    assert "never on these" not in tune
+    # Table 3 of both worlds: the seeds column from the stored datasets, not the params
+    # files (which here say tune for both, while undamaged ran on a report seed)
+    assert report._seed_range("quick", ["undamaged"], "paper") == f"report {seeds[0]}"
 
 
 def test_a_contact_sensor_record_is_put_on_the_video_clock():

@@ -27,6 +27,10 @@ from __future__ import annotations
 
 import importlib
 
+from trussnb._reproducible import pin_environment
+
+pin_environment()   # before numpy, OpenBLAS, OpenCV or numba load: the same numbers anywhere
+
 __all__ = ["load_params", "open_dataset", "write_dataset", "track_video", "track_points_file",
            "tracking_settings", "identify_modes", "identify_multi_setup", "STAGES"]
 

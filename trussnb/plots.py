@@ -429,11 +429,21 @@ def plot_mode_shapes(shapes_a: np.ndarray, shapes_b: np.ndarray, labels, *,
     return fig
 
 
-def plot_table3(table):
+def plot_table3(table, floor: float | None = None):
     """Table 3 as bars: mean error std per method, ours against the paper's.
 
-    table : the DataFrame of :func:`trussnb.evaluate.report.table3_table` (columns
-    (method, "ours"|"paper") in 1e-4 m, a "mean" row).
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`trussnb.evaluate.report.table3_table` (columns
+        (method, "ours"|"paper") in 1e-4 m, a "mean" row).
+    floor : float, optional
+        The mean tracking-noise floor of the same cases [1e-4 m]
+        (:func:`trussnb.evaluate.report.floor_table`), drawn as a line.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     methods = list(dict.fromkeys(m for m, _ in table.columns))
     body = table.drop(index="mean")
@@ -449,6 +459,9 @@ def plot_table3(table):
     if len(shown):
         ax.bar(x + 0.2, shown.mean().values, 0.4, color=SOURCE_COLOURS["paper"],
                label=f"paper, mean of its {len(shown)} printed case(s)")
+    if floor is not None and np.isfinite(floor):
+        ax.axhline(floor, color="crimson", ls="--", lw=1.2,
+                   label=f"tracking-noise floor of a one-point conversion ({floor:.3f})")
     ax.set_xticks(x, methods, fontsize=9, rotation=30, ha="right")
     ax.set_ylabel("error std [1e-4 m]")
     ax.set_title("Table 3: displacement error by method (lower is better)")

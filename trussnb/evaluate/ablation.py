@@ -52,7 +52,7 @@ VARIANTS: dict[str, dict[str, str]] = {
 #: What stage 00 writes (shared by every configuration).
 STAGE00_FILES = (f"{VIDEO_STEM}.mp4", f"{VIDEO_STEM}.avi", FILES["picked_points"], FILES["sensor_points"],
                  FILES["fixed_points"], FILES["lens_target"], FILES["reference_displacement"],
-                 FILES["truth"], FILES["truth_camera"], FILES["manifest"])
+                 FILES["truth"], FILES["truth_camera"], FILES["truth_modes"], FILES["manifest"])
 
 
 def _link_stage00(src: Path, dst: Path) -> None:

@@ -82,6 +82,10 @@ def long_truth_record(params, *, duration_s: float = 600.0, seed: int | None = N
     from trussnb.synth.response import ambient_response
     from trussnb.model.structure import build_truss
 
+    if params["truth.engine"] != "modal":
+        raise ValueError(f"{params.case}: the long truth record is the paper world's modal "
+                         f"superposition; the {params.world} world's truth engine is "
+                         f"{params['truth.engine']!r} (no long record of it here)")
     if duration_s <= 0:
         raise ValueError(f"duration_s must be positive, got {duration_s}")
     bad = [c for c in components if c not in cv.COMPONENTS]

@@ -22,9 +22,10 @@ from trussnb.io.paths import case_dir
 from trussnb.stages.table import REFERENCE_CASE
 
 __all__ = ["case_status", "available_cases", "combine", "table2", "table3", "table3_table",
+           "floor_table",
            "table3_worlds", "table4", "table4_table", "camera_interval", "modal_targets",
            "table5_table",
-           "correlation", "damaged_twins", "seed_note"]
+           "correlation", "damaged_twins", "seed_note", "stored_seeds"]
 
 
 #: Table 3's column names for the ``displacement`` dataset's conversions (the paper's six,
@@ -129,6 +130,34 @@ def table3_table(profile: str, cases: Sequence[str] | None = None, *, world: str
     return out
 
 
+def floor_table(profile: str, cases: Sequence[str] | None = None, *, world: str = "paper"
+                ) -> pd.DataFrame:
+    """Table 3 against the tracking-noise floor, per case and on average.
+
+    Per case: the measured tracking error at the sensors [px], the metres
+    per pixel there [mm/px], their floor [1e-4 m] (what no conversion of one
+    point can beat, :func:`trussnb.evaluate.truth.conversion_floor`) and each
+    conversion's error over it (INV, the proposed method, OPTME/MX, …). A
+    ratio near 1 says only better tracking can help; the modal expansion
+    combines points and can go below 1. Cases whose ``table3`` was written
+    before the floor was stored are left out.
+    """
+    t3 = table3(profile, cases, world=world)
+    if "floor" not in t3:
+        return pd.DataFrame()
+    ok = np.isfinite(t3.floor.values)
+    t3 = t3.isel(case=np.flatnonzero(ok))
+    out = pd.DataFrame({
+        "tracking error [px]": t3.tracking_error_px.mean(("point", "axis")).values,
+        "metres per pixel [mm/px]": 1e3 * t3.metres_per_pixel.mean("point").values,
+        "floor [1e-4 m]": 1e4 * t3.floor.values}, index=pd.Index(t3.case.values, name="case"))
+    for m in t3.conversion.values:
+        out[f"{METHOD_LABELS.get(str(m), str(m))} / floor"] = t3.floor_ratio.sel(
+            conversion=m).values
+    out.loc["mean"] = out.mean()
+    return out
+
+
 def table3_worlds(profile: str, worlds: Sequence[str] = ("paper", "field")) -> pd.DataFrame:
     """Table 3's headline per world, side by side (issue 15, item 7) [1e-4 m].
 
@@ -151,34 +180,67 @@ def table3_worlds(profile: str, worlds: Sequence[str] = ("paper", "field")) -> p
     return pd.DataFrame(rows).T if len(rows) > 1 else pd.DataFrame()
 
 
+def stored_seeds(profile: str, case: str, *, world: str = "paper") -> tuple[str, int | None]:
+    """The seed role and the run seed a case's shown results were made with.
+
+    Read from the case's stored settings (``table3``, else ``displacement``),
+    not from the parameter files: what ran, not what would run now.
+
+    Returns
+    -------
+    role : str
+        "report", "tune", "none" (no results) or, for results made before
+        the tune/report split, "tune (made before the seed split)".
+    seed : int or None
+        The seed the run drew from (``seeds.run_seed``), if stored.
+    """
+    folder = case_dir(case, profile, world)
+    for key in ("table3", "displacement"):
+        f = case_file(folder, key)
+        if f.exists():
+            st = cv.settings_of(cv.open_dataset(f)).get("seeds")
+            if st is not None:
+                seed = st.get("run_seed")
+                return (str(st.get("role", "tune (made before the seed split)")),
+                        None if seed is None else int(seed))
+    return "none", None
+
+
 def _seed_range(profile: str, cases: Sequence[str], world: str) -> str:
-    seeds = sorted(load_params(c, profile, world=world).seed for c in cases)
-    return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])
+    got = [stored_seeds(profile, c, world=world) for c in cases]
+    roles = sorted({r for r, _ in got})
+    seeds = sorted(s for _, s in got if s is not None)
+    span = (f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])) if seeds else "?"
+    return f"{'/'.join(roles)} {span}"
 
 
 def seed_note(profile: str, cases: Sequence[str], *, world: str = "paper") -> str:
     """Which seeds the shown results were made with, and of which role (tune or report).
 
-    Read from each case's stored settings (``table3``), not from the
-    parameter files: what was run, not what would run now.
+    Read from each case's stored settings (:func:`stored_seeds`), not from
+    the parameter files: what was run, not what would run now. The note
+    says what the role means for the numbers shown: report seeds are the
+    ones no choice was made on; tune seeds are the ones choices were made
+    on, so their numbers are not for reporting.
     """
-    roles, seeds = {}, []
-    for c in cases:
-        f = case_file(case_dir(c, profile, world), "table3")
-        if not f.exists():
-            continue
-        st = cv.settings_of(cv.open_dataset(f)).get("seeds")
-        if st is None:   # a table3 written without its settings: those of the displacements
-            d = case_file(case_dir(c, profile, world), "displacement")
-            st = cv.settings_of(cv.open_dataset(d)).get("seeds", {}) if d.exists() else {}
-        roles[st.get("role", "tune (made before the seed split)")] = True
-        if "run_seed" in st:
-            seeds.append(int(st["run_seed"]))
-    if not roles:
+    got = {c: stored_seeds(profile, c, world=world) for c in cases}
+    got = {c: rs for c, rs in got.items() if rs[0] != "none"}
+    if not got:
         return "seeds: no results"
-    span = f" {min(seeds)}-{max(seeds)}" if seeds else ""
-    return (f"seeds shown: {', '.join(roles)}{span} ({len(cases)} case(s)); every choice made "
-            f"by looking at the truth was made on tune seeds, never on these")
+    roles = sorted({r for r, _ in got.values()})
+    seeds = [s for _, s in got.values() if s is not None]
+    span = (f" {min(seeds)}-{max(seeds)}" if len(set(seeds)) > 1 else f" {seeds[0]}"
+            if seeds else "")
+    n = f"{len(got)} case(s)"
+    if roles == ["report"]:
+        return (f"seeds shown: report{span} ({n}); every choice made by looking at the truth "
+                f"was made on tune seeds, never on these")
+    if all(r.startswith("tune") for r in roles):
+        return (f"seeds shown: {', '.join(roles)}{span} ({n}): the seeds the choices were made "
+                f"on — these numbers are for choosing, not for reporting")
+    mixed = ", ".join(f"{c}: {r}" for c, (r, _) in got.items())
+    return (f"seeds shown: mixed roles{span} ({n}: {mixed}): rerun the tune cases on report "
+            f"seeds before reporting these numbers")
 
 
 def table4(profile: str, cases: Sequence[str] | None = None, *, world: str = "paper") -> xr.Dataset:
@@ -188,8 +250,13 @@ def table4(profile: str, cases: Sequence[str] | None = None, *, world: str = "pa
 
 def table4_table(profile: str, cases: Sequence[str] | None = None,
                  record: str | None = None, *, world: str = "paper") -> pd.DataFrame:
-    """Table 4: per case and vertical mode, the FE exact frequency, truth and
+    """Table 4: per case and vertical mode, the exact frequency, truth and
     camera (FDD and EFDD) and the MAC, beside the paper's (exact, ID, MAC).
+
+    "FE exact" is the truth's own model (the OpenSeesPy model in the field
+    world, :func:`trussnb.evaluate.truth.truth_vertical_modes`); "nominal FE"
+    is trussnb's FE model as built, the one the pipeline's models come from
+    (the same model in the paper world).
 
     ``record``: "first_1200" (the paper's) when present, else the whole record.
     """
@@ -207,6 +274,8 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
                 "camera CI low [Hz]": lo[k], "camera CI high [Hz]": hi[k],
                 "CI covers FE": bool(lo[k] <= float(r.fe_frequency[k]) <= hi[k]),
                 "FE exact [Hz]": float(r.fe_frequency[k]),
+                "nominal FE [Hz]": (float(r.nominal_fe_frequency[k])
+                                    if "nominal_fe_frequency" in r else np.nan),
                 "truth FDD [Hz]": float(r.truth_frequency_fdd[k]),
                 "camera FDD [Hz]": float(r.camera_frequency_fdd[k]),
                 "truth EFDD [Hz]": float(r.truth_frequency_efdd[k]),

@@ -18,7 +18,8 @@ import xarray as xr
 
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
-from trussnb.method.conversion import error_std
+from trussnb.method.calibration import dlt
+from trussnb.method.conversion import error_std, tracking_floor
 from trussnb.method.modal_id import correlation_coefficient, identify_modes, mac
 from trussnb.method.twin import vertical_modes_at
 from trussnb.model.fe import FEModel
@@ -29,8 +30,8 @@ from trussnb.stages.table import folder_of, open_input, reference_dataset
 from trussnb.synth.camera import Camera
 from trussnb.synth.world import as_built_scale, case_model
 
-__all__ = ["true_camera", "true_point_pixels", "point_errors", "true_pixel_displacement",
-           "tracking_errors", "table3", "table4", "damaged_twin", "write_table3",
+__all__ = ["true_camera", "truth_vertical_modes", "true_point_pixels", "point_errors", "true_pixel_displacement",
+           "tracking_errors", "conversion_floor", "table3", "table4", "damaged_twin", "write_table3",
            "write_table4", "write_table4_mx", "write_damaged_twin"]
 
 
@@ -100,6 +101,64 @@ def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr
                 "time": tracking.time.values})
 
 
+def conversion_floor(params, case_folder: str | Path, key: str = "tracking") -> xr.Dataset:
+    """The tracking-noise floor of a case's conversions (evaluation: it needs the truth).
+
+    The measured tracking error (std over time of tracked minus true image
+    displacement, per sensor and axis: :func:`tracking_errors` of the
+    ``tracking`` dataset the conversions use) through the calibration's
+    metres per pixel at each sensor (:func:`trussnb.method.conversion.tracking_floor`
+    with stage 04's plain DLT of the refined points, Eq. 2–4): what any
+    conversion of one point's own pixels cannot get below, whatever its
+    geometry. Table 3 stores it beside each conversion's error.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    case_folder : path
+        The case folder (its ``ga_refinement``, ``tracking`` and truth).
+    key : str, optional
+        The tracking dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``floor`` [m] (the case figure), ``node_floor`` (point,
+        error_component) [m], ``tracking_error_px`` (point, axis) [px],
+        ``metres_per_pixel`` (point) [m/px] (RMS over x and z for an
+        isotropic pixel error); attributes ``tracking_error_px`` (mean over
+        the sensors and axes) and ``metres_per_pixel`` (mean).
+    """
+    folder = Path(case_folder)
+    g = open_input(folder, "ga_refinement")
+    tracking = open_input(folder, key)
+    sensor = g.role.values == "sensor"
+    cal = dlt(g.refined_uv.values, g.nominal_xyz.values, check=False)
+    xyz = g.nominal_xyz.values[sensor]
+    order = [list(g.node.values[sensor]).index(n) for n in tracking.node.values]
+    xyz = xyz[order]
+    sigma = tracking_errors(folder, params, tracking).error_std.values
+    figure, per = tracking_floor(cal, xyz, sigma)
+    _, unit = tracking_floor(cal, xyz, np.ones_like(sigma))
+    m_px = np.sqrt(np.mean(unit**2, axis=1))
+    return xr.Dataset(
+        {"floor": ((), figure, cv.attrs("m", "tracking-noise floor of a one-point conversion "
+                                              "(mean of x and z over the sensors)")),
+         "node_floor": (("point", "error_component"), per,
+                        cv.attrs("m", "tracking-noise floor per sensor")),
+         "tracking_error_px": (("point", "axis"), sigma,
+                               cv.attrs("px", "tracking error std (tracked - true)")),
+         "metres_per_pixel": ("point", m_px,
+                              cv.attrs("m/px", "Eq. 4's metres per pixel at the sensor"))},
+        coords={"point": ("point", tracking.point.values, cv.attrs("1", "sensor")),
+                "axis": ("axis", ["u", "v"], cv.attrs("1", "image axis")),
+                "error_component": ("error_component", ["x", "z"],
+                                    cv.attrs("1", "component of the error measure"))},
+        attrs={"tracking_error_px": float(np.nanmean(sigma)),
+               "metres_per_pixel": float(np.nanmean(m_px))})
+
+
 def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
     """Error std (the measure of :func:`trussnb.method.conversion.error_std`) of every
     method of a case's ``displacement.nc`` against the truth [m]."""
@@ -161,13 +220,12 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
         z_efdd.append([e.damping_efdd for e in est])
         macs.append([mac(e.shape[iz:iz + n_keep], modal.shape.sel(record=rec).values[k][keep])
                      for k, e in enumerate(est)])
-    fe = case_model(params).modes(20)
-    vert = fe.vertical_order.values > 0
-    fe_v = fe.frequency.values[vert][:3]
-    fe_shapes = [fe.shape.isel(mode=int(k)).sel(node=nodes, dof="uz").values[keep]
-                 for k in np.flatnonzero(vert)[:3]]
-    mac_fe = [[mac(modal.shape.sel(record=rec).values[k][keep], fe_shapes[k]) for k in range(3)]
-              for rec in modal.record.values]
+    exact = truth_vertical_modes(folder, nodes)        # the truth's own model's modes
+    fe_v = exact.frequency.values
+    mac_fe = [[mac(modal.shape.sel(record=rec).values[k][keep], exact.shape.values[k][keep])
+               for k in range(3)] for rec in modal.record.values]
+    nominal = case_model(params).modes(20)               # trussnb's FE model, as built
+    f_nominal = nominal.frequency.values[nominal.vertical_order.values > 0][:3]
     est_z = disp.displacement.sel(conversion=modal.attrs["conversion"], component="z").values
     y_z = truth.displacement.sel(node=nodes, component="z").values
     rho = [correlation_coefficient(y_z[:, k], est_z[:, k]) if keep[k] else np.nan
@@ -182,17 +240,55 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
          "camera_frequency_efdd": modal.frequency_efdd,
          "camera_damping_efdd": modal.damping_efdd,
          "mac": (dims, macs, cv.attrs("1", "MAC camera vs truth shapes")),
-         "mac_fe": (dims, mac_fe, cv.attrs("1", "MAC camera shape vs FE exact shape")),
+         "mac_fe": (dims, mac_fe, cv.attrs("1", "MAC camera shape vs the exact (truth's "
+                                                "model's) shape")),
          "same_fdd_bin": (dims, same.astype(np.int8),
                           cv.attrs("1", "camera and truth FDD on the same line (1) or not")),
          "efdd_difference": (dims, modal.frequency_efdd.values / np.array(f_efdd) - 1,
                              cv.attrs("1", "camera EFDD / truth EFDD - 1")),
-         "fe_frequency": ("mode", fe_v, cv.attrs("Hz", "FE exact (as built, damaged)")),
+         "fe_frequency": ("mode", fe_v, cv.attrs("Hz", "exact: the truth's own model "
+                                                 f"({exact.attrs['model']}), as built, damaged")),
+         "nominal_fe_frequency": ("mode", f_nominal,
+                                  cv.attrs("Hz", "trussnb's FE model, as built, damaged (the "
+                                           "model the pipeline's models come from)")),
          "correlation": ("point", rho, cv.attrs("1", "Eq. 12, truth vs camera (z)"))},
         coords={"record": ("record", modal.record.values, cv.attrs("1", "samples analysed")),
                 "mode": ("mode", modal.mode.values, cv.attrs("1", "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
-        attrs={"method": method, "components": ",".join(components)})
+        attrs={"method": method, "components": ",".join(components),
+               "exact_model": exact.attrs["model"]})
+
+
+def truth_vertical_modes(case_folder: str | Path, nodes=None) -> xr.Dataset:
+    """The first three vertical bending modes of the truth's own model (evaluation only).
+
+    Read from ``truth_modes``, which stage 00 stores beside the truth
+    (:func:`trussnb.synth.world.truth_modes`): in the field world the
+    OpenSeesPy model's eigen solve, not trussnb's FE model.
+
+    Parameters
+    ----------
+    case_folder : path
+        The case folder.
+    nodes : array_like of int, optional
+        Nodes of the returned shapes (default the 16 sensors' nodes).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``frequency`` (mode) [Hz] and ``shape`` (mode, point) of the vertical
+        (``uz``) component at ``nodes``; ``mode`` 1, 2, 3; attribute ``model``.
+    """
+    modes = open_input(case_folder, "truth_modes")
+    nodes = build_truss().sensor_nodes if nodes is None else np.asarray(nodes)
+    order = modes.vertical_order.values
+    idx = [int(np.flatnonzero(order == k)[0]) for k in (1, 2, 3)]
+    shape = modes.shape.isel(mode=idx).sel(node=nodes, dof="uz").values
+    return xr.Dataset(
+        {"frequency": ("mode", modes.frequency.values[idx], cv.attrs("Hz", "exact frequency")),
+         "shape": (("mode", "point"), shape, cv.attrs("1", "vertical shape at the nodes"))},
+        coords={"mode": ("mode", [1, 2, 3], cv.attrs("1", "vertical mode"))},
+        attrs={"model": str(modes.attrs.get("model", "truth's model"))})
 
 
 def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
@@ -221,10 +317,16 @@ def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
 
 # ----- the evaluation rows of the stage table ------------------------------------
 def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
-    """This case's row of Table 3 (:func:`table3` of its ``displacement``),
-    written as ``table3``."""
+    """This case's row of Table 3 (:func:`table3` of its ``displacement``) with
+    its tracking-noise floor (:func:`conversion_floor`) and each conversion's
+    ratio to it, written as ``table3``."""
     folder = folder_of(params, folder)
     t3 = table3(open_input(folder, "displacement"), folder)
+    fl = conversion_floor(params, folder)
+    t3 = xr.merge([t3, fl], combine_attrs="override").assign(
+        floor_ratio=("conversion", t3.error_std.values / float(fl.floor),
+                     cv.attrs("1", "error std over the tracking-noise floor")))
+    t3.attrs.update(fl.attrs)
     cv.write_dataset(t3, case_file(folder, "table3"), settings=params.to_dict())
     return t3
 

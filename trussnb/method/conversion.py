@@ -49,7 +49,7 @@ from trussnb.method.calibration import Calibration, dlt
 from trussnb.model.structure import node_number
 
 __all__ = ["ReferenceClock", "fit_reference_clock", "reference_clock_offset", "align_reference",
-           "resample_reference", "error_std",
+           "resample_reference", "error_std", "pixel_to_metre_jacobian", "tracking_floor",
            "homography_tr", "tr_displacement", "correction_factors",
            "inv_displacement", "depth_interpolated_calibration", "eq10_objective",
            "optimise_inverse_projection", "GeometryOptimum", "DEPTH_BARS"]
@@ -89,6 +89,82 @@ def error_std(est: np.ndarray, true: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 # ----- TR / OPTTR -------------------------------------------------------------
+def pixel_to_metre_jacobian(calibration: Calibration, xyz: np.ndarray) -> np.ndarray:
+    """Metres per pixel at each point: the derivative of Eq. 4's inverse projection.
+
+    With the point's projective depth w held at its nominal value (as INV
+    does), X = S⁻¹ (w u, w v, w, 1)ᵀ is linear in (u, v): ∂X/∂u = w S⁻¹[:3, 0],
+    ∂X/∂v = w S⁻¹[:3, 1].
+
+    Parameters
+    ----------
+    calibration : Calibration
+        The DLT (Eq. 2–3).
+    xyz : array_like, shape (n, 3)
+        The points' nominal coordinates [m].
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 2)
+        ∂(X, Y, Z)/∂(u, v) [m/px] per point.
+
+    Examples
+    --------
+    A camera 4 m in front of the plane y = 0 with a 2000 px focal length sees
+    2 mm per pixel there:
+
+    >>> import numpy as np
+    >>> K = np.array([[2000.0, 0, 960], [0, 2000.0, 540], [0, 0, 1]])
+    >>> R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])   # looks along +y, z up
+    >>> P = K @ np.hstack([R, -R @ np.array([[0.0], [-4.0], [0.0]])])
+    >>> J = pixel_to_metre_jacobian(Calibration(P), np.zeros((1, 3)))
+    >>> np.round(J[0] * 1e3, 6) + 0.0    # mm per px: x with u, z against v
+    array([[ 2.,  0.],
+           [ 0.,  0.],
+           [ 0., -2.]])
+    """
+    xyz = np.atleast_2d(np.asarray(xyz, float))
+    w = calibration.projective_depth(xyz)
+    return w[:, None, None] * calibration.S_inv[None, :3, :2]
+
+
+def tracking_floor(calibration: Calibration, xyz: np.ndarray, sigma_uv: np.ndarray
+                   ) -> tuple[float, np.ndarray]:
+    """The error a conversion of one point cannot beat: white tracking noise in metres.
+
+    A white tracking error of standard deviation σ_u, σ_v [px] at a point
+    becomes, through Eq. 4's inverse projection at the point's depth
+    (:func:`pixel_to_metre_jacobian`), an error of covariance J diag(σ²) Jᵀ
+    in metres. Its x and z standard deviations, averaged as
+    :func:`error_std` averages the errors, are the floor of any conversion
+    that maps each point's own pixels to metres (TR, INV, the proposed
+    method); a conversion that combines points (the modal expansion) can go
+    below it.
+
+    Parameters
+    ----------
+    calibration : Calibration
+        The DLT (Eq. 2–3).
+    xyz : array_like, shape (n, 3)
+        The points' nominal coordinates [m].
+    sigma_uv : array_like, shape (n, 2)
+        Tracking error standard deviation per point and image axis (u, v) [px];
+        NaN for a point without a measurement (left out).
+
+    Returns
+    -------
+    figure : float
+        Mean over the points and the x and z components [m].
+    per_node : ndarray, shape (n, 2)
+        The x and z floor per point [m].
+    """
+    J = pixel_to_metre_jacobian(calibration, xyz)
+    sig = np.asarray(sigma_uv, float)
+    var = np.einsum("nij,nj->ni", J**2, sig**2)          # diag of J diag(σ²) Jᵀ
+    per = np.sqrt(var[:, list(EVAL_COMPONENTS)])
+    return float(np.nanmean(per)), per
+
+
 def homography_tr(uv: np.ndarray, xz: np.ndarray, span_m: float) -> tuple[np.ndarray, float]:
     """The tutorial's rectification: homography and pixel-to-metre factor.
 

@@ -15,6 +15,8 @@ video                       the video (codec of ``video.codec``)
 ``truth``                   evaluation only: 3-D displacement and rotation of
                             all 56 nodes at every frame instant, and modes
 ``truth_camera``            evaluation only: the true camera
+``truth_modes``             evaluation only: the modes of the truth's own model
+                            (:func:`trussnb.synth.world.truth_modes`)
 ``manifest``                settings, seed, files (written last: its presence
                             means the case is complete)
 ==========================  ===================================================
@@ -38,9 +40,9 @@ import xarray as xr
 from trussnb.io.progress import bar as progress_bar
 
 from trussnb.io import conventions as cv
-from trussnb.io.case import VIDEO_STEM, case_file, case_video
+from trussnb.io.case import EVALUATION_ONLY, VIDEO_STEM, case_file, case_video
 from trussnb.synth.camera import camera_from_params, check_view
-from trussnb.synth.world import case_model
+from trussnb.synth.world import case_model, truth_modes
 from trussnb.io.paths import case_dir
 from trussnb.model.structure import build_truss
 from trussnb.io.video import VideoWriter, video_suffix
@@ -52,8 +54,8 @@ __all__ = ["CALIBRATION_NODES", "generate_case", "ensure_case", "render_video", 
            "DATA_SECTIONS"]
 
 #: What stage 00 writes (keys of :data:`trussnb.io.case.FILES`; the video besides).
-_WRITES = ("truth", "truth_camera", "picked_points", "sensor_points", "reference_displacement",
-           "fixed_points", "lens_target", "manifest")
+_WRITES = ("truth", "truth_modes", "truth_camera", "picked_points", "sensor_points",
+           "reference_displacement", "fixed_points", "lens_target", "manifest")
 
 #: Calibration nodes a user would pick: (chord, plane, station). Two depth
 #: levels, y = 0 (near) and y = 0.3937 (far), both chords: not coplanar.
@@ -194,6 +196,7 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
     truth.attrs["case"] = case
     cv.write_dataset(truth, files["truth"], settings=settings)
     files["truth_camera"].write_text(camera.to_json())
+    cv.write_dataset(truth_modes(params, built), files["truth_modes"], settings=settings)
 
     # picked points: clicked on the first frame (where the lens and the camera's
     # pose at that instant put them), nominal coordinates
@@ -269,7 +272,7 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
     manifest = {"case": case, "profile": params.profile, "seed": seed,
                 "frames": int(len(u)), "render_fps": round(fps, 2),
                 "files": {k: p.name for k, p in files.items()},
-                "evaluation_only": [files["truth"].name, files["truth_camera"].name],
+                "evaluation_only": [files[k].name for k in EVALUATION_ONLY],
                 "settings": settings}
     tmp = files["manifest"].with_suffix(".tmp")
     tmp.write_text(json.dumps(manifest, indent=1))
@@ -308,6 +311,14 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
         manifest = json.loads(files["manifest"].read_text())
         if _data_settings(manifest.get("settings", {})) == _data_settings(
                 json.loads(json.dumps(params.to_dict()))):
+            if "truth_modes" not in manifest["files"]:   # a case made before stage 00 wrote it
+                cv.write_dataset(truth_modes(params), files["truth_modes"],
+                                 settings=params.to_dict())
+                manifest["files"]["truth_modes"] = files["truth_modes"].name
+                manifest["evaluation_only"] = [files[k].name for k in EVALUATION_ONLY]
+                tmp = files["manifest"].with_suffix(".tmp")
+                tmp.write_text(json.dumps(manifest, indent=1))
+                os.replace(tmp, files["manifest"])
             return {k: out / v for k, v in manifest["files"].items()}
     return generate_case(params, out, jobs=jobs, progress=progress)
 

@@ -14,7 +14,7 @@ import xarray as xr
 from trussnb.model.fe import FEModel, modal_analysis
 from trussnb.model.structure import build_truss
 
-__all__ = ["CaseModel", "as_built_scale", "case_model"]
+__all__ = ["CaseModel", "as_built_scale", "case_model", "truth_modes"]
 
 
 @dataclass
@@ -51,3 +51,47 @@ def case_model(params, *, as_built: bool = True) -> CaseModel:
     f = model.damage_factors(params["damage.member"], params["damage.reduction"])
     return CaseModel(model, f, params["material.youngs_modulus"],
                      params["material.shear_modulus"], params["material.density"])
+
+
+def truth_modes(params, built: CaseModel | None = None, n_modes: int = 20) -> xr.Dataset:
+    """The natural modes of the model the case's truth is generated from (evaluation only).
+
+    The "exact" column of Table 4 and Figs. 8 and 11: in the paper world the
+    truth is the modal superposition of trussnb's own as-built FE model
+    (:meth:`CaseModel.modes`), in the field world the OpenSeesPy model of
+    :func:`trussnb.synth.opensees_truth.build_field_model` with the same
+    as-built geometry, material, damage and imperfection seed as
+    :func:`trussnb.synth.field.field_truth`'s record. Stage 00 stores it
+    beside the truth (``truth_modes``).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``truth.engine`` chooses the model).
+    built : CaseModel, optional
+        :func:`case_model` of ``params`` (as built), if already made.
+    n_modes : int, optional
+        Lowest modes computed.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``frequency`` (mode) [Hz], ``shape`` (mode, node, dof) at the 56
+        joints, ``vertical_order`` (mode): 1, 2, 3 … for the vertical bending
+        modes, 0 for the others; attribute ``model`` names the model.
+    """
+    built = case_model(params, as_built=True) if built is None else built
+    if params["truth.engine"] == "opensees":
+        from trussnb.synth.opensees_truth import (FieldModelOptions, build_field_model,
+                                                  field_modes)
+
+        model = build_field_model(
+            built.model.truss, e_factors=built.e_factors,
+            options=FieldModelOptions(youngs_modulus=built.E, shear_modulus=built.G,
+                                      density=built.density))
+        modes, name = field_modes(model, n_modes=n_modes), "OpenSeesPy field model (the truth's)"
+    else:
+        modes, name = built.modes(n_modes), "trussnb FE model, as built (the truth's)"
+    out = modes[["frequency", "shape", "vertical_order"]]
+    out.attrs = {"model": name, "case": params.case}
+    return out
