@@ -98,8 +98,8 @@ else:
 
 # %%
 if user:  # the measured motion alone
-    plots.plot_track_comparison(ds.time.values, None, {'tracked': ds.displacement_px.sel(point=roi, axis='v').values}, t_max=1.0);
+    plots.plot_track_comparison(ds.time.values, None, {'tracked': ds.displacement_px.sel(point=roi, axis='v').values}, t_max=1.0, point=str(roi));
 else:
     k = 'S5'
     truth_v = errs['refined, filtered'].true_displacement.sel(point=k, axis='v').values
-    plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel(point=k, axis='v').values for name, r in runs.items()}, t_max=1.0);
+    plots.plot_track_comparison(ds.time.values, truth_v, {name: r.displacement_px.sel(point=k, axis='v').values for name, r in runs.items()}, t_max=1.0, point=k);

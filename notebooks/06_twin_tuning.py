@@ -111,7 +111,7 @@ if dmg is None:
 else:
     print(f"the localisation twin: {dmg.attrs['cross_frame_note']}")
     print(f"damage {'DETECTED' if dmg.attrs['detected'] else 'not detected'}: p = {dmg.attrs['p_value']:.3g} (level {dmg.attrs['alpha']}); "
-          f"best member {int(dmg.candidate_member[0])} (Table 1 index {int(dmg.candidate_index[0])}), "
+          f"best: member {int(dmg.candidate_index[0])} of Table 1 (FE member {int(dmg.candidate_member[0])}), "
           f"E reduced by {float(dmg.candidate_reduction[0]):.2f}, interval {dmg.attrs['reduction_interval']}"
           + ("" if dmg.attrs['single_member_fits'] else
              f"; but no single member's loss explains the changes within their errors (J = {float(dmg.candidate_objective[0]):.0f} for {dmg.attrs['n_observations']} observations): read the ranking with care"))
@@ -130,6 +130,8 @@ if dmg is not None:
         from trussnb.model.structure import build_truss
 
         true = build_truss().member_by_index(params['damage.member'])
-        print(f"true member {true} (Table 1 index {params['damage.member']}), reduction {params['damage.reduction']}: "
-              f"its group's rank {true_rank(dmg, true) or '> 10'}")
+        rank = true_rank(dmg, true)
+        shown = rank if rank is not None else f"not in the top {int(dmg.candidate_member.size)}"
+        print(f"true: member {params['damage.member']} of Table 1 (FE member {true}), "
+              f"reduction {params['damage.reduction']}: its group's rank {shown}")
     plots.plot_localisation(dmg, true_member=true);

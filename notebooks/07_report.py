@@ -90,7 +90,7 @@ report.table2(profile, world=world)
 
 # %%
 t3 = report.table3_table(profile, found, world=world).rename(index=label)
-t3.round(3)
+report.for_display(t3)
 
 # %%
 m = t3.loc['mean']
@@ -121,7 +121,7 @@ display(both.round(3)) if len(both) else print('only one world has results in th
 # %%
 t4 = report.table4_table(profile, found, world=world).rename(index=label, level='case')
 print('record:', t4.attrs['record'])
-t4.round(3)
+report.for_display(t4)
 
 # %% [markdown]
 # Measurement fidelity (camera vs truth, same estimator, same samples), counted over cases and records: same FDD bin, EFDD within 0.1 %, MAC at least 0.99.
@@ -152,7 +152,7 @@ plots.plot_correlation_heatmap(rho);
 if case_file(case_dir(REFERENCE_CASE, profile, world), 'twin').exists():
     t5 = report.table5_table(profile, world=world)
     print(f"{t5.attrs['n_ties']} tied grid points: E/rho factor {t5.attrs['E_over_rho']:.4f}, G/E factor {t5.attrs['G_over_E']:.4f}")
-    display(t5.round(4))
+    display(report.for_display(t5, 4))
 else:
     print('the undamaged case has no tuned twin (notebook 06) yet')
 

@@ -66,3 +66,59 @@ def test_an_empty_case_list_means_no_case(tmp_outputs):
     _write_table3("undamaged", np.arange(7.0))
     assert report.available_cases("quick", "table3") == ["undamaged"]
     assert report.available_cases("quick", "table3", []) == []
+
+
+def test_the_papers_unprinted_cells_show_a_dash_and_ours_stay_numbers(tmp_outputs):
+    _write_table3("undamaged", [1, 2, 3, 4, 5, 6, 7])
+    _write_table3("damage07", [2, 2, 2, 2, 2, 2, 2])
+    shown = report.for_display(report.table3_table("quick"))
+    assert shown.loc["damage07", ("HA/TR", "paper")] == "—"       # the paper prints no row
+    assert shown.loc["undamaged", ("OPTME/MX", "paper")] == "—"   # not a paper method
+    assert shown.loc["undamaged", ("OPTME/INV", "paper")] == 4.75
+    assert shown[("proposed", "ours")].dtype.kind == "f"           # ours untouched
+
+
+def _damage(members, indices, interval=(0.3, 0.5)):
+    n = len(members)
+    return xr.Dataset(
+        {"candidate_objective": ("rank", np.arange(1.0, n + 1) * 10),
+         "candidate_member": ("rank", np.asarray(members)),
+         "candidate_index": ("rank", np.asarray(indices)),
+         "candidate_group": ("rank", [str(m) for m in members]),
+         "profile": ("reduction", np.linspace(50, 1, 20)),
+         },
+        coords={"rank": np.arange(1, n + 1), "reduction": np.linspace(0, 0.95, 20)},
+        attrs={"level": 0.9, "reduction_interval": list(interval)})
+
+
+def test_the_localisation_figure_marks_the_truth_only_when_it_is_among_the_bars():
+    from trussnb import plots
+    from trussnb.evaluate.damage import true_rank
+
+    d = _damage([28, 4, 9], [16, 5, 0])
+    fig = plots.plot_localisation(d, true_member=4)
+    a1, a2 = fig.axes[:2]
+    assert "marked" in a1.get_title()
+    assert [t.get_text() for t in a1.get_xticklabels()] == ["16", "5", "FE 9"]
+    assert any("interval 0.30–0.50" in t.get_text() for t in a2.get_legend().get_texts())
+    fig = plots.plot_localisation(d, true_member=77)
+    assert "not among these 3" in fig.axes[0].get_title()
+    assert true_rank(d, 4) == 2 and true_rank(d, 77) is None
+    fig = plots.plot_localisation(_damage([28], [16], (np.nan, np.nan)), true_member=28)
+    assert "no interval" in fig.axes[1].get_title()
+
+
+def test_a_sensor_without_a_measurement_raises_no_empty_slice_warning():
+    import warnings
+
+    from trussnb import plots
+    from trussnb.method.conversion import _demean
+
+    a = np.c_[np.arange(5.0), np.full(5, np.nan)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        d = _demean(a)
+        plots.plot_node_errors(np.array([[1e-4, 2e-4], [np.nan, np.nan]]),
+                               np.array([[1e-4, 1e-4], [np.nan, np.nan]]), ["S1", "S2"])
+    np.testing.assert_allclose(d[:, 0], np.arange(5.0) - 2)
+    assert np.isnan(d[:, 1]).all()

@@ -306,13 +306,17 @@ def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
 
 
 def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
-                          axis_name: str = "v", t_max: float | None = None):
+                          axis_name: str = "v", t_max: float | None = None,
+                          point: str | None = None):
     """The paper's Fig. 5(c): one node's pixel displacement under several
     settings against the truth, with each setting's error std in the legend.
-    ``truth=None`` (a user's case): the series alone, one panel."""
+    ``truth=None`` (a user's case): the series alone, one panel. ``point``:
+    the sensor shown, named in the title."""
     m = slice(None) if t_max is None else time <= t_max
+    title = (f"sensor {point}: " if point else "") + f"{axis_name} pixel displacement"
     if truth is None:
         fig, ax = plt.subplots(figsize=(11, 3.4))
+        ax.set_title(title, fontsize=10)
         for (name, y), c in zip(series.items(), _camera_shades(len(series))):
             ax.plot(time[m], y[m], lw=0.9, color=c, label=name)
         ax.set_ylabel(f"{axis_name} displacement [px]")
@@ -321,6 +325,7 @@ def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
         fig.tight_layout()
         return fig
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    a1.set_title(title + ", tracked against the truth", fontsize=10)
     a1.plot(time[m], truth[m], color=SOURCE_COLOURS["truth"], lw=1.6, label="truth")
     for (name, y), c in zip(series.items(), _camera_shades(len(series))):
         e = np.nanstd(y - truth)
@@ -344,8 +349,13 @@ def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
     x = np.arange(len(labels))
     fig, ax = plt.subplots(figsize=(11, 3.6))
     light, dark = _camera_shades(2)
-    ax.bar(x - 0.2, 1e3 * np.nanmean(before, axis=1), 0.4, color=light, label=names[0])
-    ax.bar(x + 0.2, 1e3 * np.nanmean(after, axis=1), 0.4, color=dark, label=names[1])
+
+    def node_mean(e):   # a node without a measurement: no bar (and no empty-slice warning)
+        e = np.asarray(e, float)
+        n = np.isfinite(e).sum(axis=1)
+        return np.where(n > 0, np.nansum(e, axis=1) / np.maximum(n, 1), np.nan)
+    ax.bar(x - 0.2, 1e3 * node_mean(before), 0.4, color=light, label=names[0])
+    ax.bar(x + 0.2, 1e3 * node_mean(after), 0.4, color=dark, label=names[1])
     ax.set_xticks(x, labels)
     ax.set_ylabel("error std [mm]")
     ax.set_title("undamaged case: error per sensor (mean of x and z)")
@@ -697,34 +707,51 @@ def plot_localisation(damage: xr.Dataset, *, true_member: int | None = None):
     """Where is the damage (issue 18): the ranked members' least J, and J of the best
     member over the reductions with the interval's threshold.
 
-    damage : the ``damage`` dataset of stage 06b; true_member : a member position to
-    mark (evaluation only).
+    Parameters
+    ----------
+    damage : xarray.Dataset
+        The ``damage`` dataset of stage 06b.
+    true_member : int, optional
+        The FE member (position in the structure's member list) to mark
+        (evaluation only); the title says when it is not among the candidates.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     from scipy import stats
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 3.6))
     J = damage.candidate_objective.values
-    names = [f"{m}" + (f"\n(#{i})" if i else "") for m, i in
+    # a member is named by its Table 1 number where it has one, else "FE <position>"
+    names = [f"{i}" if i else f"FE {m}" for m, i in
              zip(damage.candidate_member.values, damage.candidate_index.values)]
     colours = [SOURCE_COLOURS["camera"]] * len(J)
-    if true_member is not None:
+    shown = true_member is not None and true_member in {int(m) for m in
+                                                        damage.candidate_member.values}
+    if shown:
         colours = [SOURCE_COLOURS["truth"] if int(m) == true_member else c
                    for m, c in zip(damage.candidate_member.values, colours)]
     a1.bar(np.arange(len(J)), J - J.min() + 1e-3, color=colours)
     a1.set_yscale("log")
     a1.set_xticks(np.arange(len(J)), names, fontsize=7)
-    a1.set_xlabel("member (Table 1 index)")
+    a1.set_xlabel("member (Table 1 number; FE position where it has none)")
     a1.set_ylabel("J − J_min")
     chi = stats.chi2.ppf(damage.attrs["level"], 1)
     a1.axhline(chi, color="k", lw=0.7, ls="--", label=f"χ²₁({damage.attrs['level']:.0%})")
     a1.legend(fontsize=LEGEND_SIZE)
-    a1.set_title("ranked candidates" + (" (truth's member marked)" if true_member is not None
-                                        else ""), fontsize=10)
+    note = ("" if true_member is None else " (the truth's member marked)" if shown
+            else f" (the truth's member is not among these {len(J)})")
+    a1.set_title("ranked candidates" + note, fontsize=10)
     r, prof = damage.reduction.values, damage.profile.values
-    a2.plot(r, prof, color=SOURCE_COLOURS["camera"])
-    a2.axhline(np.nanmin(prof) + chi, color="k", lw=0.7, ls="--")
-    lo, hi = damage.attrs["reduction_interval"]
-    a2.axvspan(lo, hi, color=SOURCE_COLOURS["camera"], alpha=0.15, lw=0, label="interval")
+    a2.plot(r, prof, color=SOURCE_COLOURS["camera"], label="J of the best member")
+    a2.axhline(np.nanmin(prof) + chi, color="k", lw=0.7, ls="--", label="J_min + χ²₁")
+    lo, hi = (float(v) for v in damage.attrs["reduction_interval"])
+    if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
+        a2.axvspan(lo, hi, color=SOURCE_COLOURS["camera"], alpha=0.25, lw=0,
+                   label=f"interval {lo:.2f}–{hi:.2f}")
+    else:
+        a2.set_title("no interval: the profile does not cross the threshold", fontsize=9)
     a2.set_yscale("log")
     a2.set_xlabel("reduction of E of the best member")
     a2.set_ylabel("J")

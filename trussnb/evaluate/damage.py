@@ -23,12 +23,13 @@ from trussnb.stages.table import REFERENCE_CASE
 __all__ = ["true_rank", "damage_table"]
 
 
-def true_rank(ds, member: int) -> int:
-    """The first rank whose group holds ``member`` (0: not among the candidates)."""
+def true_rank(ds, member: int) -> int | None:
+    """The first rank whose group holds the FE member ``member`` (None: not among the
+    candidates)."""
     for r, g in zip(ds["rank"].values, ds.candidate_group.values):
         if member in {int(x) for x in str(g).split()}:
             return int(r)
-    return 0
+    return None
 
 
 def damage_table(profile: str, cases: Sequence[str] | None = None, *,
@@ -72,7 +73,9 @@ def damage_table(profile: str, cases: Sequence[str] | None = None, *,
                 "measured [%]": 100 * d, "CI low [%]": 100 * (d - z * se),
                 "CI high [%]": 100 * (d + z * se),
                 "detected": bool(ds.attrs["detected"]), "p": float(ds.attrs["p_value"]),
-                "true member's rank": rank, "top 3 (Table 1 index)": top,
+                "true member's rank": (rank if rank is not None
+                                       else f"not in the top {ds.sizes['rank']}"),
+                "top 3 (Table 1 members)": top,
                 "estimated reduction": float(ds.candidate_reduction[0]),
                 "reduction interval": tuple(np.round(ds.attrs["reduction_interval"], 2))}
     t = pd.DataFrame.from_dict(rows, orient="index")

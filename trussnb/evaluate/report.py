@@ -22,7 +22,7 @@ from trussnb.io.paths import case_dir
 from trussnb.stages.table import REFERENCE_CASE
 
 __all__ = ["case_status", "available_cases", "combine", "table2", "table3", "table3_table",
-           "floor_table",
+           "floor_table", "for_display",
            "table3_worlds", "table4", "table4_table", "camera_interval", "modal_targets",
            "table5_table",
            "correlation", "damaged_twins", "seed_note", "stored_seeds"]
@@ -155,6 +155,33 @@ def floor_table(profile: str, cases: Sequence[str] | None = None, *, world: str 
         out[f"{METHOD_LABELS.get(str(m), str(m))} / floor"] = t3.floor_ratio.sel(
             conversion=m).values
     out.loc["mean"] = out.mean()
+    return out
+
+
+def for_display(table: pd.DataFrame, decimals: int = 3) -> pd.DataFrame:
+    """A report table rounded for the eye, the paper's empty cells shown as "—".
+
+    The paper prints some cases and methods only; its columns (those whose name
+    holds "paper") are NaN elsewhere, which reads as a failure. Numbers stay
+    numbers in the other columns.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A table of this module (flat or (method, source) columns).
+    decimals : int, optional
+        Decimals kept.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    out = table.round(decimals)
+
+    def is_paper(c):
+        return "paper" in (" ".join(map(str, c)) if isinstance(c, tuple) else str(c))
+    for c in [c for c in out.columns if is_paper(c)]:
+        out[c] = out[c].astype(object).where(out[c].notna(), "—")
     return out
 
 

@@ -622,7 +622,13 @@ def depth_interpolated_calibration(uv: np.ndarray, xyz: np.ndarray, nodes, *,
 
 
 def _demean(a: np.ndarray) -> np.ndarray:
-    return a - np.nanmean(a, axis=0, keepdims=True)
+    """``a`` less its mean over time; a channel with no finite sample (a sensor without a
+    measurement) stays NaN, without numpy's empty-slice warning."""
+    ok = np.isfinite(a)
+    n = ok.sum(axis=0, keepdims=True)
+    mean = np.where(n > 0, np.where(ok, a, 0.0).sum(axis=0, keepdims=True) / np.maximum(n, 1),
+                    np.nan)
+    return a - mean
 
 
 def eq10_objective(cal: Calibration, uv0, xyz, d_px, ref, scale) -> float:

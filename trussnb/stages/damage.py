@@ -222,8 +222,8 @@ def damage_summary(ds: xr.Dataset):
                           "twin's nearest mode [%]": 100 * ds.neighbour_gap.values,
                           "shape changes localise": ds.shape_used.values.astype(bool)},
                          index=pd.Index(ds.mode.values, name="mode"))
-    cand = pd.DataFrame({"member": ds.candidate_member.values,
-                         "Table 1 index": ds.candidate_index.values,
+    cand = pd.DataFrame({"member (Table 1; 0: none)": ds.candidate_index.values,
+                         "FE member (position)": ds.candidate_member.values,
                          "reduction": ds.candidate_reduction.values,
                          "J": ds.candidate_objective.values,
                          "cannot tell from": ds.candidate_group.values},

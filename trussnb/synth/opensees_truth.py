@@ -1161,6 +1161,19 @@ def out_of_span_share(u, basis) -> float:
     return float(np.sum(res**2) / np.sum(u**2))
 
 
+def _shape_out_of_span(shape: np.ndarray, basis: np.ndarray) -> float:
+    """Share of one shape vector's energy outside the span of ``basis`` (not demeaned)."""
+    coef, *_ = np.linalg.lstsq(basis, shape, rcond=None)
+    return float(np.sum((shape - basis @ coef) ** 2) / np.sum(shape**2))
+
+
+def _field_vertical_sensor_shapes(model: FieldModel, numbers, n_modes: int) -> list:
+    """The sensor (x, y, z) shapes of the field modes ``numbers`` (1-based), flattened."""
+    fld = field_modes(model, n_modes)
+    sensors = model.truss.sensor_nodes
+    return [fld.shape.values[m - 1][sensors - 1, :3].reshape(-1) for m in numbers]
+
+
 def compare_modes(model: FieldModel, n_modes: int = 40) -> dict:
     """The field model's first three vertical modes against the nominal model's.
 
@@ -1251,6 +1264,9 @@ def independence_report(truss: Truss | None = None, *, e_factors=None,
         The :func:`compare_modes` entries, plus ``n_expansion_modes``,
         ``out_of_span_share`` (record at ``rate_hz``),
         ``out_of_span_share_video`` (at the frame instants),
+        ``out_of_span_share_axis`` ({"x", "y", "z"}: each axis's sensor motion
+        against the basis's rows of that axis), ``shape_out_of_span`` (the
+        matched field modes' sensor shapes' share outside the basis),
         ``rms_vertical_m`` and ``rms_lateral_m`` (the two target nodes),
         ``response_wall_s`` and ``total_mass_kg``.
     """
@@ -1274,6 +1290,12 @@ def independence_report(truss: Truss | None = None, *, e_factors=None,
         "n_expansion_modes": int(K),
         "out_of_span_share": out_of_span_share(u, basis),
         "out_of_span_share_video": out_of_span_share(u[::step], basis),
+        # per axis: the sensors' x, y or z motion against the basis's rows of that axis
+        "out_of_span_share_axis": {c: out_of_span_share(u[:, j::3], basis[j::3])
+                                   for j, c in enumerate("xyz")},
+        # the field model's first three vertical sensor shapes against the basis
+        "shape_out_of_span": [_shape_out_of_span(fld_shape, basis) for fld_shape in
+                              _field_vertical_sensor_shapes(model, out["field_modes"], n_modes)],
         "rms_vertical_m": rms(MIDSPAN_NODE, "z"),
         "rms_lateral_m": rms(TOP_MIDSPAN_NODE, "y"),
         "response_wall_s": float(response.attrs.get("wall_s", np.nan)),
