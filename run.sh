@@ -19,13 +19,37 @@ if [ "$(cat "$venv/.requirements.sha" 2>/dev/null)" != "$want" ]; then
   "$venv/bin/python" -m pip install -q --no-deps -e .
   echo "$want" > "$venv/.requirements.sha"
 fi
+# the same SIMD paths on every machine (trussnb/_reproducible.py says why)
+eval "$("$venv/bin/python" trussnb/_reproducible.py)"
 cmd="${1:-}"; shift || true
 case "$cmd" in
   main) exec "$venv/bin/python" -m trussnb main "$@" ;;
-  test) "$venv/bin/lint-imports" --no-cache
-        exec "$venv/bin/python" -m pytest "$@" ;;
+  test)
+    # the browser test (tests/test_browser.py) needs the system Chromium and its driver
+    if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
+      if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        echo "run.sh: installing chromium and chromium-driver (apt-get) for the browser test" >&2
+        export DEBIAN_FRONTEND=noninteractive
+        apt-get install -y -q --no-install-recommends chromium chromium-driver >/dev/null 2>&1 \
+          || { apt-get update -q >/dev/null \
+               && apt-get install -y -q --no-install-recommends chromium chromium-driver >/dev/null; } \
+          || echo "run.sh: could not install chromium; tests/test_browser.py will fail" >&2
+      else
+        echo "run.sh: no /usr/bin/chromium or /usr/bin/chromedriver, and not root: install the" \
+             "packages chromium and chromium-driver, or tests/test_browser.py fails" >&2
+      fi
+    fi
+    "$venv/bin/lint-imports" --no-cache
+    exec "$venv/bin/python" -m pytest "$@" ;;
   lab)
     root=(); [ "$(id -u)" = 0 ] && root=(--allow-root)   # containers run as root
-    exec "$venv/bin/jupyter" lab "${root[@]}" --notebook-dir="$PWD" "$@" ;;
+    # Ctrl-C: on a terminal JupyterLab asks to confirm; a second Ctrl-C within 5 s stops
+    # it. A shell that starts run.sh in the background makes it ignore SIGINT, which
+    # jupyter would inherit and never stop on: the default handler is set again here.
+    exec "$venv/bin/python" -c 'import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from jupyterlab.labapp import main
+sys.argv[0] = "jupyter-lab"
+sys.exit(main())' "${root[@]}" --notebook-dir="$PWD" "$@" ;;
   *) echo "usage: ./run.sh main|test|lab [args]" >&2; exit 2 ;;
 esac

@@ -311,5 +311,167 @@ def test_the_code_fingerprint_follows_the_case_code_only(tmp_path, monkeypatch):
     touch("trussnb/method/tracking.py")
     h1 = b.code_fingerprint()
     assert h1 != h0
-    touch("notebooks/03_tracking.py")
+    with open(tmp_path / "notebooks/03_tracking.py", "a") as fh:   # a line of its last cell
+        fh.write("x = 1\n")
     assert b.code_fingerprint() != h1
+
+
+def _copy_code(tmp_path, monkeypatch):
+    """The package and the notebooks copied to tmp_path, which the batch's code
+    fingerprint then reads."""
+    import trussnb.run.batch as b
+    from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT
+
+    shutil.copytree(PROJ_ROOT / "trussnb", tmp_path / "trussnb",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(NOTEBOOKS_DIR, tmp_path / "notebooks")
+    monkeypatch.setattr(b, "PROJ_ROOT", tmp_path)
+    monkeypatch.setattr(b, "NOTEBOOKS_DIR", tmp_path / "notebooks")
+    return b
+
+
+def test_a_save_that_rewrites_only_the_header_keeps_the_cases_current(tmp_path, monkeypatch):
+    """jupytext rewrites a notebook's YAML header on every save from JupyterLab
+    (format_version, jupytext_version, the running kernel's display_name): the
+    code fingerprint reads the cells, so that is no change; a cell's source or
+    tags are."""
+    import jupytext
+
+    b = _copy_code(tmp_path, monkeypatch)
+    h0 = b.code_fingerprint()
+    src = tmp_path / "notebooks" / "03_tracking.py"
+    text0 = src.read_text()
+    nb = jupytext.read(src)
+    nb.metadata["jupytext"]["text_representation"].update(format_version="1.3",
+                                                          jupytext_version="1.19.8")
+    nb.metadata["kernelspec"]["display_name"] = "Python 3 (ipykernel)"
+    jupytext.write(nb, src, fmt="py:percent")
+    assert src.read_text() != text0 and "jupytext_version: 1.19.8" in src.read_text()
+    assert b.code_fingerprint() == h0
+    nb.cells[-1].source += "\nx = 1"
+    jupytext.write(nb, src, fmt="py:percent")
+    h1 = b.code_fingerprint()
+    assert h1 != h0
+    cell = next(c for c in nb.cells if "parameters" in c.metadata.get("tags", []))
+    cell.metadata["tags"] = []                                 # papermill's parameters cell
+    jupytext.write(nb, src, fmt="py:percent")
+    assert b.code_fingerprint() not in (h0, h1)
+
+
+def test_an_executed_copy_is_a_plain_notebook():
+    """The notebook the batch executes carries no jupytext pairing (JupyterLab would
+    look for its .py beside the executed copy and refuse to open it), and keeps the
+    cells, the parameters tag and the batch's kernel."""
+    import jupytext
+
+    from trussnb.run.batch import notebook_source, read_notebook
+
+    for name in (*NOTEBOOKS, "07_report"):
+        nb = read_notebook(name)
+        assert "jupytext" not in nb.metadata, name
+        assert nb.metadata["kernelspec"]["name"] == "python3"
+        src = jupytext.read(notebook_source(name))
+        assert "formats" in src.metadata["jupytext"]    # the source is paired; the copy not
+        assert [c.source for c in nb.cells] == [c.source for c in src.cells]
+        assert any("parameters" in c.metadata.get("tags", []) for c in nb.cells), name
+
+
+def test_a_case_whose_stage_writes_nothing_optional_is_up_to_date(tmp_path, monkeypatch):
+    """A user case without a baseline visit writes no damage dataset (stage 06 has
+    nothing to compare with): a passed run without it is complete; one that wrote
+    it must keep it."""
+    from trussnb.run.batch import case_fingerprint, why_rerun, write_stamp
+    from trussnb.stages.table import optional_datasets
+
+    monkeypatch.setenv("TRUSSNB_OUTPUTS", str(tmp_path / "outputs"))
+    assert optional_datasets("mybridge", "user") == ["damage"]
+    everything = case_outputs("mybridge", "quick", "user")
+    required = case_outputs("mybridge", "quick", "user", required=True)
+    assert "damage.nc" in [f.name for f in everything]
+    assert "damage.nc" not in [f.name for f in required]
+    assert set(required) < set(everything)
+    fp = {"fingerprint": "f", "parameters": "p", "code": "c", "reference case": ""}
+    for f in required:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text("")
+    write_stamp("mybridge", "quick", world="user", fingerprint="f", parts=fp, status="passed",
+                outputs=[f.name for f in everything if f.exists()])
+    assert why_rerun("mybridge", "quick", fp, "user") is None
+    # a run that wrote it lists it: it is then an output like the others
+    dmg = next(f for f in everything if f.name == "damage.nc")
+    dmg.write_text("")
+    write_stamp("mybridge", "quick", world="user", fingerprint="f", parts=fp, status="passed",
+                outputs=[f.name for f in everything if f.exists()])
+    dmg.unlink()
+    assert why_rerun("mybridge", "quick", fp, "user") == "1 output(s) missing (damage.nc)"
+    # a required output missing is a rerun whatever the stamp lists
+    required[1].unlink()
+    assert why_rerun("mybridge", "quick", fp, "user").startswith("2 output(s) missing")
+
+
+def test_an_interrupted_batch_says_so_in_one_line_and_keeps_what_it_had(tmp_path):
+    """Ctrl-C (SIGINT to the batch's process group, as a terminal sends it) while a
+    notebook runs: exit 130 with one line and no traceback; the running case is
+    stamped "interrupted", the case that never started keeps its stamp, the previous
+    executed notebook and its log are as they were, and no kernel is left running."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import nbformat
+    import psutil
+
+    from trussnb.run.batch import partial_notebook
+
+    params = _params_copy(tmp_path)
+    outputs = tmp_path / "outputs"
+    und, d01 = outputs / "quick" / "undamaged", outputs / "quick" / "damage01"
+    und.mkdir(parents=True)
+    d01.mkdir(parents=True)
+    previous = und / "00_pbgm.undamaged.ipynb"
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("the previous run")])
+    nbformat.write(nb, previous)
+    (und / "00_pbgm.undamaged.log").write_text("the previous log\n")
+    before = previous.read_bytes()
+    (d01 / "batch.json").write_text('{"status": "passed", "fingerprint": "earlier"}')
+    env = dict(os.environ, TRUSSNB_OUTPUTS=str(outputs), TRUSSNB_PARAMS=str(params))
+    proc = subprocess.Popen([sys.executable, "-m", "trussnb", "batch", "--cases", "undamaged",
+                             "damage01", "--jobs", "1", "--no-report"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    running = partial_notebook(previous)[0]
+    try:
+        t0 = time.time()
+        while not running.exists() and proc.poll() is None and time.time() - t0 < 120:
+            time.sleep(0.2)
+        assert running.exists(), "00_pbgm never started"
+        time.sleep(2)                                     # the kernel is executing cells
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    text = out + err
+    assert proc.returncode == 130, text
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    said = [ln for ln in text.splitlines() if "interrupted" in ln]
+    assert said == ["interrupted: 0 case(s) done, 1 stopped (undamaged), the rest (1) not run; "
+                    "run again to resume"], text
+    assert previous.read_bytes() == before
+    assert (und / "00_pbgm.undamaged.log").read_text() == "the previous log\n"
+    assert not [f.name for f in und.iterdir() if ".partial." in f.name]
+    assert json.loads((und / "batch.json").read_text())["status"] == "interrupted"
+    assert (d01 / "batch.json").read_text() == '{"status": "passed", "fingerprint": "earlier"}'
+    time.sleep(1)
+    left = []
+    for p in psutil.process_iter():
+        with contextlib.suppress(psutil.Error):
+            if p.environ().get("TRUSSNB_OUTPUTS") == str(outputs):
+                left.append(p.cmdline()[:3])
+    assert not left, left
+    with _env(TRUSSNB_OUTPUTS=outputs, TRUSSNB_PARAMS=params):
+        tasks, fp, _ = plan(["undamaged"], "quick")
+        assert fp["undamaged"]["reason"] == "last run interrupted" and len(tasks) == len(NOTEBOOKS)

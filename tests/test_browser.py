@@ -1,16 +1,22 @@
-"""The picking notebook in a real browser (issue 17, item 3).
+"""JupyterLab in a real browser: the picking notebook, opening an
+executed notebook, saving a stage notebook.
 
 Headless Chromium (the Debian packages ``chromium`` and ``chromium-driver``,
-which ``.ci/run`` installs as root), driven by Selenium with the system driver
-(nothing downloaded at run time), opens ``notebooks/pick_points`` in a running
-JupyterLab, runs it, clicks six targets on the frame (snapping off, the fixed
-zoom of the figure as drawn), saves, and the CSV is checked against the targets'
-image positions (±1 image px). The screenshot is kept in the test's folder
-(and copied to ``$TRUSSNB_BROWSER_SHOT`` when set). Without the browser the
-test fails and says why; it does not skip.
+which ``./run.sh test`` installs as root), driven by Selenium with the system driver
+(nothing downloaded at run time), against one JupyterLab for the module:
+
+* the picking notebook: opened, run, six targets clicked on the frame (snapping
+  off, the fixed zoom of the figure as drawn), saved, and the CSV checked against
+  the targets' image positions (±1 image px). The screenshot is kept in the
+  test's folder (and copied to ``$TRUSSNB_BROWSER_SHOT`` when set);
+* an executed report, as the batch saves it, opens without "File Load Error"
+  and shows its cells and outputs (a copy still paired with its ``.py`` does not);
+* Ctrl+S on a stage notebook rewrites its header and leaves the batch's code
+  fingerprint as it was.
+
+Without the browser the tests fail and say why; they do not skip.
 """
 import io
-import json
 import os
 import shutil
 import socket
@@ -37,7 +43,7 @@ def _need_browser():
     if missing:
         pytest.fail(f"the browser test needs {', '.join(missing)}: install the Debian packages "
                     f"chromium and chromium-driver (as root: apt-get install chromium "
-                    f"chromium-driver; .ci/run does) — not skipped", pytrace=False)
+                    f"chromium-driver; ./run.sh test does) — not skipped", pytrace=False)
 
 
 def _free_port() -> int:
@@ -46,31 +52,56 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture()
-def lab(tmp_path):
-    """A JupyterLab on tmp_path with the picking notebook prepared for a frame with six
-    bright targets at known pixels."""
+class Lab:
+    """A running JupyterLab serving ``folder``: :meth:`url` of a file in a workspace of
+    its own (so that no tab of another test is restored)."""
+
+    def __init__(self, port: int, token: str, folder: Path):
+        self.port, self.token, self.folder = port, token, folder
+
+    def url(self, path: str, workspace: str) -> str:
+        return (f"http://127.0.0.1:{self.port}/lab/workspaces/{workspace}/tree/{path}"
+                f"?reset&token={self.token}")
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """A JupyterLab (one for the module) on a folder holding the picking notebook
+    prepared for a frame with six bright targets at known pixels, an executed
+    ``07_report`` made by the batch's own path, a control copy of it still paired
+    with its ``.py``, and a copy of the package and the notebooks' sources."""
     import cv2
-    import jupytext
+    import nbformat
     import papermill as pm
 
+    from trussnb.io.paths import PROJ_ROOT
+    from trussnb.run.batch import NotebookTask, read_notebook, run_notebook
     from trussnb.io.video import VideoWriter
 
     _need_browser()
+    tmp_path = tmp_path_factory.mktemp("lab")
     img = np.full((360, 640), 60, np.uint8)
     for u, v in TARGETS:
         cv2.circle(img, (u, v), 6, 255, -1)          # a disk centred on the pixel (u, v)
     with VideoWriter(tmp_path / "frame.mp4", 30.0, (640, 360), codec="mp4v") as vw:
         for _ in range(3):
             vw.write(img)
-    jupytext.write(jupytext.read(NOTEBOOKS_DIR / "pick_points.py"), tmp_path / "src.ipynb")
+    nbformat.write(read_notebook("pick_points"), tmp_path / "src.ipynb")  # the batch's conversion
     pm.execute_notebook(str(tmp_path / "src.ipynb"), str(tmp_path / "pick.ipynb"),
                         parameters={"video": str(tmp_path / "frame.mp4"),
                                     "out": str(tmp_path / "picked"), "snap": "off"},
                         prepare_only=True)
-    nb = json.loads((tmp_path / "pick.ipynb").read_text())
-    nb["metadata"].pop("jupytext", None)       # a plain notebook, not a jupytext pair
-    (tmp_path / "pick.ipynb").write_text(json.dumps(nb))
+    # the report as the batch runs and saves it (no case has results: it stops, saying so)
+    rep = run_notebook(NotebookTask(None, "07_report",
+                                    {"profile": "quick", "world": "paper", "cases": [],
+                                     "by_hand": [], "left_out": {}},
+                                    str(tmp_path / "outputs" / "07_report.quick.ipynb")))
+    paired = nbformat.read(tmp_path / "outputs" / "07_report.quick.ipynb", as_version=4)
+    paired.metadata["jupytext"] = {"formats": "py:percent"}  # as executed copies were
+    nbformat.write(paired, tmp_path / "outputs" / "paired.ipynb")
+    shutil.copytree(PROJ_ROOT / "trussnb", tmp_path / "project" / "trussnb",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(NOTEBOOKS_DIR, tmp_path / "project" / "notebooks")
     port, token = _free_port(), "trussnb-browser-test"
     jupyter = Path(sys.executable).with_name("jupyter")
     log = open(tmp_path / "lab.log", "w")
@@ -87,7 +118,9 @@ def lab(tmp_path):
                 time.sleep(0.5)
         else:
             pytest.fail(f"JupyterLab did not start: {(tmp_path / 'lab.log').read_text()[-2000:]}")
-        yield f"http://127.0.0.1:{port}/lab/tree/pick.ipynb?token={token}", tmp_path
+        server = Lab(port, token, tmp_path)
+        server.report = rep
+        yield server
     finally:
         proc.terminate()
         try:
@@ -97,17 +130,12 @@ def lab(tmp_path):
         log.close()
 
 
-def test_six_clicks_in_jupyterlab_give_the_pixels_under_them(lab):
-    from PIL import Image
-    from scipy import ndimage
+@pytest.fixture(scope="module")
+def browser(lab):
+    """Headless Chromium (the system's, with its driver; nothing downloaded)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
-    from selenium.webdriver.common.action_chains import ActionChains
-    from selenium.webdriver.common.by import By
-    from selenium.webdriver.support import expected_conditions as EC
-    from selenium.webdriver.support.ui import WebDriverWait
 
-    url, folder = lab
     os.environ["SE_OFFLINE"] = "true"                 # no driver download, ever
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
@@ -115,6 +143,22 @@ def test_six_clicks_in_jupyterlab_give_the_pixels_under_them(lab):
               "--force-device-scale-factor=1"):
         opts.add_argument(a)
     d = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    try:
+        yield d
+    finally:
+        d.quit()
+
+
+def test_six_clicks_in_jupyterlab_give_the_pixels_under_them(lab, browser):
+    from PIL import Image
+    from scipy import ndimage
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as EC
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    url, folder = lab.url("pick.ipynb", "pick"), lab.folder
+    d = browser
     try:
         wait = WebDriverWait(d, 120)
         d.get(url)
@@ -164,9 +208,8 @@ def test_six_clicks_in_jupyterlab_give_the_pixels_under_them(lab):
                 break
             time.sleep(0.25)
         time.sleep(0.5)
-        d.save_screenshot(str(folder / "browser.png"))
     finally:
-        d.quit()
+        d.save_screenshot(str(folder / "browser.png"))
     if os.environ.get("TRUSSNB_BROWSER_SHOT"):
         shutil.copy(folder / "browser.png", os.environ["TRUSSNB_BROWSER_SHOT"])
     rows = (folder / "picked" / "fixed_points.csv").read_text().split()[1:]
@@ -175,3 +218,93 @@ def test_six_clicks_in_jupyterlab_give_the_pixels_under_them(lab):
     for e in expected:                      # the image pixel under each click, ±1 px
         err = np.hypot(*(got - e).T).min()
         assert err <= 1.0, (e, got)
+
+
+def _open(d, url: str, timeout: float = 90.0):
+    """Load ``url`` and wait until a notebook's cells or a dialog are shown; returns the
+    texts of the dialogs and the notebook's rendered text."""
+    from selenium.webdriver.common.by import By
+
+    d.get(url)
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        dialogs = d.find_elements(By.CSS_SELECTOR, ".jp-Dialog")
+        cells = d.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell")
+        if dialogs or len(cells) > 3:
+            break
+        time.sleep(0.25)
+    time.sleep(1.5)                      # late dialogs and the rest of the cells
+    return ([e.text for e in d.find_elements(By.CSS_SELECTOR, ".jp-Dialog")],
+            " ".join(e.text for e in d.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel")))
+
+
+def test_an_executed_notebook_opens_in_jupyterlab(lab, browser):
+    """The executed report, saved by the batch's own path (:func:`run_notebook`), opens
+    in JupyterLab: no "File Load Error", its cells and its outputs render. A copy that
+    keeps the source's jupytext pairing does show the error (the check can fail)."""
+    rep = lab.report
+    assert not rep.ok and rep.error.startswith("RuntimeError: no case has complete"), rep
+    dialogs, text = _open(browser, lab.url("outputs/paired.ipynb", "paired"))
+    assert any("File Load Error" in s for s in dialogs), dialogs
+    dialogs, text = _open(browser, lab.url("outputs/07_report.quick.ipynb", "report"))
+    browser.save_screenshot(str(lab.folder / "report.png"))
+    assert not dialogs, dialogs
+    assert "07 — Report: every case together" in text              # a markdown cell
+    assert "check_notebook_parameters(globals()" in text            # a code cell
+    assert "no case has complete, current results" in text          # its executed output
+
+
+def test_a_save_in_jupyterlab_leaves_the_batch_up_to_date(lab, browser, monkeypatch):
+    """Ctrl+S on a stage notebook opened as a notebook: jupytext rewrites the source's
+    header (jupytext_version, format_version, the kernel's display_name), and the
+    batch's code fingerprint stays the same. On a copy of the package and the
+    notebooks, so the project's own sources are never written."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    import trussnb.run.batch as b
+
+    project = lab.folder / "project"
+    monkeypatch.setattr(b, "PROJ_ROOT", project)
+    monkeypatch.setattr(b, "NOTEBOOKS_DIR", project / "notebooks")
+    src = project / "notebooks" / "03_tracking.py"
+    before_text, before = src.read_text(), b.code_fingerprint()
+    d = browser
+    try:
+        d.get(lab.url("project/notebooks", "save"))
+        item = None
+        for _ in range(120):
+            items = [e for e in d.find_elements(By.CSS_SELECTOR, ".jp-DirListing-item")
+                     if e.text.split("\n")[0] == "03_tracking.py"]
+            if items:
+                item = items[0]
+                break
+            time.sleep(0.25)
+        assert item is not None, "the file browser does not list 03_tracking.py"
+        ActionChains(d).context_click(item).perform()
+        time.sleep(0.5)
+        menu = [e for e in d.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+                if e.text == "Open With"]
+        ActionChains(d).move_to_element(menu[0]).perform()
+        time.sleep(0.8)
+        [e for e in d.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+         if e.text == "Notebook"][0].click()
+        for _ in range(120):
+            if len(d.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell")) > 3:
+                break
+            time.sleep(0.25)
+        time.sleep(2)
+        d.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell")[0].click()
+        ActionChains(d).key_down(Keys.CONTROL).send_keys("s").key_up(Keys.CONTROL).perform()
+        for _ in range(80):
+            if src.read_text() != before_text:
+                break
+            time.sleep(0.25)
+        time.sleep(1)
+    finally:
+        d.save_screenshot(str(lab.folder / "save.png"))
+    after_text = src.read_text()
+    assert after_text != before_text, "JupyterLab did not save the notebook"
+    assert "jupytext_version:" in after_text                          # the header rewritten
+    assert b.code_fingerprint() == before

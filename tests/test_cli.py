@@ -168,3 +168,18 @@ def test_identify_command_refuses_bad_arguments(tmp_path, capsys):
         with pytest.raises(SystemExit) as e:
             main(["identify", str(tmp_path / "r.csv"), *args])
         assert e.value.code == 2 and msg in capsys.readouterr().err
+
+
+def test_a_dry_run_names_the_output_folder_and_says_a_set_run_shares_it(tmp_outputs, capsys):
+    assert main(["batch", "--dry-run", "--cases", "undamaged",
+                 "--set", "tracking.detector=HA"]) == 0
+    out = capsys.readouterr().out
+    assert f"outputs: {tmp_outputs / 'quick'}" in out
+    assert "--set tracking.detector=HA: its results go to the same folders" in out
+    assert "nothing was run or written" in out and not (tmp_outputs / "quick").exists()
+    assert main(["batch", "--dry-run", "--cases", "undamaged"]) == 0
+    assert "same folders" not in capsys.readouterr().out
+    # main's own help names it as main, not as batch
+    with pytest.raises(SystemExit):
+        main(["main", "--help"])
+    assert capsys.readouterr().out.startswith("usage: python -m trussnb main")

@@ -33,7 +33,14 @@ still exists. The fingerprint hashes the case's resolved parameters, its
 notebook parameters, the package and notebook sources and — for a damaged
 case — the undamaged case's fingerprint. Content hashes, not file times:
 a fresh clone or a ``git checkout`` rewrites every mtime without changing
-anything, and an edit that keeps the mtime still counts.
+anything, and an edit that keeps the mtime still counts. A notebook counts by
+its cells, not its header, which jupytext rewrites on every save from
+JupyterLab.
+
+Interrupting (Ctrl-C): papermill writes each executed notebook to a hidden
+partial file beside it, moved over the previous one when the run ends; the
+running notebooks are stopped and their partial files removed, only the
+cases that started are stamped (``interrupted``), and the next batch resumes.
 """
 from __future__ import annotations
 
@@ -44,7 +51,9 @@ import hashlib
 import json
 import os
 import resource
+import signal
 import sys
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -54,9 +63,10 @@ from trussnb.io.case import case_file
 from trussnb.io.params import CASES, USER_WORLD, load_params, user_case_file, user_cases
 from trussnb.io.paths import NOTEBOOKS_DIR, PROJ_ROOT, case_dir, outputs_dir, params_root, profile_dir
 from trussnb.stages.table import (NOTEBOOKS, REFERENCE_CASE, REPORT, USER_REPORT, case_datasets,
-                                  notebook_needs_reference)
+                                  notebook_needs_reference, optional_datasets)
 
-__all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "world_cases", "BatchError", "NotebookTask",
+__all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "world_cases", "BatchError",
+           "BatchInterrupted", "NotebookTask", "partial_notebook", "notebook_content",
            "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
            "code_fingerprint", "case_outputs", "format_summary", "report_inputs",
            "notebook_source", "read_notebook", "executable_notebook", "executed_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
@@ -78,19 +88,73 @@ class BatchError(ValueError):
     """The batch cannot start (bad case, parameter or notebook); nothing has run."""
 
 
+class BatchInterrupted(KeyboardInterrupt):
+    """The batch was interrupted (Ctrl-C); what ran is stamped, the rest is not.
+
+    Parameters
+    ----------
+    done : list of str
+        Cases this batch ran to the end (passed or failed), stamped so.
+    stopped : list of str
+        Cases stopped while running, stamped "interrupted" (rerun next time).
+    not_run : list of str
+        Cases that never started: their stamps are as before.
+    report : str, optional
+        The report notebook, when it was the one interrupted.
+    """
+
+    def __init__(self, done: Sequence[str], stopped: Sequence[str], not_run: Sequence[str],
+                 report: str | None = None):
+        self.done, self.stopped, self.not_run = list(done), list(stopped), list(not_run)
+        self.report = report
+        super().__init__(self.line())
+
+    def line(self) -> str:
+        """The one line the command line prints."""
+        said = [f"{len(self.done)} case(s) done"]
+        if self.stopped:
+            said.append(f"{len(self.stopped)} stopped ({', '.join(self.stopped)})")
+        if self.report:
+            said.append(f"{self.report} not finished (the previous one kept)")
+        elif self.not_run:
+            said.append(f"the rest ({len(self.not_run)}) not run")
+        return f"interrupted: {', '.join(said)}; run again to resume"
+
+
 def notebook_source(name: str) -> Path:
     """The text source of notebook ``name``: ``notebooks/<name>.py`` (jupytext percent format)."""
     return NOTEBOOKS_DIR / f"{name}.py"
 
 
 def read_notebook(name: str):
-    """Notebook ``name`` read from its text source, with the kernel the batch runs."""
+    """Notebook ``name`` read from its text source, as the batch (and nbval) runs it.
+
+    Parameters
+    ----------
+    name : str
+        ``NN_name``; the source is :func:`notebook_source`.
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        The notebook with the batch's kernel (``python3``) and without the
+        source's jupytext metadata: ``jupytext.formats`` pairs a notebook with a
+        ``.py`` file of the same name beside it, and JupyterLab (through
+        jupytext) refuses to open an executed copy whose pair is not there.
+        The copies the batch saves are plain notebooks.
+
+    Raises
+    ------
+    BatchError
+        The source does not exist.
+    """
     import jupytext
 
     src = notebook_source(name)
     if not src.exists():
         raise BatchError(f"notebook {src} does not exist")
     nb = jupytext.read(src)
+    nb.metadata.pop("jupytext", None)
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
     return nb
@@ -138,12 +202,31 @@ def world_cases(world: str) -> tuple[str, ...]:
     return user_cases() if world == USER_WORLD else CASES
 
 
-def case_outputs(case: str, profile: str, world: str = "paper") -> list[Path]:
-    """Every file a complete run of ``case`` leaves in its folder: the executed
-    notebooks and the datasets of :func:`trussnb.stages.table.case_datasets`."""
+def case_outputs(case: str, profile: str, world: str = "paper", *, required: bool = False
+                 ) -> list[Path]:
+    """The files a complete run of ``case`` leaves in its folder.
+
+    Parameters
+    ----------
+    case, profile, world : str
+        The case, its profile and world.
+    required : bool
+        Only those every complete run leaves: without the datasets a stage
+        writes only when it has something to compute
+        (:func:`trussnb.stages.table.optional_datasets`).
+
+    Returns
+    -------
+    list of Path
+        The executed notebooks and the datasets of
+        :func:`trussnb.stages.table.case_datasets`.
+    """
     folder = case_dir(case, profile, world)
     out = [executed_notebook(nb, case, profile, world) for nb in NOTEBOOKS]
+    optional = set(optional_datasets(case, world)) if required else set()
     for key in case_datasets(case, world):
+        if key in optional:
+            continue
         if key == "video":
             out.append(next(iter(sorted(folder.glob("video.*"))), folder / "video"))
         else:
@@ -289,17 +372,44 @@ NOT_CASE_CODE = ("__main__.py", "run/__init__.py", "run/batch.py", "run/cli.py",
                  "evaluate/paper.py", "evaluate/report.py")
 
 
+def notebook_content(path: Path) -> bytes:
+    """What a notebook's text source says, without its header.
+
+    Parameters
+    ----------
+    path : Path
+        A jupytext percent-format script.
+
+    Returns
+    -------
+    bytes
+        Each cell's type, source and tags (``parameters`` is one), as JSON.
+        The YAML header (``jupytext.formats``, ``format_version``,
+        ``jupytext_version``, the kernelspec) is left out: jupytext rewrites it
+        whenever JupyterLab saves the notebook, without changing a cell.
+    """
+    import jupytext
+
+    nb = jupytext.read(path, fmt="py:percent")
+    return json.dumps([[c.cell_type, c.source, sorted(c.metadata.get("tags", []))]
+                       for c in nb.cells]).encode()
+
+
 def code_fingerprint() -> str:
     """Hash of the sources a case's results depend on: the package (less
-    :data:`NOT_CASE_CODE`) and the case notebooks' text sources."""
+    :data:`NOT_CASE_CODE`) and the case notebooks' cells (:func:`notebook_content`:
+    a save that only rewrites a notebook's header changes nothing)."""
     h = hashlib.sha256()
     pkg = PROJ_ROOT / "trussnb"
     files = sorted(f for f in pkg.rglob("*.py")
                    if f.relative_to(pkg).as_posix() not in NOT_CASE_CODE)
-    files += [notebook_source(n) for n in NOTEBOOKS]
     for f in files:
         h.update(str(f.relative_to(PROJ_ROOT)).encode())
         h.update(f.read_bytes())
+    for n in NOTEBOOKS:
+        f = notebook_source(n)
+        h.update(str(f.relative_to(PROJ_ROOT)).encode())
+        h.update(notebook_content(f))
     return h.hexdigest()
 
 
@@ -337,7 +447,13 @@ def _file_sha(path: Path) -> str:
 
 def why_rerun(case: str, profile: str, fp: Mapping[str, str], world: str = "paper"
               ) -> str | None:
-    """None if ``case`` is up to date, else why it must run."""
+    """None if ``case`` is up to date, else why it must run.
+
+    Up to date: its stamp has the fingerprint ``fp``, says its last run
+    passed, and the outputs are there — those every complete run leaves
+    (:func:`case_outputs` with ``required``) and those the stamp lists (what that
+    run wrote).
+    """
     s = read_stamp(case, profile, world)
     if not s:
         return "not run before"
@@ -347,7 +463,10 @@ def why_rerun(case: str, profile: str, fp: Mapping[str, str], world: str = "pape
         return f"{' and '.join(changed) or 'inputs'} changed"
     if s.get("status") != "passed":
         return f"last run {s.get('status', 'unfinished')}"
-    missing = [f.name for f in case_outputs(case, profile, world) if not f.exists()]
+    listed = set(s.get("outputs") or ())
+    required = set(case_outputs(case, profile, world, required=True))
+    missing = [f.name for f in case_outputs(case, profile, world)
+               if (f in required or f.name in listed) and not f.exists()]
     if missing:
         return f"{len(missing)} output(s) missing ({', '.join(missing[:3])})"
     return None
@@ -398,6 +517,8 @@ def report_inputs(profile: str, *, settings: Mapping[str, Any] | None = None,
             left_out[c] = (f"failed in {f.get('notebook', '?')}: {f.get('error', '')}"[:160])
         elif stamp.get("status") == "running":
             left_out[c] = "running or interrupted"
+        elif stamp.get("status") == "interrupted":
+            left_out[c] = "interrupted (run the batch again to finish it)"
         else:
             left_out[c] = f"stale: {why} since its last run"
     return {"cases": shown, "by_hand": by_hand, "left_out": left_out}
@@ -414,9 +535,13 @@ def read_stamp(case: str, profile: str, world: str = "paper") -> dict:
 
 def write_stamp(case: str, profile: str, *, world: str = "paper", **fields) -> None:
     """Write the case's batch stamp atomically (``fields`` as JSON)."""
-    folder = case_dir(case, profile, world)
+    _write_stamp_in(case_dir(case, profile, world), fields)
+
+
+def _write_stamp_in(folder: Path, fields: Mapping[str, Any]) -> None:
+    """:func:`write_stamp` into a case folder given by its path."""
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / (STAMP + ".tmp")
+    tmp = folder / f"{STAMP}.{os.getpid()}.tmp"
     tmp.write_text(json.dumps(fields, indent=1, sort_keys=True, default=str))
     os.replace(tmp, folder / STAMP)
 
@@ -431,6 +556,9 @@ class NotebookTask:
     parameters: dict
     output: str
     needs: tuple[tuple[str | None, str], ...] = ()
+    #: The case's "running" stamp, written when this task starts (the case's first
+    #: notebook), so that only a case that started is marked running.
+    start_stamp: dict | None = None
 
     @property
     def key(self) -> tuple[str | None, str]:
@@ -472,6 +600,63 @@ def _stderr_to(path: Path):
             os.close(saved)
 
 
+def partial_notebook(output: str | Path) -> tuple[Path, Path]:
+    """Where papermill writes an executed notebook and its kernel log while it runs.
+
+    Hidden files in the same folder (``.NN_name.<case>.partial.ipynb`` and
+    ``.log``), moved over the previous executed notebook and log only when the
+    run ends (:func:`run_notebook`), so an interrupted run leaves the previous
+    ones as they were.
+    """
+    out = Path(output)
+    return (out.with_name(f".{out.stem}.partial.ipynb"),
+            out.with_name(f".{out.stem}.partial.log"))
+
+
+def _publish(task: NotebookTask) -> None:
+    """Move a finished run's notebook and log over the previous ones (its
+    ``papermill.output_path`` set to where it now is)."""
+    import nbformat
+
+    out = Path(task.output)
+    nb_tmp, log_tmp = partial_notebook(out)
+    if nb_tmp.exists():
+        with contextlib.suppress(Exception):    # unreadable: moved as it is
+            nb = nbformat.read(nb_tmp, as_version=4)
+            if isinstance(nb.metadata.get("papermill"), dict):
+                nb.metadata["papermill"]["output_path"] = str(out)
+                nbformat.write(nb, nb_tmp)
+        os.replace(nb_tmp, out)
+    if log_tmp.exists():
+        os.replace(log_tmp, out.with_suffix(".log"))
+
+
+def _discard(task: NotebookTask) -> None:
+    """Remove an interrupted run's partial notebook and log."""
+    for f in partial_notebook(task.output):
+        with contextlib.suppress(FileNotFoundError):
+            f.unlink()
+
+
+def _kill_tree(procs) -> None:
+    """End ``procs`` (psutil processes) and every process they started: SIGTERM,
+    then SIGKILL after 5 s."""
+    import psutil
+
+    everyone = []
+    for p in procs:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            everyone += [*p.children(recursive=True), p]
+    for p in everyone:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            p.terminate()
+    _, alive = psutil.wait_procs(everyone, timeout=5)
+    for p in alive:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            p.kill()
+    psutil.wait_procs(alive, timeout=5)
+
+
 def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
                  *needed: TaskResult, kernel: str = "python3") -> TaskResult:
     """Execute one notebook with papermill (in this process's worker).
@@ -480,8 +665,15 @@ def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
     starts, which inherits it. ``needed`` are the results of the tasks this
     one reads from; if any failed the notebook is not run. Never raises for
     a notebook's own error: it is returned as a failed :class:`TaskResult`.
+
+    The notebook is written to :func:`partial_notebook` while it runs and
+    moved to ``task.output`` when the run ends, failed or not. Interrupted
+    (KeyboardInterrupt), the kernel it started is ended, the partial files are
+    removed — the previous executed notebook stays — and the interrupt is
+    raised again.
     """
     import papermill as pm
+    import psutil
     from papermill.exceptions import PapermillExecutionError
 
     bad = [r for r in needed if not r.ok]
@@ -493,20 +685,30 @@ def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
     os.environ.update(env or {})
     out = Path(task.output)
     out.parent.mkdir(parents=True, exist_ok=True)
+    if task.start_stamp is not None:
+        _write_stamp_in(out.parent, {**task.start_stamp, "started": time.time()})
+    nb_tmp, log_tmp = partial_notebook(out)
     t0 = time.perf_counter()
     res = TaskResult(task.case, task.notebook, ok=True)
+    me = psutil.Process()
+    before = {p.pid for p in me.children()}
     try:
-        with _stderr_to(out.with_suffix(".log")):  # the kernel's own chatter, per notebook
-            pm.execute_notebook(str(executable_notebook(task.notebook)), str(out),
+        with _stderr_to(log_tmp):  # the kernel's own chatter, per notebook
+            pm.execute_notebook(str(executable_notebook(task.notebook)), str(nb_tmp),
                                 parameters=dict(task.parameters), kernel_name=kernel,
                                 progress_bar=False, log_output=False, cwd=str(NOTEBOOKS_DIR))
     except PapermillExecutionError as exc:
         res.ok = False
         res.cell = f"In [{exc.exec_count}]: {_first_line(exc.source)}"
         res.error = f"{exc.ename}: {exc.evalue}"
+    except KeyboardInterrupt:
+        _kill_tree([p for p in me.children() if p.pid not in before])   # its kernel
+        _discard(task)
+        raise
     except Exception as exc:  # kernel died, notebook unreadable, ...
         res.ok = False
         res.error = f"{type(exc).__name__}: {exc}"
+    _publish(task)
     res.seconds = time.perf_counter() - t0
     res.peak_rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     return res
@@ -518,7 +720,7 @@ class CaseSummary:
     """One case's outcome in a batch: status, notebooks run, kernel seconds, first failure."""
 
     case: str
-    status: str = "pending"           # passed | failed | skipped (up to date)
+    status: str = "pending"           # passed | failed | skipped (up to date) | interrupted
     notebooks_run: int = 0
     seconds: float = 0.0
     failure: TaskResult | None = None
@@ -623,15 +825,33 @@ def _baselines_first(cases: Sequence[str], base: Mapping[str, str]) -> list[str]
 
 
 # ----- executors ---------------------------------------------------------------
+def _ignore_interrupts() -> None:
+    """Ignore SIGINT in this process (a pool worker: the batch's own process
+    handles Ctrl-C, which a terminal sends to every process of the job)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _in_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
 def _run_local(tasks: list[NotebookTask], env: dict, jobs: int, kernel: str,
                on_done: Callable[[TaskResult], None]) -> dict:
-    """A dependency-ordered local process pool (one kernel per notebook)."""
+    """A dependency-ordered local process pool (one kernel per notebook).
+
+    Interrupted (KeyboardInterrupt), it ends the workers and their kernels,
+    removes the partial notebooks of the tasks that were running (their
+    previous executed notebooks stay) and raises the interrupt again, with
+    SIGINT ignored from then on (the caller restores it).
+    """
     import multiprocessing as mp
 
     results: dict = {}
     pending = {t.key: t for t in tasks}
     running: dict = {}
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                               initializer=_ignore_interrupts)
+    try:
         while pending or running:
             for key, t in list(pending.items()):
                 if len(running) >= jobs:
@@ -658,6 +878,25 @@ def _run_local(tasks: list[NotebookTask], env: dict, jobs: int, kernel: str,
                     results[key] = TaskResult(key[0], key[1], ok=False,
                                               error=f"worker died: {type(exc).__name__}: {exc}")
                 on_done(results[key])
+    except KeyboardInterrupt:
+        if _in_main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C: no half clean-up
+        import psutil
+
+        workers = []
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            with contextlib.suppress(psutil.NoSuchProcess):
+                workers.append(psutil.Process(proc.pid))
+        _kill_tree(workers)
+        pool.shutdown(wait=False, cancel_futures=True)
+        by_key = {t.key: t for t in tasks}
+        for key in running.values():
+            _discard(by_key[key])
+        raise
+    except BaseException:
+        pool.shutdown(wait=True)
+        raise
+    pool.shutdown(wait=True)
     return results
 
 
@@ -679,14 +918,20 @@ def _run_dask(tasks: list[NotebookTask], env: dict, scheduler, kernel: str,
             futures[t.key] = fut
             keys[fut.key] = t.key
         results = {}
-        for fut in as_completed(list(futures.values())):
-            key = keys[fut.key]
-            try:
-                results[key] = fut.result()
-            except Exception as exc:
-                results[key] = TaskResult(key[0], key[1], ok=False,
-                                          error=f"worker failed: {type(exc).__name__}: {exc}")
-            on_done(results[key])
+        try:
+            for fut in as_completed(list(futures.values())):
+                key = keys[fut.key]
+                try:
+                    results[key] = fut.result()
+                except Exception as exc:
+                    results[key] = TaskResult(key[0], key[1], ok=False,
+                                              error=f"worker failed: {type(exc).__name__}: {exc}")
+                on_done(results[key])
+        except KeyboardInterrupt:      # what has not started will not; a running one ends
+            if _in_main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+            client.cancel([f for f in futures.values() if not f.done()])
+            raise
         return results
     finally:
         if client is not scheduler:
@@ -703,6 +948,12 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
     Returns each requested case's summary, the report's result (None if not
     run) and every task's result. Raises :class:`BatchError` or
     :class:`~trussnb.io.params.ParamsError` before anything runs.
+
+    A case is stamped "running" when its first notebook starts, and with its
+    outcome when its last one ends. Interrupted (Ctrl-C, SIGINT), the running
+    notebooks are stopped (their previous executed notebooks kept), the cases
+    they belong to are stamped "interrupted", the cases that never started
+    keep their stamps, and :class:`BatchInterrupted` is raised.
     """
     from tqdm.auto import tqdm
 
@@ -723,13 +974,21 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
         summaries[c].status = "skipped"
     log(f"batch ({profile}{'' if world == 'paper' else ', ' + world + ' world'}): {len(run_cases)} case(s) to run, {len(up_to_date)} up to date"
         + (f" ({', '.join(up_to_date)})" if up_to_date else ""))
-    started = {}
     for c in run_cases:
         log(f"  {c}: {fp[c]['reason']}")
-        started[c] = time.time()
-        write_stamp(c, profile, world=world, fingerprint=fp[c]["fingerprint"],
-                    parts=_parts(fp[c]),
-                    status="running", started=started[c])
+    batch_id = os.urandom(8).hex()     # which batch a "running" stamp is from
+    first = {}
+    for i, t in enumerate(tasks):
+        first.setdefault(t.case, i)
+    tasks = [dataclasses.replace(t, start_stamp={
+        "fingerprint": fp[t.case]["fingerprint"], "parts": _parts(fp[t.case]),
+        "status": "running", "batch": batch_id}) if first[t.case] == i else t
+        for i, t in enumerate(tasks)]
+
+    def started(case: str) -> float | None:
+        s = read_stamp(case, profile, world)
+        return s.get("started") if s.get("batch") == batch_id else None
+
     bar = tqdm(total=len(tasks), unit="notebook", disable=not progress or not tasks,
                desc=f"batch {profile}")
     per_case_left = {c: sum(t.case == c for t in tasks) for c in run_cases}
@@ -750,17 +1009,40 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
             s.status = "failed" if s.failure else "passed"
             write_stamp(r.case, profile, world=world, fingerprint=fp[r.case]["fingerprint"],
                         parts=_parts(fp[r.case]), status=s.status,
-                        started=started[r.case], finished=time.time(),
+                        started=started(r.case), finished=time.time(),
                         notebooks_run=s.notebooks_run, seconds=round(s.seconds, 1),
                         failure=dataclasses.asdict(s.failure) if s.failure else None,
-                        outputs=[str(p.name) for p in case_outputs(r.case, profile, world)])
+                        outputs=[p.name for p in case_outputs(r.case, profile, world)
+                                 if p.exists()])
 
     results: dict = {}
-    if tasks:
-        if scheduler is None:
-            results = _run_local(tasks, env, jobs, kernel, on_done)
-        else:
-            results = _run_dask(tasks, env, scheduler, kernel, on_done)
+    handler = signal.getsignal(signal.SIGINT) if _in_main_thread() else None
+    try:
+        if tasks:
+            if scheduler is None:
+                results = _run_local(tasks, env, jobs, kernel, on_done)
+            else:
+                results = _run_dask(tasks, env, scheduler, kernel, on_done)
+    except KeyboardInterrupt:
+        if handler is not None:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            bar.leave = False
+            bar.close()
+            done = [c for c in run_cases if per_case_left[c] == 0]
+            stopped = [c for c in run_cases if per_case_left[c] and started(c) is not None]
+            for c in stopped:
+                s = summaries[c]
+                s.status = "interrupted"
+                write_stamp(c, profile, world=world, fingerprint=fp[c]["fingerprint"],
+                            parts=_parts(fp[c]), status="interrupted", started=started(c),
+                            finished=time.time(), notebooks_run=s.notebooks_run,
+                            seconds=round(s.seconds, 1), batch=batch_id)
+        finally:
+            if handler is not None:
+                signal.signal(signal.SIGINT, handler)
+        raise BatchInterrupted(done, stopped,
+                               [c for c in run_cases if c not in done + stopped]) from None
     bar.close()
     out = [summaries[c] for c in summaries]
     if results:
@@ -774,8 +1056,7 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
             return out, rep, list(results.values())
         t = NotebookTask(None, USER_REPORT, {"profile": profile, "cases": done},
                          str(executed_notebook(USER_REPORT, None, profile, world)))
-        rep = run_notebook(t, env, kernel=kernel)
-        rep.case = None
+        rep = _run_report(t, env, kernel, run_cases)
         return out, rep, list(results.values())
     shown = report_inputs(profile, settings=settings, overrides=overrides) if report else {}
     if report and not shown["cases"]:
@@ -784,9 +1065,20 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
         _write_summary(profile, out, world)
         t = NotebookTask(None, REPORT, {"profile": profile, "world": world, **shown},
                          str(executed_notebook(REPORT, None, profile, world)))
-        rep = run_notebook(t, env, kernel=kernel)
-        rep.case = None
+        rep = _run_report(t, env, kernel, run_cases)
     return out, rep, list(results.values())
+
+
+def _run_report(task: NotebookTask, env: Mapping[str, str], kernel: str,
+                run_cases: Sequence[str]) -> TaskResult:
+    """The report notebook, in this process (:class:`BatchInterrupted` when interrupted,
+    the previous executed report kept)."""
+    try:
+        rep = run_notebook(task, env, kernel=kernel)
+    except KeyboardInterrupt:
+        raise BatchInterrupted(list(run_cases), [], [], report=task.notebook) from None
+    rep.case = None
+    return rep
 
 
 def _parts(fp: Mapping[str, str]) -> dict[str, str]:

@@ -48,7 +48,7 @@ def _batch(args: argparse.Namespace) -> int:
     whether all passed.
     """
     from trussnb.evaluate import report
-    from trussnb.run.batch import BatchError, format_summary, run_batch
+    from trussnb.run.batch import BatchError, BatchInterrupted, format_summary, run_batch
 
     scheduler = args.scheduler
     settings = parse_settings(args.set)
@@ -73,6 +73,14 @@ def _batch(args: argparse.Namespace) -> int:
               f"({len(tasks)} notebooks), {len(up_to_date)} up to date")
         for c in todo:
             print(f"  {c}: {fp[c]['reason']}")
+        from trussnb.io.paths import profile_dir
+
+        out = profile_dir(args.profile, world_of(settings))
+        print(f"outputs: {out}")
+        if args.set:
+            print(f"  --set {' '.join(args.set)}: its results go to the same folders as a run "
+                  f"without it, replacing that run's (which then reruns); set TRUSSNB_OUTPUTS to "
+                  f"another folder to keep both")
         print("nothing was run or written")
         return 0
     try:
@@ -84,6 +92,9 @@ def _batch(args: argparse.Namespace) -> int:
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BatchInterrupted as exc:
+        print(exc.line(), file=sys.stderr)
+        return INTERRUPTED
     print()
     print(format_summary(summaries, rep))
     passed = [s.case for s in summaries if s.status in ("passed", "skipped")]
@@ -157,7 +168,7 @@ def _track(args: argparse.Namespace) -> int:
         ds = track_points_file(args.video, args.points, args.out, settings=s,
                                progress=not args.quiet, allow_short=args.allow_short,
                                fixed=args.fixed, camera_model=args.camera_model,
-                               readout_s=args.readout)
+                               readout_s=args.readout, allow_lost=args.allow_lost)
     except (TrackingError, VideoError, CaseError, EgoMotionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -167,13 +178,63 @@ def _track(args: argparse.Namespace) -> int:
     else:
         how = (f"subset matching, {int(ds.converged.values.sum())} of {ds.converged.size} "
                f"matches converged, smallest ZNCC {float(ds.zncc.min()):.3f}")
-    print(f"tracked {ds.sizes['point']} points over {ds.sizes['time']} frames "
-          f"({ds.attrs['fps']:g} fps): {how}; wrote {args.out}")
+    from trussnb.stages.track import lost_points
+
+    lost = lost_points(ds)
+    print(f"tracked {ds.sizes['point'] - len(lost)} of {ds.sizes['point']} points over "
+          f"{ds.sizes['time']} frames ({ds.attrs['fps']:g} fps): {how}; wrote {args.out}"
+          + (f"; no valid frame (NaN, --allow-lost): {', '.join(lost)}" if lost else ""))
     for p in ds.point.values:
         d = ds.displacement_px.sel(point=p)
         print(f"  {p}: std u {float(d.sel(axis='u').std()):.3f} px, "
               f"v {float(d.sel(axis='v').std()):.3f} px")
     return 0
+
+
+def _identify(args: argparse.Namespace) -> int:
+    """The modes of records in a CSV (FDD + EFDD), written as a user case's stage 05."""
+    from trussnb.io.case import CaseError
+    from trussnb.method.modal_basics import ModalIDError
+    from trussnb.stages.user_case import identify_records
+
+    try:
+        modal, files = identify_records(args.records, args.fs, args.bands, out=args.out,
+                                        nperseg=args.nperseg)
+    except (CaseError, ModalIDError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    import matplotlib.pyplot as plt
+
+    from trussnb.plots import plot_found_modes
+
+    fig = plot_found_modes(modal)
+    files["png"] = files["nc"].with_name("modes.png")
+    fig.savefig(files["png"], dpi=120)
+    plt.close(fig)
+    r = modal.isel(record=0)
+    print(f"{args.records}: {modal.sizes['point']} channels, {int(r.n_samples)} samples at "
+          f"{modal.attrs['fs']:g} Hz (resolution {modal.attrs['fs'] / args.nperseg:.4g} Hz): "
+          f"{modal.sizes['mode']} mode(s)")
+    print(f"{'mode':>4}  {'FDD [Hz]':>9}  {'EFDD [Hz]':>9}  {'damping [%]':>11}")
+    for m in r.mode.values:
+        e = r.sel(mode=m)
+        print(f"{int(m):>4}  {float(e.frequency_fdd):9.3f}  {float(e.frequency_efdd):9.3f}  "
+              f"{100 * float(e.damping_efdd):11.2f}")
+    print("wrote " + ", ".join(str(files[k]) for k in ("csv", "uff", "nc", "png")))
+    return 0
+
+
+def _band(text: str) -> tuple[float, float]:
+    lo, sep, hi = text.partition(":")
+    try:
+        band = (float(lo), float(hi))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a band lo:hi [Hz] (e.g. "
+                                         f"2.5:4)") from None
+    if not sep or not 0 <= band[0] < band[1]:
+        raise argparse.ArgumentTypeError(f"a band is lo:hi [Hz] with 0 <= lo < hi, got "
+                                         f"{text!r}")
+    return band
 
 
 def _positive_int(text: str) -> int:
@@ -206,9 +267,15 @@ def _nonnegative_float(text: str) -> float:
     return x
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
     """The ``python -m trussnb`` argument parser (commands modes, track, new-case,
-    batch/main)."""
+    identify, batch/main).
+
+    Parameters
+    ----------
+    batch_name : {"batch", "main"}
+        The name the batch command's usage line shows (it answers to both).
+    """
     fmt = argparse.ArgumentDefaultsHelpFormatter
     ap = argparse.ArgumentParser(
         prog="python -m trussnb",
@@ -270,6 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="track the frames that decode when the video has fewer than its "
                         "container declares (a warning; the counts go in the dataset) "
                         "instead of stopping")
+    t.add_argument("--allow-lost", action="store_true",
+                   help="keep a point with no valid frame (no feature, or every track lost "
+                        "or filtered out) as NaN, with a warning, instead of stopping")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_track)
     n = sub.add_parser("new-case", formatter_class=fmt,
@@ -304,7 +374,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the camera's rolling-shutter readout time [s] (0: a global shutter)")
     n.add_argument("--force", action="store_true", help="replace an existing case")
     n.set_defaults(func=_new_case)
+    i = sub.add_parser("identify",
+                       help="the modes of records in a CSV (FDD + EFDD)",
+                       description="Modal identification of records you have as a CSV "
+                                   "(frequency-domain decomposition, EFDD): a header of "
+                                   "channel names, one row per sample, optionally a 'time' "
+                                   "column [s] (the rate is then read from it; it must be "
+                                   "uniform). Without --bands every mode the records show "
+                                   "is found (at least 2 channels); with them, one mode per "
+                                   "band. Writes modes.csv, modes.uff (the records as "
+                                   "displacements [m]), modes.nc and modes.png (the "
+                                   "singular values with the modes marked).")
+    i.add_argument("records", metavar="RECORDS.csv", help="the records (comma-separated)")
+    i.add_argument("--fs", type=_positive_float, default=None,
+                   help="sampling rate [Hz] (default: from the 'time' column)")
+    i.add_argument("--bands", type=_band, nargs="+", default=None, metavar="LO:HI",
+                   help="frequency bands [Hz], one mode in each (default: every mode found)")
+    i.add_argument("--nperseg", type=_positive_int, default=512,
+                   help="Welch segment length [samples] (resolution fs / nperseg; "
+                        "default 512)")
+    i.add_argument("--out", metavar="FOLDER", default=None,
+                   help="folder written (default: <RECORDS>_modes beside the CSV)")
+    i.set_defaults(func=_identify)
     b = sub.add_parser("batch", aliases=["main"], formatter_class=fmt,
+                       prog=f"python -m trussnb {batch_name}",
                        help="the batch (also 'main'): notebooks 00-06 of every case under "
                             "papermill, then 07_report",
                        description="Run notebooks 00-06 of each case with papermill (a case "
@@ -346,11 +439,26 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+#: The exit code of an interrupted command (128 + SIGINT, as a shell reports it).
+INTERRUPTED = 130
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; returns the exit code (2 for bad input, with a message)."""
-    args = build_parser().parse_args(argv)
+    """Run one command.
+
+    Returns
+    -------
+    int
+        The exit code: 2 for bad input (with a message), 130 when interrupted
+        (Ctrl-C; one line saying so, no traceback).
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser("main" if argv[:1] == ["main"] else "batch").parse_args(argv)
     try:
         return args.func(args)
     except ParamsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"interrupted: {args.command} stopped", file=sys.stderr)
+        return INTERRUPTED

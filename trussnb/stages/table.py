@@ -38,7 +38,7 @@ from trussnb.io.conventions import open_dataset
 from trussnb.io.paths import case_dir
 
 __all__ = ["Stage", "STAGES", "REFERENCE_CASE", "USER_WORLD", "NOTEBOOKS", "REPORT", "USER_REPORT", "stage", "stages_of",
-           "is_reference", "reference_folder", "writes_of", "case_datasets",
+           "is_reference", "reference_folder", "writes_of", "case_datasets", "optional_datasets",
            "notebook_needs_reference", "reference_dataset", "notebook_table",
            "writer_of", "stage_input", "open_input", "folder_of", "video_of"]
 
@@ -68,13 +68,17 @@ class Stage:
     reads : tuple of str
         Dataset keys read from the same case's folder.
     writes : tuple of str
-        Dataset keys written on every case the row runs on.
+        Dataset keys written on every case the row runs on (less ``optional_writes``).
     reference_reads : tuple of str
         Dataset keys read from the reference case's folder.
     reference_writes : tuple of str
         Dataset keys written only when the case is the reference case.
     optional_reads : tuple of str
         User inputs (:data:`trussnb.io.case.USER_INPUTS`) used when present.
+    optional_writes : tuple of str
+        Those of ``writes`` the row leaves unwritten when it has nothing to
+        compute (its function returns None and says why), so a complete run may
+        lack them.
     cases : {"all", "reference", "damaged"}
         Which cases the row runs on.
     user : bool
@@ -94,6 +98,7 @@ class Stage:
     reference_writes: tuple[str, ...] = ()
     cases: str = "all"
     optional_reads: tuple[str, ...] = ()
+    optional_writes: tuple[str, ...] = ()
     user: bool = False
     user_function: str = ""
 
@@ -112,7 +117,7 @@ class Stage:
 STAGES: tuple[Stage, ...] = (
     Stage("pbgm", "00_pbgm", "synth", "trussnb.synth.pbgm:ensure_case",
           writes=("video", "picked_points", "sensor_points", "truth", "truth_camera",
-                  "manifest"),
+                  "truth_modes", "manifest"),
           reference_writes=("reference_displacement",),
           user=True, user_function="trussnb.stages.user_case:import_case"),
     Stage("calibration", "01_calibration", "measure",
@@ -159,7 +164,10 @@ STAGES: tuple[Stage, ...] = (
           user=True, user_function="trussnb.stages.tune:tune_user_twin"),
     Stage("damage", "06_twin_tuning", "measure", "trussnb.stages.damage:assess_damage",
           reads=("modal_id", "displacement"), reference_reads=("modal_id", "twin"),
-          writes=("damage",), cases="damaged", user=True),
+          writes=("damage",), cases="damaged", user=True,
+          # none without a baseline visit or a structure file (a user case), or without
+          # the modes' bootstrap (modal.bootstrap: 0)
+          optional_writes=("damage",)),
     Stage("twin_damaged", "06_twin_tuning", "evaluate",
           "trussnb.evaluate.truth:write_damaged_twin",
           reference_reads=("twin",), writes=("twin_damaged",), cases="damaged"),
@@ -203,6 +211,12 @@ def writes_of(row: Stage, case: str, world: str | None = None) -> tuple[str, ...
 def case_datasets(case: str, world: str | None = None) -> list[str]:
     """Every dataset key a complete run of ``case`` (in ``world``) leaves in its folder."""
     return [k for s in STAGES for k in writes_of(s, case, world)]
+
+
+def optional_datasets(case: str, world: str | None = None) -> list[str]:
+    """Those of :func:`case_datasets` a complete run of ``case`` may leave out
+    (:attr:`Stage.optional_writes`)."""
+    return [k for s in STAGES for k in writes_of(s, case, world) if k in s.optional_writes]
 
 
 def notebook_needs_reference(notebook: str) -> bool:
