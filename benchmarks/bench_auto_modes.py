@@ -1,4 +1,4 @@
-"""Benchmark: modes without bands (issue 17, item 4) against pyOMA2's FDD and FSDD.
+"""Benchmark: modes without bands against pyOMA2's FDD and FSDD.
 
     .venv/bin/python benchmarks/bench_auto_modes.py [--repeat 7] [--seed 500]
 

@@ -1,4 +1,4 @@
-"""Tracking accuracy and speed on clean targets the renderer did not make (issue 16, item 6).
+"""Tracking accuracy and speed on clean targets the renderer did not make.
 
     .venv/bin/python benchmarks/bench_clean_targets.py [--frames 240] [--out DIR]
 

@@ -1,4 +1,4 @@
-"""How sure, is it damage, and where — over seeds of truth records (issue 18, items 1, 2, 4).
+"""How sure, is it damage, and where — over seeds of truth records.
 
     .venv/bin/python benchmarks/bench_damage.py --world paper --seeds 20
     .venv/bin/python benchmarks/bench_damage.py --world field --seeds 5 --lengths 12 60 600 --camera-noise 1.34e-4

@@ -1,5 +1,5 @@
-"""The localisation's limit: each damaged case from its exact modal changes (issue 18,
-item 4's target), with a record's uncertainty.
+"""The localisation's limit: each damaged case from its exact modal changes, with a
+record's uncertainty.
 
     .venv/bin/python benchmarks/bench_localisation_limit.py [--world field] [--length 600]
         [--camera-noise 1.34e-4] [--n-boot 30]

@@ -4,7 +4,7 @@
 
 Prints the median wall time of (a) assembly + eigen solve and (b) the eigen
 solve alone on pre-assembled K_E, K_G, M0 (what twin tuning repeats), against
-the 50 ms budget of issue 2, and the ratio of the two.
+the 50 ms budget, and the ratio of the two.
 """
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ video (streamed to the writer, as ``generate_case`` does) and prints frames
 per second with 1 and with ``--jobs`` processes (their ratio is the parallel
 speed-up, measured in the same run), the per-frame cost of rendering alone,
 and the peak resident memory of the parent and of the worker processes.
-Target (issue 3): at least 10 frames/s, so the 11 full cases (1440 frames
+Target: at least 10 frames/s, so the 11 full cases (1440 frames
 each) take under 30 minutes.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""False alarms and interval coverage on rendered videos (issue 18, items 1 and 2).
+"""False alarms and interval coverage on rendered videos.
 
     .venv/bin/python benchmarks/bench_rendered_false_alarms.py [--seeds 10] [--report]
         [--first-seed N] [--profile quick] [--world field] [--duration 12] [--poses undamaged]

@@ -5,7 +5,7 @@
 Needs the case's data and stages 01–02 (``notebooks/00``–``02`` or the
 batch). Prints the decode-only frame rate, the whole tracking stage's frame
 rate (16 ROIs, KLT forward and backward, filters) measured in the same run,
-their ratio (issue 5 target: at least 0.5), and the tracking error against
+their ratio (target: at least 0.5), and the tracking error against
 the truth (evaluation).
 """
 from __future__ import annotations

@@ -9,7 +9,7 @@ against frame 0, with the same ROI size (41 px). pyidi's LucasKanade
 registers the whole ROI as one template (ZNCC least squares, spline
 interpolation); trussnb tracks the ROI's corner features with OpenCV's
 pyramidal KLT and averages the kept ones. Prints wall time, speed ratio
-(issue 5 target: at least 20x) and the error std against the truth
+(target: at least 20x) and the error std against the truth
 (target: no worse).
 """
 from __future__ import annotations

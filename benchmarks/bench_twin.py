@@ -5,7 +5,7 @@
 Times (a) the search as trussnb does it — an eigen sweep over G/E plus the
 closed-form (a/b) scaling on all 15.8 million grid points — and (b) one
 direct eigen solve (median of 21), multiplied by 251³: what brute force
-would take. Target (issue 8): (a) at most 10 s.
+would take. Target: (a) at most 10 s.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The gain bias of the KLT tracker against the subset tracker (issue 16, item 6).
+"""The gain bias of the KLT tracker against the subset tracker.
 
     .venv/bin/python benchmarks/measure_dic_gain.py [--case undamaged] [--profile quick]
         [--subset 0]

@@ -1,4 +1,4 @@
-"""Measurement: can a single camera beat the out-of-plane floor of Table 3? (issue 6)
+"""Measurement: can a single camera beat the out-of-plane floor of Table 3?
 
     .venv/bin/python benchmarks/measure_out_of_plane.py              # full profile, 11 cases
     .venv/bin/python benchmarks/measure_out_of_plane.py --no-sensitivity --cases undamaged

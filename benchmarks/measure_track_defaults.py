@@ -1,8 +1,8 @@
-"""How much ``python -m trussnb track``'s defaults changed with issue 13.
+"""How much ``python -m trussnb track``'s defaults changed when it took the schema's.
 
     .venv/bin/python benchmarks/measure_track_defaults.py [--case undamaged] [--profile quick]
 
-Before issue 13 the command's defaults were its own (ROI 41 px, LK window
+Before, the command's defaults were its own (ROI 41 px, LK window
 11 px, minimum feature distance 2.0 px, in px of the video); now they are
 the schema's (``params/defaults.yaml``: minimum distance 3.0 px, sizes in px
 of a 1920-wide image scaled to the video). Tracks a case's 16 GA-refined
@@ -27,7 +27,7 @@ from trussnb.method.tracking import TrackingSettings, track_video
 from trussnb.stages.table import video_of
 from trussnb.stages.track import tracking_settings
 
-#: The command's own defaults before issue 13 (px of the video, not scaled).
+#: The command's own defaults, before it took the schema's (px of the video, not scaled).
 OLD = dict(roi_size=41, detector="ME", max_features=60, quality_level=0.01, min_distance=2.0,
            win_size=11, levels=2, fb_max_px=0.3, rmse_filter=True, rmse_two_sided=False,
            svd_filter=True, svd_min=0.95)

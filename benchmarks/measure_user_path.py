@@ -1,4 +1,4 @@
-"""The user path's modes against the exact ones (issue 17: the accuracy benchmark).
+"""The user path's accuracy: its modes against the exact ones.
 
     .venv/bin/python benchmarks/measure_user_path.py FIELD_CASE_FOLDER [--profile full]
         [--work /tmp/user_path]

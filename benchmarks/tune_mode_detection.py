@@ -1,4 +1,4 @@
-"""Choose the automatic mode-detection criterion on synthetic tune records (issue 17, item 4).
+"""Choose the automatic mode-detection criterion on synthetic tune records.
 
     .venv/bin/python benchmarks/tune_mode_detection.py [--records 200] [--check 100]
 

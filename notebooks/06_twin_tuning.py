@@ -97,7 +97,7 @@ if not user:
                              index=['mode 1', 'mode 2', 'mode 3']).round(3))
 
 # %% [markdown]
-# ## Is there damage, and where (issue 18)
+# ## Is there damage, and where
 # This case's modes against the undamaged case's (a user case: against its baseline visit), beyond their bootstrap uncertainty: one-sided frequency falls (a stiffness loss lowers every frequency) and MAC deficits, the smallest p Šidák-adjusted, so testing several modes does not multiply false alarms (`trussnb.method.detection`). Then every member of the twin tuned on the undamaged case (Eq. 13's E, G, ρ, and its cross frames' stiffness set on V2's lateral–torsional neighbour that the record shows, `trussnb.method.cross_frames`) is screened for the one stiffness loss (0–0.95 of E) that best explains the changes (`trussnb.method.localisation`): the frequency changes, and the shape changes of the modes whose twin has no other mode within 10 % (a close neighbour mixes into a mode's shape change by an amount the twin gets wrong; the table's last two columns); members the data cannot tell apart are one group, and the best one's reduction has an interval. Nothing here reads the damage the case was made with.
 
 # %%

@@ -173,7 +173,7 @@ else:
     print('no damaged case has results yet')
 
 # %% [markdown]
-# ## Is there damage, and where (issue 18)
+# ## Is there damage, and where
 # Per damaged case and vertical mode: the true (FE exact) frequency shift and its size in standard errors, the measured shift with its interval, whether the test detected the case, and the rank of the true member's group among the localisation's candidates (1: first) with the top three (Table 1 indices).
 
 # %%
@@ -193,7 +193,7 @@ else:
 # %% [markdown]
 # ## Measuring on a site: each compensation switched off in turn
 #
-# Table 3's mean error with every site compensation on (`all`), off (`none`: the pipeline before issue 16) and all but one (`tools/ablation.py`, `docs/site_measurement.md`); the cut is against un-optimised INV with none.
+# Table 3's mean error with every site compensation on (`all`), off (`none`: the pipeline without site compensations) and all but one (`tools/ablation.py`, `docs/site_measurement.md`); the cut is against un-optimised INV with none.
 
 # %%
 if ablation:

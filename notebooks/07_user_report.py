@@ -60,7 +60,7 @@ for c in shown:
 
 # %% [markdown]
 # ## Later visits against their baseline
-# Each baseline mode matched to the visit's found mode of highest MAC; the change in frequency and the baseline twin's frequency. Whether a change is damage or the record's own scatter needs the modes' uncertainty (issue 18).
+# Each baseline mode matched to the visit's found mode of highest MAC; the change in frequency and the baseline twin's frequency. Whether a change is damage or the record's own scatter needs the modes' uncertainty: the damage test of notebook 06.
 
 # %%
 changes = user_report.user_changes(profile, shown)

@@ -6,14 +6,14 @@
 case:                    # name and seed: each case's file (cases/<case>.yaml, a user case's case.yaml)
   baseline: ""           # a user case's first (undamaged) visit, reused by later ones; '': none
 
-world:                   # the synthetic world (issue 15): paper | field; the field world's
+world:                   # the synthetic world: paper | field; the field world's
   name: paper            # settings are params/worlds/field.yaml, over these defaults
   seed_offset: 0
 
 seeds:                   # tune seeds for every choice made by looking at the truth, report
   role: report           # seeds for every reported number (the report says which it shows)
   tune_offset: 0         # tune = case.seed + world offset: the seeds every choice made before
-  report_offset: 10000   #   issue 15 looked at; report = case.seed + world offset + 10000
+  report_offset: 10000   #   the split looked at; report = case.seed + world offset + 10000
   replicate: 0           # more tune seeds: + 100 × replicate
 
 truth:
@@ -105,9 +105,9 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   rmse_two_sided: false
   svd_filter: true
   svd_min: 0.95
-  rotation_correction: false   # Eq. 1; see the issue notes for its measured effect
+  rotation_correction: false   # divide by Eq. 1's out-of-plane rotation factor
 
-compensation:            # measuring on a site (issue 16); each switchable (the ablation)
+compensation:            # measuring on a site; each switchable (the ablation)
   camera_motion: true    # with the case's fixed_points.csv (none: nothing is done)
   camera_model: translation   # chosen on tune seeds (docs/site_measurement.md)
   readout_s: 0.0         # the camera's rolling-shutter readout [s]; 0: a global shutter

@@ -475,3 +475,17 @@ def test_an_interrupted_batch_says_so_in_one_line_and_keeps_what_it_had(tmp_path
     with _env(TRUSSNB_OUTPUTS=outputs, TRUSSNB_PARAMS=params):
         tasks, fp, _ = plan(["undamaged"], "quick")
         assert fp["undamaged"]["reason"] == "last run interrupted" and len(tasks) == len(NOTEBOOKS)
+
+
+def test_a_failure_names_the_line_that_raised_not_the_cells_first():
+    """IPython's traceback says which line of the cell raised ("Cell In[4], line 3"):
+    the batch's summary names that line (the failing call), not the cell's import."""
+    from trussnb.run.batch import failing_line
+
+    src = "import pandas as pd\nfrom x import y\n\nds = track_case(params)\nprint(ds)"
+    tb = ["\x1b[0;31m---------------------------------------------------------\x1b[0m",
+          "\x1b[0;31mTrackingError\x1b[0m                             Traceback (most recent call last)",
+          "Cell \x1b[0;32mIn[4], line 4\x1b[0m\n\x1b[1;32m----> 4\x1b[0m ds = track_case(params)",
+          "File \x1b[0;32m/work/trussnb/stages/track.py:120\x1b[0m, in \x1b[0;36mtrack_case\x1b[0m"]
+    assert failing_line(src, tb) == "line 4: ds = track_case(params)"
+    assert failing_line(src, ["KeyError: 'x'"]) == "import pandas as pd"   # no cell frame

@@ -148,3 +148,14 @@ def test_the_public_api_is_importable_from_the_package():
     assert trussnb.open_dataset.__module__ == "trussnb.io.conventions"
     with pytest.raises(AttributeError):
         trussnb.no_such_thing
+
+
+def test_no_issue_numbers_in_the_package():
+    """A clone cannot see the tracker: the package and notebooks say what a thing is, not
+    which issue or session it came from."""
+    mention = re.compile(r"(?i)\bissues? \d+|\(issue\b|\bsession \d+")
+    sources = sorted(PKG.rglob("*.py")) + sorted(NOTEBOOKS_DIR.rglob("*.py"))
+    found = [f"{path.relative_to(PROJ_ROOT).as_posix()}:{i}"
+             for path in sources
+             for i, line in enumerate(path.read_text().splitlines(), 1) if mention.search(line)]
+    assert not found, found

@@ -1,4 +1,4 @@
-"""Table 3 with each site compensation switched off in turn (issue 16, item 7).
+"""Table 3 with each site compensation switched off in turn.
 
     .venv/bin/python tools/ablation.py ROOT [--profile quick] [--seeds report]
         [--cases undamaged damage01 ...] [--configs all none ...] [--set K=V ...]

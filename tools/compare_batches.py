@@ -142,7 +142,7 @@ def _attrs_diff(name, aa, ba, rtol, diffs, infos, renamed=()):
                     f"INFO {line} (renamed)" if name in renamed else line)
 
 
-#: Dimension renames of issue 13 (one meaning per name: ``component`` is always
+#: Dimension renames that gave each name one meaning (``component`` is always
 #: the displacement's x, y, z; the error measure's x, z is ``error_component``),
 #: applied to the *before* dataset, in order.
 RENAMES = {"geometry_optimisation.nc": ({"component": "error_component"},

@@ -5,7 +5,7 @@
 Reads ``table3.nc`` of every case of both worlds (``outputs/<profile>`` and
 ``outputs/field/<profile>``, or those under ``--outputs``) and prints the mean over
 the cases each world has, with the proposed method's cut against un-optimised INV
-and the paper's (issue 15, item 7).
+and the paper's.
 """
 from __future__ import annotations
 

@@ -537,7 +537,7 @@ def plot_twin_comparison(cases, truth, camera, twin, *, camera_ci=None):
 
 
 def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
-    """EFDD error against the record length (issue 7), one panel per vertical mode.
+    """EFDD error against the record length, one panel per vertical mode.
 
     conv : xarray.Dataset or sequence of them
         From :func:`trussnb.evaluate.long_record.record_convergence` (``error``,
@@ -591,7 +591,7 @@ def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
 
 
 def plot_realism(checks: dict):
-    """Issue 15's realism checks of the field world, six panels (see
+    """The realism checks of the field world's camera, six panels (see
     :func:`trussnb.synth.realism.realism_checks` for what each array is)."""
     fig = plt.figure(figsize=(13, 11))
     gs = fig.add_gridspec(3, 4)
@@ -704,7 +704,7 @@ def plot_found_modes(modal: xr.Dataset):
 
 
 def plot_localisation(damage: xr.Dataset, *, true_member: int | None = None):
-    """Where is the damage (issue 18): the ranked members' least J, and J of the best
+    """Where is the damage: the ranked members' least J, and J of the best
     member over the reductions with the interval's threshold.
 
     Parameters

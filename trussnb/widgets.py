@@ -1,4 +1,4 @@
-"""JupyterLab widgets: point picking on a video frame (issue 17, item 2).
+"""JupyterLab widgets: point picking on a video frame.
 
 :class:`PointPicker` draws a :class:`trussnb.io.picking.PickModel` in an
 interactive matplotlib figure (ipympl: ``%matplotlib widget``) with
@@ -13,8 +13,8 @@ ipywidgets controls, and forwards the figure's mouse events to the model:
 * *save* writes the CSVs that ``python -m trussnb new-case`` reads.
 
 Everything the picker does is the model's (tested without a browser,
-``tests/test_picking.py``); the browser test of issue 17 item 3 drives this
-widget in a running JupyterLab.
+``tests/test_picking.py``); the browser test (``tests/test_browser.py``) drives
+this widget in a running JupyterLab.
 """
 from __future__ import annotations
 

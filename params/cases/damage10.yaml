@@ -18,5 +18,5 @@ camera:                  # this case's capture angle (the paper's Fig. 4)
   principal_dy_px: -5.0
 
 full:
-  evaluation:            # the long truth-only record of notebook 05 (issue 7)
+  evaluation:            # the long truth-only record of notebook 05
     long_record_s: 600.0

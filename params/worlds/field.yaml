@@ -1,11 +1,11 @@
-# The field world (issue 15): the same 11 cases, the same camera pose per case, but
+# The field world: the same 11 cases, the same camera pose per case, but
 # - the truth from an independent engine (OpenSeesPy: a richer model than the pipeline's,
 #   integrated by Newmark under loads that reach above the video's Nyquist frequency),
 # - the camera effects of a real site, and
 # - the undamaged case's reference from three contact sensors with their own noise and clock.
 # Sits between defaults.yaml and the case files. Every value's source: docs/field_world.md.
-# FROZEN once issue 15 lands: the field-measurement issue may not change these to reach its
-# targets (a change needs its own issue, and every field number is re-measured).
+# FROZEN: the site compensations and the tracking may not change these to reach their
+# targets (a change is made on its own, and every field number is re-measured).
 
 world:
   seed_offset: 20000     # field seeds never coincide with the paper world's
@@ -46,7 +46,7 @@ reference:
   clock_drift_ppm: 20.0
 
 # What the user tells the pipeline about their camera (not the world: the pipeline's input,
-# issue 16). The phone's readout time, as its data sheet or a one-off measurement gives it
+# not the world's truth). The phone's readout time, as its data sheet or a one-off measurement gives it
 # (trussnb.method.timing's docstring says how to measure it).
 compensation:
   readout_s: 0.006

@@ -1,4 +1,4 @@
-# The user world (issue 17): a user's own video, points and (optionally) static points and
+# The user world: a user's own video, points and (optionally) static points and
 # lens target; no truth anywhere. Sits between defaults.yaml and the user case's own
 # case.yaml (in <outputs>/user/cases/<case>/, made by 'python -m trussnb new-case').
 # The synthetic sections (truth, site, excitation, structure, camera, picking) are not read.

@@ -1,11 +1,11 @@
-"""Table 3 with each site compensation switched off in turn (issue 16, item 7).
+"""Table 3 with each site compensation switched off in turn.
 
 The same rendered cases (stage 00 once) are measured under several sets of
 ``compensation.*`` values, each in its own output root (the stage-00 files
 are hard links, so nothing is rendered twice):
 
-* ``none`` — every compensation off: the pipeline as issue 15 measured it (the
-  reference's offset to one frame, ``coarse``, as it was then);
+* ``none`` — every compensation off: the pipeline without site
+  compensations (the reference's offset to one frame only, ``coarse``);
 * ``all`` — every compensation on (the field world's defaults);
 * ``no <name>`` — all on but one.
 

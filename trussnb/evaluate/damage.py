@@ -1,4 +1,4 @@
-"""Damage detection and localisation against the cases' known damage (issue 18; evaluation).
+"""Damage detection and localisation against the cases' known damage (evaluation).
 
 Reads what stage 06b wrote (``damage``) and, after the fact, the damage each synthetic
 case was made with (Table 1: its member and reduction) and the FE exact frequencies of

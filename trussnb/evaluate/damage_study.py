@@ -1,5 +1,4 @@
-"""How sure, is it damage, and where — over many seeds of truth records (issue 18, items
-1, 2 and 4; evaluation).
+"""How sure, is it damage, and where — over many seeds of truth records (evaluation).
 
 Rendering hundreds of videos is out of reach on two cores, so the seeds here are
 **truth records**: the vertical displacement at the 16 sensors by modal superposition

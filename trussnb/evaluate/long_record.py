@@ -1,4 +1,4 @@
-"""How close the modal identification gets with a longer record (issue 7).
+"""How close the modal identification gets with a longer record.
 
 The videos are 12 s long (1440 frames); the paper's Table 4 uses the first
 1200. The identification's frequency error then has a random part that
@@ -8,7 +8,7 @@ response generator (:func:`trussnb.synth.response.ambient_response` — no video
 so ten minutes cost about a minute) and runs the refined estimator
 (:func:`trussnb.method.modal_id.identify_modes`, EFDD) on its first T seconds for
 increasing T, against the FE model's exact frequencies of the case. The
-yardstick for the random part (the issue's) is
+yardstick for the random part is
 
     ε_f ≈ √(ζ / (2π f T)),
 

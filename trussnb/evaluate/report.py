@@ -186,7 +186,7 @@ def for_display(table: pd.DataFrame, decimals: int = 3) -> pd.DataFrame:
 
 
 def table3_worlds(profile: str, worlds: Sequence[str] = ("paper", "field")) -> pd.DataFrame:
-    """Table 3's headline per world, side by side (issue 15, item 7) [1e-4 m].
+    """Table 3's headline per world, side by side [1e-4 m].
 
     Rows: the worlds with results in ``profile``; columns: the cases shown,
     the mean error of un-optimised INV (OPTME/INV), of the proposed method and
@@ -338,7 +338,7 @@ def camera_interval(profile: str, case: str, record: str, *, world: str = "paper
 
 def modal_targets(profile: str, cases: Sequence[str] | None = None,
                   key: str = "table4", *, world: str = "paper") -> pd.DataFrame:
-    """Issue 7's fidelity targets, counted over cases and records per mode:
+    """The modal-fidelity targets, counted over cases and records per mode:
     camera and truth in the same FDD bin, EFDD within 0.1 % of each other,
     MAC at least 0.99 (and the number of case-records). ``key``:
     "table4" (the proposed conversion) or "table4_mx" (OPTME/MX)."""

@@ -186,7 +186,7 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
 
     The estimator is the one ``modal`` was made with (its ``method`` and
     ``components`` attributes; a dataset without them was made by the
-    "classic" one on "z"). Also the checks of issue 7 per record and
+    "classic" one on "z"). Also the modal-fidelity checks per record and
     mode: ``same_fdd_bin`` (camera and truth FDD on the same line),
     ``efdd_difference`` (camera / truth − 1) and ``mac_fe`` (camera's shape
     vs the FE exact one).

@@ -47,7 +47,7 @@ FILES: dict[str, str] = {
     "displacement": "displacement.nc",
     "modal_id": "modal_id.nc",
     "twin": "twin.nc",
-    "damage": "damage.nc",                     # detection and localisation (issue 18)
+    "damage": "damage.nc",                     # detection and localisation
     # evaluation against the truth
     "table3": "table3.nc",
     "table4": "table4.nc",
@@ -57,7 +57,7 @@ FILES: dict[str, str] = {
 #: Optional inputs a user puts in the case folder; no measurement stage writes them (in
 #: the field world, stage 00 writes the synthetic user's clicks on the static scene).
 USER_INPUTS = ("fixed_points", "lens_target", "rois")
-#: A user case's input folder (``<outputs>/user/cases/<case>``, issue 17): its files
+#: A user case's input folder (``<outputs>/user/cases/<case>``): its files
 #: besides the video and the lens target, whose suffixes vary.
 USER_FILES = {"params": "case.yaml", "control_points": "control_points.csv",
               "measurement_points": "measurement_points.csv",

@@ -44,10 +44,10 @@ __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load
 
 PROFILES = ("quick", "full")
 
-#: The synthetic worlds (SPEC, issue 15); ``params/worlds/<world>.yaml`` holds each one's
-#: settings over ``defaults.yaml``.
+#: The worlds: the paper's (SPEC), the synthetic field world and a user's own case;
+#: ``params/worlds/<world>.yaml`` holds each one's settings over ``defaults.yaml``.
 WORLDS = ("paper", "field", "user")
-#: The world of a user's own case (issue 17): a real video, no truth anywhere. Its case
+#: The world of a user's own case: a real video, no truth anywhere. Its case
 #: files live with the user's inputs (:func:`user_case_file`), not in ``params/cases``.
 USER_WORLD = "user"
 #: What a user case may be called: letters, digits, '_' and '-', not a profile's name.
@@ -125,12 +125,12 @@ class Spec:
 #: Every parameter trussnb reads, by dotted key.
 SCHEMA: dict[str, Spec] = {
     # case identity and damage (Table 1)
-    "case.name": Spec("str", "case name: one of Table 1's, or a user case's (issue 17)"),
+    "case.name": Spec("str", "case name: one of Table 1's, or a user case's"),
     "case.baseline": Spec("str", "a user case's baseline case (its first, undamaged visit), "
                           "whose geometry optimum and twin this visit reuses; '': none"),
     "case.seed": Spec("int", "base seed of this case (the run's seed adds the world's and the "
                       "seed role's offsets: Params.seed)", 0, 2**31 - 1),
-    # the world (issue 15) and the seed split: tune seeds for choices, report seeds for numbers
+    # the world and the seed split: tune seeds for choices, report seeds for numbers
     "world.name": Spec("str", "world: 'paper' (the paper's PBGM, exact reference), "
                        "'field' (OpenSeesPy truth, a real site's camera, contact sensors) or "
                        "'user' (a user's own video, no truth)",
@@ -188,7 +188,7 @@ SCHEMA: dict[str, Spec] = {
                               "than its container declares (else stage 03 stops)"),
     "video.noise_sigma": Spec("float", "sensor noise standard deviation [grey levels of 255]",
                               0.0, 50.0),
-    # the camera effects of a real site (issue 15; sources: docs/field_world.md), each one
+    # the camera effects of a real site (sources: docs/field_world.md), each one
     # switchable so that its share of the error can be measured
     "site.ego_motion": Spec("bool", "camera ego-motion: tripod rotation jitter plus slow drift"),
     "site.ego_jitter_rms_rad": Spec("float", "RMS of the tripod's rotation jitter, per axis "
@@ -219,7 +219,7 @@ SCHEMA: dict[str, Spec] = {
     "site.background": Spec("str", "background: 'blurred' scenery (the paper's PBGM) or a "
                             "'site' with static objects (abutment, ground, a sign)",
                             choices=("blurred", "site")),
-    # the undamaged case's reference of Eq. 10 (issue 15, item 3)
+    # the undamaged case's reference of Eq. 10
     "reference.kind": Spec("str", "'exact': the truth at the 16 sensors, as in the paper; "
                            "'lvdt' or 'accelerometer': a few contact sensors with their own "
                            "noise and clock", choices=("exact", "lvdt", "accelerometer")),
@@ -274,7 +274,7 @@ SCHEMA: dict[str, Spec] = {
     "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
     "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
                                          "factor (bottom/top sensor pairs)"),
-    # measuring on a site (issue 16): each compensation switchable for the ablation
+    # measuring on a site (docs/site_measurement.md): each compensation switchable for the ablation
     "compensation.camera_motion": Spec("bool", "remove the camera's motion with the case's "
                                        "static scene points, when it has them"),
     "compensation.camera_model": Spec("str", "image motion of the static scene: a homography "
@@ -292,7 +292,7 @@ SCHEMA: dict[str, Spec] = {
     "compensation.reference_clock": Spec("str", "the reference sensors' clock against the "
                                          "video before Eq. 10: 'fit' (offset to a fraction of "
                                          "a frame, and drift), 'coarse' (offset to one frame, "
-                                         "as before issue 16), 'off' (both start together)",
+                                         "no drift), 'off' (both start together)",
                                          choices=("fit", "coarse", "off")),
     "compensation.frame_stamps": Spec("bool", "use the frames' stamps from the video's "
                                       "container (a variable frame rate: jitter, dropped "
@@ -324,7 +324,7 @@ SCHEMA: dict[str, Spec] = {
     "twin.pair_min_mac": Spec("float", "a user case: least MAC of a found mode with its "
                               "structure FE mode for the mode to enter Eq. 13 (and between "
                               "a visit's modes and its baseline's)", 0.0, 1.0),
-    # is there damage, and where (issue 18, notebook 06)
+    # is there damage, and where (notebook 06)
     "detection.alpha": Spec("float", "level (false-alarm rate) of the test of a case's modes "
                             "against the undamaged case's", 0.001, 0.5),
     "detection.frequency_allowance": Spec("float", "relative frequency fall not counted as "
@@ -545,7 +545,7 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
         raise ParamsError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
     case_file = root / "cases" / f"{case}.yaml"
     if not case_file.exists() and user_case_file(case).exists():
-        case_file = user_case_file(case)        # a user's own case (issue 17)
+        case_file = user_case_file(case)        # a user's own case
     if not case_file.exists():
         known = sorted(p.stem for p in (root / "cases").glob("*.yaml"))
         users = user_cases()

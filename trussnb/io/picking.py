@@ -1,4 +1,4 @@
-"""Point picking on a video frame: the model behind the JupyterLab widget (issue 17, item 2).
+"""Point picking on a video frame: the model behind the JupyterLab widget.
 
 :class:`PickModel` holds what a user clicks on a frame, in four modes —
 ``control`` (points with known 3-D coordinates, for the DLT), ``measurement``

@@ -391,7 +391,7 @@ def _correlation(e: np.ndarray, r: np.ndarray) -> float:
 
 def fit_reference_clock(est: np.ndarray, reference_at, time: np.ndarray, *,
                         max_lag_s: float = 0.5, windows: int = 4) -> ReferenceClock:
-    """The reference's clock offset to a fraction of a frame, and its drift (issue 16, item 4).
+    """The reference's clock offset to a fraction of a frame, and its drift.
 
     1. **Coarse**: :func:`reference_clock_offset` on the reference read with
        both clocks taken to start together — the lag of the best

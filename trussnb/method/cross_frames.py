@@ -1,5 +1,5 @@
 """The localisation twin's fourth factor: the cross frames' stiffness, tuned on the
-lateral–torsional neighbour of the second vertical mode (issue 18, item 3).
+lateral–torsional neighbour of the second vertical mode.
 
 Eq. 13 tunes the twin's global E, G and ρ on the three vertical modes. That leaves the
 lateral–torsional modes where the nominal frame model puts them, and near V2 their place

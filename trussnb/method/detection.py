@@ -1,5 +1,4 @@
-"""Is it damage or the record's scatter: one test of a case's modes against the baseline's
-(issue 18, item 2).
+"""Is it damage or the record's scatter: one test of a case's modes against the baseline's.
 
 The modes of a damaged case (D) and of the undamaged baseline (U) each come with their
 bootstrap samples (:mod:`trussnb.method.uncertainty`). From them, per tracked mode k:

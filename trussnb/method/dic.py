@@ -8,7 +8,8 @@ a change of brightness and contrast. The inverse-compositional Gauss–Newton
 (IC-GN) update keeps the Hessian of the *reference* subset constant, and the
 deformed frame is sampled by a bicubic B-spline, whose sub-pixel
 interpolation bias is far below a pyramidal KLT's on small windows — the
-gain bias that issue 16 measured at 0.85–1.10 per sensor.
+gain bias measured at 0.85–1.10 per sensor on the rendered truss
+(``benchmarks/measure_dic_gain.py``).
 
 Warp parameters p = (u, u_x, u_y, v, v_x, v_y): a reference pixel at offset
 (dx, dy) from the subset centre maps to (x + u + u_x dx + u_y dy,

@@ -1,4 +1,4 @@
-"""Lens distortion without a target: the DLT refined jointly with k1, k2, p1, p2 (issue 16, item 2b).
+"""Lens distortion without a target: the DLT refined jointly with k1, k2, p1, p2.
 
 The DLT (Eq. 2–3) is a linear pinhole model; a real lens bends straight lines,
 most of all an action camera's. Starting from the DLT of the control points,
@@ -213,7 +213,7 @@ def undistort_points(uv: np.ndarray, cal: DistortedCalibration) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LensCalibration:
-    """A camera's lens from views of a checkerboard (issue 16, item 2a).
+    """A camera's lens from views of a checkerboard.
 
     Parameters
     ----------

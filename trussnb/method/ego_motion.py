@@ -1,4 +1,4 @@
-"""Camera-motion compensation from static scene points (issue 16, item 1).
+"""Camera-motion compensation from static scene points.
 
 On a real site the camera moves too: wind on the tripod, a footbridge under
 it, thermal drift. Every tracked pixel motion is then the structure's motion

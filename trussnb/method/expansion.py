@@ -40,7 +40,7 @@ None of these functions reads the truth or the true camera. The per-axis
 factors (:func:`fit_expansion_factors`) are fitted, like OPTTR's factor and
 Eq. 10's scale factors, on the undamaged case's reference displacements only.
 
-Measured (issue 6, full profile, 11 cases; ``benchmarks/measure_out_of_plane.py``):
+Measured (full profile, 11 cases; ``benchmarks/measure_out_of_plane.py``):
 mean Table 3 error 0.329e-4 m for MX with K = 11 nominal modes and fitted
 factors, against 0.882e-4 (INV), 0.697e-4 (proposed); with exact pixel
 motion 0.094e-4 against INV's 0.740e-4. PC alone reproduces TR (0.860e-4):

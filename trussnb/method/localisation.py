@@ -1,5 +1,5 @@
 """Where is the damage: the member and the stiffness loss that explain a damaged case's
-modes (issue 18, item 3).
+modes.
 
 The paper builds each damaged twin from the *known* damage (Fig. 11); a user wants the
 inverse. With the twin tuned on the undamaged case (its E, G, ρ), every member m of the

@@ -1,5 +1,5 @@
-"""When each measurement was taken: rolling-shutter row times (issue 16, item 3) and the
-frames' own stamps (item 5).
+"""When each measurement was taken: rolling-shutter row times and the
+frames' own stamps.
 
 A rolling-shutter camera (every phone, most action cameras) exposes its rows
 one after another: row v of the frame stamped t is exposed at
@@ -134,7 +134,7 @@ def to_frame_clock(displacement_px: np.ndarray, reference_uv: np.ndarray, fs: fl
 
 
 def frame_clock_report(times: np.ndarray) -> dict:
-    """What the frames' stamps say about the clock (issue 16, item 5).
+    """What the frames' stamps say about the clock.
 
     Returns
     -------

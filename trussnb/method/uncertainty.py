@@ -1,4 +1,4 @@
-"""How sure is each identified mode: a parametric bootstrap of the record (issue 18, item 1).
+"""How sure is each identified mode: a parametric bootstrap of the record.
 
 An FDD/EFDD estimate has no textbook variance: its random error depends on the
 record's length, the mode's damping, the noise, the Welch segments and on every

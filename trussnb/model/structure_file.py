@@ -1,4 +1,4 @@
-"""A structure described in a file: ``structure.yaml`` (issue 17, item 1).
+"""A structure described in a file: ``structure.yaml``.
 
 A user's structure — nodes, members, their section and material, supports, the
 axes and the two depth levels of Eq. 11 — in SI units, from which a frame FE

@@ -50,6 +50,7 @@ import difflib
 import hashlib
 import json
 import os
+import re
 import resource
 import signal
 import sys
@@ -584,6 +585,36 @@ def _first_line(source: str) -> str:
     return (lines[0][:70] + "…") if lines and len(lines[0]) > 70 else (lines[0] if lines else "")
 
 
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_CELL_LINE = re.compile(r"Cell In\s*\[\d*\],\s*line (\d+)")
+
+
+def failing_line(source: str, traceback: Sequence[str]) -> str:
+    """The line of a cell that raised: ``line N: <code>``, from IPython's traceback
+    ("Cell In[4], line 7"), else the cell's first line (a failure outside the cell's code).
+
+    Parameters
+    ----------
+    source : str
+        The cell's source.
+    traceback : sequence of str
+        The kernel's traceback lines (ANSI colours allowed).
+
+    Returns
+    -------
+    str
+    """
+    text = _ANSI.sub("", "\n".join(traceback or ()))
+    found = _CELL_LINE.findall(text)
+    lines = source.splitlines()
+    if found:
+        n = int(found[0])          # the outermost frame: the call in this cell
+        if 1 <= n <= len(lines):
+            code = lines[n - 1].strip()
+            return f"line {n}: " + ((code[:70] + "…") if len(code) > 70 else code)
+    return _first_line(source)
+
+
 @contextlib.contextmanager
 def _stderr_to(path: Path):
     """Send this process's standard error (file descriptor 2, inherited by the
@@ -699,7 +730,7 @@ def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
                                 progress_bar=False, log_output=False, cwd=str(NOTEBOOKS_DIR))
     except PapermillExecutionError as exc:
         res.ok = False
-        res.cell = f"In [{exc.exec_count}]: {_first_line(exc.source)}"
+        res.cell = f"In [{exc.exec_count}], {failing_line(exc.source, exc.traceback)}"
         res.error = f"{exc.ename}: {exc.evalue}"
     except KeyboardInterrupt:
         _kill_tree([p for p in me.children() if p.pid not in before])   # its kernel
@@ -740,7 +771,7 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
     cases = list(dict.fromkeys(cases))
     world = world_of(settings)
     code = code_fingerprint()
-    if world == USER_WORLD:   # a user case stands alone, or on its baseline visit (issue 17)
+    if world == USER_WORLD:   # a user case stands alone, or on its baseline visit
         plans = validate(cases, profile, overrides, render_jobs=render_jobs, settings=settings)
         base = {c: _baseline_of(c, profile, settings) for c in cases}
         lost = {c: b for c, b in base.items() if b and not user_case_file(b).exists()}

@@ -344,7 +344,7 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
     t.set_defaults(func=_track)
     n = sub.add_parser("new-case", formatter_class=fmt,
                        help="make a case of your own video (then: batch --world user)",
-                       description="Make a user case (issue 17) from your video and points: "
+                       description="Make a user case from your video and points: "
                                    "every input is checked before anything is written. The "
                                    "CSV formats: trussnb/stages/user_case.py and the README.")
     n.add_argument("name", help="the case's name (letters, digits, '_' and '-')")

@@ -65,7 +65,7 @@ def point_coords(pts: dict) -> dict:
 
 
 def case_lens(params, folder: Path, uv: np.ndarray, xyz: np.ndarray) -> tuple[dict, dict]:
-    """The case's lens, as ``compensation.distortion`` says (issue 16, item 2).
+    """The case's lens, as ``compensation.distortion`` says.
 
     * ``target``: calibrated from the case's ``lens_target`` video (a
       checkerboard filmed with the same camera,

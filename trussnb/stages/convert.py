@@ -139,7 +139,7 @@ def _reference_on_video_clock(params, folder: Path, inp: dict, before: np.ndarra
         ref = reference_record(folder, inp["nodes"], inp["time"], offset_s=clock.offset_s,
                                drift_ppm=clock.drift_used_ppm)
         offset_s, offset_corr = clock.offset_s, clock.correlation
-    elif params["compensation.reference_clock"] == "coarse":   # to one frame (issue 15)
+    elif params["compensation.reference_clock"] == "coarse":   # to one frame, no drift
         ref = reference_record(folder, inp["nodes"], inp["time"])
         offset_s, offset_corr = reference_clock_offset(before, ref, fs)
         ref = align_reference(ref, fs, offset_s)
@@ -367,7 +367,7 @@ def user_geometry_optimisation(params, folder: str | Path | None = None, *,
                                progress: bool = True) -> xr.Dataset | None:
     """Stage 04a on a user case with reference sensors: Eq. 10's GA (the proposed method).
 
-    The user's contact sensors (``reference_sensors.csv``, issue 17) are put on
+    The user's contact sensors (``reference_sensors.csv``) are put on
     the video's clock as the field world's are (:func:`geometry_optimisation`),
     then the GA fits the scale factors l and N_int of Eqs. 10–11 with the bars of
     :func:`depth_bars_of`. The SPEC truss's OPTTR and modal-expansion factors are
@@ -423,7 +423,7 @@ def user_optimum(params, folder: Path) -> tuple[xr.Dataset | None, str]:
 
 
 def _convert_user_case(params, folder: Path) -> xr.Dataset:
-    """A user case (issue 17): the inverse projection of Eq. 4 (``OPTME_INV``) and, with a
+    """A user case: the inverse projection of Eq. 4 (``OPTME_INV``) and, with a
     geometry optimum (:func:`user_optimum`: this case's reference sensors or its
     baseline's), the proposed method (``proposed``, Eqs. 10–11).
 

@@ -1,4 +1,4 @@
-"""Stage 06b (notebook ``06_twin_tuning``): is there damage, and where (issue 18).
+"""Stage 06b (notebook ``06_twin_tuning``): is there damage, and where.
 
 On a damaged case — any Table 1 case but the undamaged one, or a user case's later
 visit — its identified modes are tested against the undamaged (baseline) case's

@@ -1,7 +1,7 @@
 """Identified modes out to other modal tools: CSV, netCDF and the universal file format.
 
 Written beside ``modal_id.nc`` (the netCDF, readable with xarray) for a user
-case (issue 17):
+case:
 
 * ``modes.csv`` — one row per mode and record: frequency (FDD, EFDD) [Hz],
   damping [1] and the shape at every measurement point (vertical, unit norm);

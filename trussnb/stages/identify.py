@@ -128,7 +128,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     oth = None
     if not user and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
         oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=min(nperseg, len(y_all)))
-    # how sure: a parametric bootstrap of each record with the same estimator (issue 18)
+    # how sure: a parametric bootstrap of each record with the same estimator
     n_boot = int(m["bootstrap"])
     unc = [_bootstrap(y_all[:n], fs, r, bands, refs, nperseg, method, n_boot,
                       float(m["ci_level"]), params.seed, vertical,

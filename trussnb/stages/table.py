@@ -83,7 +83,7 @@ class Stage:
         Which cases the row runs on.
     user : bool
         Whether the row runs on a user's own case (world ``user``: no truth, no
-        reference sensors, no structure model; issue 17).
+        reference sensors, no structure model).
     user_function : str
         ``module:function`` run instead on a user's case ("": ``function``).
     """

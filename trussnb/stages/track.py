@@ -129,7 +129,7 @@ def _refuse_lost(ds: xr.Dataset, allow_lost: bool) -> None:
 
 def with_frame_stamps(ds: xr.Dataset, video: str | Path) -> xr.Dataset:
     """A tracking's ``time`` set to the frames' stamps from the video's container
-    (issue 16, item 5: a phone's variable-frame-rate video; dropped frames and the
+    (a phone's variable-frame-rate video; dropped frames and the
     jitter are recorded as attributes ``frames_dropped`` and ``frame_jitter_s``).
     A container without per-frame stamps (AVI) keeps k / fps (``frame_clock``
     says which)."""
@@ -176,7 +176,7 @@ def rolling_shutter_correction(ds: xr.Dataset, readout_s: float, height: int) ->
 
 
 def ideal_positions(ds: xr.Dataset, lens) -> xr.Dataset:
-    """A tracking's positions through the lens's inverse (issue 16, item 2): ``reference_uv``
+    """A tracking's positions through the lens's inverse: ``reference_uv``
     and ``displacement_px`` in the ideal (pinhole) image the DLT models; the image's
     kept as ``reference_uv_image`` and ``displacement_px_image``."""
     uv0 = ds.reference_uv.values

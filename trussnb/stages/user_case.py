@@ -1,4 +1,4 @@
-"""A user's own case: their video and points, no truth anywhere (issue 17, item 1).
+"""A user's own case: their video and points, no truth anywhere.
 
 ``python -m trussnb new-case NAME --video VIDEO --control-points C.csv
 --measurement-points M.csv [--fixed-points F.csv] [--lens-target T.mp4]``
@@ -34,7 +34,7 @@ Input files (CSV with a header row; more columns allowed)
     Eq. 4's inverse projection). A label in both files must have the same
     pixel and coordinates in both (the point is clicked once).
 ``fixed_points.csv``: ``label,u,v``
-    Static scene points (camera-motion compensation, issue 16).
+    Static scene points (for the camera-motion compensation).
 ``rois.csv`` (``--rois``): ``label,u,v,width,height``
     ROI rectangles [px] (centre, size; the picking widget's): each holds one
     measurement point, whose KLT features stage 03 then detects inside it
@@ -615,7 +615,7 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
 def _case_yaml(name: str, readout_s: float, fps: float, baseline: str = "") -> str:
     import json
 
-    return (f"# A user case (issue 17), made by 'python -m trussnb new-case'. Any key of\n"
+    return (f"# A user case, made by 'python -m trussnb new-case'. Any key of\n"
             f"# params/defaults.yaml may be set here; the world's defaults: params/worlds/user.yaml.\n"
             f"case:\n  name: {json.dumps(name)}\n"
             f"  baseline: {json.dumps(baseline)}   # the first visit this one is compared with\n"

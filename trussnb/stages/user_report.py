@@ -1,4 +1,4 @@
-"""The report of user cases (notebook ``07_user_report``, issue 17): measured results alone.
+"""The report of user cases (notebook ``07_user_report``): measured results alone.
 
 A user case has no truth, so nothing here is an error against one: what each case
 measured (its found modes, the conversion its displacements came from and why),

@@ -1,4 +1,4 @@
-"""Stage 00 in the field world (issue 15): the truth, the camera and the reference sensors.
+"""Stage 00 in the field world: the truth, the camera and the reference sensors.
 
 Called by :func:`trussnb.synth.pbgm.generate_case` when ``truth.engine`` is
 ``opensees``:

@@ -1,4 +1,4 @@
-"""The field world's camera (issue 15): the PBGM renderer with the effects of a real site.
+"""The field world's camera: the PBGM renderer with the effects of a real site.
 
 :class:`SiteRenderer` is :class:`trussnb.synth.render.Renderer` (same tubes,
 same anti-aliased coverage, shading and compositing) seen by a camera that

@@ -1,4 +1,4 @@
-"""Realism checks of the field world's camera (issue 15, item 6), for notebook 00.
+"""Realism checks of the field world's camera, for notebook 00.
 
 :func:`realism_checks` gathers, for one field-world case, what a reader should
 look at to judge the site effects (drawn by :func:`trussnb.plots.plot_realism`):

@@ -1,4 +1,4 @@
-"""Contact reference sensors (issue 15's field world): LVDTs or accelerometers on their own clock.
+"""Contact reference sensors of the field world: LVDTs or accelerometers on their own clock.
 
 In the field world the undamaged case's reference displacements (Eq. 10's
 geometry optimisation) come from a few contact sensors a user has, not from

@@ -1,4 +1,4 @@
-"""Camera effects of a real bridge site, for the renderer (issue 15's field world).
+"""Camera effects of a real bridge site, for the field world's renderer.
 
 Pure functions (and one class) of plain arrays, seeded and vectorised; no
 function here reads a file, the params or another part of the synthetic

@@ -1,4 +1,4 @@
-"""A field-world case's files as a user would have them (issue 17, item 5).
+"""A field-world case's files as a user would have them.
 
 The worked example of the README treats a rendered field-world case as if it were
 a user's own bridge: its video, the clicks of its sensors and calibration nodes
