@@ -70,7 +70,8 @@ __all__ = ["NOTEBOOKS", "REPORT", "REFERENCE_CASE", "world_cases", "BatchError",
            "BatchInterrupted", "NotebookTask", "partial_notebook", "notebook_content",
            "TaskResult", "CaseSummary", "validate", "plan", "run_batch", "run_notebook",
            "code_fingerprint", "case_outputs", "format_summary", "report_inputs",
-           "notebook_source", "read_notebook", "executable_notebook", "executed_notebook", "declared_parameters", "case_fingerprint", "why_rerun",
+           "notebook_source", "read_notebook", "executable_notebook", "executed_notebook",
+           "declared_parameters", "case_fingerprint", "why_rerun", "failing_line",
            "read_stamp", "write_stamp", "world_of"]
 
 #: Parameters the batch sets itself (one value per case; ``overrides`` are the
