@@ -18,8 +18,10 @@ the time per localisation. Beside each localisation, its baseline: the same on e
 tracked mode's shape changes (``min_shape_gap`` 0, the rule of
 ``trussnb.method.localisation.MIN_SHAPE_GAP`` off). ``--camera-noise`` adds the camera's
 measured error as white noise per sensor — a simulation of the camera, not a rendered
-video. Seeds are the
-report seeds' range (10_000 + k); no choice in the methods was made on them. Written:
+video. By default the seeds are **tune** seeds (truth records 500_000 + 100 k: a choice
+made by looking at this output is made on them); ``--report`` draws the report seeds'
+range (10_000 + 100 k), on which no choice in the methods was made, for the numbers one
+reports. Written:
 ``outputs/benchmarks/damage_<world>.nc`` and a figure of localisation against length.
 """
 from __future__ import annotations
@@ -46,6 +48,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="paper", choices=("paper", "field"))
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--report", action="store_true",
+                    help="report seeds (10 000 + 100 k) instead of the default tune seeds "
+                         "(500 000 + 100 k)")
     ap.add_argument("--lengths", type=float, nargs="+", default=[12.0])
     ap.add_argument("--n-boot", type=int, default=100)
     ap.add_argument("--allowance", type=float, default=0.0,
@@ -82,7 +87,7 @@ def main() -> None:
     done = np.zeros((L, S, C + 1), bool)        # records identified (the others failed)
     for il, T in enumerate(a.lengths):
         for s in range(S):
-            seed = 10_000 + 100 * s
+            seed = (10_000 if a.report else 500_000) + 100 * s
             kw = dict(noise_std_m=a.camera_noise)
             try:
                 u, unc_u, others = identify_record(
@@ -136,7 +141,7 @@ def main() -> None:
             print(f"T = {T:g} s, seed {s + 1}/{S}: {time.time() - t0:.0f} s", flush=True)
     noise = (f"camera noise model: white, {a.camera_noise:.3g} m per sensor"
              if a.camera_noise else "no camera noise (truth records)")
-    print(f"\n== {a.world} world, {S} seeds, {noise}, frequency allowance {a.allowance:g}, "
+    print(f"\n== {a.world} world, {S} {'report' if a.report else 'tune'} seeds, {noise}, frequency allowance {a.allowance:g}, "
           f"{'frequencies and shapes' if a.shapes else 'frequencies alone'} ==")
     for il, T in enumerate(a.lengths):
         n = int(done[il].sum())

@@ -14,8 +14,9 @@ sensitivities are collinear, no twin could tell them apart) or **model-form** (t
 tells them apart, the twin's sensitivities differ from the truth's). Printed per case:
 the rank, the twin's first member, J of the first and of the true member, the number of
 observations, the truth's separation and cosine of the two members, and the twin's misfit
-of the true member at the true reduction. Seed 10 000 (report range; no choice was made
-on it).
+of the true member at the true reduction. By default the record's seed is 500 000 and the
+random damages' generator seed 500 (tune seeds: choices are made on them); ``--report``
+uses 10 000 for both (the report range; no choice was made on it).
 """
 from __future__ import annotations
 
@@ -48,14 +49,22 @@ def main() -> None:
     ap.add_argument("--min-shape-gap", type=float, default=MIN_SHAPE_GAP, metavar="G",
                     help="leave out the shape changes of a mode whose twin has a neighbour "
                          "within G (0: every mode's shapes, the rule's baseline)")
-    ap.add_argument("--draw-seed", type=int, default=10_000,
-                    help="generator seed of the random damages (report range: >= 10 000)")
+    ap.add_argument("--draw-seed", type=int, default=None,
+                    help="generator seed of the random damages (default 500, a tune seed; "
+                         "with --report 10 000; report range: >= 10 000)")
+    ap.add_argument("--report", action="store_true",
+                    help="report seeds: the random damages drawn from 10 000 (tune: 500)")
     a = ap.parse_args()
+    record_seed = 10_000 if a.report else 500_000
+    if a.draw_seed is None:
+        a.draw_seed = 10_000 if a.report else 500
+    print(f"{'report' if a.report else 'tune'} seeds: record {record_seed}, "
+          f"random damages {a.draw_seed}")
     t0 = time.time()
     truss = build_truss()
     tu = truth_modes(a.world, "undamaged")
-    rec, _ = identify_record(truth_record(tu, a.length, 10_000, noise_std_m=a.camera_noise),
-                             n_boot=a.n_boot, seed=10_000)
+    rec, _ = identify_record(truth_record(tu, a.length, record_seed, noise_std_m=a.camera_noise),
+                             n_boot=a.n_boot, seed=record_seed)
     u = exact_mode_set(tu, rec)
     dm, tuning = tuned_twin(u, exact_others(tu) if a.cross_frames else None)
     dm.screen()
