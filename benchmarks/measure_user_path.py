@@ -69,8 +69,6 @@ def main() -> None:
         raise SystemExit(f"the user path failed: {bad}")
     out = work / "outputs" / "user" / a.profile / "fieldexample"
     modal = cv.open_dataset(out / "modal_id.nc").isel(record=-1)
-    with open(files["measurement"], newline="") as fh:
-        labels = [r["label"] for r in csv.DictReader(fh)]
     with open(folder / "sensor_points.csv", newline="") as fh:
         node_of = {r["label"]: int(r["node"]) for r in csv.DictReader(fh)}
     nodes = np.array([node_of[str(p)] for p in modal.point.values])

@@ -48,20 +48,17 @@ from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
 from trussnb.model.structure import node_number
-from trussnb.synth import pbgm
+from trussnb.io.worlds import world_of
+from trussnb.stages.table import run_stage
 from trussnb.evaluate.truth import truth_vertical_modes
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: nothing rendered, no truth
-if user:
-    from trussnb.stages.user_case import import_case
-
-    import_case(params, folder)  # the user's files checked again, in the pipeline's form
-else:
-    pbgm.ensure_case(params, folder, force=force, jobs=jobs)
+world = world_of(params)  # what this case's world has: a truth, the SPEC truss, …
+# the stage table's row: a synthetic world renders the case, a user's case imports its files
+run_stage('pbgm', params, folder, force=force, jobs=jobs)
 manifest = json.loads(case_file(folder, 'manifest').read_text())
-if user:
+if world.user:
     print(f"{case}: a user case, {manifest['frames']} frames at {manifest['fps']:.3f} frames/s, "
           f"{manifest['size'][0]}x{manifest['size'][1]} px, imported from {manifest['inputs']}")
 else:
@@ -84,7 +81,7 @@ plots.plot_frame_with_points(frame0, sensors=(sensors.labels, sensors.uv),
 # Evaluation only: no measurement stage reads the truth. Dashed lines: the vertical bending frequencies of the model the truth was made from (stage 00 stores its modes: trussnb's as-built FE model in the paper world, the OpenSeesPy model in the field world).
 
 # %%
-if user:
+if not world.truth:
     print('a user case has no truth: nothing to show here')
 else:
     truth = cv.open_dataset(case_file(folder, 'truth'))
@@ -97,7 +94,7 @@ else:
 # The forces are scaled so that the mid-span RMS is 1 mm and the top chord's lateral/vertical ratio 0.4 (SPEC §2), whatever the record length.
 
 # %%
-if not user:
+if world.truth:
     rms_z = float(d.sel(node=mid_bottom, component='z').std())
     rms_y = float(d.sel(node=mid_top, component='y').std())
     print(f'RMS vertical at mid-span {1e3 * rms_z:.3f} mm, RMS lateral of the top chord {1e3 * rms_y:.3f} mm (ratio {rms_y / rms_z:.2f})')
@@ -108,11 +105,11 @@ if not user:
 # Only for `world: field` (`--world field`): the frame beside the paper world's, the lens's distortion, the camera's ego-motion against the structure's motion, the rolling shutter's row delays, the sensor noise and the compression at 4× zoom (`trussnb.synth.realism`). Each effect's source: `docs/field_world.md`.
 
 # %%
-if params.world == 'field':
+if world.site_effects:
     from trussnb.synth.realism import realism_checks
 
     plots.plot_realism(realism_checks(params, folder));
-elif user:
+elif world.user:
     print('a user case: its site effects are those of the user\'s camera (notebook 03 removes what it can)')
 else:
     print('paper world: no site effects (the paper\'s PBGM camera)')

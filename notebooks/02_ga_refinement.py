@@ -61,8 +61,10 @@ plots.plot_convergence(ref.eq5_best.values);
 # ## Against the truth (evaluation only)
 
 # %%
-user = params.world == 'user'  # a user's own case: no true projection to compare with
-if user:
+from trussnb.io.worlds import world_of
+
+world = world_of(params)  # a user's own case has no true projection to compare with
+if not world.truth:
     print('a user case has no truth: the refinement is judged by Eq. 5 alone (above)')
 else:
     err = truth.point_errors(folder, params, ref)
@@ -74,4 +76,4 @@ else:
 with VideoReader(video_of(params, folder)) as v:
     frame0 = v.read(0)
 zoom = tuple(z for z in ('S1', 'S5', 'S13', 'TF10') if z in ref.point.values) or tuple(ref.point.values[:4])
-plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, ref.refined_uv.values, None if user else err.true_uv.values, zoom=zoom);
+plots.plot_refined_points(frame0, ref.point.values, ref.picked_uv.values, ref.refined_uv.values, err.true_uv.values if world.truth else None, zoom=zoom);

@@ -48,7 +48,9 @@ from trussnb.stages.track import track_case, track_tutorial_ha, track_variants
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: no truth, no Table 3 baselines
+from trussnb.io.worlds import world_of
+
+world = world_of(params)  # a user's own case: no truth, no Table 3 baselines
 ds = track_case(params)  # the settings are the params' tracking section
 print(f"detector {params['tracking.detector']}, RMSE-band filter {params['tracking.rmse_filter']}, "
       f"SVD filter {params['tracking.svd_filter']}")
@@ -75,7 +77,7 @@ else:
 # (1) the raw clicks with every feature, (2) the GA-refined points with every feature, (3) the refined points with the filtered features.
 
 # %%
-if user:
+if not world.truth:
     print('a user case has no truth: the tracking error cannot be measured here')
 else:
     runs = {**track_variants(params), 'refined, filtered': ds}
@@ -90,14 +92,14 @@ else:
 # The paper's tutorial baseline tracks Harris corners around the clicked points, without the filters; stage 04 needs it.
 
 # %%
-if user:
+if not world.spec_truss:
     print('a user case: no Table 3, so no Harris baseline')
 else:
     ha = track_tutorial_ha(params)
     print(f"HA on the picked points: {int(ha.kept.sum())} of {ha.sizes['feature']} features kept")
 
 # %%
-if user:  # the measured motion alone
+if not world.truth:  # the measured motion alone
     plots.plot_track_comparison(ds.time.values, None, {'tracked': ds.displacement_px.sel(point=roi, axis='v').values}, t_max=1.0, point=str(roi));
 else:
     k = 'S5'

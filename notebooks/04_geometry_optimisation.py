@@ -45,30 +45,27 @@ from trussnb import plots
 from trussnb.evaluate.truth import write_table3
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.stages.convert import (convert_case, geometry_optimisation,
-                                    user_geometry_optimisation, user_optimum)
-from trussnb.stages.table import is_reference, reference_dataset
+from trussnb.io.worlds import world_of
+from trussnb.stages.convert import user_optimum
+from trussnb.stages.table import run_stage
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: its reference sensors if any, no truth
+world = world_of(params)  # a user's own case: its reference sensors if any, no truth
 # Eq. 10 runs on the undamaged reference case (a user case: on its own sensors, or its
-# baseline visit's optimum is reused); the other cases reuse its optimum
-if user:
-    user_geometry_optimisation(params)
+# baseline visit's optimum is reused); the other cases reuse its optimum (the stage table)
+opt = run_stage('geometry_optimisation', params)
+if world.reference_optional:   # there may be no optimum: say which one the case uses
     opt, note = user_optimum(params, folder)
     print(f'{case}: {note}')
-else:
-    opt = (geometry_optimisation(params) if is_reference(case)
-           else reference_dataset(folder, 'geometry_optimisation'))
 
 # %% [markdown]
 # ## Table 2: initial and optimised parameters (undamaged case)
 
 # %%
-if user and opt is not None:
+if not world.spec_truss and opt is not None:
     print(f'Eq. 10 optimum: l = {np.round(opt.scale_factor.values, 4)}, N_int = {int(opt.n_int)}, bars {opt.depth_bars.values.tolist()}')
-elif not user:
+elif world.spec_truss:
     t2 = pd.DataFrame({'initial': list(opt.bay_initial.values) + [2, float(opt.error_initial)],
                        'optimised': list(opt.bay_optimised.values) + [int(opt.n_int), float(opt.error_optimised)]},
                       index=['longitudinal [m]', 'lateral [m]', 'vertical [m]', 'depth interpolation points', 'error std [m]'])
@@ -82,7 +79,7 @@ elif not user:
 if opt is not None:
     e0, e1 = 1e4 * float(opt.error_initial), 1e4 * float(opt.error_optimised)
     print(f'error std of INV {e0:.3f}e-4 m -> optimised {e1:.2f}e-4 m (lower: {e1 < e0})'
-          + (' against the same sensors it was fitted on' if user else ''))
+          + (' against the same sensors it was fitted on' if world.user else ''))
 
 # %%
 if opt is not None and 'eq10_best' in opt:
@@ -98,15 +95,15 @@ if opt is not None:
 # The displacements are saved as `displacement`; the errors against the truth (read only here, by `trussnb.evaluate.truth`) as `table3`, which notebook 07 gathers for all cases.
 
 # %%
-disp = convert_case(params)
-if user:
+disp = run_stage('conversion', params)
+if not world.truth:
     print('a user case has no truth: no Table 3; the measured displacement, RMS per point [mm]:')
     display((1e3 * disp.displacement.std('time')).to_series().unstack('component').round(4))
 else:
     t3 = write_table3(params)
 
 # %%
-if not user:
+if world.truth:
     print(f'{case}: error std [1e-4 m] per method')
     for m, e, r in zip(t3.conversion.values, t3.error_std.values, t3.floor_ratio.values):
         print(f'  {m:<15} {1e4 * e:6.3f}   {r:5.2f} × the floor')

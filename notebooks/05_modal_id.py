@@ -49,15 +49,17 @@ from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.method.modal_id import identify_modes
 from trussnb.model.prior import fe_prior
-from trussnb.stages.identify import identify_case, uncertainty_table
+from trussnb.io.worlds import world_of
+from trussnb.stages.identify import uncertainty_table
+from trussnb.stages.table import run_stage
 from trussnb.stages.user_report import found_modes_table
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: no FE prior, no truth
+world = world_of(params)  # a user's own case: no FE prior, no truth
 n_seg = params['modal.nperseg']
-modal = identify_case(params)
-if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode_detection)
+modal = run_stage('modal_id', params)
+if world.finds_every_mode:  # every mode the record shows (no bands, no prior: trussnb.method.mode_detection)
     print('a user case: no FE prior, so every mode the record shows is found; no truth, so no '
           'Table 4. Exported: the modal_id dataset, modes.csv and modes.uff (UFF 15/55/58)')
     print(f"displacements: {modal.attrs['conversion']} ({modal.attrs.get('conversion_note', '')})")
@@ -65,7 +67,7 @@ if user:  # every mode the record shows (no bands, no prior: trussnb.method.mode
     plots.plot_found_modes(modal);
 else:
     t4 = write_table4(params)  # evaluation: camera vs truth vs FE
-if not user:
+if world.truth:
     table = pd.DataFrame({
         'FE exact [Hz]': np.tile(t4.fe_frequency.values, t4.sizes['record']),
         'nominal FE [Hz]': np.tile(t4.nominal_fe_frequency.values, t4.sizes['record']),
@@ -78,7 +80,7 @@ if not user:
     display(table.round(4))
 
 # %%
-if not user:
+if world.truth:
     w = t4.isel(record=-1)
     for k, m in enumerate(w.mode.values):
         print(f'V{m}: FE {w.fe_frequency.values[k]:7.3f} Hz, camera FDD '
@@ -95,14 +97,14 @@ if not user:
 # Camera against truth, per record and mode: same FDD bin, relative EFDD difference, MAC of the shapes, and the camera's MAC against the FE model.
 
 # %%
-if not user:
+if world.truth:
     display(t4[['same_fdd_bin', 'efdd_difference', 'mac', 'mac_fe']].to_dataframe().round(4))
 
 # %% [markdown]
 # The same identification on the modal expansion's displacements (OPTME/MX, notebook 04), whose vertical component is free of the out-of-plane motion the other conversions read into it — but lies in the span of the nominal model's shapes. Saved as `table4_mx` (evaluation).
 
 # %%
-if not user:
+if world.truth:
     t4_mx = write_table4_mx(params)
     display(pd.DataFrame({'MAC, proposed': t4.mac.values.ravel(), 'MAC, OPTME/MX': t4_mx.mac.values.ravel(),
                           'EFDD diff, proposed': t4.efdd_difference.values.ravel(),
@@ -122,14 +124,14 @@ ci = (np.c_[modal.frequency_ci_low.values[-1], modal.frequency_ci_high.values[-1
       if 'frequency_ci_low' in modal else None)
 
 # %%
-if not user:
+if world.truth:
     truth = cv.open_dataset(case_file(folder, 'truth'))
     disp = cv.open_dataset(case_file(folder, 'displacement'))
     node = int(disp.node.values[1])
     plots.plot_psd_compare(disp.time.values, truth.displacement.sel(node=node, component='z').values, disp.displacement.sel(conversion='proposed', point='S2', component='z').values, label='of sensor S2', nperseg=n_seg, fe_frequencies=t4.fe_frequency.values, intervals=ci);
 
 # %%
-if not user:
+if world.truth:
     rec = modal.record.values[-1]
     _, bands, ref = fe_prior()
     y = truth.displacement.sel(node=disp.node.values, component='z').values
@@ -144,9 +146,9 @@ if not user:
 
 # %%
 long_record_s = params['evaluation.long_record_s']
-if user:
+if not world.truth:
     print('a user case: no truth, no long record')
-elif params.world == 'field' and long_record_s > 0:
+elif params['truth.engine'] != 'modal' and long_record_s > 0:
     print('the field world: no long record (it would be the paper world\'s modal superposition, '
           'not this world\'s OpenSeesPy truth; run the paper world to see the convergence)')
 elif long_record_s > 0:

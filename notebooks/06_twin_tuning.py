@@ -44,20 +44,18 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.stages.table import is_reference, reference_dataset
-from trussnb.stages.tune import tune_twin, tune_user_twin, twin_table
+from trussnb.io.worlds import world_of
+from trussnb.stages.table import is_reference, run_stage
+from trussnb.stages.tune import twin_table
 
 params = load_params(case, profile, overrides=overrides)
 folder = case_dir(case, profile, params.world)
-user = params.world == 'user'  # a user's own case: the twin of its structure.yaml, if any
+world = world_of(params)  # a user's own case: the twin of its structure.yaml, if any
 # the twin is tuned on the undamaged reference case (a user case: on its baseline visit);
-# the other cases reuse it
-if user:
-    twin = tune_user_twin(params)
-    if twin is None:
-        print('this user case has no structure.yaml (new-case --structure): no twin to tune')
-else:
-    twin = tune_twin(params) if is_reference(case) else reference_dataset(folder, 'twin')
+# the other cases reuse it (the stage table)
+twin = run_stage('twin', params)
+if twin is None:
+    print('this user case has no structure.yaml (new-case --structure): no twin to tune')
 a = None if twin is None else twin.attrs
 
 # %%
@@ -84,7 +82,7 @@ if twin is not None and 'experiment_shape' in twin:
 # The tuned twin with this case's Table 1 damage, saved as `twin_damaged`; notebook 07 shows all cases together.
 
 # %%
-if not user:
+if world.truth:
     if is_reference(case):
         print('the undamaged case: the tuned twin above is its twin')
     else:
@@ -101,12 +99,12 @@ if not user:
 # This case's modes against the undamaged case's (a user case: against its baseline visit), beyond their bootstrap uncertainty: one-sided frequency falls (a stiffness loss lowers every frequency) and MAC deficits, the smallest p Šidák-adjusted, so testing several modes does not multiply false alarms (`trussnb.method.detection`). Then every member of the twin tuned on the undamaged case (Eq. 13's E, G, ρ, and its cross frames' stiffness set on V2's lateral–torsional neighbour that the record shows, `trussnb.method.cross_frames`) is screened for the one stiffness loss (0–0.95 of E) that best explains the changes (`trussnb.method.localisation`): the frequency changes, and the shape changes of the modes whose twin has no other mode within 10 % (a close neighbour mixes into a mode's shape change by an amount the twin gets wrong; the table's last two columns); members the data cannot tell apart are one group, and the best one's reduction has an interval. Nothing here reads the damage the case was made with.
 
 # %%
-from trussnb.stages.damage import assess_damage, damage_summary
+from trussnb.stages.damage import damage_summary
 
-dmg = None if is_reference(case) else assess_damage(params)
+dmg = run_stage('damage', params)   # None on the reference case: nothing to compare with
 if dmg is None:
     print('the undamaged case: nothing to compare with' if is_reference(case)
-          else 'a user case without a baseline visit or a structure.yaml: nothing to compare with' if user
+          else 'a user case without a baseline visit or a structure.yaml: nothing to compare with' if world.user
           else 'no modal uncertainty (modal.bootstrap: 0): no test of damage')
 else:
     print(f"the localisation twin: {dmg.attrs['cross_frame_note']}")
@@ -125,7 +123,7 @@ else:
 # %%
 if dmg is not None:
     true = None
-    if not user:
+    if world.truth:
         from trussnb.evaluate.damage import true_rank
         from trussnb.model.structure import build_truss
 

@@ -164,7 +164,8 @@ tw = report.damaged_twins(profile, found, world=world)
 if len(tw):
     tw = tw.rename(index=label, level='case')
     names = list(dict.fromkeys(tw.index.get_level_values('case')))
-    get = lambda col: tw[col].to_numpy().reshape(len(names), 3)
+    def get(col):
+        return tw[col].to_numpy().reshape(len(names), 3)
     ci = np.stack([get('camera CI low [Hz]'), get('camera CI high [Hz]')], axis=-1)
     plots.plot_twin_comparison(names, get('truth EFDD [Hz]'), get('camera EFDD [Hz]'),
                                get('damaged twin [Hz]'), camera_ci=ci)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trussnb.io.picking import MODES, SNAPS, PickModel
+from trussnb.io.picking import MODES, PickModel
 
 __all__ = ["PointPicker"]
 

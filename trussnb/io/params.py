@@ -36,6 +36,7 @@ from typing import Any, Iterator, Mapping
 import yaml
 
 from trussnb.io.paths import params_root
+from trussnb.io.worlds import USER_WORLD, WORLDS as _WORLDS
 
 __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load_params",
            "case_names", "schema_defaults", "parse_settings", "check_notebook_parameters",
@@ -44,12 +45,11 @@ __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load
 
 PROFILES = ("quick", "full")
 
-#: The worlds: the paper's (SPEC), the synthetic field world and a user's own case;
-#: ``params/worlds/<world>.yaml`` holds each one's settings over ``defaults.yaml``.
-WORLDS = ("paper", "field", "user")
-#: The world of a user's own case: a real video, no truth anywhere. Its case
-#: files live with the user's inputs (:func:`user_case_file`), not in ``params/cases``.
-USER_WORLD = "user"
+#: The worlds: the paper's (SPEC), the synthetic field world and a user's own case
+#: (:mod:`trussnb.io.worlds` says what each has); ``params/worlds/<world>.yaml`` holds
+#: each one's settings over ``defaults.yaml``. A user case's files live with the user's
+#: inputs (:func:`user_case_file`), not in ``params/cases``.
+WORLDS = tuple(_WORLDS)
 #: What a user case may be called: letters, digits, '_' and '-', not a profile's name.
 USER_CASE_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,63}$")
 

@@ -26,7 +26,8 @@ from trussnb.method.conversion import (DEPTH_BARS, align_reference, correction_f
 from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
 from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
 from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
-from trussnb.stages.table import (USER_WORLD, folder_of, is_reference, open_input,
+from trussnb.io.worlds import world_of
+from trussnb.stages.table import (baseline_folder, folder_of, is_reference, open_input,
                                   reference_dataset)
 
 __all__ = ["CONVERSIONS", "geometry_optimisation", "convert_case", "expansion_modes",
@@ -294,7 +295,7 @@ def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
         point, component) [m], conversions :data:`CONVERSIONS`.
     """
     folder = folder_of(params, folder)
-    if params.world == USER_WORLD:
+    if not world_of(params).spec_truss:   # no planar near face, no FE prior: Eq. 4 (and 10)
         return _convert_user_case(params, folder)
     optimum = reference_dataset(folder, "geometry_optimisation")
     me = _inputs(folder)
@@ -403,13 +404,12 @@ def user_optimum(params, folder: Path) -> tuple[xr.Dataset | None, str]:
     """A user case's geometry optimum: its own, its baseline's, or none — and a sentence
     saying which (the report shows it)."""
     from trussnb.io.conventions import open_dataset
-    from trussnb.io.paths import case_dir
 
     own = case_file(folder, "geometry_optimisation")
     baseline = params["case.baseline"]
-    if baseline:
-        path = case_file(case_dir(baseline, params.profile, params.world),
-                         "geometry_optimisation")
+    base = baseline_folder(params, folder)
+    if base is not None:
+        path = case_file(base, "geometry_optimisation")
         if path.exists():
             return open_dataset(path), (f"the proposed method (Eqs. 10-11) with the geometry "
                                         f"optimum of the baseline visit {baseline!r}")

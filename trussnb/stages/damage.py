@@ -19,7 +19,8 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.detection import ModeSet, detect_change
 from trussnb.method.localisation import REDUCTIONS, damage_model, localise_change
-from trussnb.stages.table import USER_WORLD, folder_of, open_input, reference_dataset
+from trussnb.io.worlds import world_of
+from trussnb.stages.table import baseline_dataset, baseline_folder, folder_of, open_input
 
 __all__ = ["assess_damage", "twin_damage_model", "damage_summary"]
 
@@ -82,20 +83,18 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
         bootstrap (``modal.bootstrap: 0``, with a warning).
     """
     folder = folder_of(params, folder)
-    user = params.world == USER_WORLD
-    if user:
+    world = world_of(params)
+    if baseline_folder(params, folder) is None:
+        return None              # the reference case, or a user case without a baseline
+    if not world.spec_truss:
         from trussnb.io.case import USER_FILES
-        from trussnb.io.conventions import open_dataset
-        from trussnb.io.paths import case_dir
         from trussnb.model.structure_file import read_structure
 
-        baseline = params["case.baseline"]
         path = folder / USER_FILES["structure"]
-        if not baseline or not path.exists():
-            return None
-        base = case_dir(baseline, params.profile, params.world)
-        m_u = open_dataset(case_file(base, "modal_id"))
-        twin = open_dataset(case_file(base, "twin"))
+        if not path.exists():
+            return None          # no structure: no twin to localise on
+    m_u, twin = (baseline_dataset(params, k, folder) for k in ("modal_id", "twin"))
+    if not world.spec_truss:
         structure = read_structure(path)
         visit = open_input(folder, "twin")           # stage 06a: this visit's modes matched
         found = visit.found_mode.values.astype(int)
@@ -105,8 +104,6 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
         modes_u, sel_d = twin.mode.values, found[found > 0]
         m_d = open_input(folder, "modal_id")
     else:
-        m_u = reference_dataset(folder, "modal_id")
-        twin = reference_dataset(folder, "twin")
         structure = None
         m_d = open_input(folder, "modal_id")
         modes_u = sel_d = m_d.mode.values
@@ -123,7 +120,7 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
     mu = ModeSet.from_modal_id(m_u.sel(mode=list(modes_u)), record)
     md = ModeSet.from_modal_id(m_d.sel(mode=[int(k) for k in sel_d]), record)
     use = np.ones(len(mu.frequency), bool)
-    if not user:        # a band capped at the Nyquist frequency: another peak may be taken
+    if world.spec_truss:   # a band capped at the Nyquist frequency: another peak may be taken
         from trussnb.model.prior import tested_modes
 
         use = tested_modes(float(m_d.attrs["fs"]))

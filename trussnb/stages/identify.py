@@ -13,7 +13,8 @@ from trussnb.method.modal_id import identify_modes
 from trussnb.method.timing import frame_clock_report, to_uniform_clock
 from trussnb.method.uncertainty import bias_corrected_interval, bootstrap_modes, other_modes
 from trussnb.model.prior import fe_prior
-from trussnb.stages.table import USER_WORLD, folder_of, open_input
+from trussnb.io.worlds import world_of
+from trussnb.stages.table import folder_of, open_input
 
 __all__ = ["identify_case", "records_of", "uncertainty_table"]
 
@@ -61,8 +62,9 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     conversion = conversion or m["conversion"]
     n_samples, nperseg, method = records_of(params), int(m["nperseg"]), m["method"]
     disp = open_input(folder, "displacement")
-    user = params.world == USER_WORLD
-    if user and conversion == "proposed" and conversion not in disp.conversion.values:
+    world = world_of(params)
+    if (world.reference_optional and conversion == "proposed"
+            and conversion not in disp.conversion.values):
         conversion = "OPTME_INV"      # no geometry optimum: the note of stage 04 says why
     if conversion not in disp.conversion.values:
         raise ValueError(f"no conversion {conversion!r} in {case_file(folder, 'displacement')}; "
@@ -70,7 +72,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     components = tuple(components)
     if "z" not in components:
         raise ValueError(f"components must include the vertical 'z', got {components}")
-    if user:          # the modes found in two records need not be the same ones: one record
+    if world.finds_every_mode:   # the modes two records show need not be the same: one record
         n_samples = (None,)
     ys = [disp.displacement.sel(conversion=conversion, component=c).values for c in components]
     # a variable-frame-rate video (jitter, dropped frames): onto a uniform clock first
@@ -79,14 +81,16 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     resampled = not clock["uniform"]
     # the SPEC truss's FE prior gives bands and shapes; a user's structure has none: every
     # mode the record shows is found (trussnb.method.mode_detection)
-    bands, shapes = (None, None) if user else fe_prior(fs, components=components)[1:]
+    bands, shapes = ((None, None) if not world.spec_truss
+                     else fe_prior(fs, components=components)[1:])
     n_pt = ys[0].shape[1]
     keep = np.all([np.isfinite(y).all(0) for y in ys], axis=0)   # sensors measured throughout
     n_keep = int(keep.sum())
     if n_keep < 3:
         raise ValueError(f"{params.case}: only {n_keep} sensors have a measurement")
     keep_ch = np.tile(keep, len(components))
-    refs = None if user else [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+    refs = (None if not world.spec_truss
+            else [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes])
     y_all = np.concatenate([y[:, keep] for y in ys], axis=1)
     if resampled:
         y_all, _ = to_uniform_clock(y_all, disp.time.values, fs)
@@ -99,7 +103,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         y = y_all[:n]
         rec.append(identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
                                   reference_shapes=refs, method=method))
-    if user:
+    if world.finds_every_mode:
         n_seg = max(1, (len(y_all) - nperseg) // (nperseg // 2) + 1)
         if n_seg < 10:
             import warnings
@@ -126,7 +130,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     # lateral-torsional neighbour tunes the localisation twin's cross frames in stage 06
     # (trussnb.method.cross_frames)
     oth = None
-    if not user and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
+    if world.spec_truss and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
         oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=min(nperseg, len(y_all)))
     # how sure: a parametric bootstrap of each record with the same estimator
     n_boot = int(m["bootstrap"])
@@ -153,14 +157,14 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         coords={"record": ("record", labels, cv.attrs("1", "samples analysed")),
                 "n_samples": ("record", lengths, cv.attrs("1", "samples in the record")),
                 "mode": ("mode", list(range(1, len(rec[0]) + 1)),
-                         cv.attrs("1", "mode found (ascending frequency)" if user
-                                  else "vertical mode")),
+                         cv.attrs("1", "mode found (ascending frequency)"
+                                  if world.finds_every_mode else "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
         attrs={"conversion": conversion, "nperseg": nperseg, "fs": fs, "method": method,
                "components": ",".join(components), "resampled": int(resampled),
                "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"],
-               **({"conversion_note": disp.attrs["note"]} if user and "note" in disp.attrs
-                  else {})})
+               **({"conversion_note": disp.attrs["note"]}
+                  if world.reference_optional and "note" in disp.attrs else {})})
     if any(u is not None for u in unc):
         ds = ds.merge(_uncertainty_dataset(unc, ds, n_boot))
         ds.attrs.update(ci_level=float(m["ci_level"]), bootstrap=n_boot,
@@ -175,9 +179,9 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                              cv.attrs("1", "its vertical shape at the sensors (unit norm)"))
         ds = ds.assign_coords(other=("other", np.arange(1, len(oth) + 1),
                                      cv.attrs("1", "other mode (ascending frequency)")))
-    if user:
+    if not world.spec_truss:   # a user's structure.yaml, if any: its FE modes paired
         ds = _pair_with_structure(ds, disp, folder)
-    if user:   # the spectrum the modes were found on (the whole record), to look at
+    if world.finds_every_mode:   # the spectrum the modes were found on (the whole record)
         from trussnb.method.modal_id import svd_spectrum
 
         f, S, _, _ = svd_spectrum(y_all, fs, nperseg=min(nperseg, len(y_all)))
@@ -190,7 +194,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                                         cv.attrs("1", "singular value number")))
     if write:
         cv.write_dataset(ds, case_file(folder, "modal_id"), settings=params.to_dict())
-        if user:
+        if world.exports_modes:
             from trussnb.stages.export import export_modes
 
             from trussnb.io.case import read_points

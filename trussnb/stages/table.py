@@ -36,14 +36,13 @@ from typing import Callable
 from trussnb.io.case import EVALUATION_ONLY, FILES, USER_INPUTS, case_file, case_video
 from trussnb.io.conventions import open_dataset
 from trussnb.io.paths import case_dir
+from trussnb.io.worlds import USER_WORLD, world_of
 
 __all__ = ["Stage", "STAGES", "REFERENCE_CASE", "USER_WORLD", "NOTEBOOKS", "REPORT", "USER_REPORT", "stage", "stages_of",
-           "is_reference", "reference_folder", "writes_of", "case_datasets", "optional_datasets",
+           "is_reference", "reference_folder", "baseline_folder", "baseline_dataset", "run_stage", "writes_of", "case_datasets", "optional_datasets",
            "notebook_needs_reference", "reference_dataset", "notebook_table",
            "writer_of", "stage_input", "open_input", "folder_of", "video_of"]
 
-#: A user's own case's world (its rows: :attr:`Stage.user`).
-USER_WORLD = "user"
 #: The case whose geometry optimum and twin the damaged cases reuse.
 REFERENCE_CASE = "undamaged"
 #: The notebook gathering every case, run last (reads every case's datasets).
@@ -102,13 +101,16 @@ class Stage:
     user: bool = False
     user_function: str = ""
 
-    def load(self) -> Callable:
-        """The row's function (imported on demand)."""
-        module, _, func = self.function.partition(":")
+    def load(self, world=None) -> Callable:
+        """The row's function (imported on demand); in a user's world (``world``: a
+        :class:`~trussnb.io.worlds.World` or its name) its ``user_function``, if any."""
+        spec = (self.user_function if self.user_function and world is not None
+                and world_of(world).user else self.function)
+        module, _, func = spec.partition(":")
         return getattr(importlib.import_module(module), func)
 
     def runs_on(self, reference: bool, world: str | None = None) -> bool:
-        if world == USER_WORLD:
+        if world is not None and world_of(world).user:
             return self.user
         return self.cases == "all" or (self.cases == "reference") == reference
 
@@ -193,7 +195,7 @@ def is_reference(case: str) -> bool:
 def stages_of(notebook: str, case: str | None = None, world: str | None = None) -> list[Stage]:
     """The rows a notebook runs (on ``case`` in ``world``, if given), in order."""
     rows = [s for s in STAGES if s.notebook == notebook]
-    if case is not None or world == USER_WORLD:
+    if case is not None or (world is not None and world_of(world).user):
         rows = [s for s in rows if s.runs_on(case is not None and is_reference(case), world)]
     return rows
 
@@ -203,7 +205,7 @@ def writes_of(row: Stage, case: str, world: str | None = None) -> tuple[str, ...
     truth and no reference)."""
     if not row.runs_on(is_reference(case), world):
         return ()
-    if world == USER_WORLD:
+    if world is not None and not world_of(world).truth:
         return tuple(k for k in row.writes if k not in EVALUATION_ONLY)
     return row.writes + (row.reference_writes if is_reference(case) else ())
 
@@ -241,7 +243,7 @@ def notebook_table(notebook: str, case: str | None = None, world: str | None = N
 
         world = USER_WORLD if case not in CASES else None
     rows = stages_of(notebook, case, world)         # a user case: its rows alone
-    user = world == USER_WORLD
+    user = world is not None and world_of(world).user
     # a user case reads what its own rows write, its optional inputs and its sensors
     mine = ({k for s in STAGES for k in s.writes if s.user} | set(USER_INPUTS)
             | {"reference_displacement"})
@@ -263,6 +265,89 @@ def notebook_table(notebook: str, case: str | None = None, world: str | None = N
 def reference_folder(folder: str | Path) -> Path:
     """The reference case's folder beside a case folder (the same profile)."""
     return Path(folder).parent / REFERENCE_CASE
+
+
+def baseline_folder(params, folder: str | Path | None = None) -> Path | None:
+    """The folder of the case this one reuses and is compared with: the rule, in one place.
+
+    A Table 1 damaged case reuses the undamaged case beside it (its geometry optimum
+    and twin; its modes are the baseline of the damage test); a user case its
+    baseline visit (``case.baseline``) in the same profile; the reference case, and
+    a user case without a baseline, none.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    pathlib.Path or None
+    """
+    folder = folder_of(params, folder)
+    if world_of(params).user:
+        baseline = str(params["case.baseline"])
+        return case_dir(baseline, params.profile, params.world) if baseline else None
+    return None if is_reference(params.case) else reference_folder(folder)
+
+
+def baseline_dataset(params, key: str, folder: str | Path | None = None):
+    """Dataset ``key`` of the case this one reuses (:func:`baseline_folder`).
+
+    Raises
+    ------
+    ValueError
+        The case has no baseline (the reference case, a user case without one).
+    FileNotFoundError
+        The baseline case has not run the stage that writes it (names the
+        notebook and the case to run first).
+    """
+    base = baseline_folder(params, folder)
+    if base is None:
+        raise ValueError(f"{params.case} has no baseline case to reuse {key} from")
+    path = base / FILES[key]
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: run notebook {writer_of(key).notebook} on "
+                                f"the {base.name} case first (its {key} is reused here)")
+    return open_dataset(path)
+
+
+def run_stage(name: str, params, folder: str | Path | None = None, **kwargs):
+    """Run row ``name`` of :data:`STAGES` on a case, as its notebook, the batch's
+    kernels and the tests do: the one dispatch.
+
+    The row's function in the case's world (its ``user_function`` in a user's case),
+    called as ``function(params, folder, **kwargs)``. On a case the row does not run
+    on (a reference-only row on a Table 1 damaged case), the dataset the case reuses
+    from the reference case instead (:func:`reference_dataset`); None when there is
+    none (a row that does not exist in the world).
+
+    Parameters
+    ----------
+    name : str
+        The row's name (e.g. ``"geometry_optimisation"``).
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+    **kwargs
+        Passed to the row's function (e.g. ``progress=False``).
+
+    Returns
+    -------
+    Whatever the row's function returns (a dataset, or None when it has nothing
+    to compute), or the reused dataset.
+    """
+    row = stage(name)
+    folder = folder_of(params, folder)
+    world = world_of(params)
+    if not row.runs_on(is_reference(params.case), params.world):
+        reused = row.reference_writes or row.writes
+        return (reference_dataset(folder, reused[0])
+                if reused and not world.user and not is_reference(params.case) else None)
+    return row.load(world)(params, folder, **kwargs)
 
 
 def folder_of(params, folder: str | Path | None) -> Path:

@@ -12,7 +12,7 @@ from trussnb.method.modal_id import mac
 from trussnb.method.twin import GRID, exhaustive_search, sweep_shear_ratio
 from trussnb.model.fe import FEModel
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
-from trussnb.stages.table import folder_of, is_reference, open_input
+from trussnb.stages.table import baseline_folder, folder_of, is_reference, open_input
 
 __all__ = ["tune_twin", "tune_user_twin", "paired_modes", "twin_table"]
 
@@ -138,15 +138,14 @@ def tune_user_twin(params, folder: str | Path | None = None, *, record: str = "w
         The baseline case has no twin yet (names the case to run first).
     """
     from trussnb.io.case import USER_FILES
-    from trussnb.io.paths import case_dir
     from trussnb.model.fe import modal_analysis
     from trussnb.model.structure_file import read_structure
 
     folder = folder_of(params, folder)
     min_mac = float(params["twin.pair_min_mac"])
     baseline = str(params["case.baseline"])
-    if baseline:
-        base = case_dir(baseline, params.profile, params.world)
+    base = baseline_folder(params, folder)
+    if base is not None:
         if not case_file(base, "twin").exists():
             raise FileNotFoundError(
                 f"{case_file(base, 'twin')} is missing: run the batch on the baseline case "

@@ -762,8 +762,14 @@ def _write_points(path: Path, labels, uv, xyz, nodes) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def import_case(params, folder) -> dict[str, Path]:
+def import_case(params, folder, *, force: bool = False, jobs: int = 1,
+                progress: bool = True) -> dict[str, Path]:
     """Stage 00 of a user case: its inputs checked again and put in the pipeline's form.
+
+    ``force``, ``jobs`` and ``progress`` are those of the synthetic worlds' stage 00
+    (:func:`trussnb.synth.pbgm.ensure_case`), accepted so that the stage table calls
+    both alike (:func:`trussnb.stages.table.run_stage`); a user's inputs are always
+    checked and imported again, and nothing is rendered.
 
     The measurement points become ``sensor_points.csv`` and the control points that
     are not measurement points ``picked_points.csv``, numbered as nodes 1 … n

@@ -46,6 +46,7 @@ from trussnb.synth.world import case_model, truth_modes
 from trussnb.io.paths import case_dir
 from trussnb.model.structure import build_truss
 from trussnb.io.video import VideoWriter, video_suffix
+from trussnb.io.worlds import world_of
 
 if TYPE_CHECKING:
     from trussnb.synth.render import Renderer
@@ -301,7 +302,7 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
     generated: stage 00 imports its inputs (:func:`trussnb.stages.user_case.import_case`)."""
     out = (Path(folder) if folder is not None
            else case_dir(params.case, params.profile, params.world))
-    if params.world == "user":
+    if world_of(params).user:
         raise ValueError(f"{params.case}: a user case is not rendered; stage 00 imports its "
                          f"inputs (trussnb.stages.user_case.import_case)")
     if params["video.file"]:  # fail before rendering anything if the named video is missing
