@@ -185,7 +185,7 @@ if len(dt_):
     dt_ = dt_.rename(index=label, level='case')
     display(dt_.round(3))
     per_case = dt_.groupby(level='case').first()
-    rank = per_case["true member's rank"]
+    rank = pd.to_numeric(per_case["true member's rank"], errors="coerce")   # "not in the top N": NaN
     print(f"detected {int(per_case.detected.sum())} of {len(per_case)}; true member first in "
           f"{int((rank == 1).sum())}, in the top 3 in {int(rank.between(1, 3).sum())}")
 else:
