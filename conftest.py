@@ -13,12 +13,29 @@
   test's threshold is a choice made by looking at the truth, so it is made
   on the seeds no reported number uses; the batch (``./run.sh main``) runs
   the report seeds.
+* The numerical libraries are pinned (``trussnb/_reproducible.py``) before any test
+  module or ``tests/conftest.py`` imports numpy, so a bare ``python -m pytest`` runs
+  on the instruction set and the one BLAS thread ``./run.sh test`` exports. Unpinned,
+  OpenBLAS ran two threads per process; on a loaded two-core machine that made the
+  localisation screen about 25 times slower (98 s against 3.7 s), and the last bits
+  could differ from ``./run.sh test``'s.
+* Tiers: ``tests/unit/<subpackage>/`` mirrors the package, ``tests/integration/``
+  runs stages, the batch and the README end to end, ``tests/notebooks/`` checks
+  what the executed notebooks wrote. Tests of more than about 5 s are marked
+  ``slow`` (the notebooks under nbval here, at collection); ``./run.sh test -m
+  "not slow"`` is the fast tier.
 """
-import os
-import re
-import shutil
-import tempfile
-from pathlib import Path
+from trussnb._reproducible import pin_environment
+
+pin_environment()   # first: before numpy is imported (this module is pytest's first conftest)
+
+import os  # noqa: E402
+import re  # noqa: E402
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
 
 _made = None
 _params = None
@@ -43,8 +60,6 @@ def pytest_configure(config):
         assert "  role: report " in text, "defaults.yaml: seeds.role is not where conftest expects"
         defaults.write_text(text.replace("  role: report ", "  role: tune   ", 1))
         os.environ["TRUSSNB_PARAMS"] = str(dst)
-    config.addinivalue_line("markers", "after_notebooks: reads what the notebooks under nbval "
-                                       "wrote; runs after them")
 
 
 def pytest_unconfigure(config):
@@ -72,10 +87,19 @@ def pytest_collect_file(file_path, parent):
     nb = read_notebook(file_path.stem)   # the batch's conversion, so both run the same
     out = folder / f"{file_path.stem}.ipynb"
     nbformat.write(nb, out)
-    return IPyNbFile.from_parent(parent, path=out)
+    node = IPyNbFile.from_parent(parent, path=out)
+    node.add_marker(pytest.mark.slow)     # its cells inherit it: a notebook runs a stage
+    return node
+
+
+_SLOW_TIERS = ("integration", "notebooks")   # tests/<tier>/: stages, batches, notebooks
 
 
 def pytest_collection_modifyitems(session, config, items):
+    for item in items:   # the end-to-end tiers are slow as a whole
+        parts = Path(str(item.fspath)).parts
+        if "tests" in parts and parts[parts.index("tests") + 1] in _SLOW_TIERS:
+            item.add_marker(pytest.mark.slow)
     late = [i for i in items if i.get_closest_marker("after_notebooks")]
     if late:
         items[:] = [i for i in items if i not in late] + late

@@ -25,7 +25,7 @@ cmd="${1:-}"; shift || true
 case "$cmd" in
   main) exec "$venv/bin/python" -m trussnb main "$@" ;;
   test)
-    # the browser test (tests/test_browser.py) needs the system Chromium and its driver
+    # the browser test (tests/integration/test_browser.py) needs the system Chromium and its driver
     if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
       if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
         echo "run.sh: installing chromium and chromium-driver (apt-get) for the browser test" >&2
@@ -33,13 +33,14 @@ case "$cmd" in
         apt-get install -y -q --no-install-recommends chromium chromium-driver >/dev/null 2>&1 \
           || { apt-get update -q >/dev/null \
                && apt-get install -y -q --no-install-recommends chromium chromium-driver >/dev/null; } \
-          || echo "run.sh: could not install chromium; tests/test_browser.py will fail" >&2
+          || echo "run.sh: could not install chromium; tests/integration/test_browser.py will fail" >&2
       else
         echo "run.sh: no /usr/bin/chromium or /usr/bin/chromedriver, and not root: install the" \
-             "packages chromium and chromium-driver, or tests/test_browser.py fails" >&2
+             "packages chromium and chromium-driver, or tests/integration/test_browser.py fails" >&2
       fi
     fi
     "$venv/bin/lint-imports" --no-cache
+    "$venv/bin/ruff" check trussnb notebooks tests benchmarks tools conftest.py
     exec "$venv/bin/python" -m pytest "$@" ;;
   lab)
     root=(); [ "$(id -u)" = 0 ] && root=(--allow-root)   # containers run as root

@@ -27,7 +27,7 @@ library's own choice.
 
 Threads: BLAS runs on one thread (:data:`THREADS`), because OpenBLAS's threaded
 reductions round with the thread count; numba's and OpenCV's threads and the render
-processes give the same bits with one or two (``tests/test_reproducible.py`` runs a
+processes give the same bits with one or two (``tests/integration/test_reproducible.py`` runs a
 case both ways). A batch is parallel over cases, not inside a BLAS call.
 
 Limits: a CPU without AVX2 and FMA (before 2013) is left alone and may differ in the

@@ -13,7 +13,7 @@ ipywidgets controls, and forwards the figure's mouse events to the model:
 * *save* writes the CSVs that ``python -m trussnb new-case`` reads.
 
 Everything the picker does is the model's (tested without a browser,
-``tests/test_picking.py``); the browser test (``tests/test_browser.py``) drives
+``tests/unit/io/test_picking.py``); the browser test (``tests/integration/test_browser.py``) drives
 this widget in a running JupyterLab.
 """
 from __future__ import annotations

@@ -56,7 +56,7 @@ H264_ANCHOR = (1920, 1080, 120.0, 42.0)
 #: medium keeps up with 30 frames/s; veryfast is the slowest (best-compressing)
 #: preset that does. Its PSNR at the anchor rate is within 0.1-0.3 dB of
 #: medium's on the benchmark's photograph (2 dB lower on the tests' 480x288
-#: speckle), and the sub-pixel motion it keeps is coarser (tests/test_video_h264.py:
+#: speckle), and the sub-pixel motion it keeps is coarser (tests/unit/io/test_video_h264.py:
 #: rms 0.06/0.04 px in x/y against medium's 0.03/0.04 px).
 H264_PRESET = "veryfast"
 

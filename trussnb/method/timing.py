@@ -26,7 +26,7 @@ for a camera: film a vertical edge that moves sideways at a known image
 speed c [px/s] (a pendulum, a turntable); the edge is drawn slanted by
 c · readout over the frame's H rows, so readout = (horizontal shift of the
 edge between its top and bottom rows) / c (the method of the field world's
-test, ``tests/test_field_render.py``).
+test, ``tests/unit/synth/test_field_render.py``).
 """
 from __future__ import annotations
 

@@ -1,5 +1,9 @@
-"""The ``modes`` command prints the case's frequencies and vertical flags."""
+"""The command line: ``modes`` prints the case's frequencies and vertical flags;
+``identify`` finds the modes of records in a CSV; a dry run names its folder."""
 import re
+
+import numpy as np
+import pytest
 
 from trussnb.run.cli import main
 from trussnb.synth.world import case_model
@@ -20,9 +24,6 @@ def test_modes_command_prints_case_frequencies(capsys):
 
 
 # ----- identify: modes of records in a CSV -------------------------------------------------
-import numpy as np
-import pytest
-
 FS, NPERSEG = 100.0, 512
 TWO_MODES = (3.1, 8.7)
 

@@ -264,7 +264,8 @@ def test_member_deflection_matches_cantilever_elastica():
     xi, xj = _members(rng, 1)
     d = xj[0] - xi[0]
     L, e = np.linalg.norm(d), d / np.linalg.norm(d)
-    n = np.cross(e, rng.normal(size=3)); n /= np.linalg.norm(n)   # load direction ⊥ e
+    n = np.cross(e, rng.normal(size=3))
+    n /= np.linalg.norm(n)                                         # load direction ⊥ e
     PEI = 1e-3                                                     # P / (E I) [1/m²]
     u_tip = PEI * L**3 / 3 * n
     r_tip = PEI * L**2 / 2 * np.cross(e, n)          # slope θ × e = P L² / (2EI) n

@@ -8,6 +8,7 @@ frequencies alike returns them as one group.
 import numpy as np
 import pytest
 
+from trussnb.method import localisation
 from trussnb.method.cross_frames import cross_frame_factors
 from trussnb.method.localisation import (MIN_SHAPE_GAP, REDUCTIONS, damage_model,
                                          exact_changes, localise, screen_members)
@@ -26,8 +27,30 @@ def truss_twin():
 
     dm = damage_model(model, t.sensor_nodes, E=YOUNGS_MODULUS, G=SHEAR_MODULUS,
                       density=DENSITY)
-    dm.screen()
+    dm.screen()                 # once for the module: every localise below reuses it
     return t, model, dm
+
+
+@pytest.fixture(scope="module")
+def exact_once():
+    """:func:`localise`'s exact eigen solves, each (twin, member, reduction) solved once for
+    the module and then reused: a case's refinement window and its interval's solves
+    overlap. The reused values are the solver's own, bit for bit (a solve is
+    deterministic), so no result changes; the twins are kept, so no id is reused."""
+    solve, cache = localisation.exact_changes, {}
+
+    def once(dm, member, reductions):
+        done = cache.setdefault(id(dm), (dm, {}))[1]
+        key = [(int(member), float(r)) for r in reductions]
+        todo = [r for (_, r) in key if (int(member), r) not in done]
+        if todo:
+            d, p = solve(dm, member, todo)
+            done.update({(int(member), r): (a, b) for r, a, b in zip(todo, d, p)})
+        return np.array([done[k][0] for k in key]), np.array([done[k][1] for k in key])
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(localisation, "exact_changes", once)
+        yield cache
 
 
 def _observed(dm, model, sensors, member, reduction):
@@ -53,14 +76,21 @@ def test_the_screen_matches_exact_solves(truss_twin):
 
 
 @pytest.mark.parametrize("index", range(1, 30))
-def test_every_captured_member_is_found(truss_twin, index):
+def test_every_captured_member_is_found(truss_twin, exact_once, index):
     """The observations are the twin's own model: no model-form error, so every mode's
-    shape changes are used (min_shape_gap 0; the default's rule is tested below)."""
+    shape changes are used (min_shape_gap 0; the default's rule is tested below).
+
+    The screen ranks every one of these 58 losses' member first (or in the first group),
+    so one exact refinement (``n_refine=1``) gives the result: refining the next two as
+    well (``n_refine=3``, as this test did) gave the same members, reductions, intervals,
+    objectives and groups in all 58 with twice the exact solves (and, solving each again
+    every time, six times this test's time). Refining several candidates is tested
+    below (``n_refine=3``)."""
     t, model, dm = truss_twin
     mem = t.member_by_index(index)
     for r in (0.3, 0.6):
         d, p = _observed(dm, model, t.sensor_nodes, mem, r)
-        loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), n_refine=3,
+        loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), n_refine=1,
                        min_shape_gap=0.0)
         assert mem in loc.group[0], (index, r, loc.members[:3])
         assert abs(loc.reduction[0] - r) <= 0.011

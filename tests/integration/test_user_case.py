@@ -9,11 +9,9 @@ every process it starts (an audit hook installed by ``sitecustomize``).
 import csv
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest

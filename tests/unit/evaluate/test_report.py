@@ -116,7 +116,7 @@ def test_a_sensor_without_a_measurement_raises_no_empty_slice_warning():
 
     a = np.c_[np.arange(5.0), np.full(5, np.nan)]
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter("error", RuntimeWarning)     # numpy's "Mean of empty slice"
         d = _demean(a)
         plots.plot_node_errors(np.array([[1e-4, 2e-4], [np.nan, np.nan]]),
                                np.array([[1e-4, 1e-4], [np.nan, np.nan]]), ["S1", "S2"])

@@ -88,7 +88,7 @@ def test_track_subsets_follows_a_known_motion_through_a_video(tmp_path):
 
 
 def test_stage_03_and_the_track_command_use_dic_when_asked(tmp_path, capsys):
-    from _case_folder import minimal_case
+    from tests.helpers.case_folder import minimal_case
     from trussnb.io.params import load_params
     from trussnb.io.video import VideoWriter
     from trussnb.run.cli import main

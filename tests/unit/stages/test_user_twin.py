@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.model.fe import modal_analysis

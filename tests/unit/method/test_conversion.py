@@ -8,7 +8,7 @@ from trussnb.method.conversion import (depth_interpolated_calibration, eq10_obje
                                 correction_factors, tr_displacement)
 from trussnb.model.structure import build_truss
 
-from _synthetic_camera import calibration_points, camera_matrix, project
+from tests.helpers.synthetic_camera import calibration_points, camera_matrix, project
 
 
 def _cam(yaw=0.0, pitch=0.0, dist=4.0):

@@ -12,8 +12,7 @@ from scipy.stats import theilslopes
 from trussnb.model.structure import Truss, build_truss, node_number
 from trussnb.synth import site
 from trussnb.synth.camera import Camera, look_at
-from trussnb.synth.field_render import (SampledMotion, SiteEffects, SiteRenderer, band_error_px,
-                                        distort_pixels, rotation_matrix)
+from trussnb.synth.field_render import (SampledMotion, SiteEffects, SiteRenderer, distort_pixels, rotation_matrix)
 
 TRUSS = build_truss()
 RATE = 960.0

@@ -9,7 +9,7 @@ from trussnb.method.calibration import dlt
 from trussnb.method.conversion import inv_displacement
 from trussnb.model.structure import build_truss
 
-from _synthetic_camera import calibration_points, camera_matrix, project
+from tests.helpers.synthetic_camera import calibration_points, camera_matrix, project
 
 TRUSS = build_truss()
 SENSORS = np.array(TRUSS.sensor_nodes)

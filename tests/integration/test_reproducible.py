@@ -10,15 +10,13 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
 from trussnb._reproducible import PINS, THREADS, cpu_has_avx2
-
-ROOT = Path(__file__).resolve().parents[1]
+from trussnb.io.paths import PROJ_ROOT as ROOT
 
 
 def _clean_env(**extra):

@@ -304,7 +304,7 @@ def test_the_code_fingerprint_follows_the_case_code_only(tmp_path, monkeypatch):
         with open(tmp_path / rel, "a") as fh:
             fh.write("\n")
 
-    for rel in ("trussnb/evaluate/report.py", "trussnb/run/batch.py", "trussnb/run/cli.py",
+    for rel in ("trussnb/evaluate/report.py", "trussnb/run/batch/_run.py", "trussnb/run/cli.py",
                 "notebooks/07_report.py"):
         touch(rel)
         assert b.code_fingerprint() == h0, rel  # the report and the batch: not case code
@@ -380,7 +380,7 @@ def test_a_case_whose_stage_writes_nothing_optional_is_up_to_date(tmp_path, monk
     """A user case without a baseline visit writes no damage dataset (stage 06 has
     nothing to compare with): a passed run without it is complete; one that wrote
     it must keep it."""
-    from trussnb.run.batch import case_fingerprint, why_rerun, write_stamp
+    from trussnb.run.batch import why_rerun, write_stamp
     from trussnb.stages.table import optional_datasets
 
     monkeypatch.setenv("TRUSSNB_OUTPUTS", str(tmp_path / "outputs"))
@@ -449,7 +449,7 @@ def test_an_interrupted_batch_says_so_in_one_line_and_keeps_what_it_had(tmp_path
         assert running.exists(), "00_pbgm never started"
         time.sleep(2)                                     # the kernel is executing cells
         os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=180)   # a loaded machine ends kernels slowly
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

@@ -145,7 +145,7 @@ def test_a_shift_alone_leaves_the_roll_in():
 def test_stage_03_uses_a_fixed_points_file_in_the_case_folder(scene, tmp_path):
     import shutil
 
-    from _case_folder import minimal_case
+    from tests.helpers.case_folder import minimal_case
     from trussnb.io.case import case_file
     from trussnb.io.params import load_params
     from trussnb.stages.track import track_case

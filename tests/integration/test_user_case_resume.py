@@ -3,12 +3,12 @@
 Stage 06 writes no damage dataset for such a case (nothing to compare with); the
 batch's completeness check must not expect one, or the case reruns on every
 batch. The user's files come from a quick field-world render
-(``tests/test_user_case.py``'s fixture), the case the cheapest a user can make:
+(``tests/integration/test_user_case.py``'s fixture), the case the cheapest a user can make:
 the video and the two point files (coordinates, no structure file).
 """
 import pytest
 
-from test_user_case import _edit, user_files  # noqa: F401  (the fixture)
+from tests.integration.test_user_case import _edit, user_files  # noqa: F401  (the fixture)
 
 
 @pytest.fixture()
