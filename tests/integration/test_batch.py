@@ -76,6 +76,7 @@ def _in(run):
         yield
 
 
+@pytest.mark.slow
 def test_a_failing_case_fails_alone(first_run):
     assert first_run["rc"] == 1, first_run["stdout"]
     text = first_run["stdout"]
@@ -97,6 +98,7 @@ def test_a_failing_case_fails_alone(first_run):
         assert (case_dir("undamaged", "quick").parent / "07_report.quick.ipynb").exists()
 
 
+@pytest.mark.slow
 def test_a_case_yaml_value_reaches_the_method(first_run):
     import json
 
@@ -119,6 +121,7 @@ def test_a_case_yaml_value_reaches_the_method(first_run):
     assert not np.allclose(np.round(f / 0.5), f / 0.5)  # undamaged's 0.9375 Hz grid is another
 
 
+@pytest.mark.slow
 def test_the_report_shows_only_current_results_and_names_the_others(first_run):
     from trussnb.run.batch import report_inputs
 
@@ -149,6 +152,7 @@ def test_the_report_shows_only_current_results_and_names_the_others(first_run):
             shutil.rmtree(hand)
 
 
+@pytest.mark.slow
 def test_a_second_run_with_nothing_changed_does_nothing(first_run):
     with _in(first_run):
         files = [case_dir(c, "quick") / n for c in CASES2
@@ -161,6 +165,7 @@ def test_a_second_run_with_nothing_changed_does_nothing(first_run):
         assert [f.stat().st_mtime_ns for f in files] == before
 
 
+@pytest.mark.slow
 def test_changing_one_case_reruns_that_case_only(first_run):
     with _in(first_run):
         case_file = first_run["params"] / "cases" / "damage01.yaml"
@@ -234,6 +239,7 @@ def test_a_misspelt_parameter_stops_the_batch_before_anything_runs(tmp_path):
     assert not outputs.exists()  # nothing ran, nothing was written
 
 
+@pytest.mark.slow
 def test_a_bad_value_stops_the_batch_and_changes_nothing(first_run):
     """Every value is checked before anything is written: the outputs of an
     earlier run keep their file list and times."""
@@ -257,6 +263,7 @@ def test_a_bad_value_stops_the_batch_and_changes_nothing(first_run):
         assert after == before
 
 
+@pytest.mark.slow
 def test_the_dask_path_gives_the_same_datasets(first_run, tmp_path):
     from distributed import Client, LocalCluster
 
@@ -409,6 +416,7 @@ def test_a_case_whose_stage_writes_nothing_optional_is_up_to_date(tmp_path, monk
     assert why_rerun("mybridge", "quick", fp, "user").startswith("2 output(s) missing")
 
 
+@pytest.mark.slow
 def test_an_interrupted_batch_says_so_in_one_line_and_keeps_what_it_had(tmp_path):
     """Ctrl-C (SIGINT to the batch's process group, as a terminal sends it) while a
     notebook runs: exit 130 with one line and no traceback; the running case is
@@ -440,7 +448,11 @@ def test_an_interrupted_batch_says_so_in_one_line_and_keeps_what_it_had(tmp_path
     proc = subprocess.Popen([sys.executable, "-m", "trussnb", "batch", "--cases", "undamaged",
                              "damage01", "--jobs", "1", "--no-report"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            # as a terminal's foreground job: SIGINT not ignored (an earlier
+                            # test's library may have set it ignored in this process, and an
+                            # ignored signal is inherited)
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     running = partial_notebook(previous)[0]
     try:
         t0 = time.time()
