@@ -15,9 +15,13 @@ from trussnb import plots
 
 
 @pytest.fixture(autouse=True)
-def _close():
+def _agg():
+    """Agg here whatever an earlier test left (the picking widget's test uses ipympl)."""
+    old = plt.get_backend()
+    plt.switch_backend("Agg")
     yield
     plt.close("all")
+    plt.switch_backend(old)
 
 
 def _bars(ax):
@@ -37,7 +41,7 @@ def test_node_error_bars_are_the_mean_of_x_and_z_in_mm():
     before = np.array([[1e-4, 3e-4], [2e-4, np.nan], [np.nan, np.nan]])
     after = np.array([[1e-5, 1e-5], [4e-5, 2e-5], [np.nan, np.nan]])
     with warnings.catch_warnings():
-        warnings.simplefilter("error")                 # no empty-slice warning either
+        warnings.simplefilter("error", RuntimeWarning)  # no empty-slice warning either
         fig = plots.plot_node_errors(before, after, ["S1", "S2", "S3"])
     heights = [b.get_height() for b in _bars(fig.axes[0])]
     np.testing.assert_allclose(heights, [0.2, 0.2, np.nan, 0.01, 0.03, np.nan])
