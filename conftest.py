@@ -21,7 +21,8 @@
   could differ from ``./run.sh test``'s.
 * Tiers: ``tests/unit/<subpackage>/`` mirrors the package, ``tests/integration/``
   runs stages, the batch and the README end to end, ``tests/notebooks/`` checks
-  what the executed notebooks wrote. Tests of more than about 5 s are marked
+  what the executed notebooks wrote. Tests of more than about 5 s (measured: a
+  test function with its parameters and the module fixture it builds) are marked
   ``slow`` (the notebooks under nbval here, at collection); ``./run.sh test -m
   "not slow"`` is the fast tier.
 """
@@ -92,14 +93,7 @@ def pytest_collect_file(file_path, parent):
     return node
 
 
-_SLOW_TIERS = ("integration", "notebooks")   # tests/<tier>/: stages, batches, notebooks
-
-
 def pytest_collection_modifyitems(session, config, items):
-    for item in items:   # the end-to-end tiers are slow as a whole
-        parts = Path(str(item.fspath)).parts
-        if "tests" in parts and parts[parts.index("tests") + 1] in _SLOW_TIERS:
-            item.add_marker(pytest.mark.slow)
     late = [i for i in items if i.get_closest_marker("after_notebooks")]
     if late:
         items[:] = [i for i in items if i not in late] + late

@@ -30,6 +30,8 @@ import pytest
 
 from trussnb.io.paths import NOTEBOOKS_DIR
 
+pytestmark = pytest.mark.slow   # a JupyterLab and a headless Chromium for the module
+
 CHROMIUM, DRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 TARGETS = [(80, 60), (300, 90), (560, 70), (120, 280), (330, 250), (540, 300)]
 

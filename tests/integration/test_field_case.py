@@ -15,6 +15,8 @@ from trussnb.synth.camera import camera_from_params
 from trussnb.synth.pbgm import generate_case
 from trussnb.synth.world import case_model
 
+pytestmark = pytest.mark.slow   # a field-world case rendered by stage 00, stage 01 on it
+
 
 def _short(**extra):
     return load_params("undamaged", "quick", world="field").replace(

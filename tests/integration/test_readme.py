@@ -107,6 +107,7 @@ def test_every_block_is_marked_and_the_lists_are_not_empty():
     assert kinds.count("short") >= 3 and kinds.count("long") >= 3
 
 
+@pytest.mark.slow
 def test_short_readme_commands_run_as_written(copy):
     for kind, cmds in blocks():
         if kind != "short":
@@ -122,6 +123,7 @@ def test_short_readme_commands_run_as_written(copy):
     assert (copy / "outputs" / "quick" / "undamaged" / "truth.nc").exists()
 
 
+@pytest.mark.slow
 def test_long_readme_commands_pass_a_dry_run(copy):
     for kind, cmds in blocks():
         if kind != "long":

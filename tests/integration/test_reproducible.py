@@ -68,6 +68,7 @@ for row in STAGES:
 """
 
 
+@pytest.mark.slow
 def test_a_case_gives_the_same_datasets_with_one_and_two_threads(tmp_path):
     """Stages 00-05 of a short quick case, once with one thread and one render process and
     once with two of each (numba, OpenCV), in fresh processes: every dataset and the

@@ -18,6 +18,8 @@ from trussnb.io.params import load_params
 from trussnb.stages.table import STAGES, is_reference, open_input, stage
 from trussnb.synth.pbgm import ensure_case
 
+pytestmark = pytest.mark.slow   # stages 01-06b of a paper and a field quick case
+
 _TRUTH = re.compile(r"(^|[\\/])(%s)$" % "|".join(re.escape(FILES[k]) for k in EVALUATION_ONLY))
 _ARMED = {"on": False}
 _REAL_H5_INIT = h5py.File.__init__

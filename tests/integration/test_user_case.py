@@ -57,6 +57,7 @@ def outputs(tmp_path, monkeypatch):
     return tmp_path / "outputs"
 
 
+@pytest.mark.slow
 def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeypatch):
     from trussnb.stages.user_case import new_case
     from trussnb.run.batch import run_batch
@@ -197,6 +198,7 @@ def _edit(src, dst, fn):
      "different pixels or coordinates"),
     ("control", lambda r: r + [{**r[-1], "label": "twin"}], "same point"),
 ])
+@pytest.mark.slow
 def test_bad_user_inputs_are_named_and_nothing_is_written(user_files, outputs, tmp_path, what,
                                                           fn, match):
     files = dict(user_files)
@@ -206,6 +208,7 @@ def test_bad_user_inputs_are_named_and_nothing_is_written(user_files, outputs, t
     assert not (outputs / "user" / "cases" / "bridge2").exists()
 
 
+@pytest.mark.slow
 def test_points_by_structure_node(user_files, outputs, tmp_path):
     """A node column names the structure's nodes (their X, Y, Z); a node it does not
     have, or a node column without a structure, is named."""
@@ -227,6 +230,7 @@ def test_points_by_structure_node(user_files, outputs, tmp_path):
         check_user_inputs(user_files["video"], user_files["control"], nodes_only)
 
 
+@pytest.mark.slow
 def test_case_names_and_replacing(user_files, outputs):
     with pytest.raises(CaseError, match="is taken"):
         _new(user_files, name="undamaged")
@@ -246,6 +250,7 @@ def test_case_names_and_replacing(user_files, outputs):
         load_params("undamaged", "quick", world="user")
 
 
+@pytest.mark.slow
 def test_remaking_a_case_leaves_no_old_input_behind(user_files, outputs, tmp_path):
     """A case remade without its static points, lens target or structure: stage 00 of
     the next run removes the earlier run's copies (stage 03 and 01 would use them)."""
@@ -280,6 +285,7 @@ def test_a_header_with_spaces_reads(tmp_path):
     assert t.labels == ["A"] and t.uv.tolist() == [[1.0, 2.0]]
 
 
+@pytest.mark.slow
 def test_roi_rectangles_are_checked_and_kept(user_files, outputs, tmp_path):
     """rois.csv (the picking widget's ROI mode): each rectangle must hold exactly one
     measurement point; a good one is copied with the case and put where stage 03

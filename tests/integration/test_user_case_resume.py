@@ -10,6 +10,8 @@ import pytest
 
 from tests.integration.test_user_case import _edit, user_files  # noqa: F401  (the fixture)
 
+pytestmark = pytest.mark.slow   # a field-world render and a batch on a user case
+
 
 @pytest.fixture()
 def outputs(tmp_path, monkeypatch):

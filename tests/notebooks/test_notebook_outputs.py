@@ -17,7 +17,8 @@ from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.model.structure import node_number
 
-pytestmark = pytest.mark.after_notebooks
+pytestmark = [pytest.mark.after_notebooks,
+              pytest.mark.slow]   # alone, they run the undamaged quick case first
 CASE, PROFILE = "undamaged", "quick"
 
 

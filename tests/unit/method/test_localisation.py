@@ -75,6 +75,7 @@ def test_the_screen_matches_exact_solves(truss_twin):
         assert np.abs(dphi[0, k] - p).max() < 0.01
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", range(1, 30))
 def test_every_captured_member_is_found(truss_twin, exact_once, index):
     """The observations are the twin's own model: no model-form error, so every mode's

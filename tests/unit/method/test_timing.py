@@ -72,6 +72,7 @@ def rolling(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_tracked_rows_are_late_by_the_readout_and_come_back_to_the_stamps(rolling):
     s = tracking_settings(None, 1920, roi_size=31, win_size=15, rmse_filter=False,
                           svd_filter=False)

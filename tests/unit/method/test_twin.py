@@ -60,6 +60,7 @@ def test_points_with_the_same_ratios_tie(setup):
     assert J[2] == pytest.approx(J[0], rel=0.2)
 
 
+@pytest.mark.slow
 def test_same_optimum_as_brute_force_on_a_coarse_subgrid(setup):
     """Brute force (a direct eigen solve at every point) on a 6³ sub-grid finds
     the optimum the scaled search finds on the same sub-grid."""

@@ -58,6 +58,7 @@ def _mode_set(m, smp):
                    smp["shape"])
 
 
+@pytest.mark.slow
 def test_the_90_percent_frequency_interval_covers_the_exact_value(runs):
     for k, f_true in enumerate(CASE.frequencies):
         hits = sum(u[k].frequency_ci[0] <= f_true <= u[k].frequency_ci[1] for _, u, _ in runs)
@@ -65,6 +66,7 @@ def test_the_90_percent_frequency_interval_covers_the_exact_value(runs):
         assert p > 0.05, (k, hits / len(runs), p)
 
 
+@pytest.mark.slow
 def test_the_standard_error_is_the_estimates_scatter(runs):
     for k in range(2):
         est = np.array([m[k].frequency_efdd for m, _, _ in runs])
@@ -108,6 +110,7 @@ def test_bad_requests_are_refused():
         bootstrap_modes(y, FS, m, _identify, level=1.5)
 
 
+@pytest.mark.slow
 def test_the_change_test_keeps_its_false_alarm_rate(runs):
     """100 pairs of independent undamaged records: the one-sided Šidák test of
     frequencies and MAC deficits at 5 % must not alarm significantly more often."""
@@ -120,6 +123,7 @@ def test_the_change_test_keeps_its_false_alarm_rate(runs):
     assert stats.binom.sf(alarms - 1, 100, 0.05) > 0.01, alarms
 
 
+@pytest.mark.slow
 def test_the_change_test_sees_a_frequency_fall_of_four_standard_errors(runs):
     """The first mode 4 σ_δ lower (σ_δ from the undamaged pairs' own bootstraps): a
     one-sided z of 4 against a Šidák threshold of 2.6 (four p-values at 5 %) is

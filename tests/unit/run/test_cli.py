@@ -52,6 +52,7 @@ def record():
     return _two_mode_record()
 
 
+@pytest.mark.slow
 def test_identify_command_finds_two_known_modes_and_writes_the_files(record, tmp_path, capsys):
     import pyuff
 

@@ -130,6 +130,7 @@ def _free_decay_rate(model, mode_order: int, duration_s: float) -> tuple[float, 
     return -slope / w, alpha / (2 * w) + beta * w / 2, w
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("order, duration", [(1, 1.0), (3, 0.4)])
 def test_free_decay_matches_the_rayleigh_damping(field_model, order, duration):
     """Released from a vertical mode's shape, the field model decays at its Rayleigh
@@ -153,6 +154,7 @@ def report():
     return ot.independence_report(seed=0, duration_s=2.0)
 
 
+@pytest.mark.slow
 def test_field_model_is_independent_of_but_close_to_the_nominal(report):
     """The field truth is close to the nominal model (first three vertical frequencies
     within 10 %, MAC ≥ 0.9 at the 16 sensors) but not inside its expansion basis: at
@@ -168,6 +170,7 @@ def test_field_model_is_independent_of_but_close_to_the_nominal(report):
     assert report["n_expansion_modes"] == 11
 
 
+@pytest.mark.slow
 def test_field_response_layout_and_determinism(field_model):
     """A short record: dimensions, float32, rigid-zone end stations, and same seed →
     bit-identical output (one process, both force sets in turn)."""

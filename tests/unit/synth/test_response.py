@@ -190,6 +190,7 @@ def _peak(f, P, f0, rel=0.2):
     return int(np.flatnonzero(band)[np.argmax(P[band])])
 
 
+@pytest.mark.slow
 def test_spectrum_peaks_at_fe_vertical_frequencies(long_records):
     fv, ds = long_records["undamaged"]
     assert fv[0] == pytest.approx(8.27, abs=0.05) and fv[1] == pytest.approx(27.23, abs=0.05)
@@ -205,6 +206,7 @@ def test_spectrum_peaks_at_fe_vertical_frequencies(long_records):
     assert P[_peak(f, P, fv[1])] > 5 * np.median(P[gap])
 
 
+@pytest.mark.slow
 def test_damage_moves_first_peak_with_fe(long_records):
     """damage01 (member 3, E × 0.473) lowers the first vertical mode by ~0.12 Hz, about
     half its half-power width: located by a parabola through the log-PSD peak, each
