@@ -41,7 +41,7 @@ from scipy import ndimage
 from skimage import color, data
 
 from trussnb.io.video import VideoReader, VideoWriter
-from trussnb.method.dic import track_subsets
+from trussnb.stages.video_tracking import track_subsets
 from trussnb.stages.track import track_points_file, tracking_settings
 
 W, H, N_PT, PATCH = 1920, 1080, 16, 160

@@ -35,13 +35,16 @@ from scipy import stats
 
 from trussnb.evaluate.damage_study import (assess, damaged_cases, identify_record,
                                            truth_modes, truth_record, tuned_twin)
-from trussnb.io.params import load_params
+from trussnb.io.params import load_params, schema_defaults
 from trussnb.io.paths import outputs_dir
 from trussnb.method.detection import detect_change
 from trussnb.method.localisation import localise_change
 from trussnb.method.modal_basics import ModalIDError
 from trussnb.model.prior import tested_modes
 from trussnb.model.structure import build_truss
+
+#: The frame rate the records are sampled at (the schema's video.fps, as identify_record).
+FS = schema_defaults()["video.fps"]
 
 
 def main() -> None:
@@ -112,7 +115,8 @@ def main() -> None:
                     failed.append((T, s, f"undamaged {temp:+g} degC", str(exc)))
                     fa[il, s, j] = False
                     continue
-                fa[il, s, j] = detect_change(u, u2, use=tested_modes(),
+                fa[il, s, j] = detect_change(u, u2, use=tested_modes(FS),
+                                             alpha=schema_defaults()["detection.alpha"],
                                              frequency_allowance=a.allowance,
                                              use_shapes=a.shapes).detected
             for ic, c in enumerate(cases):
@@ -133,8 +137,10 @@ def main() -> None:
                 detected[il, s, ic] = test.detected
                 m = true_member[c]
                 rank[il, s, ic] = loc.rank_of(m)
-                rank_all[il, s, ic] = localise_change(dm, test, tested_modes(),
-                                                      min_shape_gap=0.0).rank_of(m)
+                rank_all[il, s, ic] = localise_change(
+                    dm, test, tested_modes(FS), min_shape_gap=0.0,
+                    level=schema_defaults()["localisation.level"],
+                    n_refine=schema_defaults()["localisation.n_refine"]).rank_of(m)
                 red_est[il, s, ic] = loc.reduction[0]
                 red_in[il, s, ic] = (loc.interval[0] <= case_params[c]["damage.reduction"]
                                       <= loc.interval[1])

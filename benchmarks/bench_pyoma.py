@@ -97,7 +97,7 @@ def main() -> None:
 
     print(f"pyOMA2 {version('pyoma-2')}, Welch Hann nperseg {NPERSEG}, 50 % overlap; "
           f"errors vs the FE exact frequency [%], MAC vs the FE exact shape\n")
-    prior, bands, refs0 = fe_prior()
+    prior, bands, refs0 = fe_prior(load_params(a.cases[0], "full")["video.fps"])
     methods = [("trussnb robust", "EFDD"), ("trussnb robust", "FDD"),
                ("trussnb classic", "EFDD"), ("pyOMA2", "FSDD"), ("pyOMA2", "FDD")]
     head = (f"{'case':<10} {'n':>5} {'mode':>4} {'FE [Hz]':>8} | "

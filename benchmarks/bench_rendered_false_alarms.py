@@ -122,7 +122,9 @@ def main() -> None:
         if not pairs:
             continue
         for shapes in (False, True):
-            tests = [detect_change(sets[u], sets[d], use=use, use_shapes=shapes)
+            tests = [detect_change(sets[u], sets[d], use=use, use_shapes=shapes,
+                                   alpha=float(load_params("undamaged", a.profile)
+                                               ["detection.alpha"]))
                      for u, d in pairs]
             alarms = [t.detected for t in tests]
             label = "frequencies and shapes" if shapes else "frequencies alone"

@@ -26,7 +26,7 @@ from trussnb.evaluate import truth
 from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.method.tracking import track_video
+from trussnb.stages.video_tracking import track_video
 from trussnb.stages.table import video_of
 from trussnb.stages.track import tracking_settings
 

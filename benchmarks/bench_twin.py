@@ -27,7 +27,7 @@ def main() -> None:
                                    G=0.97 * SHEAR_MODULUS, density=1.01 * DENSITY,
                                    matrices=mats)
     t0 = time.perf_counter()
-    sweep = sweep_shear_ratio(model, sens)
+    sweep = sweep_shear_ratio(model, sens, E=YOUNGS_MODULUS, G=SHEAR_MODULUS, density=DENSITY)
     t1 = time.perf_counter()
     res = exhaustive_search(sweep, f_exp, phi)
     t2 = time.perf_counter()

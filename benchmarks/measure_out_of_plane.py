@@ -39,6 +39,7 @@ import numpy as np
 from trussnb.io.case import case_file
 from trussnb.method.conversion import correction_factors
 from trussnb.model.prior import nominal_mode_shapes, sensor_mode_shapes
+from trussnb.model.structure import DEPTH_BARS
 from trussnb.io import conventions as cv
 from trussnb.method import expansion as ex
 from trussnb.method.calibration import dlt
@@ -330,7 +331,8 @@ def sensitivity(data, cases, und, ref, und_truth, phi_nom_all, K, args) -> None:
 
     def opt_cal(inp):
         cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
-                                             scale=scale, n_int=int(go.n_int))
+                                             scale=scale, n_int=int(go.n_int),
+                                             bars=DEPTH_BARS)
         return {"cal": cal, "xyz0": inp["xyz0"] * scale}
     rows["Eq. 10-optimised calibration"] = mean_err(nominal, args.ridge, cal_fn=opt_cal)
     table(f"model and calibration (K = {K}; Table 2 scale {np.round(scale, 3).tolist()}, "

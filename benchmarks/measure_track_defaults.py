@@ -23,7 +23,8 @@ from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
 from trussnb.io.video import VideoReader
-from trussnb.method.tracking import TrackingSettings, track_video
+from trussnb.method.tracking import TrackingSettings
+from trussnb.stages.video_tracking import track_video
 from trussnb.stages.table import video_of
 from trussnb.stages.track import tracking_settings
 

@@ -88,7 +88,7 @@ else:
     fv = truth_vertical_modes(folder).frequency.values   # the truth's own model's
     d = truth.displacement
     mid_bottom = node_number('bottom', 'near', 7); mid_top = node_number('top', 'near', 7)
-    plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, nperseg=min(512, truth.sizes['time']));
+    plots.plot_truth_midspan(truth, mid_bottom, fe_frequencies=fv, nperseg=params['modal.nperseg']);
 
 # %% [markdown]
 # The forces are scaled so that the mid-span RMS is 1 mm and the top chord's lateral/vertical ratio 0.4 (SPEC §2), whatever the record length.

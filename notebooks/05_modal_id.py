@@ -47,8 +47,6 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.io.params import load_params
 from trussnb.io.paths import case_dir
-from trussnb.method.modal_id import identify_modes
-from trussnb.model.prior import fe_prior
 from trussnb.io.worlds import world_of
 from trussnb.stages.identify import uncertainty_table
 from trussnb.stages.table import run_stage
@@ -133,9 +131,7 @@ if world.truth:
 # %%
 if world.truth:
     rec = modal.record.values[-1]
-    _, bands, ref = fe_prior()
-    y = truth.displacement.sel(node=disp.node.values, component='z').values
-    ts = np.array([e.shape for e in identify_modes(y, modal.attrs['fs'], bands, nperseg=n_seg, reference_shapes=ref)])
+    ts = t4.truth_shape.sel(record=rec).values   # the truth by stage 05's own estimator (Table 4)
     shape_ci = (np.stack([modal.shape_ci_low.sel(record=rec).values, modal.shape_ci_high.sel(record=rec).values], axis=1)
                 if 'shape_ci_low' in modal else None)
     plots.plot_mode_shapes(ts, modal.shape.sel(record=rec).values, modal.point.values, title=f'{case}: truth vs camera (camera: its intervals)', macs=t4.mac.sel(record=rec).values, intervals_b=shape_ci);
@@ -154,7 +150,7 @@ elif params['truth.engine'] != 'modal' and long_record_s > 0:
 elif long_record_s > 0:
     from trussnb.evaluate.long_record import long_truth_record, record_convergence
     T = [t for t in (30, 60, 150, 300, 600, 1200) if t <= long_record_s]
-    conv = [record_convergence(long_truth_record(params, duration_s=long_record_s, band_hz=b), durations=T) for b in (None, 100.0)]
+    conv = [record_convergence(long_truth_record(params, duration_s=long_record_s, band_hz=b), nperseg=n_seg, durations=T) for b in (None, 100.0)]
     plots.plot_record_convergence(conv, labels=[f"force band {params['excitation.band_hz']:g} Hz", 'force band 100 Hz'])
 else:
     print('evaluation.long_record_s = 0: no long record (the full batch runs 600 s for the undamaged case and damage10)')

@@ -35,7 +35,7 @@ __all__ = ["load_params", "open_dataset", "write_dataset", "track_video", "track
            "tracking_settings", "identify_modes", "identify_multi_setup", "STAGES"]
 
 _WHERE = {"load_params": "trussnb.io.params", "open_dataset": "trussnb.io.conventions",
-          "write_dataset": "trussnb.io.conventions", "track_video": "trussnb.method.tracking",
+          "write_dataset": "trussnb.io.conventions", "track_video": "trussnb.stages.video_tracking",
           "track_points_file": "trussnb.stages.track",
           "tracking_settings": "trussnb.stages.track",
           "identify_modes": "trussnb.method.modal_id",

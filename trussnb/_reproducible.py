@@ -56,7 +56,19 @@ THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS
 
 
 def cpu_has_avx2(cpuinfo: str = "/proc/cpuinfo") -> bool:
-    """Whether this (Linux, x86-64) machine has AVX2 and FMA, the pinned level's base."""
+    """Whether this (Linux, x86-64) machine has AVX2 and FMA, the pinned level's base.
+
+    Parameters
+    ----------
+    cpuinfo : str, optional
+        The file listing the CPU's ``flags``.
+
+    Returns
+    -------
+    bool
+        Its first ``flags`` line has ``avx2`` and ``fma``; False if the file cannot be
+        read or has no such line.
+    """
     try:
         with open(cpuinfo) as fh:
             for line in fh:

@@ -57,7 +57,19 @@ def plot_truss(truss: Truss, *, node_numbers: bool = True, member_indices: bool 
     The elevation (x–z, the camera's side) carries the node numbers of the
     near plane, the captured-region member indices 1–29 and sensors S1–S16;
     the 3-D view shows both planes, cross members and bracing, with the far
-    plane's node numbers. Returns the matplotlib Figure.
+    plane's node numbers.
+
+    Parameters
+    ----------
+    truss : Truss
+        The truss (:func:`trussnb.model.structure.build_truss`).
+    node_numbers, member_indices, sensors : bool, optional
+        Annotate the node numbers, the captured members' indices, the sensors.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (3-D view above, elevation below).
     """
     fig = plt.figure(figsize=(14, 7.5))
     gs = fig.add_gridspec(2, 1, height_ratios=(1.25, 1.0))
@@ -121,8 +133,21 @@ def plot_truss(truss: Truss, *, node_numbers: bool = True, member_indices: bool 
 def plot_vertical_modes(truss: Truss, modes: xr.Dataset, *, n: int = 3, amplitude: float = 0.25):
     """Deformed shapes of the first ``n`` vertical bending modes (3-D).
 
-    amplitude : float
-        Largest translation drawn, as a fraction of the bay height.
+    Parameters
+    ----------
+    truss : Truss
+        The truss the modes are of.
+    modes : xarray.Dataset
+        A modal analysis (``shape``, ``frequency``, ``vertical_order``).
+    n : int, optional
+        Vertical modes drawn (at most those in ``modes``).
+    amplitude : float, optional
+        Largest translation drawn, as a fraction of the bay height (0.4 m).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One 3-D panel per mode, the undeformed truss in grey.
     """
     vert = modes.where(modes.vertical_order > 0, drop=True)
     n = min(n, vert.sizes["mode"])
@@ -147,7 +172,19 @@ def plot_vertical_modes(truss: Truss, modes: xr.Dataset, *, n: int = 3, amplitud
 def plot_frame_with_points(frame: np.ndarray, *, sensors=None, picked=None, title: str = ""):
     """A video frame with the sensor points and the picked calibration points.
 
-    sensors, picked : (labels, uv) pairs, uv of shape (n, 2) as (u, v) px.
+    Parameters
+    ----------
+    frame : ndarray, shape (h, w)
+        The frame (grey levels 0-255).
+    sensors, picked : tuple, optional
+        (labels, uv) pairs, uv of shape (n, 2) as (u, v) [px].
+    title : str, optional
+        The axes' title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     h, w = frame.shape[:2]
     fig, ax = plt.subplots(figsize=(12, 12 * h / w + 0.6))
@@ -173,9 +210,26 @@ def plot_frame_with_points(frame: np.ndarray, *, sensors=None, picked=None, titl
     return fig
 
 
-def plot_truth_midspan(truth: xr.Dataset, node: int, *, fe_frequencies=None,
-                       nperseg: int = 512):
-    """Time history and PSD of one node's true displacement, FE frequencies marked."""
+def plot_truth_midspan(truth: xr.Dataset, node: int, *, nperseg: int, fe_frequencies=None):
+    """Time history and PSD of one node's true displacement, FE frequencies marked.
+
+    Parameters
+    ----------
+    truth : xarray.Dataset
+        The truth (``displacement`` (time, node, component) [m], uniform ``time``).
+    node : int
+        The node's number.
+    fe_frequencies : sequence of float, optional
+        Frequencies [Hz] marked as V1, V2, … on the spectrum.
+    nperseg : int
+        Welch segment length [samples] (a case's ``modal.nperseg``; at most the
+        record's).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The x, y, z histories [mm] and the y, z spectra [m²/Hz].
+    """
     from scipy.signal import welch
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 3.8))
@@ -208,7 +262,20 @@ def plot_truth_midspan(truth: xr.Dataset, node: int, *, fe_frequencies=None,
 
 
 def contact_sheet(frames: dict[str, np.ndarray], *, cols: int = 4):
-    """First frames of several cases on one sheet (the paper's Fig. 4)."""
+    """First frames of several cases on one sheet (the paper's Fig. 4).
+
+    Parameters
+    ----------
+    frames : dict of str to ndarray
+        Title -> frame (grey levels 0-255), all of one size.
+    cols : int, optional
+        Frames per row.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The sheet.
+    """
     n = len(frames)
     rows = int(np.ceil(n / cols))
     h, w = next(iter(frames.values())).shape[:2]
@@ -227,7 +294,28 @@ def plot_refined_points(frame: np.ndarray, labels, picked: np.ndarray, refined: 
                         half: float = 12.0):
     """The paper's Fig. 5(a): picked (cyan), GA-refined (red stars) and, for
     synthetic data, true (black +, the truth's colour) points over the first frame, with zoomed
-    panels around the points named in ``zoom``."""
+    panels around the points named in ``zoom``.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (h, w)
+        The first frame.
+    labels : sequence of str
+        The points' labels.
+    picked, refined : ndarray, shape (n, 2)
+        Picked and refined (u, v) [px].
+    true : ndarray, shape (n, 2), optional
+        True (u, v) [px] (synthetic data).
+    zoom : tuple of str, optional
+        Labels of the points given a zoomed panel each.
+    half : float, optional
+        Half width of a zoomed panel [px].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     labels = list(labels)
     nz = len(zoom)
     fig = plt.figure(figsize=(13, 5.2 + (3.2 if nz else 0)))
@@ -262,7 +350,26 @@ def plot_refined_points(frame: np.ndarray, labels, picked: np.ndarray, refined: 
 def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
                      unit_scale: float = 1e3, unit: str = "mm",
                      quantity: str = "RMS back-projection error"):
-    """GA convergence: the best objective per generation (``quantity`` names it)."""
+    """GA convergence: the best objective per generation (``quantity`` names it).
+
+    Parameters
+    ----------
+    history : ndarray, shape (generations,)
+        The best objective of each generation.
+    ax : matplotlib.axes.Axes, optional
+        Drawn into (default: a new figure).
+    label : str, optional
+        The line's legend label.
+    unit_scale : float, optional
+        Factor from ``history``'s unit to ``unit``.
+    unit, quantity : str, optional
+        The y-axis label's unit and quantity.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure of ``ax``.
+    """
     if ax is None:
         fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(np.arange(1, len(history) + 1), unit_scale * np.asarray(history), marker=".",
@@ -277,7 +384,23 @@ def plot_convergence(history: np.ndarray, *, ax=None, label: str = "best Eq. 5",
 
 
 def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
-    """The paper's Fig. 5(b): features of one ROI, kept and dropped (by which filter)."""
+    """The paper's Fig. 5(b): features of one ROI, kept and dropped (by which filter).
+
+    Parameters
+    ----------
+    frame : ndarray, shape (h, w)
+        The first frame.
+    tracking : xarray.Dataset
+        Stage 03's dataset (``track``, ``feature_point``, ``dropped_by``,
+        ``reference_uv`` and the ``tracking_settings`` attribute).
+    point : str
+        The sensor point whose ROI is drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The ROI and its features at the first frame.
+    """
     settings = json.loads(tracking.attrs["tracking_settings"])
     half = settings["roi_size"] / 2
     c = tracking.reference_uv.sel(point=point).values
@@ -311,7 +434,28 @@ def plot_track_comparison(time: np.ndarray, truth: np.ndarray, series: dict, *,
     """The paper's Fig. 5(c): one node's pixel displacement under several
     settings against the truth, with each setting's error std in the legend.
     ``truth=None`` (a user's case): the series alone, one panel. ``point``:
-    the sensor shown, named in the title."""
+    the sensor shown, named in the title.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Time [s].
+    truth : ndarray, shape (n,) or None
+        The true pixel displacement [px].
+    series : dict of str to ndarray
+        Setting's name -> its pixel displacement (n,) [px].
+    axis_name : str, optional
+        The image axis ("u" or "v"), for the labels.
+    t_max : float, optional
+        Draw up to this time [s] (the error std is of the whole record).
+    point : str, optional
+        The sensor's label.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The series over the truth, and their errors below (with a truth).
+    """
     m = slice(None) if t_max is None else time <= t_max
     title = (f"sensor {point}: " if point else "") + f"{axis_name} pixel displacement"
     if truth is None:
@@ -344,7 +488,20 @@ def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
                      names=("INV, nominal geometry", "optimised INV (proposed)")):
     """The paper's Fig. 6(c): per-node error std before and after [mm].
 
-    before, after : (node, 2) error std of x and z [m]; bars show their mean.
+    Parameters
+    ----------
+    before, after : ndarray, shape (node, 2)
+        Error std of x and z [m]; bars show their mean (none for a node without a
+        measurement).
+    labels : sequence of str
+        The nodes' labels.
+    names : tuple of str, optional
+        Legend labels of ``before`` and ``after``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The bar chart.
     """
     x = np.arange(len(labels))
     fig, ax = plt.subplots(figsize=(11, 3.6))
@@ -364,11 +521,30 @@ def plot_node_errors(before: np.ndarray, after: np.ndarray, labels, *,
     return fig
 
 
-def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, label: str = "",
-                     nperseg: int = 512, fe_frequencies=None, intervals=None):
+def plot_psd_compare(time: np.ndarray, truth: np.ndarray, est: np.ndarray, *, nperseg: int,
+                     label: str = "", fe_frequencies=None, intervals=None):
     """The paper's Fig. 8(a): PSD of one node, truth against the camera estimate.
 
-    intervals : (mode, 2) the camera's frequency intervals [Hz], shaded.
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Uniform time [s].
+    truth, est : ndarray, shape (n,)
+        True and estimated displacement [m].
+    label : str, optional
+        Appended to the title.
+    nperseg : int
+        Welch segment length [samples] (a case's ``modal.nperseg``; at most the
+        record's).
+    fe_frequencies : sequence of float, optional
+        FE exact frequencies [Hz], dashed lines.
+    intervals : array_like, shape (mode, 2), optional
+        The camera's frequency intervals [Hz], shaded (non-finite ones skipped).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The two Welch spectra [m²/Hz].
     """
     from scipy.signal import welch
 
@@ -398,14 +574,32 @@ def plot_mode_shapes(shapes_a: np.ndarray, shapes_b: np.ndarray, labels, *,
                      sources=("truth", "camera"), stations=None, intervals_b=None):
     """The paper's Fig. 7: mode shapes at the sensors, two sources side by side.
 
-    intervals_b : (mode, 2, point) the second source's interval of each shape
-        component (low, high), drawn as error bars.
-
-    shapes_a, shapes_b : (mode, point); sensors S1-S8 on the bottom chord and
-        S9-S16 on the top chord (drawn solid and dashed), unit norm.
-    sources : keys of :data:`SOURCE_COLOURS` giving each series its colour
+    Parameters
+    ----------
+    shapes_a, shapes_b : ndarray, shape (mode, 16)
+        Sensors S1-S8 on the bottom chord and S9-S16 on the top chord (drawn
+        solid and dashed), unit norm; ``shapes_b`` is signed to match ``shapes_a``.
+    labels : sequence of str
+        The sensors' labels (not drawn: the x axis is the station).
+    title : str, optional
+        The figure's title.
+    macs : sequence of float, optional
+        Per mode, the MAC shown in its panel's title.
+    names : tuple of str, optional
+        Legend labels of the two sources.
+    sources : tuple of str, optional
+        Keys of :data:`SOURCE_COLOURS` giving each series its colour
         (e.g. ("camera", "twin") for Fig. 10b).
-    stations : the sensors' station numbers along the span (default 3-10).
+    stations : array_like, shape (8,), optional
+        The sensors' station numbers along the span (default 3-10).
+    intervals_b : array_like, shape (mode, 2, 16), optional
+        The second source's interval of each shape component (low, high), drawn
+        as error bars.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per mode.
     """
     stations = np.arange(3, 11) if stations is None else np.asarray(stations)
     ca, cb = (SOURCE_COLOURS[k] for k in sources)
@@ -481,7 +675,18 @@ def plot_table3(table, floor: float | None = None):
 
 
 def plot_correlation_heatmap(rho: xr.DataArray):
-    """The paper's Fig. 9: Eq. 12 for every sensor and case (shown as 1 − ρ)."""
+    """The paper's Fig. 9: Eq. 12 for every sensor and case (shown as 1 − ρ).
+
+    Parameters
+    ----------
+    rho : xarray.DataArray
+        ρ (case, point) [1]; NaN (no measurement) is drawn hatched, "n/a".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The heat map with each value written in its cell.
+    """
     fig, ax = plt.subplots(figsize=(10, 0.45 * rho.sizes["case"] + 1.5))
     im = ax.imshow(1 - rho.values, cmap="viridis", aspect="auto")
     light = np.nanmin(1 - rho.values) + 0.6 * np.ptp(np.nan_to_num(1 - rho.values))
@@ -510,8 +715,19 @@ def plot_correlation_heatmap(rho: xr.DataArray):
 def plot_twin_comparison(cases, truth, camera, twin, *, camera_ci=None):
     """The paper's Fig. 11 (frequencies): truth, camera and damaged twin per case.
 
-    truth, camera, twin : (n_cases, 3) frequencies [Hz] of the vertical modes.
-    camera_ci : (n_cases, 3, 2) the camera's frequency intervals [Hz] (error bars).
+    Parameters
+    ----------
+    cases : sequence of str
+        The cases (x tick labels).
+    truth, camera, twin : ndarray, shape (n_cases, 3)
+        Frequencies [Hz] of the vertical modes.
+    camera_ci : array_like, shape (n_cases, 3, 2), optional
+        The camera's frequency intervals [Hz] (error bars).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per vertical mode.
     """
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     x = np.arange(len(cases))
@@ -539,6 +755,8 @@ def plot_twin_comparison(cases, truth, camera, twin, *, camera_ci=None):
 def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
     """EFDD error against the record length, one panel per vertical mode.
 
+    Parameters
+    ----------
     conv : xarray.Dataset or sequence of them
         From :func:`trussnb.evaluate.long_record.record_convergence` (``error``,
         ``random_limit``, dims duration × mode); several (e.g. force bands or
@@ -547,6 +765,11 @@ def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
         The relative error aimed at (drawn as a band).
     labels : sequence of str, optional
         One per dataset (default from its ``nperseg`` and ``band_hz``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per mode: the errors [%] and ±√(ζ/(2π f T)) of the first dataset.
     """
     convs = [conv] if isinstance(conv, xr.Dataset) else list(conv)
     if not convs:
@@ -592,7 +815,19 @@ def plot_record_convergence(conv, *, target: float = 2e-3, labels=None):
 
 def plot_realism(checks: dict):
     """The realism checks of the field world's camera, six panels (see
-    :func:`trussnb.synth.realism.realism_checks` for what each array is)."""
+    :func:`trussnb.synth.realism.realism_checks` for what each array is).
+
+    Parameters
+    ----------
+    checks : dict
+        :func:`trussnb.synth.realism.realism_checks`'s result (``frames``,
+        ``distortion``, ``ego``, ``row_time``, ``noise``, ``compression``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The panels on a 3 × 4 grid.
+    """
     fig = plt.figure(figsize=(13, 11))
     gs = fig.add_gridspec(3, 4)
     field, paper = checks["frames"]
@@ -649,7 +884,21 @@ def plot_realism(checks: dict):
 def plot_ablation(ds: xr.Dataset, conversions=("OPTME_INV", "proposed", "OPTME_MX")):
     """Bar chart of an ablation (:mod:`trussnb.evaluate.ablation`): Table 3's mean error
     [1e-4 m] per configuration, one bar per conversion, with the spread over the cases
-    (min–max) as whiskers."""
+    (min–max) as whiskers.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        :func:`trussnb.evaluate.ablation.collect`'s dataset (``error_std`` (config,
+        case, conversion) [m]).
+    conversions : sequence of str, optional
+        The conversions drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The bar chart.
+    """
     e = 1e4 * ds.error_std.sel(conversion=list(conversions))
     mean = e.mean("case", skipna=True)
     lo, hi = e.min("case", skipna=True), e.max("case", skipna=True)
@@ -675,7 +924,19 @@ def plot_ablation(ds: xr.Dataset, conversions=("OPTME_INV", "proposed", "OPTME_M
 def plot_found_modes(modal: xr.Dataset):
     """The modes found without a prior (a user case): the singular values of the
     CSD matrix with each mode's line marked, and each mode's vertical shape at the
-    measurement points (the whole record)."""
+    measurement points (the whole record).
+
+    Parameters
+    ----------
+    modal : xarray.Dataset
+        A user case's ``modal_id`` (``singular_values`` (frequency, singular),
+        ``frequency_efdd`` and ``shape`` per record and mode).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The spectrum beside the shapes.
+    """
     rec = modal.isel(record=-1)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [3, 2]})
     f = modal.frequency.values

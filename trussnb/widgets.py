@@ -96,7 +96,22 @@ class PointPicker:
 
     @classmethod
     def from_video(cls, video, index: int = 0, **kw) -> "PointPicker":
-        """A picker on frame ``index`` (default the first) of a video."""
+        """A picker on frame ``index`` (default the first) of a video.
+
+        Parameters
+        ----------
+        video : path-like
+            The video file.
+        index : int, optional
+            The frame.
+        **kw
+            ``out`` and ``snap``, as for :class:`PointPicker`.
+
+        Returns
+        -------
+        PointPicker
+            The picker on that frame.
+        """
         from trussnb.io.video import VideoReader
 
         with VideoReader(video) as v:

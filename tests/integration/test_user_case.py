@@ -142,7 +142,7 @@ def test_new_case_and_batch_open_no_truth(user_files, outputs, tmp_path, monkeyp
     g = cv.open_dataset(ws / "geometry_optimisation.nc")
     assert float(g.error_optimised) <= float(g.error_initial)
     # Eq. 11's bars: the SPEC truss's two bottom cross members, found from the points
-    from trussnb.method.conversion import DEPTH_BARS
+    from trussnb.model.structure import DEPTH_BARS
 
     assert sorted(map(tuple, g.depth_bars.values.tolist())) == sorted(DEPTH_BARS)
     # the LVDTs' 12 ms offset (params/worlds/field.yaml), found to a fraction of a frame

@@ -53,7 +53,7 @@ def test_the_psd_figure_puts_a_sinusoids_power_at_its_frequency():
     t = np.arange(4096) / fs
     truth = a * np.sin(2 * np.pi * f0 * t)
     est = truth + 1e-5 * np.random.default_rng(0).standard_normal(t.size)
-    fig = plots.plot_psd_compare(t, truth, est, fe_frequencies=[8.0, 27.0],
+    fig = plots.plot_psd_compare(t, truth, est, nperseg=512, fe_frequencies=[8.0, 27.0],
                                  intervals=[(12.0, 13.0), (np.nan, np.nan)])
     ax = fig.axes[0]
     psd_truth, psd_est, *vlines = ax.get_lines()

@@ -75,6 +75,30 @@ def run_ablation(root: str | Path, *, cases: list[str], profile: str = "quick",
 
     ``all`` runs first and renders the cases; the others link its stage-00 files.
     A configuration whose batch fails is recorded as missing (NaN), not fatal.
+
+    Parameters
+    ----------
+    root : path
+        The ablation's folder: one output root per configuration below it
+        (``root/<config>``, spaces as ``_``) and ``ablation.nc``.
+    cases : list of str
+        The cases every configuration runs.
+    profile, world : str, optional
+        The batch's profile and world.
+    seeds : str, optional
+        The batch's ``--seeds`` role.
+    jobs : int, optional
+        The batch's parallel jobs.
+    configs : list of str, optional
+        Names of :data:`CONFIGS` or :data:`VARIANTS` (default: every configuration
+        of :data:`CONFIGS`); ``all`` is always run, first.
+    extra : list of str, optional
+        Further command-line arguments of every batch.
+
+    Returns
+    -------
+    Path
+        ``root / "ablation.nc"``: :func:`collect`'s dataset.
     """
     root = Path(root)
     names = list(configs or CONFIGS)
@@ -105,7 +129,30 @@ def run_ablation(root: str | Path, *, cases: list[str], profile: str = "quick",
 
 def collect(root: str | Path, *, cases: list[str], profile: str = "quick",
             world: str = "field", configs: list[str] | None = None) -> xr.Dataset:
-    """Table 3 error std [m] (config, case, conversion) of an ablation's output roots."""
+    """Table 3 error std [m] (config, case, conversion) of an ablation's output roots.
+
+    Parameters
+    ----------
+    root : path
+        The ablation's folder (as for :func:`run_ablation`).
+    cases : list of str
+        The cases.
+    profile, world : str, optional
+        Where each root keeps the cases.
+    configs : list of str, optional
+        The configurations (default: every one of :data:`CONFIGS`).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``error_std`` (config, case, conversion) [m], NaN where a case's ``table3``
+        is missing.
+
+    Raises
+    ------
+    FileNotFoundError
+        No ``table3`` under any root.
+    """
     root = Path(root)
     names = list(configs or CONFIGS)
     conversions = None
@@ -132,7 +179,23 @@ def collect(root: str | Path, *, cases: list[str], profile: str = "quick",
 
 def ablation_table(path: str | Path, conversions=("OPTME_INV", "proposed", "OPTME_MX")):
     """The ablation as a pandas table [1e-4 m]: mean over cases per config, with the
-    proposed method's cut against un-optimised INV without any compensation."""
+    proposed method's cut against un-optimised INV without any compensation.
+
+    Parameters
+    ----------
+    path : path
+        An ``ablation.nc`` (:func:`run_ablation`).
+    conversions : sequence of str, optional
+        The Table 3 conversions shown; ``OPTME_INV`` and ``proposed`` are needed for
+        the cut.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per configuration, one column per conversion [1e-4 m] and the cuts
+        [%] against ``OPTME_INV`` of configuration ``none`` (NaN without it), rounded
+        to 3 decimals.
+    """
     import pandas as pd
 
     ds = cv.open_dataset(path)

@@ -25,7 +25,20 @@ __all__ = ["true_rank", "damage_table"]
 
 def true_rank(ds, member: int) -> int | None:
     """The first rank whose group holds the FE member ``member`` (None: not among the
-    candidates)."""
+    candidates).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``damage`` dataset (``rank``, ``candidate_group``: space-separated members).
+    member : int
+        The FE member (position into the truss's members).
+
+    Returns
+    -------
+    int or None
+        The rank, or None.
+    """
     for r, g in zip(ds["rank"].values, ds.candidate_group.values):
         if member in {int(x) for x in str(g).split()}:
             return int(r)
@@ -38,10 +51,20 @@ def damage_table(profile: str, cases: Sequence[str] | None = None, *,
     (FE exact) shift and the measured one with its interval, detected or not, and the
     rank of the true member's group with the top three candidates.
 
+    Parameters
+    ----------
+    profile : str
+        The profile whose results are read.
+    cases : sequence of str, optional
+        The cases (default: Table 1's); the reference case and those without a
+        ``damage`` dataset are left out.
+    world : str, optional
+        The world.
+
     Returns
     -------
     pandas.DataFrame
-        One row per (case, mode).
+        One row per (case, mode); empty if the reference case has no ``table4``.
     """
     from trussnb.io.params import CASES
     from trussnb.model.structure import build_truss

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from trussnb.io.params import CASES, load_params
+from trussnb.io.params import CASES, load_params, schema_defaults
 from trussnb.method.cross_frames import cross_frame_factors, tune_after_eq13
 from trussnb.method.detection import ModeSet, detect_change
 from trussnb.method.localisation import (MIN_SHAPE_GAP, change_errors, damage_model,
@@ -84,7 +84,25 @@ def truth_modes(world: str, case: str, *, max_hz: float = 60.0,
                 e_factors=None) -> TruthModes:
     """The truth model's modes of ``case`` in ``world`` ("paper": the PBGM's as-built FE;
     "field": the OpenSeesPy model, Rayleigh damping 2 % at 8 Hz and 1 % at 50 Hz);
-    ``e_factors`` (one per member) replaces the case's damage by another."""
+    ``e_factors`` (one per member) replaces the case's damage by another.
+
+    Parameters
+    ----------
+    world : {"paper", "field"}
+        The truth model.
+    case : str
+        The case (its damage and, in the paper world, its seed for the damping).
+    max_hz : float, optional
+        Modes at or above this frequency [Hz] are dropped (of the first 40).
+    e_factors : array_like, optional
+        Young's modulus factor [1] of each member, in place of the case's damage.
+
+    Returns
+    -------
+    TruthModes
+        The modes below ``max_hz`` at the 16 sensors, with their damping and modal
+        force std.
+    """
     p = load_params(case, "full", world=world)
     sensors = build_truss().sensor_nodes
     f = (FEModel.from_truss(build_truss()).damage_factors(p["damage.member"],
@@ -114,13 +132,43 @@ def truth_modes(world: str, case: str, *, max_hz: float = 60.0,
                       _participation(sh), vert)
 
 
-def truth_record(modes: TruthModes, duration_s: float, seed: int, *, fs: float = 120.0,
+def _pipeline(key: str, value=None):
+    """``value``, or if None the schema's default of ``key``: what the pipeline runs with."""
+    return schema_defaults()[key] if value is None else value
+
+
+def truth_record(modes: TruthModes, duration_s: float, seed: int, *, fs: float | None = None,
                  temperature_c: float = 0.0, noise_std_m: float = 0.0,
-                 rms_m: float = 1e-3) -> np.ndarray:
+                 rms_m: float | None = None) -> np.ndarray:
     """A record (time, 16) [m] of the modes: white modal forces, exact integration at 8
     steps a sample, stationary; frequencies scaled by √(1 + E change) for a temperature
     change [°C]; the midspan-ish RMS ``rms_m``; plus the camera noise model's white
-    noise of std ``noise_std_m`` [m] per sensor."""
+    noise of std ``noise_std_m`` [m] per sensor.
+
+    Parameters
+    ----------
+    modes : TruthModes
+        The truth model's modes.
+    duration_s : float
+        Record length [s].
+    seed : int
+        Seed of the forces (and, + 7 777 777, of the noise).
+    fs : float, optional
+        Sampling rate [Hz] (default the schema's ``video.fps``).
+    temperature_c : float, optional
+        Temperature change [°C] (:data:`STEEL_E_PER_DEGC`).
+    noise_std_m : float, optional
+        White noise std added per sensor [m] (0: none).
+    rms_m : float, optional
+        RMS of the record over every sensor and sample before the noise [m]
+        (default the schema's ``excitation.rms_vertical_m``).
+
+    Returns
+    -------
+    ndarray, shape (round(duration_s fs), 16)
+        The record [m].
+    """
+    fs, rms_m = _pipeline("video.fps", fs), _pipeline("excitation.rms_vertical_m", rms_m)
     scale = np.sqrt(1.0 + STEEL_E_PER_DEGC * temperature_c)
     burn = int(np.ceil(8.0 / (modes.damping.min() * 2 * np.pi * modes.frequency.min()) * fs))
     case = ModalCase(modes.frequency * scale, modes.damping, modes.shapes, modes.force_std,
@@ -132,23 +180,52 @@ def truth_record(modes: TruthModes, duration_s: float, seed: int, *, fs: float =
     return y
 
 
-def identify_record(y: np.ndarray, *, fs: float = 120.0, nperseg: int = 512,
-                    n_boot: int = 100, seed: int = 0, return_others: bool = False):
+def identify_record(y: np.ndarray, *, fs: float | None = None, nperseg: int | None = None,
+                    n_boot: int | None = None, seed: int = 0, return_others: bool = False):
     """Stage 05's estimator (bands and shapes of the nominal FE prior, robust EFDD) and its
     bootstrap: (ModeSet, the ModeUncertainty list), and with ``return_others`` the other
-    modes the record shows as stage 05 stores them (frequencies, unit shapes)."""
+    modes the record shows as stage 05 stores them (frequencies, unit shapes).
+
+    Parameters
+    ----------
+    y : ndarray, shape (time, 16)
+        The record [m].
+    fs : float, optional
+        Sampling rate [Hz] (default the schema's ``video.fps``).
+    nperseg : int, optional
+        Welch segment length [samples] (default the schema's ``modal.nperseg``; at
+        most the record's).
+    n_boot : int, optional
+        Bootstrap records (default the schema's ``modal.bootstrap``; the interval
+        level is ``modal.ci_level``'s).
+    seed : int, optional
+        The bootstrap's seed.
+    return_others : bool, optional
+        Also return the other modes.
+
+    Returns
+    -------
+    modes : ModeSet
+        The EFDD frequencies [Hz], unit shapes and their bootstrap samples.
+    uncertainty : list of ModeUncertainty
+        Per mode, :func:`trussnb.method.uncertainty.bootstrap_modes`'s summary.
+    others : tuple of ndarray
+        Only with ``return_others``: (frequencies [Hz], unit shapes) of the other
+        modes.
+    """
+    fs, nperseg = _pipeline("video.fps", fs), _pipeline("modal.nperseg", nperseg)
+    n_boot = _pipeline("modal.bootstrap", n_boot)
     _, bands, refs = fe_prior(fs, components=("z",))
 
     def identify(rec):
-        return identify_modes(rec, fs, bands, nperseg=min(nperseg, len(rec)),
-                              reference_shapes=refs)
+        return identify_modes(rec, fs, bands, nperseg=nperseg, reference_shapes=refs)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         modes = identify(y)
-        oth = other_modes(y, fs, modes, nperseg=min(nperseg, len(y)))
+        oth = other_modes(y, fs, modes, nperseg=nperseg)
         unc, smp = bootstrap_modes(y, fs, modes, identify, n_boot=n_boot,
-                                   nperseg=min(nperseg, len(y)), seed=seed,
-                                   return_samples=True, others=oth)
+                                   level=_pipeline("modal.ci_level"), nperseg=nperseg,
+                                   seed=seed, return_samples=True, others=oth)
     shapes = _unit_rows(np.array([np.real(e.shape) for e in modes]))
     out = ModeSet(np.array([e.frequency_efdd for e in modes]), shapes, smp["frequency"],
                   smp["shape"]), unc
@@ -168,10 +245,28 @@ def tuned_twin(undamaged: ModeSet, others=None):
     """Eq. 13 on an undamaged record's modes, then (given the record's ``others``:
     frequencies and shapes of the other modes it shows) the cross frames' factor on V2's
     lateral–torsional neighbour (:mod:`trussnb.method.cross_frames`), as stage 06 tunes
-    them: (the twin ready to localise on, the CrossFrameTuning or None)."""
+    them: (the twin ready to localise on, the CrossFrameTuning or None).
+
+    Parameters
+    ----------
+    undamaged : ModeSet
+        The undamaged record's vertical modes.
+    others : tuple of ndarray, optional
+        (frequencies [Hz], unit shapes) of the record's other modes; without them
+        (or with none) the cross frames keep their nominal stiffness.
+
+    Returns
+    -------
+    twin : DamageModel
+        :func:`trussnb.method.localisation.damage_model` with Eq. 13's first tie
+        (E, G, ρ) and the cross frames' factor.
+    tuning : CrossFrameTuning or None
+        The cross frames' tuning, if it ran.
+    """
     truss = build_truss()
     model = FEModel.from_truss(truss)
-    sweep = sweep_shear_ratio(model, truss.sensor_nodes)
+    sweep = sweep_shear_ratio(model, truss.sensor_nodes, E=YOUNGS_MODULUS, G=SHEAR_MODULUS,
+                              density=DENSITY)
     res = exhaustive_search(sweep, undamaged.frequency, undamaged.shapes)
     a, b, c = res.ties[0]
     E, G, rho = a * YOUNGS_MODULUS, c * SHEAR_MODULUS, b * DENSITY
@@ -185,32 +280,93 @@ def tuned_twin(undamaged: ModeSet, others=None):
 
 def exact_others(modes: TruthModes):
     """The truth's modes besides the three vertical ones (frequencies, unit sensor shapes):
-    what an endless record shows."""
+    what an endless record shows.
+
+    Parameters
+    ----------
+    modes : TruthModes
+        The truth model's modes.
+
+    Returns
+    -------
+    frequency : ndarray, shape (n - 3,)
+        Their frequencies [Hz].
+    shapes : ndarray, shape (n - 3, 16)
+        Their vertical shapes at the sensors, unit norm.
+    """
     oth = [j for j in range(len(modes.frequency)) if j not in set(modes.vertical)]
     return modes.frequency[oth], _unit_rows(modes.shapes[oth])
 
 
 def damaged_cases() -> list[str]:
-    """Table 1's ten damaged cases."""
+    """Table 1's ten damaged cases.
+
+    Returns
+    -------
+    list of str
+        Every case of :data:`trussnb.io.params.CASES` but ``undamaged``.
+    """
     return [c for c in CASES if c != "undamaged"]
 
 
-def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float = 0.05, allowance: float = 0.0,
-           fs: float = 120.0, use_shapes: bool = False,
+def assess(u: ModeSet, d: ModeSet, dm, *, alpha: float | None = None, allowance: float = 0.0,
+           fs: float | None = None, use_shapes: bool = False,
            min_shape_gap: float = MIN_SHAPE_GAP):
     """Detection and localisation of one damaged record against one undamaged one, as
     stage 06b runs them (:func:`trussnb.stages.damage.assess_damage`); ``min_shape_gap``
-    0 localises on every tracked mode's shape changes (the baseline of the rule)."""
-    use = tested_modes(fs)
-    test = detect_change(u, d, alpha=alpha, frequency_allowance=allowance, use=use,
+    0 localises on every tracked mode's shape changes (the baseline of the rule).
+
+    Parameters
+    ----------
+    u, d : ModeSet
+        The undamaged and the damaged record's modes.
+    dm : DamageModel
+        The twin tuned on the undamaged record.
+    alpha : float, optional
+        The detection's significance level (default the schema's ``detection.alpha``).
+    allowance : float, optional
+        The frequency allowance [1] of :func:`trussnb.method.detection.detect_change`.
+    fs : float, optional
+        Sampling rate [Hz] (which modes are tested: :func:`trussnb.model.prior.tested_modes`;
+        default the schema's ``video.fps``).
+    use_shapes : bool, optional
+        The detection also tests the shapes (the localisation always uses them).
+    min_shape_gap : float, optional
+        The localisation's rule (:data:`trussnb.method.localisation.MIN_SHAPE_GAP`).
+
+    Returns
+    -------
+    test : ChangeTest
+        The detection.
+    localisation : Localisation
+        The members ranked.
+    """
+    use = tested_modes(_pipeline("video.fps", fs))
+    test = detect_change(u, d, alpha=_pipeline("detection.alpha", alpha), frequency_allowance=allowance, use=use,
                          use_shapes=use_shapes)   # localisation: always with the shapes
-    return test, localise_change(dm, test, use, min_shape_gap=min_shape_gap)
+    return test, localise_change(dm, test, use, min_shape_gap=min_shape_gap,
+                                 level=_pipeline("localisation.level"),
+                                 n_refine=_pipeline("localisation.n_refine"))
 
 
 def exact_mode_set(modes: TruthModes, like: ModeSet) -> ModeSet:
     """The truth's exact vertical modes as a ModeSet carrying the spread of a record's
     bootstrap ``like`` (its samples moved onto the exact values): the observations of an
-    endless record, with the uncertainty of a record of ``like``'s length."""
+    endless record, with the uncertainty of a record of ``like``'s length.
+
+    Parameters
+    ----------
+    modes : TruthModes
+        The truth model's modes.
+    like : ModeSet
+        A record's modes: their bootstrap spread, and the shapes' signs to align to.
+
+    Returns
+    -------
+    ModeSet
+        The exact frequencies [Hz] and unit shapes, with ``like``'s bootstrap
+        deviations added to them as samples.
+    """
     f = modes.exact
     sh = _unit_rows(modes.shapes[modes.vertical])
     sh = aligned(sh, like.shapes)
@@ -269,7 +425,7 @@ CHI2_1_90 = 2.7055
 
 
 def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *,
-                       fs: float = 120.0, damage=None,
+                       fs: float | None = None, damage=None,
                        min_shape_gap: float = MIN_SHAPE_GAP) -> LocalisationLimit:
     """Localise ``case`` from its exact changes (an endless record) with a record's
     uncertainty, and say why the true member is missed if it is.
@@ -284,12 +440,21 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
         A record's modes whose bootstrap spread the damaged case's exact modes carry.
     dm : DamageModel
         The twin (tuned on ``u``).
+    fs : float, optional
+        Sampling rate [Hz] (which modes are tested; default the schema's ``video.fps``).
     damage : tuple, optional
         (captured member index 1..29, reduction) instead of the case's.
     min_shape_gap : float, optional
         The localisation's rule (:data:`trussnb.method.localisation.MIN_SHAPE_GAP`; 0:
         every tracked mode's shape changes).
+
+    Returns
+    -------
+    LocalisationLimit
+        The true member's rank, the objectives, the truth's separation of the two
+        members and the twin's misfit.
     """
+    fs = _pipeline("video.fps", fs)
     p = load_params(case, "full", world=world)
     truss = build_truss()
     idx, r_true = ((p["damage.member"], float(p["damage.reduction"])) if damage is None
@@ -302,7 +467,8 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
     sd, sp = change_errors(test, use, dm=dm, min_shape_gap=min_shape_gap)
     rank = loc.rank_of(true_m)
     own = localise(dm, test.frequency_change, test.shape_change, sd, sp, members=[true_m],
-                   min_shape_gap=min_shape_gap)
+                   min_shape_gap=min_shape_gap, level=_pipeline("localisation.level"),
+                   n_refine=_pipeline("localisation.n_refine"))
     de, pe = exact_changes(dm, true_m, [r_true])
     misfit = float(objective(de[0], pe[0], test.frequency_change, test.shape_change, sd, sp))
     best = int(loc.members[0])
@@ -318,7 +484,9 @@ def localisation_limit(world: str, case: str, u: ModeSet, d_like: ModeSet, dm, *
         e = np.ones(len(truss.members))
         e[best] = 1.0 - r_true
         v_b = whitened(detect_change(u, exact_mode_set(truth_modes(world, case, e_factors=e),
-                                                       d_like), use=use, use_shapes=False))
+                                                       d_like),
+                                         alpha=_pipeline("detection.alpha"), use=use,
+                                         use_shapes=False))
         cos = float(v_true @ v_b / (np.linalg.norm(v_true) * np.linalg.norm(v_b)))
         sep = float(v_true @ v_true * (1.0 - cos ** 2))
     return LocalisationLimit(rank, best, float(loc.objective[0]), float(own.objective[0]),

@@ -43,6 +43,11 @@ def random_error_limit(zeta, frequency, duration_s):
         Natural frequency [Hz].
     duration_s : float or ndarray
         Record length T [s].
+
+    Returns
+    -------
+    ndarray
+        The relative random error [1], broadcast over the three inputs.
     """
     zeta, frequency, duration_s = (np.asarray(v, float) for v in (zeta, frequency, duration_s))
     if np.any(zeta <= 0) or np.any(frequency <= 0) or np.any(duration_s <= 0):
@@ -124,7 +129,7 @@ def long_truth_record(params, *, duration_s: float = 600.0, seed: int | None = N
                "band_hz": float(resp.attrs["band_hz"]), "duration_s": float(duration_s)})
 
 
-def record_convergence(record: xr.Dataset, *, durations=DEFAULT_DURATIONS, nperseg: int = 512,
+def record_convergence(record: xr.Dataset, *, nperseg: int, durations=DEFAULT_DURATIONS,
                        method: str = "robust") -> xr.Dataset:
     """EFDD of the first T seconds of a long record, for each T in ``durations``.
 
@@ -133,11 +138,11 @@ def record_convergence(record: xr.Dataset, *, durations=DEFAULT_DURATIONS, npers
     record : xarray.Dataset
         From :func:`long_truth_record` (``displacement`` with a "z"
         component, ``fe_frequency``, ``modal_damping``, attribute ``fps``).
+    nperseg : int
+        Welch segment length [samples] (a case's ``modal.nperseg``).
     durations : sequence of float
         Record lengths [s]; each must fit in the record and hold ``nperseg``
         samples.
-    nperseg : int
-        Welch segment length (the pipeline's 512 by default).
     method : {"robust", "classic"}
         The estimator (:func:`trussnb.method.modal_id.identify_modes`).
 

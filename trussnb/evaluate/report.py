@@ -41,6 +41,20 @@ def case_status(shown: Sequence[str], by_hand: Sequence[str] = (),
 
     ``shown``, ``by_hand`` and ``left_out`` are those of
     :func:`trussnb.run.batch.report_inputs`.
+
+    Parameters
+    ----------
+    shown : sequence of str
+        The cases the report shows.
+    by_hand : sequence of str, optional
+        Those of them run by hand (no batch stamp).
+    left_out : dict, optional
+        Case -> why it is left out (default reason: "no results").
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per Table 1 case, column "in this report".
     """
     left_out = dict(left_out or {})
     rows = []
@@ -55,7 +69,24 @@ def case_status(shown: Sequence[str], by_hand: Sequence[str] = (),
 
 def available_cases(profile: str, key: str, cases: Sequence[str] | None = None, *, world: str = "paper") -> list[str]:
     """The cases (in Table 1 order) whose folder has dataset ``key``
-    (a key of :data:`trussnb.io.case.FILES`)."""
+    (a key of :data:`trussnb.io.case.FILES`).
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    key : str
+        The dataset.
+    cases : sequence of str, optional
+        The cases to look at (default: Table 1's; ``[]``: none).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    list of str
+        Those of ``cases`` whose dataset exists, in their order.
+    """
     cases = CASES if cases is None else cases  # [] means none, not all
     return [c for c in cases if case_file(case_dir(c, profile, world), key).exists()]
 
@@ -64,6 +95,22 @@ def combine(profile: str, key: str, cases: Sequence[str] | None = None, *, world
     """Dataset ``key`` of every case that has it, concatenated along ``case``.
 
     Raises FileNotFoundError if no case has it (names the dataset and profile).
+
+    Parameters
+    ----------
+    profile, key : str
+        The profile and the dataset (a key of :data:`trussnb.io.case.FILES`).
+    cases : sequence of str, optional
+        The cases (default: Table 1's).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    xarray.Dataset
+        The cases' datasets along ``case`` (attributes dropped), with the
+        coordinates ``damage_member`` and ``damage_reduction`` of each case's
+        parameters.
     """
     found = available_cases(profile, key, cases, world=world)
     if not found:
@@ -89,6 +136,18 @@ def table2(profile: str, *, world: str = "paper") -> pd.DataFrame:
     One row per source, one column per quantity (each with its own dtype and
     unit), at the paper's precision: bays to 0.1 mm, N_int a count, the
     error std in 1e-4 m to four decimals.
+
+    Parameters
+    ----------
+    profile : str
+        The profile (the reference case's ``geometry_optimisation`` is read).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows "ours, initial", "ours, optimised", "paper, initial", "paper, optimised".
     """
     g = cv.open_dataset(case_file(case_dir(REFERENCE_CASE, profile, world), "geometry_optimisation"))
     bays = ["longitudinal [m]", "lateral [m]", "vertical [m]"]
@@ -107,7 +166,22 @@ def table2(profile: str, *, world: str = "paper") -> pd.DataFrame:
 
 
 def table3(profile: str, cases: Sequence[str] | None = None, *, world: str = "paper") -> xr.Dataset:
-    """Table 3 of every case (``table3``, written by notebook 04) along ``case``."""
+    """Table 3 of every case (``table3``, written by notebook 04) along ``case``.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`combine` of ``table3``.
+    """
     return combine(profile, "table3", cases, world=world)
 
 
@@ -115,7 +189,21 @@ def table3_table(profile: str, cases: Sequence[str] | None = None, *, world: str
     """Table 3 [1e-4 m], ours and (where printed) the paper's, with the means.
 
     Columns are (method, "ours"|"paper"); the "mean" row averages the cases
-    shown, and "paper mean" is the mean of the paper's printed rows.
+    shown (in the "paper" columns, the paper's printed rows of those cases).
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's, those with results).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case and "mean"; NaN where the paper has no value.
     """
     t3 = table3(profile, cases, world=world)
     ours = (1e4 * t3.error_std).to_pandas()
@@ -141,6 +229,20 @@ def floor_table(profile: str, cases: Sequence[str] | None = None, *, world: str 
     ratio near 1 says only better tracking can help; the modal expansion
     combines points and can go below 1. Cases whose ``table3`` was written
     before the floor was stored are left out.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's, those with results).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case and "mean"; empty if no ``table3`` stores the floor.
     """
     t3 = table3(profile, cases, world=world)
     if "floor" not in t3:
@@ -192,6 +294,18 @@ def table3_worlds(profile: str, worlds: Sequence[str] = ("paper", "field")) -> p
     the mean error of un-optimised INV (OPTME/INV), of the proposed method and
     of OPTME/MX, and the proposed method's cut against INV [%], with the
     paper's own cut beside it. Empty if fewer than two worlds have results.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    worlds : sequence of str, optional
+        The worlds compared.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per world with results (columns as above, and the seed range).
     """
     rows = {}
     for w in worlds:
@@ -212,6 +326,13 @@ def stored_seeds(profile: str, case: str, *, world: str = "paper") -> tuple[str,
 
     Read from the case's stored settings (``table3``, else ``displacement``),
     not from the parameter files: what ran, not what would run now.
+
+    Parameters
+    ----------
+    profile, case : str
+        The profile and the case.
+    world : str, optional
+        The world.
 
     Returns
     -------
@@ -249,6 +370,21 @@ def seed_note(profile: str, cases: Sequence[str], *, world: str = "paper") -> st
     says what the role means for the numbers shown: report seeds are the
     ones no choice was made on; tune seeds are the ones choices were made
     on, so their numbers are not for reporting.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str
+        The cases shown.
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    str
+        One sentence: the roles and the seed range of the cases with results
+        ("seeds: no results" if none has any).
     """
     got = {c: stored_seeds(profile, c, world=world) for c in cases}
     got = {c: rs for c, rs in got.items() if rs[0] != "none"}
@@ -271,7 +407,22 @@ def seed_note(profile: str, cases: Sequence[str], *, world: str = "paper") -> st
 
 
 def table4(profile: str, cases: Sequence[str] | None = None, *, world: str = "paper") -> xr.Dataset:
-    """Table 4 of every case (``table4``, written by notebook 05) along ``case``."""
+    """Table 4 of every case (``table4``, written by notebook 05) along ``case``.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`combine` of ``table4``.
+    """
     return combine(profile, "table4", cases, world=world)
 
 
@@ -286,6 +437,23 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
     (the same model in the paper world).
 
     ``record``: "first_1200" (the paper's) when present, else the whole record.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's, those with results).
+    record : str, optional
+        The record (as above by default).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (case, mode), with the camera's bootstrap interval; the record
+        in ``attrs["record"]``.
     """
     t4 = table4(profile, cases, world=world)
     if record is None:
@@ -324,7 +492,22 @@ def table4_table(profile: str, cases: Sequence[str] | None = None,
 def camera_interval(profile: str, case: str, record: str, *, world: str = "paper"
                     ) -> tuple[np.ndarray, np.ndarray]:
     """The camera's EFDD frequency interval per vertical mode (``modal_id``'s bootstrap,
-    :mod:`trussnb.method.uncertainty`) of one case and record; NaN without one."""
+    :mod:`trussnb.method.uncertainty`) of one case and record; NaN without one.
+
+    Parameters
+    ----------
+    profile, case : str
+        The profile and the case.
+    record : str
+        The record of ``modal_id``.
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    low, high : ndarray, shape (n_modes,)
+        The interval's ends [Hz] (three NaN without a ``modal_id``).
+    """
     path = case_file(case_dir(case, profile, world), "modal_id")
     if not path.exists():
         return np.full(3, np.nan), np.full(3, np.nan)
@@ -341,7 +524,24 @@ def modal_targets(profile: str, cases: Sequence[str] | None = None,
     """The modal-fidelity targets, counted over cases and records per mode:
     camera and truth in the same FDD bin, EFDD within 0.1 % of each other,
     MAC at least 0.99 (and the number of case-records). ``key``:
-    "table4" (the proposed conversion) or "table4_mx" (OPTME/MX)."""
+    "table4" (the proposed conversion) or "table4_mx" (OPTME/MX).
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's).
+    key : str, optional
+        The dataset.
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per vertical mode (``V1`` …) and "all", the counts as columns.
+    """
     t4 = combine(profile, key, cases, world=world)
     rows = {}
     for k, m in enumerate(t4.mode.values):
@@ -358,7 +558,22 @@ def modal_targets(profile: str, cases: Sequence[str] | None = None,
 
 
 def table5_table(profile: str, *, world: str = "paper") -> pd.DataFrame:
-    """Table 5: the twin's properties and frequencies before and after tuning."""
+    """Table 5: the twin's properties and frequencies before and after tuning.
+
+    Parameters
+    ----------
+    profile : str
+        The profile (the reference case's ``twin`` is read).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows E [GPa], G [GPa], ρ [kg/m³], the three frequencies [Hz] and MACs;
+        columns initial, tuned, experiment and the paper's; ``attrs`` the ties and
+        the E/ρ and G/E factors.
+    """
     from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
 
     tw = cv.open_dataset(case_file(case_dir(REFERENCE_CASE, profile, world), "twin"))
@@ -381,13 +596,44 @@ def table5_table(profile: str, *, world: str = "paper") -> pd.DataFrame:
 
 
 def correlation(profile: str, cases: Sequence[str] | None = None, *, world: str = "paper") -> xr.DataArray:
-    """Eq. 12 per case and sensor (Fig. 9), from ``table4``."""
+    """Eq. 12 per case and sensor (Fig. 9), from ``table4``.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``table4``'s ``correlation`` along ``case``.
+    """
     return table4(profile, cases, world=world).correlation
 
 
 def damaged_twins(profile: str, cases: Sequence[str] | None = None, *, world: str = "paper") -> pd.DataFrame:
     """Fig. 11's numbers: per damaged case and mode, the truth's and the
-    camera's identified frequency (EFDD, whole record) and the damaged twin's."""
+    camera's identified frequency (EFDD, whole record) and the damaged twin's.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases (default: Table 1's, those with ``twin_damaged`` and ``table4``).
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (case, mode) [Hz], with the camera's interval and the FE exact
+        frequency.
+    """
     found = [c for c in available_cases(profile, "twin_damaged", cases, world=world)
              if case_file(case_dir(c, profile, world), "table4").exists()]
     rows = {}

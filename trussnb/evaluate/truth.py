@@ -20,12 +20,11 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
 from trussnb.method.conversion import error_std, tracking_floor
-from trussnb.method.modal_id import correlation_coefficient, identify_modes, mac
+from trussnb.method.modal_id import correlation_coefficient, mac
 from trussnb.method.twin import vertical_modes_at
 from trussnb.model.fe import FEModel
-from trussnb.model.prior import fe_prior
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
-from trussnb.stages.identify import identify_case
+from trussnb.stages.identify import Estimator, identify_case
 from trussnb.stages.table import folder_of, open_input, reference_dataset
 from trussnb.synth.camera import Camera
 from trussnb.synth.world import as_built_scale, case_model
@@ -36,7 +35,18 @@ __all__ = ["true_camera", "truth_vertical_modes", "true_point_pixels", "point_er
 
 
 def true_camera(case_folder: str | Path) -> Camera:
-    """The camera the case was rendered with."""
+    """The camera the case was rendered with.
+
+    Parameters
+    ----------
+    case_folder : path
+        The case folder (its ``truth_camera`` JSON).
+
+    Returns
+    -------
+    Camera
+        The true pinhole camera.
+    """
     return Camera.from_json(case_file(case_folder, "truth_camera").read_text())
 
 
@@ -46,7 +56,24 @@ def _as_built(params):
 
 def true_point_pixels(case_folder: str | Path, params, nodes: np.ndarray,
                       frame: int = 0) -> np.ndarray:
-    """Exact pixel positions (n, 2) of ``nodes`` (numbers) in ``frame``."""
+    """Exact pixel positions (n, 2) of ``nodes`` (numbers) in ``frame``.
+
+    Parameters
+    ----------
+    case_folder : path
+        The case folder (its ``truth`` and ``truth_camera``).
+    params : Params
+        The case's parameters (the as-built geometry).
+    nodes : ndarray of int, shape (n,)
+        Node numbers.
+    frame : int, optional
+        The frame (a time index of the truth).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        The true camera's projection (u, v) [px] of the as-built nodes displaced.
+    """
     folder = Path(case_folder)
     truth = open_input(folder, "truth")
     built = _as_built(params)
@@ -57,7 +84,23 @@ def true_point_pixels(case_folder: str | Path, params, nodes: np.ndarray,
 
 
 def point_errors(case_folder: str | Path, params, refinement: xr.Dataset) -> xr.Dataset:
-    """Distance of the picked and the refined points to their true projections [px]."""
+    """Distance of the picked and the refined points to their true projections [px].
+
+    Parameters
+    ----------
+    case_folder : path
+        The case folder.
+    params : Params
+        The case's parameters.
+    refinement : xarray.Dataset
+        Stage 02's dataset (``node``, ``picked_uv``, ``refined_uv``).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``true_uv`` (point, axis) [px], ``picked_error`` and ``refined_error``
+        (point,) [px]; attributes their RMS.
+    """
     nodes = refinement.node.values
     true_uv = true_point_pixels(case_folder, params, nodes)
     picked = refinement.picked_uv.values
@@ -74,7 +117,22 @@ def point_errors(case_folder: str | Path, params, refinement: xr.Dataset) -> xr.
 
 
 def true_pixel_displacement(case_folder: str | Path, params, nodes: np.ndarray) -> np.ndarray:
-    """Exact image displacement (time, n, 2) [px] of ``nodes`` relative to frame 0."""
+    """Exact image displacement (time, n, 2) [px] of ``nodes`` relative to frame 0.
+
+    Parameters
+    ----------
+    case_folder : path
+        The case folder.
+    params : Params
+        The case's parameters.
+    nodes : ndarray of int, shape (n,)
+        Node numbers.
+
+    Returns
+    -------
+    ndarray, shape (time, n, 2)
+        (u, v) [px] at every time of the truth minus that at the first.
+    """
     folder = Path(case_folder)
     truth = open_input(folder, "truth")
     idx = np.asarray(nodes) - 1
@@ -84,7 +142,23 @@ def true_pixel_displacement(case_folder: str | Path, params, nodes: np.ndarray) 
 
 
 def tracking_errors(case_folder: str | Path, params, tracking: xr.Dataset) -> xr.Dataset:
-    """Per point: std over time of (tracked − true) pixel displacement, per axis."""
+    """Per point: std over time of (tracked − true) pixel displacement, per axis.
+
+    Parameters
+    ----------
+    case_folder : path
+        The case folder.
+    params : Params
+        The case's parameters.
+    tracking : xarray.Dataset
+        Stage 03's dataset (``displacement_px`` (time, point, axis), ``node``).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``error_std`` and ``true_std`` (point, axis) [px] (NaN for a point without
+        a measurement) and ``true_displacement`` (time, point, axis) [px].
+    """
     true = true_pixel_displacement(case_folder, params, tracking.node.values)
     err = tracking.displacement_px.values - true
     with warnings.catch_warnings():  # a sensor without a measurement is NaN, by design
@@ -161,7 +235,21 @@ def conversion_floor(params, case_folder: str | Path, key: str = "tracking") -> 
 
 def table3(displacement: xr.Dataset, case_folder: str | Path) -> xr.Dataset:
     """Error std (the measure of :func:`trussnb.method.conversion.error_std`) of every
-    method of a case's ``displacement.nc`` against the truth [m]."""
+    method of a case's ``displacement.nc`` against the truth [m].
+
+    Parameters
+    ----------
+    displacement : xarray.Dataset
+        Stage 04's dataset (``displacement`` (conversion, time, point, component)).
+    case_folder : path
+        The case folder (its ``truth``).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``error_std`` (conversion,) [m] and ``node_error_std`` (conversion, point,
+        error_component) [m], the components x and z.
+    """
     truth = open_input(case_folder, "truth")
     true = truth.displacement.sel(node=displacement.node.values).values
     err, per = zip(*(error_std(displacement.displacement.sel(conversion=m).values, true)
@@ -190,36 +278,47 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
     mode: ``same_fdd_bin`` (camera and truth FDD on the same line),
     ``efdd_difference`` (camera / truth − 1) and ``mac_fe`` (camera's shape
     vs the FE exact one).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (its as-built, damaged FE model).
+    case_folder : path
+        The case folder (``truth``, ``displacement``).
+    modal : xarray.Dataset
+        Stage 05's ``modal_id`` (or one made the same way, e.g. of OPTME_MX).
+    nperseg : int, optional
+        Welch segment length (default ``modal``'s).
+
+    Returns
+    -------
+    xarray.Dataset
+        Per (record, mode): the truth's and the camera's FDD and EFDD frequencies
+        [Hz] and EFDD damping [1], the MACs and the fidelity checks; per mode the FE
+        exact and nominal frequencies [Hz]; per point Eq. 12's coefficient [1].
     """
     folder = Path(case_folder)
     truth = open_input(folder, "truth")
     disp = open_input(folder, "displacement")
     nodes = disp.node.values
-    method = modal.attrs.get("method", "classic")
-    components = tuple(str(modal.attrs.get("components", "z")).split(","))
-    y_true = np.concatenate([truth.displacement.sel(node=nodes, component=c).values
-                             for c in components], axis=1)
-    fs = float(modal.attrs["fs"])
+    est = Estimator.of_modal(modal, nperseg=nperseg)   # stage 05's, as it ran
+    fs, keep, components = est.fs, est.keep, est.components
+    y_true = [truth.displacement.sel(node=nodes, component=c).values for c in components]
+    y_true = est.channels(y_true)
     if int(modal.attrs.get("resampled", 0)):   # as the camera's: onto the same uniform clock
         from trussnb.method.timing import to_uniform_clock
 
         y_true, _ = to_uniform_clock(y_true, truth.time.values, fs)
-    nper = int(nperseg or modal.attrs["nperseg"])
-    _, bands, shapes = fe_prior(fs, components=components)
-    keep = np.isfinite(modal.shape.values[0, 0])   # the sensors the camera measured
-    keep_ch = np.tile(keep, len(components))
-    shapes = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
-    iz, n_keep = components.index("z") * int(keep.sum()), int(keep.sum())
-    f_fdd, f_efdd, z_efdd, macs = [], [], [], []
+    vz = est.vertical_channels
+    f_fdd, f_efdd, z_efdd, macs, truth_shapes = [], [], [], [], []
     for rec, n in zip(modal.record.values, modal.n_samples.values):
-        y = y_true[:int(n)][:, keep_ch]
-        est = identify_modes(y, fs, bands, nperseg=min(nper, len(y)), reference_shapes=shapes,
-                             method=method)
-        f_fdd.append([e.frequency_fdd for e in est])
-        f_efdd.append([e.frequency_efdd for e in est])
-        z_efdd.append([e.damping_efdd for e in est])
-        macs.append([mac(e.shape[iz:iz + n_keep], modal.shape.sel(record=rec).values[k][keep])
-                     for k, e in enumerate(est)])
+        found = est.identify(y_true[:int(n)])
+        f_fdd.append([e.frequency_fdd for e in found])
+        f_efdd.append([e.frequency_efdd for e in found])
+        z_efdd.append([e.damping_efdd for e in found])
+        macs.append([mac(e.shape[vz], modal.shape.sel(record=rec).values[k][keep])
+                     for k, e in enumerate(found)])
+        truth_shapes.append([est.at_points(np.real(e.shape)) for e in found])
     exact = truth_vertical_modes(folder, nodes)        # the truth's own model's modes
     fe_v = exact.frequency.values
     mac_fe = [[mac(modal.shape.sel(record=rec).values[k][keep], exact.shape.values[k][keep])
@@ -240,6 +339,9 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
          "camera_frequency_efdd": modal.frequency_efdd,
          "camera_damping_efdd": modal.damping_efdd,
          "mac": (dims, macs, cv.attrs("1", "MAC camera vs truth shapes")),
+         "truth_shape": (("record", "mode", "point"), truth_shapes,
+                         cv.attrs("1", "the truth's vertical shape at the sensors by the same "
+                                  "estimator (unit norm; NaN: a sensor the camera lost)")),
          "mac_fe": (dims, mac_fe, cv.attrs("1", "MAC camera shape vs the exact (truth's "
                                                 "model's) shape")),
          "same_fdd_bin": (dims, same.astype(np.int8),
@@ -255,7 +357,7 @@ def table4(params, case_folder: str | Path, modal: xr.Dataset, *, nperseg: int |
         coords={"record": ("record", modal.record.values, cv.attrs("1", "samples analysed")),
                 "mode": ("mode", modal.mode.values, cv.attrs("1", "vertical mode")),
                 "point": ("point", disp.point.values, cv.attrs("1", "sensor"))},
-        attrs={"method": method, "components": ",".join(components),
+        attrs={"method": est.method, "components": ",".join(components),
                "exact_model": exact.attrs["model"]})
 
 
@@ -297,6 +399,13 @@ def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
     Evaluation: a user does not know the damage; the paper builds its
     damaged twins this way to compare with the damaged cases (Fig. 11).
 
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``damage.member``, ``damage.reduction``).
+    twin : xarray.Dataset
+        The reference case's ``twin`` (its first tie (E, ρ, G) factors is used).
+
     Returns
     -------
     xarray.Dataset
@@ -319,7 +428,20 @@ def damaged_twin(params, twin: xr.Dataset) -> xr.Dataset:
 def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
     """This case's row of Table 3 (:func:`table3` of its ``displacement``) with
     its tracking-noise floor (:func:`conversion_floor`) and each conversion's
-    ratio to it, written as ``table3``."""
+    ratio to it, written as ``table3``.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset written.
+    """
     folder = folder_of(params, folder)
     t3 = table3(open_input(folder, "displacement"), folder)
     fl = conversion_floor(params, folder)
@@ -332,7 +454,20 @@ def write_table3(params, folder: str | Path | None = None) -> xr.Dataset:
 
 
 def write_table4(params, folder: str | Path | None = None) -> xr.Dataset:
-    """Table 4 of this case (:func:`table4` of its ``modal_id``), written as ``table4``."""
+    """Table 4 of this case (:func:`table4` of its ``modal_id``), written as ``table4``.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset written.
+    """
     folder = folder_of(params, folder)
     t4 = table4(params, folder, open_input(folder, "modal_id"))
     cv.write_dataset(t4, case_file(folder, "table4"), settings=params.to_dict())
@@ -341,7 +476,20 @@ def write_table4(params, folder: str | Path | None = None) -> xr.Dataset:
 
 def write_table4_mx(params, folder: str | Path | None = None) -> xr.Dataset:
     """Table 4 of the modal expansion's displacements (OPTME_MX identified the
-    same way, not stored), written as ``table4_mx``."""
+    same way, not stored), written as ``table4_mx``.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset written.
+    """
     folder = folder_of(params, folder)
     modal = identify_case(params, folder, conversion="OPTME_MX", write=False)
     t4 = table4(params, folder, modal)
@@ -351,7 +499,20 @@ def write_table4_mx(params, folder: str | Path | None = None) -> xr.Dataset:
 
 def write_damaged_twin(params, folder: str | Path | None = None) -> xr.Dataset:
     """:func:`damaged_twin` of the reference case's tuned twin, written as
-    ``twin_damaged``."""
+    ``twin_damaged``.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset written.
+    """
     folder = folder_of(params, folder)
     dt = damaged_twin(params, reference_dataset(folder, "twin"))
     cv.write_dataset(dt, case_file(folder, "twin_damaged"), settings=params.to_dict())

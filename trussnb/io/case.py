@@ -76,6 +76,19 @@ class CaseError(ValueError):
 def case_file(folder: str | os.PathLike, key: str) -> Path:
     """Path of dataset ``key`` (:data:`FILES`) in a case folder.
 
+    Parameters
+    ----------
+    folder : path-like
+        The case folder.
+    key : str
+        A key of :data:`FILES`; ``"video"`` is the folder's video
+        (:func:`case_video`).
+
+    Returns
+    -------
+    Path
+        ``folder / FILES[key]`` (whether it exists or not), or the video found.
+
     Raises
     ------
     KeyError
@@ -106,6 +119,11 @@ def case_video(folder: str | os.PathLike, video_file: str = "", *,
     case : str, optional
         The case's name, to start the error message with.
 
+    Returns
+    -------
+    Path
+        The named video, or the first (sorted) ``video.*`` of the folder.
+
     Raises
     ------
     trussnb.io.video.VideoError
@@ -132,6 +150,16 @@ def read_csv_text(path: str | os.PathLike) -> str:
     """The text of a CSV file, a UTF-8 byte-order mark (as spreadsheet programs write
     it) removed.
 
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+
+    Returns
+    -------
+    str
+        Its text, decoded as UTF-8 (``utf-8-sig``).
+
     Raises
     ------
     CaseError
@@ -152,7 +180,18 @@ def read_csv_text(path: str | os.PathLike) -> str:
 
 def separator_hint(header: Sequence[str]) -> str:
     """A hint for a header read with ',' that holds ';' or tabs (a CSV written with
-    another separator, as spreadsheets in many locales do); "" if none applies."""
+    another separator, as spreadsheets in many locales do); "" if none applies.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The header's fields as split at ','.
+
+    Returns
+    -------
+    str
+        The hint, to append to an error message (it starts with ``"; "``), or "".
+    """
     text = ",".join(header)
     for sep, name in ((";", "';'"), ("\t", "tab")):
         if sep in text:

@@ -40,7 +40,22 @@ COMPONENTS = ("x", "y", "z")
 
 
 def attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
-    """The attribute dict every variable carries: ``units`` and ``long_name``."""
+    """The attribute dict every variable carries: ``units`` and ``long_name``.
+
+    Parameters
+    ----------
+    units : str
+        The variable's units (``"m"``, ``"px"``, ``"1"`` ...).
+    long_name : str
+        What it is, in words.
+    **extra
+        Further attributes, added as given.
+
+    Returns
+    -------
+    dict
+        ``{"units": units, "long_name": long_name, **extra}``.
+    """
     return {"units": units, "long_name": long_name, **extra}
 
 
@@ -77,6 +92,25 @@ def write_dataset(ds: xr.Dataset, path: str | os.PathLike, *,
         Target file; its folder is created if needed.
     settings : mapping, optional
         Stored as JSON in the ``settings_json`` attribute.
+
+    Returns
+    -------
+    Path
+        ``path``, written (boolean variables stored as int8).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np, xarray as xr
+    >>> from trussnb.io.conventions import attrs, open_dataset, settings_of, write_dataset
+    >>> ds = xr.Dataset({"f": ("mode", np.array([4.25, 26.5]), attrs("Hz", "frequency"))},
+    ...                 coords={"mode": ("mode", [1, 2], attrs("1", "mode number"))})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_dataset(ds, Path(tmp) / "modes.nc", settings={"fs": 120.0})
+    ...     back = open_dataset(path)
+    >>> back["f"].values.tolist(), back["f"].attrs["units"], settings_of(back)
+    ([4.25, 26.5], 'Hz', {'fs': 120.0})
     """
     _check(ds)
     path = Path(path)
@@ -102,7 +136,36 @@ def write_dataset(ds: xr.Dataset, path: str | os.PathLike, *,
 
 
 def open_dataset(path: str | os.PathLike) -> xr.Dataset:
-    """Read a dataset written by :func:`write_dataset` (loaded into memory)."""
+    """Read a dataset written by :func:`write_dataset` (loaded into memory).
+
+    Parameters
+    ----------
+    path : path-like
+        The netCDF file.
+
+    Returns
+    -------
+    xarray.Dataset
+        Its contents, loaded; the file is closed.
+
+    Raises
+    ------
+    FileNotFoundError
+        There is no file at ``path``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np, xarray as xr
+    >>> from trussnb.io.conventions import attrs, open_dataset, write_dataset
+    >>> ds = xr.Dataset({"u": ("time", np.arange(3.0), attrs("mm", "displacement"))},
+    ...                 coords={"time": ("time", [0.0, 0.5, 1.0], attrs("s", "time"))})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     back = open_dataset(write_dataset(ds, Path(tmp) / "u.nc"))
+    >>> back["u"].values.tolist(), back["time"].attrs["units"]
+    ([0.0, 1.0, 2.0], 's')
+    """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no dataset at {path}")
@@ -111,5 +174,16 @@ def open_dataset(path: str | os.PathLike) -> xr.Dataset:
 
 
 def settings_of(ds: xr.Dataset) -> dict[str, Any]:
-    """The settings stored with ``ds`` (empty dict if none)."""
+    """The settings stored with ``ds`` (empty dict if none).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A dataset, e.g. one read by :func:`open_dataset`.
+
+    Returns
+    -------
+    dict
+        Its ``settings_json`` attribute, decoded.
+    """
     return json.loads(ds.attrs.get("settings_json", "{}"))

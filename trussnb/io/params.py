@@ -35,13 +35,15 @@ from typing import Any, Iterator, Mapping
 
 import yaml
 
+from trussnb.io.method_params import (CAMERA_MODELS, CONVERSIONS, DETECTORS, METHOD_PARAMS,
+                                      MODAL_METHODS)
 from trussnb.io.paths import params_root
 from trussnb.io.worlds import USER_WORLD, WORLDS as _WORLDS
 
 __all__ = ["Spec", "SCHEMA", "PROFILES", "CASES", "ParamsError", "Params", "load_params",
            "case_names", "schema_defaults", "parse_settings", "check_notebook_parameters",
            "QUICK_CAVEAT", "profile_caveat", "profile_note", "USER_WORLD", "USER_CASE_NAME",
-           "user_cases_dir", "user_case_file", "user_cases"]
+           "user_cases_dir", "user_case_file", "user_cases", "default_params", "METHOD_PARAMS"]
 
 PROFILES = ("quick", "full")
 
@@ -260,7 +262,7 @@ SCHEMA: dict[str, Spec] = {
     "tracking.roi_size_px": Spec("float", "ROI width and height", 5.0, 400.0),
     "tracking.detector": Spec("str", "feature detector: minimum eigenvalue or Harris; or "
                               "DIC, subset matching (IC-GN on ZNSSD, the ROI as subset)",
-                              choices=("ME", "HA", "DIC")),
+                              choices=DETECTORS),
     "tracking.max_features": Spec("int", "features per ROI at most", 1, 1000),
     "tracking.quality_level": Spec("float", "detector quality level (relative)", 1e-4, 1.0),
     "tracking.min_distance_px": Spec("float", "least distance between features", 0.5, 50.0),
@@ -280,7 +282,7 @@ SCHEMA: dict[str, Spec] = {
     "compensation.camera_model": Spec("str", "image motion of the static scene: a homography "
                                       "(8 dof), a similarity (rotation, scale, shift: 4) or a "
                                       "shift (2)",
-                                      choices=("homography", "similarity", "translation")),
+                                      choices=CAMERA_MODELS),
     "compensation.readout_s": Spec("float", "the camera's rolling-shutter readout time [s] "
                                    "(data sheet, or measured: trussnb.method.timing); 0: a "
                                    "global shutter, nothing is moved", 0.0, 0.1),
@@ -307,11 +309,10 @@ SCHEMA: dict[str, Spec] = {
                                  "(the paper: 30000)", 2, 100000),
     # modal identification (§3.4-3.5, notebook 05)
     "modal.conversion": Spec("str", "the conversion whose displacements are identified",
-                             choices=("tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR",
-                                      "OPTME_OPTTR", "proposed", "OPTME_MX")),
+                             choices=CONVERSIONS),
     "modal.method": Spec("str", "estimator: 'robust' (MAC-tracked gated picking, bias-corrected "
                          "EFDD) or 'classic' (the first implementation)",
-                         choices=("robust", "classic")),
+                         choices=MODAL_METHODS),
     "modal.nperseg": Spec("int", "Welch segment length of the FDD [samples]", 16, 1 << 20),
     "modal.bootstrap": Spec("int", "records of the parametric bootstrap of each mode's "
                             "uncertainty (trussnb.method.uncertainty); 0: none", 0, 10000),
@@ -478,8 +479,42 @@ class Params(Mapping[str, Any]):
         return len(self._flat)
 
     def section(self, name: str) -> dict[str, Any]:
-        """All keys of one section, without the section prefix."""
+        """All keys of one section, without the section prefix.
+
+        Parameters
+        ----------
+        name : str
+            The section, e.g. "tracking".
+
+        Returns
+        -------
+        dict
+            key (without ``name.``) → value.
+        """
         return {k.split(".", 1)[1]: v for k, v in self._flat.items() if k.startswith(name + ".")}
+
+    def typed(self, cls):
+        """One method's parameters of this case, typed (:mod:`trussnb.io.method_params`).
+
+        Parameters
+        ----------
+        cls : type
+            A class of :data:`~trussnb.io.method_params.METHOD_PARAMS`, e.g.
+            :class:`~trussnb.io.method_params.ModalParams`.
+
+        Returns
+        -------
+        cls
+            Built from the section ``cls.SECTION`` of this case.
+
+        Examples
+        --------
+        >>> from trussnb.io.method_params import ModalParams
+        >>> from trussnb.io.params import load_params
+        >>> load_params("undamaged", "full").typed(ModalParams).nperseg
+        512
+        """
+        return cls.from_section(self.section(cls.SECTION))
 
     def to_dict(self) -> dict[str, Any]:
         """Nested plain dict (for storing as a dataset's settings)."""
@@ -641,6 +676,29 @@ def schema_defaults(section: str | None = None, profile: str | None = None, *,
 QUICK_CAVEAT = ("quick profile: a smoke profile (640×360 px, 2 s of video, small GAs) for "
                 "trying things and for the tests — its numbers are not the reproduction "
                 "(run --profile full for that)")
+
+
+def default_params(cls):
+    """One method's parameters at the schema's defaults (no case, no profile).
+
+    Parameters
+    ----------
+    cls : type
+        A class of :data:`~trussnb.io.method_params.METHOD_PARAMS`.
+
+    Returns
+    -------
+    cls
+        Built from ``params/defaults.yaml``'s section ``cls.SECTION``.
+
+    Examples
+    --------
+    >>> from trussnb.io.method_params import TrackingParams
+    >>> from trussnb.io.params import default_params
+    >>> default_params(TrackingParams).detector
+    'ME'
+    """
+    return cls.from_section(schema_defaults(cls.SECTION))
 
 
 def profile_caveat(profile: str, *, short: bool = False) -> str:

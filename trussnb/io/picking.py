@@ -49,7 +49,22 @@ def _gray(frame: np.ndarray) -> np.ndarray:
 def snap_corner(frame: np.ndarray, u: float, v: float, *, radius: int = 6) -> tuple[float, float]:
     """The sub-pixel corner nearest (u, v): OpenCV ``cornerSubPix`` in a
     (2 radius + 1)² window, started at the click. The click itself where the
-    window leaves the frame or the refinement moves farther than ``radius``."""
+    window leaves the frame or the refinement moves farther than ``radius``.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (h, w) or (h, w, 3)
+        The frame (colour is averaged to grey).
+    u, v : float
+        The click [px].
+    radius : int, optional
+        The window's half size [px].
+
+    Returns
+    -------
+    tuple of float
+        The snapped (u, v) [px].
+    """
     import cv2
 
     g = _gray(frame).astype(np.float32)
@@ -70,7 +85,22 @@ def snap_centroid(frame: np.ndarray, u: float, v: float, *, radius: int = 8
     pixels on the click's side of the window's mid-level (halfway between its
     darkest and brightest), connected to the click, and a one-pixel ring around
     them (the target's anti-aliased edge), weighted by their contrast with the
-    background. The click itself in a flat window."""
+    background. The click itself in a flat window.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (h, w) or (h, w, 3)
+        The frame (colour is averaged to grey).
+    u, v : float
+        The click [px].
+    radius : int, optional
+        The window's half size [px].
+
+    Returns
+    -------
+    tuple of float
+        The centroid (u, v) [px].
+    """
     from scipy import ndimage
 
     g = _gray(frame)
@@ -142,7 +172,13 @@ class PickModel:
 
     # ----- events ------------------------------------------------------------
     def set_mode(self, mode: str) -> None:
-        """Pick ``control``, ``measurement``, ``fixed`` points or ``roi`` rectangles."""
+        """Pick ``control``, ``measurement``, ``fixed`` points or ``roi`` rectangles.
+
+        Parameters
+        ----------
+        mode : str
+            A key of :data:`MODES`; the selection is cleared.
+        """
         if mode not in MODES:
             raise ValueError(f"mode must be one of {list(MODES)}, got {mode!r}")
         self.mode, self.selected = mode, None
@@ -164,7 +200,18 @@ class PickModel:
 
     def press(self, u: float, v: float) -> PickedPoint | None:
         """A mouse press at image position (u, v): selects the point under it, or
-        starts a new point (or an ROI's rectangle)."""
+        starts a new point (or an ROI's rectangle).
+
+        Parameters
+        ----------
+        u, v : float
+            The press [px].
+
+        Returns
+        -------
+        PickedPoint or None
+            The point of the current mode within ``pick_radius``, now selected, or None.
+        """
         self._dragged = False
         hit = self._nearest(u, v)
         if hit is not None:
@@ -176,14 +223,32 @@ class PickModel:
         return None
 
     def drag(self, u: float, v: float) -> None:
-        """The mouse moved with the button down: the selected point follows."""
+        """The mouse moved with the button down: the selected point follows.
+
+        Parameters
+        ----------
+        u, v : float
+            The mouse's position [px].
+        """
         if self.selected is not None:
             self.selected.u, self.selected.v = float(u), float(v)
             self._dragged = True
 
     def release(self, u: float, v: float) -> PickedPoint | None:
         """The button released: a click on empty image adds a point (snapped); a
-        dragged point is snapped where it was dropped; an ROI drag makes a rectangle."""
+        dragged point is snapped where it was dropped; an ROI drag makes a rectangle.
+
+        Parameters
+        ----------
+        u, v : float
+            The release [px].
+
+        Returns
+        -------
+        PickedPoint or None
+            The selected, added or moved point (selected), or None for an ROI drag
+            of less than 2 px in either direction.
+        """
         if self.selected is not None:
             if self._dragged:
                 self.selected.u, self.selected.v = self._snapped(u, v)
@@ -204,7 +269,18 @@ class PickModel:
         return p
 
     def click(self, u: float, v: float) -> PickedPoint | None:
-        """A click without drag (press and release at the same place)."""
+        """A click without drag (press and release at the same place).
+
+        Parameters
+        ----------
+        u, v : float
+            The click [px].
+
+        Returns
+        -------
+        PickedPoint or None
+            As :meth:`release`: the point selected or added.
+        """
         self.press(u, v)
         return self.release(u, v)
 
@@ -224,7 +300,13 @@ class PickModel:
         raise KeyError(f"no point labelled {label!r}")
 
     def delete(self, label: str | None = None) -> None:
-        """Delete the point ``label`` (default: the selected one)."""
+        """Delete the point ``label`` (default: the selected one).
+
+        Parameters
+        ----------
+        label : str, optional
+            The point's label; nothing happens if nothing is selected.
+        """
         p = self._find(label) if label is not None else self.selected
         if p is None:
             return
@@ -235,7 +317,15 @@ class PickModel:
             self.selected = None
 
     def set_label(self, old: str, new: str) -> None:
-        """Rename a point; labels are unique over every mode (a CSV's key)."""
+        """Rename a point; labels are unique over every mode (a CSV's key).
+
+        Parameters
+        ----------
+        old : str
+            Its label.
+        new : str
+            The new label (stripped): not empty, no comma, not another point's.
+        """
         new = new.strip()
         if not new or "," in new:
             raise ValueError(f"label {new!r}: not empty, no comma")
@@ -244,7 +334,15 @@ class PickModel:
         self._find(old).label = new
 
     def set_xyz(self, label: str, x: float, y: float, z: float) -> None:
-        """The point's 3-D coordinates [m] (control and measurement points)."""
+        """The point's 3-D coordinates [m] (control and measurement points).
+
+        Parameters
+        ----------
+        label : str
+            The point's label.
+        x, y, z : float
+            Its coordinates [m], finite.
+        """
         xyz = tuple(float(c) for c in (x, y, z))
         if not np.isfinite(xyz).all():
             raise ValueError(f"{label}: coordinates must be finite, got {xyz}")
@@ -253,6 +351,16 @@ class PickModel:
     # ----- output -------------------------------------------------------------
     def write(self, folder) -> dict[str, Path]:
         """Write the CSVs of the modes that have points into ``folder``.
+
+        Parameters
+        ----------
+        folder : path-like
+            Created if needed; the files are named as :data:`MODES` says.
+
+        Returns
+        -------
+        dict of str to Path
+            Mode -> the file written, for the modes with points.
 
         Raises
         ------

@@ -46,18 +46,12 @@ from pymoo.optimize import minimize
 from trussnb.io.progress import bar as progress_bar
 
 from trussnb.method.calibration import Calibration, dlt
-from trussnb.model.structure import node_number
 
 __all__ = ["ReferenceClock", "fit_reference_clock", "reference_clock_offset", "align_reference",
            "resample_reference", "error_std", "pixel_to_metre_jacobian", "tracking_floor",
            "homography_tr", "tr_displacement", "correction_factors",
            "inv_displacement", "depth_interpolated_calibration", "eq10_objective",
-           "optimise_inverse_projection", "GeometryOptimum", "DEPTH_BARS"]
-
-#: The two transverse bars of the depth interpolation (Eq. 11, Fig. 6a):
-#: near (F) and far (B) node numbers of the bottom cross members at s = 3, 10.
-DEPTH_BARS = tuple((node_number("bottom", "near", s), node_number("bottom", "far", s))
-                   for s in (3, 10))
+           "optimise_inverse_projection", "GeometryOptimum"]
 EVAL_COMPONENTS = (0, 2)  # x (longitudinal) and z (vertical)
 
 
@@ -525,6 +519,8 @@ def resample_reference(t_sensor: np.ndarray, x: np.ndarray, t_video: np.ndarray,
         The video's nominal sample times [s].
     fs_video : float
         The video's frame rate [Hz].
+    order : int, optional
+        The Butterworth low-pass's order.
 
     Returns
     -------
@@ -574,7 +570,7 @@ def inv_displacement(cal: Calibration, uv0: np.ndarray, xyz: np.ndarray, d_px: n
 
 def depth_interpolated_calibration(uv: np.ndarray, xyz: np.ndarray, nodes, *,
                                    scale=(1.0, 1.0, 1.0), n_int: int = 2,
-                                   bars=DEPTH_BARS) -> Calibration:
+                                   bars) -> Calibration:
     """DLT on scaled nominal points plus depth-interpolation points (Eq. 11).
 
     Along each bar from its near node P_F to its far node P_B, N_int points
@@ -594,8 +590,9 @@ def depth_interpolated_calibration(uv: np.ndarray, xyz: np.ndarray, nodes, *,
         (l_long, l_lat, l_ver) [1], multiplying x, y and z of ``xyz``.
     n_int : int, optional
         N_int [1], points along each bar, ends included; 2 or fewer add none.
-    bars : sequence of tuple of int, optional
-        (near, far) node numbers of each bar; default :data:`DEPTH_BARS`.
+    bars : sequence of tuple of int
+        (near, far) node numbers of each bar (the SPEC truss's:
+        :data:`trussnb.model.structure.DEPTH_BARS`).
 
     Returns
     -------
@@ -707,7 +704,7 @@ class GeometryOptimum:
 
 
 class _Eq10(ElementwiseProblem):
-    def __init__(self, cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_max, bars=DEPTH_BARS):
+    def __init__(self, cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, n_max, bars):
         vars_ = {"l_long": Real(bounds=(0.5, 1.5)), "l_lat": Real(bounds=(0.5, 1.5)),
                  "l_ver": Real(bounds=(0.5, 1.5)), "n_int": Integer(bounds=(2, n_max))}
         super().__init__(vars=vars_, n_obj=1)
@@ -736,8 +733,8 @@ class _Best(Callback):
 
 
 def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
-                                pop_size: int = 40, n_gen: int = 60, n_int_max: int = 30000,
-                                seed: int = 0, progress: bool = True, bars=DEPTH_BARS
+                                pop_size: int, n_gen: int, n_int_max: int, bars,
+                                seed: int = 0, progress: bool = True
                                 ) -> GeometryOptimum:
     """The proposed optimisation: GA on Eq. 10 over (l_long, l_lat, l_ver, N_int).
 
@@ -761,19 +758,19 @@ def optimise_inverse_projection(cal_uv, cal_xyz, nodes, uv0, xyz0, d_px, ref, *,
         Tracked pixel displacements of the sensors [px].
     ref : ndarray, shape (time, node, 3)
         The undamaged case's reference displacements [m].
-    pop_size : int, optional
-        GA population size [1].
-    n_gen : int, optional
-        Number of GA generations [1].
-    n_int_max : int, optional
-        Largest N_int tried [1].
+    pop_size : int
+        GA population size [1] (``conversion.ga_pop_size``).
+    n_gen : int
+        Number of GA generations [1] (``conversion.ga_generations``).
+    n_int_max : int
+        Largest N_int tried [1] (``conversion.n_int_max``).
     seed : int, optional
         The GA's seed.
     progress : bool, optional
         Show a progress bar over the generations.
-    bars : sequence of tuple of int, optional
-        (near, far) node numbers of the bars Eq. 11 interpolates along;
-        default :data:`DEPTH_BARS` (the SPEC truss's); empty: scale factors
+    bars : sequence of tuple of int
+        (near, far) node numbers of the bars Eq. 11 interpolates along (the
+        SPEC truss's: :data:`trussnb.model.structure.DEPTH_BARS`); empty: scale factors
         alone (N_int has no effect).
 
     Returns

@@ -68,7 +68,22 @@ class CrossFrameTuning:
 
 def cross_frame_factors(model: FEModel, factor: float, kinds=CROSS_FRAME_KINDS
                         ) -> np.ndarray:
-    """Per-member E factors: ``factor`` on the members of ``kinds``, 1 elsewhere."""
+    """Per-member E factors: ``factor`` on the members of ``kinds``, 1 elsewhere.
+
+    Parameters
+    ----------
+    model : FEModel
+        The SPEC truss's frame model (it must have its truss).
+    factor : float
+        The cross frames' E factor [1].
+    kinds : tuple of str, optional
+        The member kinds that are cross frames.
+
+    Returns
+    -------
+    ndarray, shape (n_members,)
+        The factors [1].
+    """
     if model.truss is None:
         raise ValueError("the cross frames are the SPEC truss's; this model has no truss")
     return np.array([factor if m.kind in kinds else 1.0 for m in model.truss.members])
@@ -167,7 +182,30 @@ def tune_after_eq13(model: FEModel, sensors, result, frequency, shapes, found_fr
     """:func:`tune_cross_frames` on the twin of Eq. 13's optimum ``result``
     (:class:`trussnb.method.twin.SearchResult`, its first tie) with the identified
     vertical modes (``frequency`` (3,), ``shapes`` (3, n_sensors): V2 is tracked) and the
-    record's other found modes — as stage 06 tunes it, and the evaluation."""
+    record's other found modes — as stage 06 tunes it, and the evaluation.
+
+    Parameters
+    ----------
+    model : FEModel
+        The SPEC truss's frame model.
+    sensors : array_like of int
+        The measured sensors' nodes.
+    result : SearchResult
+        Eq. 13's search (its first tie's (E, ρ, G) factors are used).
+    frequency : array_like, shape (3,)
+        The identified vertical modes' frequencies [Hz].
+    shapes : array_like, shape (3, n_sensors)
+        Their shapes at the sensors [1].
+    found_frequency : array_like, shape (n_found,)
+        The record's other found modes' frequencies [Hz].
+    found_shapes : array_like, shape (n_found, n_sensors)
+        Their shapes at the sensors [1].
+
+    Returns
+    -------
+    CrossFrameTuning
+        The cross frames' factor and how it was found.
+    """
     a, b, c = result.ties[0]
     return tune_cross_frames(model, sensors, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
                              density=b * DENSITY, tracked_frequency=float(frequency[1]),

@@ -61,7 +61,25 @@ class ModeSet:
 
     @classmethod
     def from_modal_id(cls, ds, record=None) -> "ModeSet":
-        """From a stage-05 ``modal_id`` dataset (its last record by default)."""
+        """From a stage-05 ``modal_id`` dataset (its last record by default).
+
+        Parameters
+        ----------
+        ds : xarray.Dataset
+            The ``modal_id`` (with ``frequency_boot`` and ``shape_boot``).
+        record : str, optional
+            The record (default: the last, the whole one).
+
+        Returns
+        -------
+        ModeSet
+            Its EFDD frequencies, shapes and bootstrap samples.
+
+        Raises
+        ------
+        KeyError
+            The dataset has no bootstrap samples.
+        """
         r = ds.isel(record=-1) if record is None else ds.sel(record=record)
         if "frequency_boot" not in r:
             raise KeyError("this modal_id has no bootstrap samples (modal.bootstrap: 0)")
@@ -122,7 +140,20 @@ def _mac(a, b) -> np.ndarray:
 
 
 def relative_change(u: ModeSet, d: ModeSet) -> tuple[np.ndarray, np.ndarray]:
-    """δ = f_D / f_U − 1 and its standard error from the two cases' bootstraps."""
+    """δ = f_D / f_U − 1 and its standard error from the two cases' bootstraps.
+
+    Parameters
+    ----------
+    u, d : ModeSet
+        The undamaged (baseline) and the damaged case's modes.
+
+    Returns
+    -------
+    delta : ndarray, shape (K,)
+        The relative change [1].
+    se : ndarray, shape (K,)
+        Its standard error [1] (first-order, from the bootstrap variances).
+    """
     delta = d.frequency / u.frequency - 1.0
     var_d = np.nanvar(d.frequency_boot, axis=0, ddof=1)
     var_u = np.nanvar(u.frequency_boot, axis=0, ddof=1)
@@ -142,7 +173,7 @@ def _scaled_chi2_sf(x: float, null: np.ndarray) -> float:
     return float(stats.chi2.sf(x / c, nu))
 
 
-def detect_change(u: ModeSet, d: ModeSet, *, alpha: float = 0.05,
+def detect_change(u: ModeSet, d: ModeSet, *, alpha: float,
                   frequency_allowance: float = 0.0, use_shapes: bool = True,
                   use=None) -> ChangeTest:
     """Whether the damaged case's modes differ from the baseline's beyond their scatter.
@@ -152,8 +183,8 @@ def detect_change(u: ModeSet, d: ModeSet, *, alpha: float = 0.05,
     u, d : ModeSet
         The undamaged (baseline) and the tested case's modes, the same K modes in the
         same order, shapes at the same points.
-    alpha : float, optional
-        The test's level (false-alarm rate) [1].
+    alpha : float
+        The test's level (false-alarm rate) [1] (a case's ``detection.alpha``).
     frequency_allowance : float, optional
         A relative frequency fall not counted as damage [1] (e.g. 0.0015 for ±10 °C of
         steel); the fall is reduced by it before its z.

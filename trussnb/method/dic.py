@@ -17,18 +17,14 @@ y + v + v_x dx + v_y dy).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import xarray as xr
 from scipy import ndimage
 
-from trussnb.io import conventions as cv
-from trussnb.io.progress import bar as progress_bar
-from trussnb.io.video import VideoReader
-
-__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "track_subsets",
-           "local_coefficients"]
+__all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "match_subsets",
+           "SubsetTracks", "local_coefficients"]
 
 
 #: Order of the B-spline interpolant the deformed frames are sampled with (3: bicubic).
@@ -210,90 +206,106 @@ def local_coefficients(frame: np.ndarray, ref: ReferenceSubset, p: np.ndarray,
     return ndimage.spline_filter(win, order=SPLINE_ORDER), (x0, y0)
 
 
-def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int = 41,
-                  max_iter: int = 40, tol: float = 1e-5, progress: bool = True):
-    """Track points through a video by subset matching, always against frame 0.
+@dataclass(frozen=True)
+class SubsetTracks:
+    """What :func:`match_subsets` returns, as plain arrays (time, point, …).
 
-    Each frame's warp starts from the previous frame's (the motion between
-    frames is small), so no integer-pixel search is needed for structural
-    vibration; a subset that stops converging is reported per frame.
+    Each parameter is kept as the attribute of the same name.
 
     Parameters
     ----------
-    video : path
+    displacement : ndarray, shape (time, point, 2)
+        Each subset's displacement relative to frame 0 [px] (NaN where a match
+        failed; 0 in frame 0).
+    zncc : ndarray, shape (time, point)
+        ZNCC of each match [1].
+    iterations : ndarray of int, shape (time, point)
+        IC-GN iterations.
+    converged : ndarray of bool, shape (time, point)
+        IC-GN converged.
+    """
+
+    displacement: np.ndarray
+    zncc: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+
+
+def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
+                  tol: float = 1e-5) -> SubsetTracks:
+    """Track points through grey frames by subset matching, always against frame 0.
+
+    Each frame's warp starts from the previous frame's (the motion between
+    frames is small), so no integer-pixel search is needed for structural
+    vibration; a subset that stops converging is reported per frame. A video
+    file is tracked by :func:`trussnb.stages.video_tracking.track_subsets`.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray, shape (height, width)
+        The frames in order, the reference first.
     points_uv : ndarray, shape (point, 2)
         Points [px] (u column, v row) in frame 0.
-    labels : sequence of str, (point,)
+    labels : sequence of str, length point
+        The points' names (for messages).
     subset : int
         Subset size [px] (odd).
-    max_iter, tol : see :func:`match_subset`.
-    progress : bool
+    max_iter, tol : int, float
+        As :func:`match_subset`'s.
 
     Returns
     -------
-    xarray.Dataset
-        ``displacement_px`` (time, point, axis) [px] of each point relative to
-        frame 0 (NaN where a match failed); ``zncc``, ``iterations`` and
-        ``converged`` (time, point); ``reference_uv`` (point, axis) [px].
+    SubsetTracks
+        Displacements [px], ZNCC, iterations and convergence per frame and point.
 
     Raises
     ------
     DICError
-        A subset has no texture or leaves the first frame.
+        No frame, or a subset has no texture or leaves the first frame.
+
+    Warns
+    -----
+    UserWarning
+        A subset was lost in some frames (NaN there).
     """
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
-    with VideoReader(video) as reader:
-        frames = iter(reader)
-        first = next(frames).astype(float)
-        refs = []
-        for label, c in zip(labels, pts):
+    frames = iter(frames)
+    first = next(frames, None)
+    if first is None:
+        raise DICError("no frame to track")
+    first = first.astype(float)
+    refs = []
+    for label, c in zip(labels, pts):
+        try:
+            refs.append(ReferenceSubset(first, c, subset))
+        except DICError as exc:
+            raise DICError(f"point {label}: {exc}") from None
+    disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
+        [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
+    prev = [np.zeros(6) for _ in pts]
+    for frame in frames:
+        d, z, n, c = (np.full((len(pts), 2), np.nan), np.full(len(pts), np.nan),
+                      np.zeros(len(pts), int), np.zeros(len(pts), bool))
+        for k, ref in enumerate(refs):
+            coeffs, origin = local_coefficients(frame, ref, prev[k])
             try:
-                refs.append(ReferenceSubset(first, c, subset))
-            except DICError as exc:
-                raise DICError(f"point {label}: {exc}") from None
-        disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
-            [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
-        prev = [np.zeros(6) for _ in pts]
-        bar = progress_bar(total=reader.n_frames, desc=f"DIC {len(pts)} subsets",
-                           unit="frame", progress=progress, initial=1)
-        for frame in frames:
-            d, z, n, c = (np.full((len(pts), 2), np.nan), np.full(len(pts), np.nan),
-                          np.zeros(len(pts), int), np.zeros(len(pts), bool))
-            for k, ref in enumerate(refs):
-                coeffs, origin = local_coefficients(frame, ref, prev[k])
-                try:
-                    m = match_subset(ref, coeffs, prev[k], max_iter=max_iter, tol=tol,
-                                     origin=origin)
-                except DICError:
-                    continue
-                ox, oy = ref.offset
-                d[k] = (m.p[0] + m.p[1] * ox + m.p[2] * oy, m.p[3] + m.p[4] * ox + m.p[5] * oy)
-                z[k], n[k], c[k] = m.zncc, m.iterations, m.converged
-                prev[k] = m.p
-            disp.append(d)
-            zncc.append(z)
-            its.append(n)
-            conv.append(c)
-            bar.update(1)
-        bar.close()
-        fps = reader.fps
+                m = match_subset(ref, coeffs, prev[k], max_iter=max_iter, tol=tol,
+                                 origin=origin)
+            except DICError:
+                continue
+            ox, oy = ref.offset
+            d[k] = (m.p[0] + m.p[1] * ox + m.p[2] * oy, m.p[3] + m.p[4] * ox + m.p[5] * oy)
+            z[k], n[k], c[k] = m.zncc, m.iterations, m.converged
+            prev[k] = m.p
+        disp.append(d)
+        zncc.append(z)
+        its.append(n)
+        conv.append(c)
     lost = np.isnan(np.stack(disp)[:, :, 0]).sum(0)
     if lost.any():
-        import warnings
-
         warnings.warn("subset matching lost " + ", ".join(
             f"{labels[k]} in {int(n)} frames" for k, n in enumerate(lost) if n) +
             " (the warped subset left the frame or went flat); NaN there", stacklevel=2)
-    time = np.arange(len(disp)) / fps
-    return xr.Dataset(
-        {"displacement_px": (("time", "point", "axis"), np.stack(disp),
-                             cv.attrs("px", "subset displacement (IC-GN, ZNSSD)")),
-         "zncc": (("time", "point"), np.stack(zncc), cv.attrs("1", "ZNCC of the match")),
-         "iterations": (("time", "point"), np.stack(its), cv.attrs("1", "IC-GN iterations")),
-         "converged": (("time", "point"), np.stack(conv), cv.attrs("1", "IC-GN converged")),
-         "reference_uv": (("point", "axis"), pts, cv.attrs("px", "point in frame 0"))},
-        coords={"time": ("time", time, cv.attrs("s", "time from the video's frame rate")),
-                "point": ("point", labels, cv.attrs("1", "tracked point")),
-                "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
-        attrs={"video": str(video), "fps": fps, "subset": subset, "tracker": "IC-GN ZNSSD"})
+    return SubsetTracks(displacement=np.stack(disp), zncc=np.stack(zncc),
+                        iterations=np.stack(its), converged=np.stack(conv))

@@ -261,6 +261,11 @@ def calibrate_lens(frames, *, pattern: tuple[int, int] = (9, 6), square_m: float
     min_views : int
         Views with a found board needed.
 
+    Returns
+    -------
+    LensCalibration
+        K, the coefficients (k3 = 0), the RMS reprojection error and the views used.
+
     Raises
     ------
     LensCalibrationError
@@ -301,7 +306,22 @@ def calibrate_lens(frames, *, pattern: tuple[int, int] = (9, 6), square_m: float
 def distort_pixels(uv: np.ndarray, K: np.ndarray, coeffs) -> np.ndarray:
     """Ideal (pinhole) pixel positions (…, 2) to where the lens of OpenCV's ``coeffs``
     (k1, k2, p1, p2[, k3]) puts them, about ``K``'s principal point (focal lengths
-    fx, fy); the one implementation of Brown's model here (:func:`distort` calls it)."""
+    fx, fy); the one implementation of Brown's model here (:func:`distort` calls it).
+
+    Parameters
+    ----------
+    uv : array_like, shape (..., 2)
+        Pinhole pixel positions [px].
+    K : ndarray, shape (3, 3)
+        The intrinsic matrix [px].
+    coeffs : array_like
+        (k1, k2, p1, p2[, k3]) [1]; missing ones are 0.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The distorted positions [px].
+    """
     uv = np.asarray(uv, float)
     k = np.zeros(5)
     c = np.asarray(coeffs, float).ravel()
@@ -317,7 +337,22 @@ def distort_pixels(uv: np.ndarray, K: np.ndarray, coeffs) -> np.ndarray:
 
 def undistort_pixels(uv: np.ndarray, K: np.ndarray, coeffs) -> np.ndarray:
     """Distorted pixel positions (…, 2) to where a pinhole camera of ``K`` sees them
-    (OpenCV's iterative ``undistortPoints`` to 1e-12, NaN kept)."""
+    (OpenCV's iterative ``undistortPoints`` to 1e-12, NaN kept).
+
+    Parameters
+    ----------
+    uv : array_like, shape (..., 2)
+        Distorted pixel positions [px].
+    K : ndarray, shape (3, 3)
+        The intrinsic matrix [px].
+    coeffs : array_like
+        OpenCV's distortion coefficients [1].
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The pinhole positions [px] (NaN where ``uv`` is not finite).
+    """
     uv = np.asarray(uv, float)
     flat = uv.reshape(-1, 2)
     out = np.full_like(flat, np.nan)

@@ -123,7 +123,15 @@ class DamageModel:
 
     def screen(self) -> tuple[np.ndarray, np.ndarray]:
         """:func:`screen_members` of every member over :data:`REDUCTIONS`, computed once
-        (it does not depend on the observations)."""
+        (it does not depend on the observations).
+
+        Returns
+        -------
+        delta : ndarray, shape (n_members, n_r, K)
+            Relative frequency changes [1].
+        dphi : ndarray, shape (n_members, n_r, K, n_sensors)
+            Shape changes [1].
+        """
         if self._screen is None:
             self._screen = screen_members(self)
         return self._screen
@@ -161,6 +169,19 @@ def damage_model(model: FEModel, sensors, *, E: float, G: float, density: float,
     modes : array_like of int, shape (K,), optional
         The tracked modes' 0-based indices in the twin's modal analysis (a user
         structure's paired FE modes), instead of finding them by ``start_shapes``.
+
+    Returns
+    -------
+    DamageModel
+        The tracked modes' frequencies [Hz] and unit sensor shapes, the screening
+        basis, each tracked mode's relative gap to its nearest seen neighbour, and
+        the factorised matrices the screening uses.
+
+    Raises
+    ------
+    ValueError
+        ``e_factors`` of the wrong length or not positive, or a sensor's vertical
+        DOF supported.
     """
     sensors = np.asarray(sensors, int)
     base = (np.ones(len(model.ke_el)) if e_factors is None
@@ -247,6 +268,15 @@ def screen_members(dm: DamageModel, members=None, reductions=REDUCTIONS
                    ) -> tuple[np.ndarray, np.ndarray]:
     """Predicted changes of every member at every reduction, by Rayleigh–Ritz.
 
+    Parameters
+    ----------
+    dm : DamageModel
+        The undamaged twin.
+    members : array_like of int, optional
+        The members (0-based; default all).
+    reductions : array_like of float, optional
+        Reductions of the member's E [1].
+
     Returns
     -------
     delta : ndarray, shape (n_members, n_r, K)
@@ -282,7 +312,24 @@ def screen_members(dm: DamageModel, members=None, reductions=REDUCTIONS
 
 def exact_changes(dm: DamageModel, member: int, reductions) -> tuple[np.ndarray, np.ndarray]:
     """:func:`screen_members`'s predictions of one member by full eigen solves: δ
-    (n_r, K) and Δφ (n_r, K, n_sensors)."""
+    (n_r, K) and Δφ (n_r, K, n_sensors).
+
+    Parameters
+    ----------
+    dm : DamageModel
+        The undamaged twin.
+    member : int
+        The member (0-based).
+    reductions : sequence of float
+        Reductions of its E [1].
+
+    Returns
+    -------
+    delta : ndarray, shape (n_r, K)
+        Relative frequency changes [1].
+    dphi : ndarray, shape (n_r, K, n_sensors)
+        Shape changes [1].
+    """
     out_d, out_p = [], []
     for r in reductions:
         e = dm.e_factors.copy()
@@ -348,14 +395,40 @@ class Localisation:
     shapes_used: np.ndarray = None
 
     def rank_of(self, member: int) -> int:
-        """The first rank (1-based) whose group holds ``member``; 0: not ranked."""
+        """The first rank (1-based) whose group holds ``member``; 0: not ranked.
+
+        Parameters
+        ----------
+        member : int
+            The member (0-based).
+
+        Returns
+        -------
+        int
+            The rank, or 0.
+        """
         return next((k + 1 for k, g in enumerate(self.group) if member in g), 0)
 
 
 def shape_errors_used(dm: DamageModel, sigma_dphi, min_shape_gap: float = MIN_SHAPE_GAP):
     """The shape changes' standard errors (K, n_s) with the rows of the tracked modes
     whose twin has another mode within ``min_shape_gap`` set to inf: the shape changes J
-    uses (the module docstring)."""
+    uses (the module docstring).
+
+    Parameters
+    ----------
+    dm : DamageModel
+        The undamaged twin (its ``neighbour_gap``).
+    sigma_dphi : array_like, shape (K, n_s)
+        The shape changes' standard errors [1].
+    min_shape_gap : float, optional
+        The least relative gap [1] to the twin's nearest other mode.
+
+    Returns
+    -------
+    ndarray, shape (K, n_s)
+        The errors, inf on the rows left out.
+    """
     sp = np.asarray(sigma_dphi, float)
     if dm.neighbour_gap is None:
         return sp
@@ -365,14 +438,35 @@ def shape_errors_used(dm: DamageModel, sigma_dphi, min_shape_gap: float = MIN_SH
 def objective(delta, dphi, d_obs, p_obs, sd, sp):
     """J(m, r) of the module docstring (a χ² of the measurement errors) of predictions
     (…, K) and (…, K, n_s) against observations (K,), (K, n_s); a shape component with
-    a NaN observation or an infinite error is left out."""
+    a NaN observation or an infinite error is left out.
+
+    Parameters
+    ----------
+    delta : ndarray, shape (..., K)
+        Predicted relative frequency changes [1].
+    dphi : ndarray, shape (..., K, n_s)
+        Predicted shape changes [1].
+    d_obs : ndarray, shape (K,)
+        Observed relative frequency changes [1].
+    p_obs : ndarray, shape (K, n_s)
+        Observed shape changes [1].
+    sd : ndarray, shape (K,)
+        Their standard errors [1] (inf: not used).
+    sp : ndarray, shape (K, n_s)
+        The shape changes' standard errors [1] (inf: not used).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        J [1].
+    """
     use = np.isfinite(p_obs) & np.isfinite(sp)
     pj = np.where(use, (dphi - np.nan_to_num(p_obs)) / np.where(use, sp, 1.0), 0.0)
     return np.sum(((delta - d_obs) / sd) ** 2, axis=-1) + np.sum(pj ** 2, axis=(-1, -2))
 
 
 def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
-             members=None, reductions=REDUCTIONS, level: float = 0.90, n_refine: int = 5,
+             level: float, n_refine: int, members=None, reductions=REDUCTIONS,
              n_ranked: int = 10, min_shape_gap: float = MIN_SHAPE_GAP) -> Localisation:
     """Rank the members by how well one stiffness loss in each explains the changes.
 
@@ -388,14 +482,16 @@ def localise(dm: DamageModel, delta_obs, dphi_obs, sigma_delta, sigma_dphi, *,
         Their standard errors [1].
     sigma_dphi : array_like, shape (K, n_sensors)
         The shape changes' standard errors [1] (inf: not used).
+    level : float
+        Level of the interval and of the "cannot tell apart" threshold (a case's
+        ``localisation.level``).
+    n_refine : int
+        Best candidates re-solved exactly (full eigen solves near their best r;
+        ``localisation.n_refine``).
     members : array_like of int, optional
         Member positions screened (default all).
     reductions : array_like, optional
         The reduction grid (default :data:`REDUCTIONS`).
-    level : float, optional
-        Level of the interval and of the "cannot tell apart" threshold.
-    n_refine : int, optional
-        Best candidates re-solved exactly (full eigen solves near their best r).
     n_ranked : int, optional
         Candidates returned.
     min_shape_gap : float, optional
@@ -495,6 +591,19 @@ def change_errors(test, use, *, columns=None, use_shapes: bool = True,
         The tested modes.
     columns : array_like of bool, optional
         The sensors (columns of the shape changes) the twin has (default all).
+    use_shapes : bool, optional
+        Weigh the shape changes (False: every σ_φ inf).
+    dm : DamageModel, optional
+        The twin, to leave out the shapes of modes with a close neighbour.
+    min_shape_gap : float, optional
+        That neighbour's least relative gap [1] (:func:`shape_errors_used`).
+
+    Returns
+    -------
+    sigma_delta : ndarray, shape (K,)
+        The frequency changes' standard errors [1].
+    sigma_dphi : ndarray, shape (K, n_s)
+        The shape changes' standard errors [1].
     """
     use = np.asarray(use, bool)
     cols = slice(None) if columns is None else np.asarray(columns, bool)
@@ -511,7 +620,28 @@ def localise_change(dm: DamageModel, test, use, *, columns=None, use_shapes: boo
                     **kwargs) -> Localisation:
     """:func:`localise` on a change test's observations (:func:`change_errors`): as stage
     06b runs it, and the evaluation of :mod:`trussnb.evaluate.damage_study` the same way.
-    ``kwargs`` go to :func:`localise` (``level``, ``n_refine``, ``min_shape_gap`` …)."""
+    ``kwargs`` go to :func:`localise` (``level``, ``n_refine``, ``min_shape_gap`` …).
+
+    Parameters
+    ----------
+    dm : DamageModel
+        The undamaged twin.
+    test : trussnb.method.detection.ChangeTest
+        The damaged case's changes with their errors.
+    use : array_like of bool, shape (K,)
+        The tested modes.
+    columns : array_like of bool, optional
+        The sensors the twin has (default all).
+    use_shapes : bool, optional
+        Weigh the shape changes.
+    **kwargs
+        Passed on to :func:`localise` (``level`` and ``n_refine`` are needed).
+
+    Returns
+    -------
+    Localisation
+        The members ranked.
+    """
     cols = slice(None) if columns is None else np.asarray(columns, bool)
     sd, sp = change_errors(test, use, columns=columns, use_shapes=use_shapes)
     return localise(dm, test.frequency_change, np.asarray(test.shape_change)[:, cols], sd, sp,

@@ -95,6 +95,13 @@ def sign_to(shapes, reference) -> np.ndarray:
     """±1 per shape (…, n): the sign that turns it to its reference (…, n) — a
     non-negative dot product over the finite entries; +1 where the product is 0.
 
+    Parameters
+    ----------
+    shapes : array_like, shape (..., n)
+        The shapes (NaN entries ignored).
+    reference : array_like, shape (..., n)
+        Their references (broadcast against ``shapes``).
+
     Returns
     -------
     ndarray, shape (…, 1)
@@ -105,5 +112,18 @@ def sign_to(shapes, reference) -> np.ndarray:
 
 
 def aligned(shapes, reference) -> np.ndarray:
-    """``shapes`` turned to their references' signs (:func:`sign_to`)."""
+    """``shapes`` turned to their references' signs (:func:`sign_to`).
+
+    Parameters
+    ----------
+    shapes : array_like, shape (..., n)
+        The shapes.
+    reference : array_like, shape (..., n)
+        Their references.
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+        Each shape times ±1.
+    """
     return np.asarray(shapes) * sign_to(shapes, reference)

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from trussnb.method.modal_id import ModalIDError, ModeEstimate, _check, identify_modes, welch_csd
+from trussnb.method.modal_id import (MIN_SEGMENT, ModalIDError, ModeEstimate, _check,
+                                     identify_modes, segment_length, welch_csd)
 
 __all__ = ["pre_ger_spectrum", "identify_multi_setup", "global_channels"]
 
@@ -64,7 +65,7 @@ def global_channels(records, references) -> list[tuple[int, int]]:
     return out
 
 
-def pre_ger_spectrum(records, references, fs: float, *, nperseg: int = 512):
+def pre_ger_spectrum(records, references, fs: float, *, nperseg: int | None = None):
     """The PreGER global spectrum of several setups and its SVD (module docstring).
 
     Parameters
@@ -77,7 +78,9 @@ def pre_ger_spectrum(records, references, fs: float, *, nperseg: int = 512):
     fs : float
         Sampling rate [Hz].
     nperseg : int, optional
-        Welch segment length [samples].
+        Welch segment length [samples], the same for every setup
+        (:func:`~trussnb.method.modal_id.segment_length` of the shortest record:
+        None chooses it; longer than that record: the record, with a warning).
 
     Returns
     -------
@@ -95,9 +98,11 @@ def pre_ger_spectrum(records, references, fs: float, *, nperseg: int = 512):
     ModalIDError
         Fewer than two setups, references that differ in number between
         setups or are not channels, a setup without roving channels, or a
-        record that cannot be analysed (NaNs, shorter than ``nperseg``).
+        record that cannot be analysed (NaNs, shorter than
+        :data:`~trussnb.method.modal_id.MIN_SEGMENT`).
     """
-    records = [_check(y, nperseg) for y in records]
+    records = [_check(y, MIN_SEGMENT) for y in records]
+    nperseg = segment_length(min(len(y) for y in records), nperseg, fs=fs)
     refs = _references(references, records)
     blocks, rr = [], []
     for y, r in zip(records, refs):
@@ -114,7 +119,8 @@ def pre_ger_spectrum(records, references, fs: float, *, nperseg: int = 512):
     return f, S, U, G
 
 
-def identify_multi_setup(records, references, fs: float, bands=None, *, nperseg: int = 512,
+def identify_multi_setup(records, references, fs: float, bands=None, *,
+                         nperseg: int | None = None,
                          **kw) -> list[ModeEstimate]:
     """The modes of several setups with global shapes (PreGER, then
     :func:`~trussnb.method.modal_id.identify_modes` on the global spectrum).

@@ -100,8 +100,8 @@ class RefineResult:
     settings: dict
 
 
-def refine_points(uv: np.ndarray, xyz: np.ndarray, *, pop_size: int = 200, n_gen: int = 100,
-                  crossover_prob: float = 0.8, bound_px: float = 10.0, seed: int = 0,
+def refine_points(uv: np.ndarray, xyz: np.ndarray, *, pop_size: int, n_gen: int,
+                  crossover_prob: float, bound_px: float, seed: int = 0,
                   labels=None, image_size=None, progress: bool = True) -> RefineResult:
     """Refine picked points by the GA on Eq. 5.
 
@@ -115,14 +115,15 @@ def refine_points(uv: np.ndarray, xyz: np.ndarray, *, pop_size: int = 200, n_gen
         Picked pixel coordinates [px], (u column, v row).
     xyz : array_like, shape (n, 3)
         Nominal coordinates [m].
-    pop_size : int, optional
-        GA population size [1] (the paper: 200).
-    n_gen : int, optional
-        Number of GA generations [1] (the paper: –).
-    crossover_prob : float, optional
-        Simulated-binary crossover probability [1] (the paper: 0.8).
-    bound_px : float, optional
-        Every coordinate may move within ±bound_px [px].
+    pop_size : int
+        GA population size [1] (the paper: 200; ``calibration.ga_pop_size``).
+    n_gen : int
+        Number of GA generations [1] (the paper: –; ``calibration.ga_generations``).
+    crossover_prob : float
+        Simulated-binary crossover probability [1] (the paper: 0.8;
+        ``calibration.ga_crossover``).
+    bound_px : float
+        Every coordinate may move within ±bound_px [px] (``calibration.ga_bound_px``).
     seed : int, optional
         The GA's seed (same seed, same result).
     labels : sequence of str, optional

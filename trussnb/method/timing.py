@@ -47,6 +47,11 @@ def row_delays(v_px: np.ndarray, readout_s: float, height: int) -> np.ndarray:
         Readout time of the whole frame [s]; 0: a global shutter.
     height : int
         Rows of the frame.
+
+    Returns
+    -------
+    ndarray
+        ``readout_s · v_px / height`` [s], the shape of ``v_px``.
     """
     if readout_s < 0:
         raise ValueError(f"the readout time must be non-negative, got {readout_s}")
@@ -71,6 +76,11 @@ def fractional_delay(x: np.ndarray, delay_samples: float) -> np.ndarray:
         Uniformly sampled series (NaN-free along time).
     delay_samples : float
         Positive: the output is the input delayed.
+
+    Returns
+    -------
+    ndarray, shape (n, ...)
+        The delayed series (a copy of ``x`` for a zero delay or fewer than 4 samples).
     """
     x = np.asarray(x, float)
     n = len(x)
@@ -135,6 +145,11 @@ def to_frame_clock(displacement_px: np.ndarray, reference_uv: np.ndarray, fs: fl
 
 def frame_clock_report(times: np.ndarray) -> dict:
     """What the frames' stamps say about the clock.
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,)
+        The frames' stamps [s], increasing, at least 3.
 
     Returns
     -------

@@ -20,24 +20,24 @@ Two outlier filters then act on each ROI's surviving tracks:
 
 The point's displacement is the mean of its kept tracks. Eq. 1's
 out-of-plane rotation factor is :func:`rotation_factor`.
+
+Everything here works on arrays (frames in, tracks out: :func:`track_frames`);
+reading a video and building the dataset is
+:func:`trussnb.stages.video_tracking.track_video`'s.
 """
 from __future__ import annotations
 
-import json
 import warnings
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import xarray as xr
-from trussnb.io.progress import bar as progress_bar
 
-from trussnb.io import conventions as cv
-from trussnb.io.video import VideoError, VideoReader
+from trussnb.io.method_params import DETECTORS, TrackingParams
 
-__all__ = ["TrackingSettings", "TrackingError", "track_video", "rmse_band_filter",
-           "svd_similarity", "rotation_factor", "apply_rotation_factor"]
+__all__ = ["TrackingSettings", "TrackingError", "FeatureTracks", "track_frames",
+           "detect_features", "follow_features", "filter_tracks", "rmse_band_filter",
+           "svd_similarity", "rotation_factor"]
 
 
 class TrackingError(ValueError):
@@ -86,7 +86,8 @@ class TrackingSettings:
     Raises
     ------
     TrackingError
-        ``detector`` is not "ME" or "HA", or ``roi_size`` is below 5 px.
+        ``detector`` is not one of :data:`~trussnb.io.method_params.DETECTORS`, or
+        ``roi_size`` is below 5 px.
     """
 
     roi_size: int
@@ -103,10 +104,42 @@ class TrackingSettings:
     svd_min: float
 
     def __post_init__(self):
-        if self.detector not in ("ME", "HA", "DIC"):
-            raise TrackingError(f"detector must be 'ME', 'HA' or 'DIC', not {self.detector!r}")
+        if self.detector not in DETECTORS:
+            raise TrackingError(f"detector must be one of {', '.join(map(repr, DETECTORS))}, "
+                                f"not {self.detector!r}")
         if self.roi_size < 5:
             raise TrackingError(f"roi_size must be at least 5 px, got {self.roi_size}")
+
+    @classmethod
+    def scaled(cls, params: TrackingParams, k: float, **overrides) -> "TrackingSettings":
+        """The settings of a case's ``tracking.*`` for an image ``k`` times 1920 px wide.
+
+        Sizes in px of a 1920-wide image (ROI, LK window: odd, at least 5 px; the
+        least feature distance: at least 1 px) are scaled by ``k``; the rest are
+        taken as they are, under their names here.
+
+        Parameters
+        ----------
+        params : TrackingParams
+            The schema section (:mod:`trussnb.io.method_params`).
+        k : float
+            Image width / 1920 [1].
+        **overrides
+            Fields of this class, in px of *this* image (not scaled).
+
+        Returns
+        -------
+        TrackingSettings
+        """
+        odd = lambda x: max(5, int(round(x * k)) | 1)  # noqa: E731
+        kw = dict(roi_size=odd(params.roi_size_px), detector=params.detector,
+                  max_features=params.max_features, quality_level=params.quality_level,
+                  min_distance=max(1.0, params.min_distance_px * k),
+                  win_size=odd(params.win_size_px), levels=params.levels,
+                  fb_max_px=params.fb_max_px, rmse_filter=params.rmse_filter,
+                  rmse_two_sided=params.rmse_two_sided, svd_filter=params.svd_filter,
+                  svd_min=params.svd_min)
+        return cls(**{**kw, **overrides})
 
 
 def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str,
@@ -146,59 +179,6 @@ def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str
     pts = cv2.cornerSubPix(ref, pts.reshape(-1, 1, 2).astype(np.float32), (3, 3), (-1, -1),
                            (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 0.001))
     return pts.reshape(-1, 2)
-
-
-class _Prefetch:
-    """Decode ahead in a thread (OpenCV releases the GIL) while KLT runs.
-
-    A context manager: on exit the thread is stopped and joined *before*
-    the caller releases the video, even when the loop ends early.
-    """
-
-    def __init__(self, frames, depth: int = 4):
-        import queue
-        import threading
-
-        self._q: queue.Queue = queue.Queue(maxsize=depth)
-        self._stop = threading.Event()
-        self._done = object()
-        self._frames = frames
-        self._t = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self):
-        import queue
-
-        try:
-            for f in self._frames:
-                while not self._stop.is_set():
-                    try:
-                        self._q.put(f, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if self._stop.is_set():
-                    return
-        finally:
-            self._q.put(self._done)
-
-    def __enter__(self):
-        self._t.start()
-        return self
-
-    def __iter__(self):
-        while (item := self._q.get()) is not self._done:
-            yield item
-
-    def __exit__(self, *exc):
-        import queue
-
-        self._stop.set()
-        while self._t.is_alive():
-            try:
-                self._q.get(timeout=0.1)
-            except queue.Empty:
-                pass
-        self._t.join()
 
 
 def rmse_band_filter(d: np.ndarray, *, two_sided: bool = False) -> np.ndarray:
@@ -279,135 +259,170 @@ def rotation_factor(bottom_uv: np.ndarray, top_uv: np.ndarray) -> np.ndarray:
     return h / h[0]
 
 
-def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
-                settings: TrackingSettings, progress: bool = True,
-                max_frames: int | None = None, allow_short: bool = False,
-                rois: dict | None = None) -> xr.Dataset:
-    """Track ROIs around ``points_uv`` through ``video`` (§2.2, Eq. 6–9).
+@dataclass(frozen=True)
+class FeatureTracks:
+    """The tracks of :func:`track_frames`, as plain arrays.
 
-    Frames are streamed (one in memory besides the reference); the result
-    grows only by the tracks themselves. A video that decodes fewer frames
-    than its container declares (a truncated or damaged file) is refused
-    unless ``allow_short``; the tolerance, 2 frames or 1 %, covers
-    containers whose count is an estimate from the duration (some MP4). The
-    counts are kept as the attributes ``frames_declared`` and
-    ``frames_decoded``.
+    Each parameter is kept as the attribute of the same name.
 
     Parameters
     ----------
-    video : str or Path
-        The video file.
-    points_uv : array_like, shape (n, 2)
-        ROI centres in the first frame [px], (u column, v row).
-    labels : list of str, length n
-        The points' names.
+    track : ndarray, shape (time, feature, 2)
+        Feature positions [px] (u column, v row), frame 0 first.
+    feature_point : ndarray of int, shape (feature,)
+        Index of the point whose ROI holds each feature.
+    dropped_by : ndarray of str, shape (feature,)
+        Why a feature was left out of its point's mean: '' (kept), 'lost',
+        'rmse' (Eq. 6–7) or 'svd' (Eq. 8–9).
+    similarity : ndarray, shape (feature,)
+        Γ of Eq. 9 [1] (NaN for a lost feature).
+    displacement : ndarray, shape (time, point, 2)
+        Mean displacement of each point's kept tracks relative to frame 0 [px]
+        (NaN where a point has none).
+    reference_uv : ndarray, shape (point, 2)
+        The ROI centres in frame 0 [px].
+    """
+
+    track: np.ndarray
+    feature_point: np.ndarray
+    dropped_by: np.ndarray
+    similarity: np.ndarray
+    displacement: np.ndarray
+    reference_uv: np.ndarray
+
+    @property
+    def kept(self) -> np.ndarray:
+        """Features used in their point's mean, shape (feature,) (bool)."""
+        return self.dropped_by == ""
+
+
+def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: TrackingSettings,
+                    *, rois: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Features in each point's ROI of the reference frame (§2.2's ME or HA detector).
+
+    Parameters
+    ----------
+    ref : ndarray, shape (height, width), uint8
+        The reference (first) frame.
+    points_uv : ndarray, shape (point, 2)
+        ROI centres [px] (u column, v row).
+    labels : sequence of str, length point
+        The points' names (for messages).
     settings : TrackingSettings
-        KLT and filter settings, in px of this video.
-    progress : bool, optional
-        Show a progress bar over the frames.
-    max_frames : int, optional
-        Track at most this many frames [1], the first included (default: all).
-    allow_short : bool, optional
-        Track a video that decodes fewer frames than it declares (with a
-        warning) instead of refusing it.
+        ROI size, detector and its settings, in px of this frame.
     rois : dict, optional
-        label → (u0, v0, u1, v1) [px]: a point's own ROI rectangle (e.g. drawn
-        in the picking widget), instead of the ``settings.roi_size`` square
-        centred on it; its displacement is still the mean of its ROI's kept
-        tracks.
+        label → (u0, v0, u1, v1) [px]: a point's own ROI rectangle instead of
+        the ``settings.roi_size`` square.
 
     Returns
     -------
-    xarray.Dataset
-        ``track`` (time, feature, axis) [px]: feature positions;
-        ``feature_point`` (feature): the point whose ROI holds it;
-        ``kept`` (feature); ``dropped_by`` (feature): '', 'lost', 'rmse' or
-        'svd'; ``similarity`` (feature): Γ of Eq. 9 [1]; ``reference_uv``
-        (point, axis) [px]: the ROI centres; ``displacement_px``
-        (time, point, axis) [px]: mean of the kept tracks relative to frame 0
-        (NaN, with a warning, where a point has none). Coordinate ``time`` [s]
-        from the video's frame rate; attributes ``video``, ``fps``,
-        ``frames_declared``, ``frames_decoded`` and ``tracking_settings``.
+    p0 : ndarray, shape (feature, 1, 2), float32
+        Feature positions [px], as OpenCV's LK takes them.
+    owner : ndarray of int, shape (feature,)
+        Index of each feature's point.
 
     Raises
     ------
     TrackingError
-        ``labels`` and ``points_uv`` differ in length, or a point or its ROI
-        lies (partly) outside the frame.
-    VideoError
-        The video has no frame or only one, or it decodes fewer frames than it
-        declares and ``allow_short`` is not set.
+        A point or its ROI lies (partly) outside the frame.
 
     Warns
     -----
     UserWarning
-        A point's ROI has no feature, or every track of a point was lost or
-        filtered out (its displacement is NaN); a short video is tracked with
-        ``allow_short``.
+        A point's ROI has no feature.
     """
-    s = settings
-    if s.detector == "DIC":
-        raise TrackingError("detector 'DIC' is subset matching, not features: use "
-                            "trussnb.method.dic.track_subsets (the stages choose for you)")
-    pts = np.asarray(points_uv, float).reshape(-1, 2)
-    labels = [str(x) for x in labels]
-    if len(labels) != len(pts):
-        raise TrackingError(f"{len(pts)} points but {len(labels)} labels")
-    reader = VideoReader(video)
-    frames = iter(reader)
-    ref = next(frames, None)
-    if ref is None:
-        raise VideoError(f"{video}: the video has no frame")
     feats, owner = [], []
-    for k, (c, lab) in enumerate(zip(pts, labels)):
-        f = _detect(ref, c, s, lab, (rois or {}).get(lab))
+    for k, (c, lab) in enumerate(zip(points_uv, labels)):
+        f = _detect(ref, c, settings, lab, (rois or {}).get(lab))
         if len(f) == 0:
             warnings.warn(f"no feature found in the ROI of point {lab}; its displacement "
-                          f"is NaN", stacklevel=2)
+                          f"is NaN", stacklevel=3)
         feats.append(f)
         owner += [k] * len(f)
     p0 = np.concatenate(feats).astype(np.float32).reshape(-1, 1, 2) if owner else \
         np.zeros((0, 1, 2), np.float32)
-    owner = np.asarray(owner, int)
+    return p0, np.asarray(owner, int)
+
+
+def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingSettings
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Pyramidal Lucas–Kanade from the reference frame to every later frame.
+
+    Always against the reference (no drift from chaining); a feature is lost
+    for good when OpenCV's status drops or its forward–backward error exceeds
+    ``settings.fb_max_px``.
+
+    Parameters
+    ----------
+    ref : ndarray, shape (height, width), uint8
+        The reference frame.
+    frames : iterable of ndarray, shape (height, width), uint8
+        The later frames, in order.
+    p0 : ndarray, shape (feature, 1, 2), float32
+        Features in ``ref`` [px] (:func:`detect_features`).
+    settings : TrackingSettings
+        LK window, pyramid levels and the forward–backward limit.
+
+    Returns
+    -------
+    track : ndarray, shape (time, feature, 2), float64
+        Positions [px], ``ref`` first (time = 1 + the frames given).
+    alive : ndarray of bool, shape (feature,)
+        Features never lost.
+    """
+    s = settings
     lk = dict(winSize=(s.win_size, s.win_size), maxLevel=s.levels,
               criteria=(cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 40, 0.001))
-    n_total = reader.n_frames if max_frames is None else min(reader.n_frames, max_frames)
     tracks = [p0.reshape(-1, 2).copy()]
     alive = np.ones(len(p0), bool)
-    bar = progress_bar(total=n_total, initial=1, desc=f"track {Path(video).name}",
-                       unit="frame", progress=progress)
-    with _Prefetch(frames) as ahead:
-        for i, frame in enumerate(ahead, start=1):
-            if max_frames is not None and i >= max_frames:
-                break
-            if len(p0):
-                p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
-                pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
-                fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-                alive &= (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
-                tracks.append(p1.reshape(-1, 2).copy())
-            else:
-                tracks.append(np.zeros((0, 2), np.float32))
-            bar.update(1)
-    bar.close()
-    reader.close()
-    if len(tracks) < 2:
-        raise VideoError(f"{video}: the video has one frame; tracking needs at least two")
-    declared, decoded = reader.n_frames, len(tracks)
-    if max_frames is None and declared - decoded > max(2, 0.01 * declared):
-        msg = (f"{video}: {decoded} frames decode but the container declares {declared}; "
-               f"the file may be truncated or damaged")
-        if not allow_short:
-            raise VideoError(msg + f"; to track the {decoded} that exist: allow_short=True "
-                                   f"(track_video, track_points_file), --allow-short (the "
-                                   f"track command), or the parameter video.allow_short "
-                                   f"(a case's YAML, or --set video.allow_short=true for a "
-                                   f"batch)")
-        warnings.warn(msg + f"; tracking the {decoded} that exist", stacklevel=2)
-    T = np.stack(tracks).astype(np.float64)                     # (time, feature, 2)
+    for frame in frames:
+        if len(p0):
+            p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
+            pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
+            fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
+            alive &= (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
+            tracks.append(p1.reshape(-1, 2).copy())
+        else:
+            tracks.append(np.zeros((0, 2), np.float32))
+    return np.stack(tracks).astype(np.float64), alive
+
+
+def filter_tracks(track: np.ndarray, owner: np.ndarray, alive: np.ndarray, labels,
+                  settings: TrackingSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each point's displacement: the mean of its tracks that pass Eq. 6–9's filters.
+
+    Parameters
+    ----------
+    track : ndarray, shape (time, feature, 2)
+        Feature positions [px] (:func:`follow_features`).
+    owner : ndarray of int, shape (feature,)
+        Index of each feature's point.
+    alive : ndarray of bool, shape (feature,)
+        Features never lost.
+    labels : sequence of str, length point
+        The points' names (for warnings).
+    settings : TrackingSettings
+        Which filters, and the SVD threshold.
+
+    Returns
+    -------
+    dropped_by : ndarray of str, shape (feature,)
+        '' (kept), 'lost', 'rmse' or 'svd'.
+    similarity : ndarray, shape (feature,)
+        Γ of Eq. 9 [1] (NaN for a lost feature).
+    displacement : ndarray, shape (time, point, 2)
+        Mean of the kept tracks relative to frame 0 [px] (NaN where none).
+
+    Warns
+    -----
+    UserWarning
+        Every track of a point was lost or filtered out.
+    """
+    s = settings
+    T = track
     dropped = np.where(alive, "", "lost").astype(object)
     gamma = np.full(len(owner), np.nan)
-    disp = np.full((len(T), len(pts), 2), np.nan)
+    disp = np.full((len(T), len(labels), 2), np.nan)
     for k, lab in enumerate(labels):
         idx = np.flatnonzero((owner == k) & alive)
         if len(idx):
@@ -428,83 +443,77 @@ def track_video(video: str | Path, points_uv: np.ndarray, labels: list[str], *,
             disp[:, k] = np.mean(T[:, idx] - T[0, idx], axis=1)
         elif np.any(owner == k):
             warnings.warn(f"every track of point {lab} was lost or filtered out; its "
-                          f"displacement is NaN", stacklevel=2)
-    kept = dropped == ""
-    time = np.arange(len(T)) / reader.fps
-    return xr.Dataset(
-        {"track": (("time", "feature", "axis"), T.astype(np.float32),
-                   cv.attrs("px", "feature position (u column, v row)")),
-         "feature_point": ("feature", np.asarray(labels, dtype=object)[owner] if len(owner)
-                           else np.zeros(0, object), cv.attrs("1", "point whose ROI holds it")),
-         "kept": ("feature", kept, cv.attrs("1", "used in the point's mean")),
-         "dropped_by": ("feature", dropped.astype(str), cv.attrs("1", "why it was dropped")),
-         "similarity": ("feature", gamma, cv.attrs("1", "SVD similarity index (Eq. 9)")),
-         "reference_uv": (("point", "axis"), pts, cv.attrs("px", "ROI centre (frame 0)")),
-         "displacement_px": (("time", "point", "axis"), disp,
-                             cv.attrs("px", "mean displacement of the kept tracks"))},
-        coords={"time": ("time", time, cv.attrs("s", "time from the video's frame rate")),
-                "feature": ("feature", np.arange(len(owner)), cv.attrs("1", "feature number")),
-                "point": ("point", labels, cv.attrs("1", "tracked point")),
-                "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
-        attrs={"video": str(video), "fps": reader.fps, "frames_declared": declared,
-               "frames_decoded": decoded,
-               "tracking_settings": json.dumps(asdict(s)),
-               **({"rois": json.dumps({k: [float(x) for x in v] for k, v in rois.items()})}
-                  if rois else {})})
+                          f"displacement is NaN", stacklevel=3)
+    return dropped.astype(str), gamma, disp
 
 
-def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Dataset:
-    """Eq. 1: divide each point's pixel response by its station's y′/y factor.
+def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSettings,
+                 rois: dict | None = None) -> FeatureTracks:
+    """Track ROIs around ``points_uv`` through grey frames (§2.2, Eq. 6–9), on arrays.
 
-    The factor is :func:`rotation_factor` of the tracked positions of a
-    station's bottom and top point and applies to both. The measured
-    response is kept as ``displacement_px_measured``; ``rotation_factor``
-    (time, point) is added.
+    :func:`detect_features` in the first frame, :func:`follow_features` through
+    the rest, :func:`filter_tracks` on the result. A video file is tracked by
+    :func:`trussnb.stages.video_tracking.track_video` (``trussnb.track_video``),
+    which streams its frames through this function and builds the dataset.
 
     Parameters
     ----------
-    ds : xarray.Dataset
-        Output of :func:`track_video` (``reference_uv`` and
-        ``displacement_px`` [px] are used).
-    pairs : list of tuple of str
-        (bottom, top) point labels of one station each (e.g. S1 and S9).
+    frames : iterable of ndarray, shape (height, width), uint8
+        The frames in order, the reference first (an array of shape
+        (time, height, width) will do).
+    points_uv : array_like, shape (point, 2)
+        ROI centres in the first frame [px], (u column, v row).
+    labels : sequence of str, length point
+        The points' names.
+    settings : TrackingSettings
+        KLT and filter settings, in px of these frames.
+    rois : dict, optional
+        label → (u0, v0, u1, v1) [px]: a point's own ROI rectangle.
 
     Returns
     -------
-    xarray.Dataset
-        A copy of ``ds`` whose ``displacement_px`` (time, point, axis) [px] is
-        divided by the factor, with ``displacement_px_measured`` (time, point,
-        axis) [px] and ``rotation_factor`` (time, point) [1] (1 for points in
-        no pair or left uncorrected).
+    FeatureTracks
+        The tracks, what dropped each, and the points' displacements [px].
 
     Raises
     ------
-    ValueError
-        A label of ``pairs`` is not a point of ``ds``.
+    TrackingError
+        No frame, ``labels`` and ``points_uv`` differ in length, the detector
+        is DIC (subsets, not features), or a point or its ROI lies (partly)
+        outside the frame.
 
-    Warns
-    -----
-    UserWarning
-        A pair with a point without a measurement (NaN) in some frame: both
-        are left uncorrected.
+    Examples
+    --------
+    A bright square moved by (1.5, −0.5) px in the second frame:
+
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> from trussnb.method.tracking import TrackingSettings, track_frames
+    >>> rng = np.random.default_rng(0)
+    >>> a = ndimage.gaussian_filter(rng.uniform(0, 255, (60, 60)), 2)
+    >>> a = (255 * (a - a.min()) / np.ptp(a)).astype(np.uint8)
+    >>> b = np.clip(ndimage.shift(a.astype(float), (-0.5, 1.5), order=3), 0, 255)
+    >>> s = TrackingSettings(roi_size=21, detector="ME", max_features=20,
+    ...     quality_level=0.01, min_distance=3, win_size=15, levels=2, fb_max_px=0.5,
+    ...     rmse_filter=False, rmse_two_sided=False, svd_filter=False, svd_min=0.0)
+    >>> t = track_frames([a, b.round().astype(np.uint8)], [[30, 30]], ["P"], settings=s)
+    >>> np.round(t.displacement[1, 0], 1)
+    array([ 1.5, -0.5])
     """
-    ds = ds.copy()
-    pos = ds.reference_uv.values[None] + ds.displacement_px.values
-    labels = [str(p) for p in ds.point.values]
-    factor = np.ones(ds.displacement_px.shape[:2])
-    for b, t in pairs:
-        i, j = labels.index(b), labels.index(t)
-        if not (np.isfinite(pos[:, i]).all() and np.isfinite(pos[:, j]).all()):
-            warnings.warn(f"Eq. 1 factor of {b}/{t} not computed: one of them has no "
-                          f"measurement; {b} and {t} are left uncorrected", stacklevel=2)
-            continue
-        f = rotation_factor(pos[:, i], pos[:, j])
-        factor[:, i] = factor[:, j] = f
-    ds["displacement_px_measured"] = ds.displacement_px.copy()
-    ds["displacement_px_measured"].attrs = cv.attrs("px", "mean displacement of the kept "
-                                                    "tracks, before Eq. 1")
-    ds["rotation_factor"] = (("time", "point"), factor,
-                             cv.attrs("1", "out-of-plane rotation factor y'/y (Eq. 1)"))
-    ds["displacement_px"] = ds.displacement_px / ds.rotation_factor
-    ds["displacement_px"].attrs = cv.attrs("px", "displacement divided by the Eq. 1 factor")
-    return ds
+    s = settings
+    if s.detector == "DIC":
+        raise TrackingError("detector 'DIC' is subset matching, not features: use "
+                            "trussnb.method.dic.match_subsets (the stages choose for you)")
+    pts = np.asarray(points_uv, float).reshape(-1, 2)
+    labels = [str(x) for x in labels]
+    if len(labels) != len(pts):
+        raise TrackingError(f"{len(pts)} points but {len(labels)} labels")
+    frames = iter(frames)
+    ref = next(frames, None)
+    if ref is None:
+        raise TrackingError("no frame to track")
+    p0, owner = detect_features(ref, pts, labels, s, rois=rois)
+    T, alive = follow_features(ref, frames, p0, s)
+    dropped, gamma, disp = filter_tracks(T, owner, alive, labels, s)
+    return FeatureTracks(track=T, feature_point=owner, dropped_by=dropped, similarity=gamma,
+                         displacement=disp, reference_uv=pts)

@@ -29,7 +29,6 @@ from scipy.interpolate import CubicSpline
 
 from trussnb.model.fe import FEModel, modal_analysis
 from trussnb.method.modal_id import mac
-from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS
 
 __all__ = ["GRID", "vertical_modes_at", "RatioSweep", "sweep_shear_ratio", "objective",
            "exhaustive_search", "SearchResult", "brute_force_objective"]
@@ -149,8 +148,8 @@ class RatioSweep:
         return s / np.linalg.norm(s, axis=-1, keepdims=True)
 
 
-def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_MODULUS,
-                      G: float = SHEAR_MODULUS, density: float = DENSITY, e_factors=None,
+def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float, G: float,
+                      density: float, e_factors=None,
                       r_range=(GRID[0] / GRID[-1], GRID[-1] / GRID[0]), n_r: int = 41,
                       start_shapes: np.ndarray | None = None, n_modes: int = 24
                       ) -> RatioSweep:
@@ -168,11 +167,12 @@ def sweep_shear_ratio(model: FEModel, sensors: np.ndarray, *, E: float = YOUNGS_
         The frame model.
     sensors : ndarray of int, shape (n_sensors,)
         Node numbers of the sensors.
-    E : float, optional
-        Young's modulus [Pa].
-    G : float, optional
+    E : float
+        Young's modulus [Pa] (the nominal drawing's; the SPEC truss's is
+        :data:`trussnb.model.structure.YOUNGS_MODULUS`).
+    G : float
         Shear modulus at r = 1 [Pa].
-    density : float, optional
+    density : float
         Density [kg/m³].
     e_factors : ndarray, shape (n_members,), optional
         Per-member E factors [1] (damage).
@@ -326,7 +326,8 @@ def exhaustive_search(sweep: RatioSweep, f_exp: np.ndarray, phi_exp: np.ndarray,
 
 
 def brute_force_objective(model: FEModel, sensors, f_exp, phi_exp, a: float, b: float,
-                          c: float, *, matrices=None, reference_shapes=None):
+                          c: float, *, E: float, G: float, density: float, matrices=None,
+                          reference_shapes=None):
     """Eq. 13 and the frequencies from a direct eigen solve at one grid point.
 
     Parameters
@@ -341,6 +342,9 @@ def brute_force_objective(model: FEModel, sensors, f_exp, phi_exp, a: float, b: 
         Identified sensor vertical shapes [1].
     a, b, c : float
         Factors on E, ρ and G [1].
+    E, G, density : float
+        The nominal Young's and shear moduli [Pa] and density [kg/m³] the
+        factors multiply.
     matrices : tuple of ndarray, optional
         Pre-assembled (K_E, K_G, M₀) of :meth:`FEModel.matrices`.
     reference_shapes : ndarray, shape (k, n_sensors), optional
@@ -354,7 +358,7 @@ def brute_force_objective(model: FEModel, sensors, f_exp, phi_exp, a: float, b: 
     freqs : ndarray, shape (k,)
         The model's frequencies [Hz].
     """
-    f, s = vertical_modes_at(model, sensors, E=a * YOUNGS_MODULUS, G=c * SHEAR_MODULUS,
-                             density=b * DENSITY, matrices=matrices,
+    f, s = vertical_modes_at(model, sensors, E=a * E, G=c * G,
+                             density=b * density, matrices=matrices,
                              previous=reference_shapes)
     return float(objective(f, s, f_exp, phi_exp)), f

@@ -48,7 +48,8 @@ import numpy as np
 from scipy import signal, stats
 
 from trussnb.method.modal_basics import ModalIDError, aligned, best_match, mac
-from trussnb.method.modal_id import ModeEstimate, identify_modes, sdof_model_spectrum
+from trussnb.method.modal_id import (ModeEstimate, identify_modes, sdof_model_spectrum,
+                                     segment_length)
 
 __all__ = ["RecordModel", "ModeUncertainty", "record_model", "other_modes",
            "simulate_records", "bias_corrected_interval", "bootstrap_modes", "match_modes"]
@@ -133,18 +134,37 @@ def _floor(p: np.ndarray) -> float:
 
 
 def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
-                nperseg: int = 512) -> list[ModeEstimate]:
+                nperseg: int | None) -> list[ModeEstimate]:
     """The modes the record shows besides ``modes`` (automatic detection,
     :func:`trussnb.method.mode_detection.detect_modes`): a tracked mode's neighbours,
     which leak into its estimate and so belong in the bootstrap's model. A found mode
-    within two lines of a tracked one with MAC ≥ 0.8 is that mode, not another."""
+    within two lines of a tracked one with MAC ≥ 0.8 is that mode, not another.
+
+    Parameters
+    ----------
+    y : ndarray, shape (n_time, ch)
+        The record.
+    fs : float
+        Sampling rate [Hz].
+    modes : sequence of ModeEstimate
+        The tracked modes.
+    nperseg : int or None
+        Welch segment length [samples] (the identification's;
+        :func:`~trussnb.method.modal_id.segment_length`).
+
+    Returns
+    -------
+    list of ModeEstimate
+        The other modes found (none if the detection fails).
+    """
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            found = identify_modes(y, fs, nperseg=min(nperseg, len(y)))
+            nper = segment_length(len(y), nperseg, warn=False)
+            found = identify_modes(y, fs, nperseg=nper)
     except ModalIDError:
         return []
-    df = fs / min(nperseg, len(y))
+    df = fs / nper
     out = []
     for m in found:
         if not np.isfinite(m.frequency_efdd):
@@ -157,7 +177,7 @@ def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
 
 
 def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
-                 nperseg: int = 512, others: Sequence[ModeEstimate] = ()) -> RecordModel:
+                 nperseg: int | None, others: Sequence[ModeEstimate] = ()) -> RecordModel:
     """Fit the bootstrap's generating model to a record (module docstring, step 1).
 
     Parameters
@@ -168,8 +188,9 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
         Sampling rate [Hz].
     modes : sequence of ModeEstimate
         Its identified modes (EFDD frequency and damping, shapes over ``ch``).
-    nperseg : int, optional
-        Welch segment of the spectra fitted [samples] (the identification's).
+    nperseg : int or None
+        Welch segment of the spectra fitted [samples] (the identification's;
+        :func:`~trussnb.method.modal_id.segment_length`).
     others : sequence of ModeEstimate, optional
         Further modes the record shows (:func:`other_modes`), simulated too; they
         come after ``modes`` in the model.
@@ -201,7 +222,7 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     phi /= np.linalg.norm(phi, axis=1, keepdims=True)
     n, ch = y.shape
     K = len(f)
-    nper = min(int(nperseg), n)
+    nper = segment_length(n, nperseg, warn=False)
     y0 = y - y.mean(0)
     q = y0 @ np.linalg.pinv(phi)                              # (n, K): y ≈ q Φ
     fl, P = signal.welch(q, fs, window="hann", nperseg=nper, axis=0)
@@ -307,7 +328,7 @@ def bias_corrected_interval(samples: np.ndarray, estimate, level: float):
 
 def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
                     identify: Callable[[np.ndarray], Sequence[ModeEstimate]], *,
-                    n_boot: int = 100, level: float = 0.90, nperseg: int = 512,
+                    n_boot: int, level: float, nperseg: int | None,
                     by_order: bool = True, seed: int = 0, return_samples: bool = False,
                     others=True):
     """Standard errors and intervals of every identified mode (module docstring).
@@ -323,12 +344,12 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
     identify : callable
         ``identify(record) -> list of ModeEstimate``: the estimator, as it was
         run on ``y``.
-    n_boot : int, optional
-        Bootstrap records B.
-    level : float, optional
-        Nominal interval level, in (0, 1).
-    nperseg : int, optional
-        Welch segment of the model fit [samples].
+    n_boot : int
+        Bootstrap records B, at least 10 (a case's ``modal.bootstrap``).
+    level : float
+        Nominal interval level, in (0, 1) (``modal.ci_level``).
+    nperseg : int or None
+        Welch segment of the model fit [samples] (the identification's).
     by_order : bool, optional
         Modes returned one per band, in order (True) or found (False, matched).
     seed : int, optional

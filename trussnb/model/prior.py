@@ -23,6 +23,23 @@ def sensor_mode_shapes(modes, nodes, n_modes: int | None = None) -> tuple[np.nda
 
     Returns (Φ, frequency): Φ (node, 3, K) with the first K = ``n_modes``
     modes (all by default), frequency (K,) [Hz].
+
+    Parameters
+    ----------
+    modes : xarray.Dataset
+        A modal analysis (``shape`` (mode, node, dof), ``frequency`` (mode,)).
+    nodes : array_like of int
+        Node numbers, all in the model.
+    n_modes : int, optional
+        K, in 1 … the modes computed (default: all).
+
+    Returns
+    -------
+    shapes : ndarray, shape (n_nodes, 3, K)
+        The (ux, uy, uz) components of each mode at each node, as scaled by the
+        analysis.
+    frequency : ndarray, shape (K,)
+        The modes' natural frequencies [Hz].
     """
     nodes = np.asarray(nodes, int)
     n_all = modes.sizes["mode"]
@@ -45,6 +62,26 @@ def nominal_mode_shapes(nodes, n_modes: int, *, scale=(1.0, 1.0, 1.0),
     bay dimensions (e.g. Table 2's optimised ones); the default is the
     nominal drawing. Material defaults to the paper's values (SPEC §1).
     The undamaged model: a user does not know the damage.
+
+    Parameters
+    ----------
+    nodes : array_like of int
+        Node numbers of the SPEC truss.
+    n_modes : int
+        K ≥ 1, the first modes of every kind (not only vertical ones).
+    scale : tuple of float, length 3, optional
+        (longitudinal, lateral, vertical) factors [1] on the bay dimensions.
+    E, G : float, optional
+        Young's and shear modulus [Pa] (default the paper's).
+    density : float, optional
+        Density [kg/m³] (default the paper's).
+
+    Returns
+    -------
+    shapes : ndarray, shape (n_nodes, 3, K)
+        Translational shapes at ``nodes`` (:func:`sensor_mode_shapes`).
+    frequency : ndarray, shape (K,)
+        Natural frequencies [Hz].
     """
     if int(n_modes) < 1:
         raise ValueError(f"n_modes must be ≥ 1, got {n_modes}")
@@ -69,12 +106,17 @@ def modes_below_nyquist(fs: float, *, n_max: int = 32) -> int:
         Sampling rate of the record [Hz].
     n_max : int
         Modes computed.
+
+    Returns
+    -------
+    int
+        The number of the first ``n_max`` nominal modes below fs/2, at least 1.
     """
     _, f = nominal_mode_shapes(np.array([1]), n_max)
     return max(1, int(np.sum(f < fs / 2)))
 
 
-def fe_prior(fs: float = 120.0, n_modes: int = 3, *, components=("z",)):
+def fe_prior(fs: float, n_modes: int = 3, *, components=("z",)):
     """Bands and shapes of the first vertical modes of the *nominal* FE model.
 
     What a user knows before measuring: ±15 % bands around each frequency
@@ -116,8 +158,20 @@ def fe_prior(fs: float = 120.0, n_modes: int = 3, *, components=("z",)):
     return fe, bands, shapes
 
 
-def tested_modes(fs: float = 120.0) -> np.ndarray:
+def tested_modes(fs: float) -> np.ndarray:
     """Which of :func:`fe_prior`'s vertical modes stage 06b tests and localises on: not
     one whose band is capped at the Nyquist frequency (the estimator may take another
-    peak there: V3 at 120 fps)."""
+    peak there: V3 at 120 fps).
+
+    Parameters
+    ----------
+    fs : float
+        Sampling rate of the record [Hz].
+
+    Returns
+    -------
+    ndarray of bool, shape (3,)
+        Per vertical mode of :func:`fe_prior`: its band's upper edge is below the cap
+        0.499 fs.
+    """
     return np.array([hi < 0.499 * fs * (1 - 1e-9) for _, hi in fe_prior(fs)[1]])

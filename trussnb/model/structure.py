@@ -34,7 +34,7 @@ import numpy as np
 
 __all__ = ["BAY_LENGTH", "BAY_HEIGHT", "BAY_WIDTH", "N_BAYS", "OUTER_DIAMETER",
            "INNER_DIAMETER", "YOUNGS_MODULUS", "SHEAR_MODULUS", "DENSITY", "Section",
-           "Member", "Truss", "build_truss", "tube_section", "node_number"]
+           "Member", "Truss", "build_truss", "tube_section", "node_number", "DEPTH_BARS"]
 
 # --- geometry (SPEC §1) -------------------------------------------------------
 N_BAYS = 14
@@ -325,6 +325,12 @@ def node_number(chord: str, plane: str, station: int) -> int:
 
 SENSOR_NODES = tuple([node_number("bottom", "near", s) for s in CAPTURED_STATIONS]
                      + [node_number("top", "near", s) for s in CAPTURED_STATIONS])
+
+
+#: The two transverse bars of the depth interpolation (Eq. 11, Fig. 6a):
+#: near (F) and far (B) node numbers of the bottom cross members at s = 3, 10.
+DEPTH_BARS = tuple((node_number("bottom", "near", s), node_number("bottom", "far", s))
+                   for s in (3, 10))
 
 
 def _members() -> list[Member]:

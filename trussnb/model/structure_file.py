@@ -95,12 +95,25 @@ class StructureFile:
     depth_levels: tuple
 
     def fe_model(self) -> FEModel:
-        """The frame FE model (supports applied)."""
+        """The frame FE model (supports applied).
+
+        Returns
+        -------
+        FEModel
+            Built from the nodes, members, section and supported DOFs (the material
+            is given to the modal analysis).
+        """
         return FEModel.from_geometry(self.xyz, self.connectivity, self.section, self.fixed)
 
 
 def spec_structure_path() -> Path:
-    """The SPEC truss as a structure file, ``params/structures/spec_truss.yaml``."""
+    """The SPEC truss as a structure file, ``params/structures/spec_truss.yaml``.
+
+    Returns
+    -------
+    Path
+        The file's path in the project's ``params`` folder.
+    """
     from trussnb.io.paths import PARAMS_DIR
 
     return PARAMS_DIR / "structures" / "spec_truss.yaml"
@@ -119,6 +132,16 @@ def _num(where: str, v, positive: bool = False) -> float:
 
 def read_structure(path) -> StructureFile:
     """Read and check a structure file (module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The ``structure.yaml``.
+
+    Returns
+    -------
+    StructureFile
+        The structure, checked (not a mechanism).
 
     Raises
     ------

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from trussnb.io.method_params import DETECTORS
 from trussnb.io.params import CASES, ParamsError, load_params, parse_settings, schema_defaults
 
 __all__ = ["main", "build_parser"]
@@ -275,6 +276,11 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
     ----------
     batch_name : {"batch", "main"}
         The name the batch command's usage line shows (it answers to both).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; each command's ``func`` default runs it.
     """
     fmt = argparse.ArgumentDefaultsHelpFormatter
     ap = argparse.ArgumentParser(
@@ -309,7 +315,7 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
     t.add_argument("--roi", type=_positive_int, default=None,
                    help=f"ROI size [px of this video] (default: the params' "
                         f"{t_def['roi_size_px']:g} {scaled})")
-    t.add_argument("--detector", choices=("ME", "HA", "DIC"), default=None,
+    t.add_argument("--detector", choices=DETECTORS, default=None,
                    help=f"minimum eigenvalue (Shi-Tomasi) or Harris features, or DIC subset "
                         f"matching with the ROI as subset (default {t_def['detector']})")
     t.add_argument("--max-features", type=_positive_int, default=None,
@@ -390,9 +396,10 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
                    help="sampling rate [Hz] (default: from the 'time' column)")
     i.add_argument("--bands", type=_band, nargs="+", default=None, metavar="LO:HI",
                    help="frequency bands [Hz], one mode in each (default: every mode found)")
-    i.add_argument("--nperseg", type=_positive_int, default=512,
-                   help="Welch segment length [samples] (resolution fs / nperseg; "
-                        "default 512)")
+    i.add_argument("--nperseg", type=_positive_int, default=None,
+                   help="Welch segment length [samples] (resolution fs / nperseg; default "
+                        "modal.nperseg of params/defaults.yaml; a shorter record is analysed "
+                        "in one segment, with a warning)")
     i.add_argument("--out", metavar="FOLDER", default=None,
                    help="folder written (default: <RECORDS>_modes beside the CSV)")
     i.set_defaults(func=_identify)
@@ -445,6 +452,11 @@ INTERRUPTED = 130
 
 def main(argv: list[str] | None = None) -> int:
     """Run one command.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
 
     Returns
     -------

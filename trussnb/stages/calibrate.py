@@ -23,6 +23,11 @@ def picked_point_set(folder: str | Path) -> dict:
     A node clicked twice (as a sensor and as a calibration node) is used
     once, with its sensor click.
 
+    Parameters
+    ----------
+    folder : path
+        The case folder (its ``sensor_points`` and ``picked_points``).
+
     Returns
     -------
     dict
@@ -40,7 +45,25 @@ def picked_point_set(folder: str | Path) -> dict:
 
 
 def calibration_variables(cal: Calibration, pts: dict, uv: np.ndarray, prefix: str) -> dict:
-    """The data variables describing a calibration (Eq. 3–5), names prefixed."""
+    """The data variables describing a calibration (Eq. 3–5), names prefixed.
+
+    Parameters
+    ----------
+    cal : Calibration
+        The calibration.
+    pts : dict
+        :func:`picked_point_set` (its ``xyz`` [m]).
+    uv : ndarray, shape (n, 2)
+        The points' pixel positions the errors are of [px].
+    prefix : str
+        Put before every name (e.g. ``"refined_"``).
+
+    Returns
+    -------
+    dict
+        Name -> (dims, values, attrs): the projection matrix, S⁻¹, the projective
+        depths [m], the reprojection [px] and the inverse-projection errors [m].
+    """
     w = cal.projective_depth(pts["xyz"])
     return {
         f"{prefix}projection_matrix": (("row", "col"), cal.projection_matrix,
@@ -56,7 +79,19 @@ def calibration_variables(cal: Calibration, pts: dict, uv: np.ndarray, prefix: s
 
 
 def point_coords(pts: dict) -> dict:
-    """Coordinates of the picked-point datasets."""
+    """Coordinates of the picked-point datasets.
+
+    Parameters
+    ----------
+    pts : dict
+        :func:`picked_point_set`.
+
+    Returns
+    -------
+    dict
+        ``point`` (the labels), ``node``, ``role``, ``axis`` and ``component``
+        coordinates, each (dim, values, attrs).
+    """
     return {"point": ("point", pts["labels"], cv.attrs("1", "picked point")),
             "node": ("point", pts["nodes"], cv.attrs("1", "node number")),
             "role": ("point", pts["role"], cv.attrs("1", "sensor or calibration point")),
@@ -79,6 +114,17 @@ def case_lens(params, folder: Path, uv: np.ndarray, xyz: np.ndarray) -> tuple[di
     The target-free estimate's k1 and standard error are recorded whenever
     there are enough points, so a case says with numbers whether its points
     could have told the lens.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``compensation.distortion``).
+    folder : Path
+        The case folder (its ``lens_target``).
+    uv : ndarray, shape (n, 2)
+        The control points' pixel positions [px].
+    xyz : ndarray, shape (n, 3)
+        Their coordinates [m].
 
     Returns
     -------
@@ -133,21 +179,58 @@ def case_lens(params, folder: Path, uv: np.ndarray, xyz: np.ndarray) -> tuple[di
 
 
 def lens_of(ds: xr.Dataset):
-    """(K, coeffs) of the lens stored in a calibration dataset, or None."""
+    """(K, coeffs) of the lens stored in a calibration dataset, or None.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Stage 01's (or a later stage's) dataset.
+
+    Returns
+    -------
+    tuple of ndarray or None
+        ``lens_K`` (3, 3) [px] and ``lens_coeffs`` [1]; None without a lens.
+    """
     if "lens_K" not in ds:
         return None
     return ds.lens_K.values, ds.lens_coeffs.values
 
 
 def to_ideal(uv: np.ndarray, lens) -> np.ndarray:
-    """Image pixel positions to ideal (pinhole) ones; unchanged without a lens."""
+    """Image pixel positions to ideal (pinhole) ones; unchanged without a lens.
+
+    Parameters
+    ----------
+    uv : ndarray, shape (..., 2)
+        Image positions [px].
+    lens : tuple or None
+        :func:`lens_of`.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The ideal positions [px].
+    """
     from trussnb.method.distortion import undistort_pixels
 
     return np.asarray(uv, float) if lens is None else undistort_pixels(uv, *lens)
 
 
 def to_image(uv: np.ndarray, lens) -> np.ndarray:
-    """Ideal pixel positions to where the lens shows them; unchanged without a lens."""
+    """Ideal pixel positions to where the lens shows them; unchanged without a lens.
+
+    Parameters
+    ----------
+    uv : ndarray, shape (..., 2)
+        Ideal (pinhole) positions [px].
+    lens : tuple or None
+        :func:`lens_of`.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The image positions [px].
+    """
     from trussnb.method.distortion import distort_pixels
 
     return np.asarray(uv, float) if lens is None else distort_pixels(uv, *lens)
@@ -195,5 +278,18 @@ def calibrate_case(params, folder: str | Path | None = None) -> xr.Dataset:
 
 
 def calibration_of(ds: xr.Dataset, prefix: str = "") -> Calibration:
-    """The :class:`~trussnb.method.calibration.Calibration` stored in a stage dataset."""
+    """The :class:`~trussnb.method.calibration.Calibration` stored in a stage dataset.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A dataset with ``<prefix>projection_matrix``.
+    prefix : str, optional
+        The variables' prefix.
+
+    Returns
+    -------
+    Calibration
+        Made from that projection matrix.
+    """
     return Calibration(ds[f"{prefix}projection_matrix"].values)

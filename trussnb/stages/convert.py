@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from trussnb.io.method_params import ConversionParams
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
-from trussnb.method.conversion import (DEPTH_BARS, align_reference, correction_factors,
+from trussnb.method.conversion import (align_reference, correction_factors,
                                        fit_reference_clock, reference_clock_offset,
                                        depth_interpolated_calibration, error_std,
                                        homography_tr, inv_displacement,
@@ -25,7 +26,8 @@ from trussnb.method.conversion import (DEPTH_BARS, align_reference, correction_f
                                        tr_displacement)
 from trussnb.method.expansion import expansion_displacement, fit_expansion_factors
 from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
-from trussnb.model.structure import BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS
+from trussnb.model.structure import (BAY_HEIGHT, BAY_LENGTH, BAY_WIDTH, CAPTURED_STATIONS,
+                                     DEPTH_BARS)
 from trussnb.io.worlds import world_of
 from trussnb.stages.table import (baseline_folder, folder_of, is_reference, open_input,
                                   reference_dataset)
@@ -54,7 +56,18 @@ def _inputs(folder: Path, key: str = "tracking") -> dict:
 
 def is_exact_reference(folder: Path) -> bool:
     """Whether the reference case's reference is the paper world's exact one (the video's
-    clock, every sensor's x, y, z) rather than contact sensors with their own clock."""
+    clock, every sensor's x, y, z) rather than contact sensors with their own clock.
+
+    Parameters
+    ----------
+    folder : Path
+        The reference case's folder (its ``reference_displacement``).
+
+    Returns
+    -------
+    bool
+        The dataset has no ``sensor_time`` dimension.
+    """
     return "sensor_time" not in open_input(folder, "reference_displacement").dims
 
 
@@ -76,6 +89,31 @@ def reference_record(folder: Path, nodes: np.ndarray, time: np.ndarray, *,
       record is read at t_sensor = (time + ``offset_s``) · (1 + ``drift_ppm`` · 1e-6),
       the clock model :func:`trussnb.method.conversion.fit_reference_clock`
       estimates.
+
+    Parameters
+    ----------
+    folder : Path
+        The reference case's folder.
+    nodes : ndarray of int, shape (n,)
+        The tracked sensors' nodes.
+    time : ndarray, shape (n_t,)
+        The video's nominal sample times [s].
+    offset_s : float, optional
+        The sensors' clock offset [s].
+    drift_ppm : float, optional
+        Their clock's drift [ppm].
+
+    Returns
+    -------
+    ndarray, shape (n_t, n, 3)
+        The reference displacements [m] (NaN where no sensor measures).
+
+    Raises
+    ------
+    ValueError
+        An exact reference of another length than the video, sensors that do not
+        measure displacement, none at a tracked node, or a record that does not
+        overlap the video.
     """
     ref = open_input(folder, "reference_displacement")
     nodes = np.asarray(nodes)
@@ -120,7 +158,20 @@ def _tr(inp: dict, uv_key: str = "cal_uv"):
 
 def expansion_modes(k: int, fs: float) -> int:
     """K of the modal expansion: ``k`` (``conversion.expansion_modes``) or,
-    with 0, the nominal FE modes below the Nyquist frequency fs/2 [Hz]."""
+    with 0, the nominal FE modes below the Nyquist frequency fs/2 [Hz].
+
+    Parameters
+    ----------
+    k : int
+        ``conversion.expansion_modes`` (0: automatic).
+    fs : float
+        The video's sampling rate [Hz].
+
+    Returns
+    -------
+    int
+        K.
+    """
     return int(k) if int(k) else modes_below_nyquist(fs)
 
 
@@ -180,11 +231,11 @@ def _fit_eq10(params, folder: Path, inp: dict, bars, progress: bool) -> _Eq10Fit
     plain = dlt(inp["cal_uv"], inp["cal_xyz"], check=False)
     before = inv_displacement(plain, inp["uv0"], inp["xyz0"], inp["d_px"])
     ref, offset_s, offset_corr, clock = _reference_on_video_clock(params, folder, inp, before)
-    g = params.section("conversion")
+    g = params.typed(ConversionParams)
     opt = optimise_inverse_projection(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                       inp["uv0"], inp["xyz0"], inp["d_px"], ref,
-                                      pop_size=g["ga_pop_size"], n_gen=g["ga_generations"],
-                                      n_int_max=g["n_int_max"], seed=params.seed,
+                                      pop_size=g.ga_pop_size, n_gen=g.ga_generations,
+                                      n_int_max=g.n_int_max, seed=params.seed,
                                       progress=progress, bars=bars)
     cal = depth_interpolated_calibration(inp["cal_uv"], inp["cal_xyz"], inp["cal_nodes"],
                                          scale=opt.scale, n_int=opt.n_int, bars=bars)
@@ -238,6 +289,15 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     with ``compensation.reference_clock``); the paper world's exact
     reference is on the video's clock and is used as stored.
 
+    Parameters
+    ----------
+    params : Params
+        The reference (undamaged) case's parameters.
+    folder : path, optional
+        Its case folder (default: that of ``params``).
+    progress : bool, optional
+        Show the GA's progress bar.
+
     Returns
     -------
     xarray.Dataset
@@ -251,7 +311,7 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
                          "(the one with reference displacements)")
     folder = folder_of(params, folder)
     inp = _inputs(folder)
-    g = params.section("conversion")
+    g = params.typed(ConversionParams)
     fit = _fit_eq10(params, folder, inp, DEPTH_BARS, progress)
     opt, ref = fit.opt, fit.ref
     H, factor = _tr(inp)
@@ -262,7 +322,7 @@ def geometry_optimisation(params, folder: str | Path | None = None, *,
     c_ha = correction_factors(tr_displacement(Hh, fh, ha["uv0"], ha["d_px"]), ref,
                               joint=True)[0]
     # the modal expansion (beyond the paper): per-axis factors on the same reference
-    n_mx = expansion_modes(g["expansion_modes"], 1.0 / float(np.median(np.diff(inp["time"]))))
+    n_mx = expansion_modes(g.expansion_modes, 1.0 / float(np.median(np.diff(inp["time"]))))
     phi = nominal_mode_shapes(inp["nodes"], n_mx)[0]
     c_mx = fit_expansion_factors(fit.plain, inp["uv0"], inp["xyz0"], inp["d_px"], phi, ref)
     nominal = np.array([BAY_LENGTH, BAY_WIDTH, BAY_HEIGHT])
@@ -288,6 +348,13 @@ def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
 
     The reference case's ``geometry_optimisation`` is applied unchanged.
 
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        Its case folder (default: that of ``params``).
+
     Returns
     -------
     xarray.Dataset
@@ -304,7 +371,7 @@ def convert_case(params, folder: str | Path | None = None) -> xr.Dataset:
     Hh, fh = _tr(ha, "picked_uv")
     scale = optimum.scale_factor.values
     cal = depth_interpolated_calibration(me["cal_uv"], me["cal_xyz"], me["cal_nodes"],
-                                         scale=scale, n_int=int(optimum.n_int))
+                                         scale=scale, n_int=int(optimum.n_int), bars=DEPTH_BARS)
     plain = dlt(me["cal_uv"], me["cal_xyz"], check=False)
     tr_me = tr_displacement(H, f, me["uv0"], me["d_px"])
     tr_ha = tr_displacement(Hh, fh, ha["uv0"], ha["d_px"])
@@ -337,11 +404,20 @@ def depth_bars_of(xyz: np.ndarray, nodes, *, tol_m: float = 1e-3) -> tuple:
     A bar joins two control points with the same longitudinal and vertical
     coordinates (X, Z within ``tol_m``) at different lateral ones (Y): a cross
     member, as the SPEC truss's two bottom cross members
-    (:data:`trussnb.method.conversion.DEPTH_BARS`). Of all such pairs, those on
+    (:data:`trussnb.model.structure.DEPTH_BARS`). Of all such pairs, those on
     the level (Z) holding most of them (the lowest on a tie: the deck's cross
     members) and of these the two farthest apart along X are used (the paper's
     two bars span the captured region); none: Eq. 11 adds no points (scale
     factors alone).
+
+    Parameters
+    ----------
+    xyz : ndarray, shape (n, 3)
+        The control points' coordinates [m].
+    nodes : sequence of int
+        Their point numbers.
+    tol_m : float, optional
+        The tolerance on equal coordinates [m].
 
     Returns
     -------
@@ -374,6 +450,15 @@ def user_geometry_optimisation(params, folder: str | Path | None = None, *,
     :func:`depth_bars_of`. The SPEC truss's OPTTR and modal-expansion factors are
     not fitted (they need its planar near face and its FE prior).
 
+    Parameters
+    ----------
+    params : Params
+        The user case's parameters.
+    folder : path, optional
+        Its case folder (default: that of ``params``).
+    progress : bool, optional
+        Show the GA's progress bar.
+
     Returns
     -------
     xarray.Dataset or None
@@ -402,7 +487,22 @@ def user_geometry_optimisation(params, folder: str | Path | None = None, *,
 
 def user_optimum(params, folder: Path) -> tuple[xr.Dataset | None, str]:
     """A user case's geometry optimum: its own, its baseline's, or none — and a sentence
-    saying which (the report shows it)."""
+    saying which (the report shows it).
+
+    Parameters
+    ----------
+    params : Params
+        The user case's parameters (``case.baseline``).
+    folder : Path
+        Its case folder.
+
+    Returns
+    -------
+    optimum : xarray.Dataset or None
+        The ``geometry_optimisation`` used, or None.
+    how : str
+        The sentence.
+    """
     from trussnb.io.conventions import open_dataset
 
     own = case_file(folder, "geometry_optimisation")

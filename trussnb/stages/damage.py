@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from trussnb.io.method_params import DetectionParams, LocalisationParams
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.detection import ModeSet, detect_change
@@ -32,7 +33,24 @@ def twin_damage_model(twin: xr.Dataset, sensors, structure=None):
     """The undamaged twin (its tuned E, G, ρ; the SPEC truss's with its cross frames'
     factor, ``cross_frame_factor`` of stage 06) ready for localisation: the SPEC truss or,
     with ``structure`` (a :class:`~trussnb.model.structure_file.StructureFile`), a
-    user's, its tracked modes those of the twin (``fe_mode``)."""
+    user's, its tracked modes those of the twin (``fe_mode``).
+
+    Parameters
+    ----------
+    twin : xarray.Dataset
+        Stage 06's ``twin`` (attributes ``tuned_E_Pa``, ``tuned_G_Pa``, ``tuned_rho``
+        and, for the SPEC truss, ``cross_frame_factor``).
+    sensors : array_like of int
+        The measured sensors' nodes.
+    structure : StructureFile, optional
+        A user's structure (default: the SPEC truss).
+
+    Returns
+    -------
+    DamageModel
+        :func:`trussnb.method.localisation.damage_model` of that twin (made once
+        per twin and sensors, then reused).
+    """
     from trussnb.model.fe import FEModel, modal_analysis
     from trussnb.model.structure import build_truss
 
@@ -116,7 +134,7 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
         return None
     disp = open_input(folder, "displacement")
     sensors = np.asarray(disp.node.values, int)
-    d_cfg, l_cfg = params.section("detection"), params.section("localisation")
+    d_cfg, l_cfg = params.typed(DetectionParams), params.typed(LocalisationParams)
     mu = ModeSet.from_modal_id(m_u.sel(mode=list(modes_u)), record)
     md = ModeSet.from_modal_id(m_d.sel(mode=[int(k) for k in sel_d]), record)
     use = np.ones(len(mu.frequency), bool)
@@ -124,22 +142,22 @@ def assess_damage(params, folder: str | Path | None = None, *, record: str = "wh
         from trussnb.model.prior import tested_modes
 
         use = tested_modes(float(m_d.attrs["fs"]))
-    test = detect_change(mu, md, alpha=float(d_cfg["alpha"]),
-                         frequency_allowance=float(d_cfg["frequency_allowance"]),
-                         use_shapes=bool(d_cfg["use_shapes"]), use=use)
+    test = detect_change(mu, md, alpha=d_cfg.alpha,
+                         frequency_allowance=d_cfg.frequency_allowance,
+                         use_shapes=d_cfg.use_shapes, use=use)
     measured = np.isfinite(mu.shapes).all(axis=0) & np.isfinite(md.shapes).all(axis=0)
     if structure is not None:                   # points on the structure's nodes only
         measured &= (sensors >= 1) & (sensors <= len(structure.xyz))
     dm = twin_damage_model(twin, sensors[measured], structure)
-    loc = localise_change(dm, test, use, columns=measured, use_shapes=bool(l_cfg["use_shapes"]),
-                          level=float(l_cfg["level"]), n_refine=int(l_cfg["n_refine"]),
-                          min_shape_gap=float(l_cfg["min_shape_gap"]))
-    if l_cfg["use_shapes"] and np.all(dm.neighbour_gap[use] < float(l_cfg["min_shape_gap"])):
+    loc = localise_change(dm, test, use, columns=measured, use_shapes=l_cfg.use_shapes,
+                          level=l_cfg.level, n_refine=l_cfg.n_refine,
+                          min_shape_gap=l_cfg.min_shape_gap)
+    if l_cfg.use_shapes and np.all(dm.neighbour_gap[use] < l_cfg.min_shape_gap):
         import warnings
 
         warnings.warn("the localisation uses no mode's shape changes: every tracked mode has "
                       "another twin mode within localisation.min_shape_gap "
-                      f"({float(l_cfg['min_shape_gap']):g}; nearest "
+                      f"({l_cfg.min_shape_gap:g}; nearest "
                       f"{np.round(dm.neighbour_gap, 3).tolist()}), so it rests on the "
                       "frequency changes alone (the damage dataset's shape_used)", stacklevel=2)
     n_rank = len(loc.members)
@@ -201,6 +219,11 @@ def damage_summary(ds: xr.Dataset):
     """The ``damage`` dataset as two tables: per mode the frequency change with its
     interval and p-values, the twin's nearest other mode and whether its shape changes are
     in the localisation; and the ranked members with their reduction and group.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Stage 06b's ``damage`` dataset.
 
     Returns
     -------

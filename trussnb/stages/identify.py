@@ -1,27 +1,189 @@
 """Stage 05 (notebook ``05_modal_id``): modal identification of the measured displacements."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from trussnb.io.method_params import ModalParams
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.modal_basics import aligned, best_match
-from trussnb.method.modal_id import identify_modes
+from trussnb.method.modal_id import identify_modes, segment_length
 from trussnb.method.timing import frame_clock_report, to_uniform_clock
 from trussnb.method.uncertainty import bias_corrected_interval, bootstrap_modes, other_modes
 from trussnb.model.prior import fe_prior
 from trussnb.io.worlds import world_of
 from trussnb.stages.table import folder_of, open_input
 
-__all__ = ["identify_case", "records_of", "uncertainty_table"]
+__all__ = ["identify_case", "records_of", "uncertainty_table", "Estimator"]
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """Stage 05's estimator of one case: how a record is identified (§3.4–3.5).
+
+    The one place it is set up. Stage 05 makes it from the case and its measured
+    sensors (:meth:`of_record`); Table 4 and notebook 05 remake it from the stored
+    ``modal_id`` (:meth:`of_modal`), so the truth is identified exactly as the
+    camera's record was — the same rate, segment, estimator, components, sensors,
+    bands and prior shapes.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int
+        Welch segment length [samples] (``modal.nperseg``; a shorter record is
+        analysed in one segment, :func:`~trussnb.method.modal_id.segment_length`).
+    method : {"robust", "classic"}
+        The estimator of :func:`~trussnb.method.modal_id.identify_modes`.
+    components : tuple of str
+        Displacement components stacked into the channels, "z" among them.
+    keep : ndarray of bool, shape (point,)
+        The sensors measured throughout (the channels are these, per component).
+    bands : list of (float, float) or None
+        The FE prior's bands [Hz]; None: every mode the record shows is found.
+    reference_shapes : list of ndarray or None
+        The prior's shapes over the kept channels, unit norm (with ``bands``).
+    """
+
+    fs: float
+    nperseg: int
+    method: str
+    components: tuple[str, ...]
+    keep: np.ndarray
+    bands: list | None
+    reference_shapes: list | None
+
+    @classmethod
+    def of_record(cls, fs: float, nperseg: int, method: str, components, keep,
+                  spec_truss: bool) -> "Estimator":
+        """The estimator of a record: the SPEC truss's FE prior (``spec_truss``) or none.
+
+        Parameters
+        ----------
+        fs : float
+            Sampling rate [Hz].
+        nperseg : int
+            Welch segment length [samples].
+        method : {"robust", "classic"}
+            The estimator.
+        components : sequence of str
+            Components stacked, "z" among them.
+        keep : array_like of bool, shape (point,)
+            The sensors measured throughout.
+        spec_truss : bool
+            The structure is the SPEC truss: bands and shapes of the nominal FE prior
+            (:func:`trussnb.model.prior.fe_prior`); else every mode is found.
+
+        Returns
+        -------
+        Estimator
+        """
+        components, keep = tuple(components), np.asarray(keep, bool)
+        bands = refs = None
+        if spec_truss:
+            bands, shapes = fe_prior(fs, components=components)[1:]
+            keep_ch = np.tile(keep, len(components))
+            refs = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
+        return cls(float(fs), int(nperseg), method, components, keep, bands, refs)
+
+    @classmethod
+    def of_modal(cls, modal: xr.Dataset, *, nperseg: int | None = None) -> "Estimator":
+        """The estimator stage 05 used for ``modal`` (its attributes and measured sensors).
+
+        Parameters
+        ----------
+        modal : xarray.Dataset
+            A ``modal_id`` of the SPEC truss (attributes ``fs``, ``nperseg``, and
+            ``method``, ``components``: without them the "classic" estimator on "z").
+        nperseg : int, optional
+            Another segment length [samples] (default ``modal``'s).
+
+        Returns
+        -------
+        Estimator
+        """
+        return cls.of_record(float(modal.attrs["fs"]), int(nperseg or modal.attrs["nperseg"]),
+                             modal.attrs.get("method", "classic"),
+                             str(modal.attrs.get("components", "z")).split(","),
+                             np.isfinite(modal.shape.values[0, 0]), spec_truss=True)
+
+    @property
+    def vertical_channels(self) -> slice:
+        """The channels of the vertical component "z" among the stacked ones."""
+        n = int(self.keep.sum())
+        iz = self.components.index("z") * n
+        return slice(iz, iz + n)
+
+    def at_points(self, shape: np.ndarray) -> np.ndarray:
+        """A shape's vertical part at every sensor, unit norm (NaN where not measured).
+
+        Parameters
+        ----------
+        shape : ndarray, shape (ch,)
+            A mode's shape over the channels (:meth:`channels`).
+
+        Returns
+        -------
+        ndarray, shape (point,)
+        """
+        out = np.full(len(self.keep), np.nan)
+        z = shape[self.vertical_channels]
+        out[self.keep] = z / np.linalg.norm(z)
+        return out
+
+    def channels(self, by_component) -> np.ndarray:
+        """The record's channels: each component's kept sensors, stacked in order.
+
+        Parameters
+        ----------
+        by_component : sequence of ndarray, shape (time, point)
+            One array per component of :attr:`components`, in that order.
+
+        Returns
+        -------
+        ndarray, shape (time, ch)
+            ch = kept sensors × components.
+        """
+        return np.concatenate([np.asarray(y)[:, self.keep] for y in by_component], axis=1)
+
+    def identify(self, y: np.ndarray):
+        """FDD + EFDD of a record's channels (:meth:`channels`) by this estimator.
+
+        Parameters
+        ----------
+        y : ndarray, shape (time, ch)
+            The record.
+
+        Returns
+        -------
+        list of ModeEstimate
+            One per band (with the prior), else every mode found.
+        """
+        return identify_modes(y, self.fs, self.bands, nperseg=self.nperseg,
+                              reference_shapes=self.reference_shapes, method=self.method)
 
 
 def records_of(params) -> tuple[int | None, ...]:
     """The records analysed: the first ``modal.first_samples`` samples (the
-    paper's Table 4 uses 1200; 0 for none) and the whole record (None)."""
+    paper's Table 4 uses 1200; 0 for none) and the whole record (None).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``modal.first_samples``).
+
+    Returns
+    -------
+    tuple of int or None
+        ``(n, None)``, or ``(None,)`` when ``n`` is 0.
+    """
     n = int(params["modal.first_samples"])
     return (n, None) if n else (None,)
 
@@ -58,9 +220,9 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         sensor without a measurement).
     """
     folder = folder_of(params, folder)
-    m = params.section("modal")
-    conversion = conversion or m["conversion"]
-    n_samples, nperseg, method = records_of(params), int(m["nperseg"]), m["method"]
+    m = params.typed(ModalParams)
+    conversion = conversion or m.conversion
+    n_samples, nperseg, method = records_of(params), m.nperseg, m.method
     disp = open_input(folder, "displacement")
     world = world_of(params)
     if (world.reference_optional and conversion == "proposed"
@@ -79,30 +241,21 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     clock = frame_clock_report(disp.time.values)
     fs = clock["fs"]
     resampled = not clock["uniform"]
-    # the SPEC truss's FE prior gives bands and shapes; a user's structure has none: every
-    # mode the record shows is found (trussnb.method.mode_detection)
-    bands, shapes = ((None, None) if not world.spec_truss
-                     else fe_prior(fs, components=components)[1:])
     n_pt = ys[0].shape[1]
     keep = np.all([np.isfinite(y).all(0) for y in ys], axis=0)   # sensors measured throughout
     n_keep = int(keep.sum())
     if n_keep < 3:
         raise ValueError(f"{params.case}: only {n_keep} sensors have a measurement")
-    keep_ch = np.tile(keep, len(components))
-    refs = (None if not world.spec_truss
-            else [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes])
-    y_all = np.concatenate([y[:, keep] for y in ys], axis=1)
+    # the SPEC truss's FE prior gives bands and shapes; a user's structure has none: every
+    # mode the record shows is found (trussnb.method.mode_detection)
+    est = Estimator.of_record(fs, nperseg, method, components, keep, world.spec_truss)
+    y_all = est.channels(ys)
     if resampled:
         y_all, _ = to_uniform_clock(y_all, disp.time.values, fs)
-    iz = components.index("z") * n_keep
     labels = ["whole" if n is None or n >= len(y_all) else f"first_{n}" for n in n_samples]
     if len(set(labels)) != len(labels):
         raise ValueError(f"records {n_samples} are not distinct for {len(y_all)} samples")
-    rec = []
-    for n in n_samples:
-        y = y_all[:n]
-        rec.append(identify_modes(y, fs, bands, nperseg=min(nperseg, len(y)),
-                                  reference_shapes=refs, method=method))
+    rec = [est.identify(y_all[:n]) for n in n_samples]
     if world.finds_every_mode:
         n_seg = max(1, (len(y_all) - nperseg) // (nperseg // 2) + 1)
         if n_seg < 10:
@@ -120,22 +273,17 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         n_modes = min(len(r) for r in rec)
         rec = [r[:n_modes] for r in rec]
 
-    def vertical(shape):
-        out = np.full(n_pt, np.nan)
-        z = shape[iz:iz + n_keep]
-        out[keep] = z / np.linalg.norm(z)
-        return out
+    vertical = est.at_points
 
     # the other modes the whole record shows: the bootstrap simulates them, and V2's
     # lateral-torsional neighbour tunes the localisation twin's cross frames in stage 06
     # (trussnb.method.cross_frames)
     oth = None
     if world.spec_truss and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
-        oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=min(nperseg, len(y_all)))
+        oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=nperseg)
     # how sure: a parametric bootstrap of each record with the same estimator
-    n_boot = int(m["bootstrap"])
-    unc = [_bootstrap(y_all[:n], fs, r, bands, refs, nperseg, method, n_boot,
-                      float(m["ci_level"]), params.seed, vertical,
+    n_boot = m.bootstrap
+    unc = [_bootstrap(y_all[:n], est, r, n_boot, m.ci_level, params.seed, vertical,
                       others=oth if k == len(rec) - 1 and oth is not None else True)
            if n_boot and r else None
            for k, (n, r) in enumerate(zip(n_samples, rec))]
@@ -167,7 +315,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                   if world.reference_optional and "note" in disp.attrs else {})})
     if any(u is not None for u in unc):
         ds = ds.merge(_uncertainty_dataset(unc, ds, n_boot))
-        ds.attrs.update(ci_level=float(m["ci_level"]), bootstrap=n_boot,
+        ds.attrs.update(ci_level=m.ci_level, bootstrap=n_boot,
                         uncertainty="parametric bootstrap of the record "
                                     "(trussnb.method.uncertainty)")
     if oth is not None:
@@ -184,7 +332,8 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     if world.finds_every_mode:   # the spectrum the modes were found on (the whole record)
         from trussnb.method.modal_id import svd_spectrum
 
-        f, S, _, _ = svd_spectrum(y_all, fs, nperseg=min(nperseg, len(y_all)))
+        f, S, _, _ = svd_spectrum(y_all, fs, nperseg=segment_length(len(y_all), nperseg,
+                                                                    warn=False))
         n_sv = min(3, S.shape[1])
         ds["singular_values"] = (("frequency", "singular"), S[:, :n_sv],
                                  cv.attrs("m2/Hz", "singular values of the CSD matrix (whole "
@@ -264,16 +413,14 @@ def _finite(modes):
     return [e for e in modes if np.isfinite(e.frequency_efdd)]
 
 
-def _bootstrap(y, fs, modes, bands, refs, nperseg, method, n_boot, level, seed, vertical,
-               others=True):
-    """One record's bootstrap: per mode its uncertainties, and the samples of the
-    frequencies, damping ratios and vertical shapes at the points (B, K[, point]);
-    ``others`` as :func:`trussnb.method.uncertainty.bootstrap_modes` takes them."""
-    nper = min(nperseg, len(y))
-
-    def identify(rec):
-        return identify_modes(rec, fs, bands, nperseg=nper, reference_shapes=refs,
-                              method=method)
+def _bootstrap(y, est: Estimator, modes, n_boot, level, seed, vertical, others=True):
+    """One record's bootstrap by the estimator ``est``: per mode its uncertainties, and
+    the samples of the frequencies, damping ratios and vertical shapes at the points
+    (B, K[, point]); ``others`` as :func:`trussnb.method.uncertainty.bootstrap_modes`
+    takes them."""
+    fs, bands = est.fs, est.bands
+    nper = segment_length(len(y), est.nperseg, warn=False)   # the identification has said so
+    identify = est.identify
     ok = [k for k, e in enumerate(modes) if np.isfinite(e.frequency_efdd)]
     if not ok:
         return None
@@ -347,6 +494,13 @@ def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int) -> xr.Dataset:
 def uncertainty_table(modal: xr.Dataset, record: str | None = None):
     """Each mode's estimates with their bootstrap standard error, bias and interval
     (``modal_id`` of stage 05; the last record by default).
+
+    Parameters
+    ----------
+    modal : xarray.Dataset
+        Stage 05's ``modal_id`` (with its bootstrap).
+    record : str, optional
+        The record (default: the last).
 
     Returns
     -------

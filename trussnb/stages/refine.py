@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from trussnb.io.method_params import CalibrationParams
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.calibration import dlt
@@ -27,6 +28,8 @@ def refine_case(params, folder: str | Path | None = None, *, progress: bool = Tr
         scaled to the video); ``Params.seed`` its seed.
     folder : path, optional
         The case folder (default: that of ``params``).
+    progress : bool, optional
+        Show the GA's progress bar.
 
     Returns
     -------
@@ -39,11 +42,11 @@ def refine_case(params, folder: str | Path | None = None, *, progress: bool = Tr
     c = open_input(folder, "calibration")
     pts = {"labels": list(c.point.values), "nodes": c.node.values, "role": list(c.role.values),
            "uv": c.picked_uv.values, "xyz": c.nominal_xyz.values}
-    g = params.section("calibration")
+    g = params.typed(CalibrationParams)
     scale = int(c.attrs["image_width"]) / 1920.0
-    res = refine_points(pts["uv"], pts["xyz"], pop_size=g["ga_pop_size"],
-                        n_gen=g["ga_generations"], crossover_prob=g["ga_crossover"],
-                        bound_px=g["ga_bound_px"] * scale, seed=params.seed,
+    res = refine_points(pts["uv"], pts["xyz"], pop_size=g.ga_pop_size,
+                        n_gen=g.ga_generations, crossover_prob=g.ga_crossover,
+                        bound_px=g.ga_bound_px * scale, seed=params.seed,
                         labels=pts["labels"], progress=progress)
     cal = dlt(res.uv, pts["xyz"], check=False)
     ds = xr.Dataset(

@@ -103,13 +103,39 @@ class Stage:
 
     def load(self, world=None) -> Callable:
         """The row's function (imported on demand); in a user's world (``world``: a
-        :class:`~trussnb.io.worlds.World` or its name) its ``user_function``, if any."""
+        :class:`~trussnb.io.worlds.World` or its name) its ``user_function``, if any.
+
+        Parameters
+        ----------
+        world : World or str, optional
+            The world the row runs in.
+
+        Returns
+        -------
+        callable
+            The function ``module:name`` names.
+        """
         spec = (self.user_function if self.user_function and world is not None
                 and world_of(world).user else self.function)
         module, _, func = spec.partition(":")
         return getattr(importlib.import_module(module), func)
 
     def runs_on(self, reference: bool, world: str | None = None) -> bool:
+        """Whether the row runs on a case.
+
+        Parameters
+        ----------
+        reference : bool
+            The case is the reference case.
+        world : str, optional
+            The case's world (in a user's world: the row's ``user`` flag alone).
+
+        Returns
+        -------
+        bool
+            ``cases`` is "all", or "reference" on the reference case, or
+            "damaged" on another.
+        """
         if world is not None and world_of(world).user:
             return self.user
         return self.cases == "all" or (self.cases == "reference") == reference
@@ -180,7 +206,23 @@ NOTEBOOKS: tuple[str, ...] = tuple(dict.fromkeys(s.notebook for s in STAGES))
 
 
 def stage(name: str) -> Stage:
-    """The row called ``name``."""
+    """The row called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The stage's name.
+
+    Returns
+    -------
+    Stage
+        Its row of :data:`STAGES`.
+
+    Raises
+    ------
+    KeyError
+        No row has that name (lists the names).
+    """
     for s in STAGES:
         if s.name == name:
             return s
@@ -188,12 +230,38 @@ def stage(name: str) -> Stage:
 
 
 def is_reference(case: str) -> bool:
-    """Whether ``case`` is the reference case."""
+    """Whether ``case`` is the reference case.
+
+    Parameters
+    ----------
+    case : str
+        The case's name.
+
+    Returns
+    -------
+    bool
+        ``case == REFERENCE_CASE``.
+    """
     return case == REFERENCE_CASE
 
 
 def stages_of(notebook: str, case: str | None = None, world: str | None = None) -> list[Stage]:
-    """The rows a notebook runs (on ``case`` in ``world``, if given), in order."""
+    """The rows a notebook runs (on ``case`` in ``world``, if given), in order.
+
+    Parameters
+    ----------
+    notebook : str
+        The notebook (``NN_name``).
+    case : str, optional
+        Only the rows that run on this case.
+    world : str, optional
+        The case's world.
+
+    Returns
+    -------
+    list of Stage
+        The rows.
+    """
     rows = [s for s in STAGES if s.notebook == notebook]
     if case is not None or (world is not None and world_of(world).user):
         rows = [s for s in rows if s.runs_on(case is not None and is_reference(case), world)]
@@ -202,7 +270,22 @@ def stages_of(notebook: str, case: str | None = None, world: str | None = None) 
 
 def writes_of(row: Stage, case: str, world: str | None = None) -> tuple[str, ...]:
     """The dataset keys ``row`` writes on ``case`` (in ``world``: a user case writes no
-    truth and no reference)."""
+    truth and no reference).
+
+    Parameters
+    ----------
+    row : Stage
+        The row.
+    case : str
+        The case.
+    world : str, optional
+        The case's world (one without a truth writes no evaluation dataset).
+
+    Returns
+    -------
+    tuple of str
+        The keys (empty if the row does not run on the case).
+    """
     if not row.runs_on(is_reference(case), world):
         return ()
     if world is not None and not world_of(world).truth:
@@ -211,23 +294,69 @@ def writes_of(row: Stage, case: str, world: str | None = None) -> tuple[str, ...
 
 
 def case_datasets(case: str, world: str | None = None) -> list[str]:
-    """Every dataset key a complete run of ``case`` (in ``world``) leaves in its folder."""
+    """Every dataset key a complete run of ``case`` (in ``world``) leaves in its folder.
+
+    Parameters
+    ----------
+    case : str
+        The case.
+    world : str, optional
+        Its world.
+
+    Returns
+    -------
+    list of str
+        The keys, in stage order.
+    """
     return [k for s in STAGES for k in writes_of(s, case, world)]
 
 
 def optional_datasets(case: str, world: str | None = None) -> list[str]:
     """Those of :func:`case_datasets` a complete run of ``case`` may leave out
-    (:attr:`Stage.optional_writes`)."""
+    (:attr:`Stage.optional_writes`).
+
+    Parameters
+    ----------
+    case : str
+        The case.
+    world : str, optional
+        Its world.
+
+    Returns
+    -------
+    list of str
+        The keys.
+    """
     return [k for s in STAGES for k in writes_of(s, case, world) if k in s.optional_writes]
 
 
 def notebook_needs_reference(notebook: str) -> bool:
-    """Whether a damaged case's ``notebook`` reads a dataset of the reference case."""
+    """Whether a damaged case's ``notebook`` reads a dataset of the reference case.
+
+    Parameters
+    ----------
+    notebook : str
+        The notebook (``NN_name``).
+
+    Returns
+    -------
+    bool
+        One of its rows has ``reference_reads``.
+    """
     return any(s.reference_reads for s in stages_of(notebook))
 
 
 def notebook_table(notebook: str, case: str | None = None, world: str | None = None):
     """The rows of :data:`STAGES` a notebook runs, as a table to show in it.
+
+    Parameters
+    ----------
+    notebook : str
+        The notebook (``NN_name``).
+    case : str, optional
+        The case it runs on (not one of Table 1's: a user case).
+    world : str, optional
+        The case's world.
 
     Returns
     -------
@@ -263,7 +392,18 @@ def notebook_table(notebook: str, case: str | None = None, world: str | None = N
 
 
 def reference_folder(folder: str | Path) -> Path:
-    """The reference case's folder beside a case folder (the same profile)."""
+    """The reference case's folder beside a case folder (the same profile).
+
+    Parameters
+    ----------
+    folder : path
+        A case folder.
+
+    Returns
+    -------
+    Path
+        ``folder.parent / REFERENCE_CASE``.
+    """
     return Path(folder).parent / REFERENCE_CASE
 
 
@@ -295,6 +435,20 @@ def baseline_folder(params, folder: str | Path | None = None) -> Path | None:
 
 def baseline_dataset(params, key: str, folder: str | Path | None = None):
     """Dataset ``key`` of the case this one reuses (:func:`baseline_folder`).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    key : str
+        The dataset.
+    folder : path, optional
+        The case's folder (default: that of ``params``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The baseline's dataset.
 
     Raises
     ------
@@ -351,18 +505,60 @@ def run_stage(name: str, params, folder: str | Path | None = None, **kwargs):
 
 
 def folder_of(params, folder: str | Path | None) -> Path:
-    """``folder``, or the case folder of ``params`` (its case and profile)."""
+    """``folder``, or the case folder of ``params`` (its case and profile).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path or None
+        The folder given.
+
+    Returns
+    -------
+    Path
+        The case folder (its world's).
+    """
     return (Path(folder) if folder is not None
             else case_dir(params.case, params.profile, params.world))
 
 
 def video_of(params, folder: str | Path) -> Path:
-    """The video the stages track: the case folder's, or the params' ``video.file``."""
+    """The video the stages track: the case folder's, or the params' ``video.file``.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path
+        The case folder.
+
+    Returns
+    -------
+    Path
+        :func:`trussnb.io.case.case_video`.
+    """
     return case_video(folder, params["video.file"], case=params.case)
 
 
 def writer_of(key: str) -> Stage:
-    """The row that writes dataset ``key``."""
+    """The row that writes dataset ``key``.
+
+    Parameters
+    ----------
+    key : str
+        The dataset.
+
+    Returns
+    -------
+    Stage
+        The first row writing it (on any case).
+
+    Raises
+    ------
+    KeyError
+        No row writes it.
+    """
     for s in STAGES:
         if key in s.writes + s.reference_writes:
             return s
@@ -371,6 +567,18 @@ def writer_of(key: str) -> Stage:
 
 def stage_input(folder: str | Path, key: str) -> Path:
     """The path of dataset ``key`` in a case folder, which a stage is about to read.
+
+    Parameters
+    ----------
+    folder : path
+        The case folder.
+    key : str
+        The dataset.
+
+    Returns
+    -------
+    Path
+        The file, which exists.
 
     Raises
     ------
@@ -386,12 +594,37 @@ def stage_input(folder: str | Path, key: str) -> Path:
 
 
 def open_input(folder: str | Path, key: str):
-    """:func:`stage_input`, opened (:func:`trussnb.io.conventions.open_dataset`)."""
+    """:func:`stage_input`, opened (:func:`trussnb.io.conventions.open_dataset`).
+
+    Parameters
+    ----------
+    folder : path
+        The case folder.
+    key : str
+        The dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset, loaded.
+    """
     return open_dataset(stage_input(folder, key))
 
 
 def reference_dataset(folder: str | Path, key: str):
     """Dataset ``key`` of the reference case (a damaged case reuses it).
+
+    Parameters
+    ----------
+    folder : path
+        A case folder (the reference case's is beside it).
+    key : str
+        The dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        The reference case's dataset.
 
     Raises
     ------

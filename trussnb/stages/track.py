@@ -18,19 +18,19 @@ import xarray as xr
 
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file, point_rois, read_points
-from trussnb.io.params import schema_defaults
+from trussnb.io.method_params import TrackingParams
+from trussnb.io.params import default_params, schema_defaults
 from trussnb.io.video import VideoReader, frame_timestamps
-from trussnb.method.dic import track_subsets
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.timing import frame_clock_report, to_frame_clock
-from trussnb.method.tracking import (TrackingError, TrackingSettings, apply_rotation_factor,
-                                     track_video)
+from trussnb.method.tracking import TrackingError, TrackingSettings, rotation_factor
 from trussnb.stages.calibrate import lens_of, to_ideal, to_image
 from trussnb.stages.table import folder_of, open_input, video_of
+from trussnb.stages.video_tracking import track_subsets, track_video
 
 __all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
            "track_points_file", "remove_camera_motion", "rolling_shutter_correction",
-           "with_frame_stamps", "ideal_positions", "lost_points",
+           "with_frame_stamps", "ideal_positions", "lost_points", "apply_rotation_factor",
            "STATION_PAIRS"]
 
 #: (bottom, top) sensors of one station each: the pairs of Eq. 1's factor.
@@ -43,9 +43,10 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
 
     Parameters
     ----------
-    tracking : Params, mapping or None
+    tracking : Params, TrackingParams, mapping or None
         A case's :class:`~trussnb.io.params.Params` (its ``tracking``
-        section is used), the section itself as a mapping, or None for the
+        section is used), its :class:`~trussnb.io.method_params.TrackingParams`,
+        the section itself as a mapping (every key, no other), or None for the
         schema's defaults (``params/defaults.yaml``, no profile).
     width : int
         Width of the video [px]; sizes given in px of a 1920-wide image
@@ -56,21 +57,71 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
         *this* video (not scaled), e.g. ``rmse_filter=False``.
     """
     if tracking is None:
-        t = schema_defaults("tracking")
-    elif hasattr(tracking, "section"):
-        t = tracking.section("tracking")
+        t = default_params(TrackingParams)
+    elif isinstance(tracking, TrackingParams):
+        t = tracking
+    elif hasattr(tracking, "typed"):
+        t = tracking.typed(TrackingParams)
     else:
-        t = dict(tracking)
-    k = width / 1920.0
-    odd = lambda x: max(5, int(round(x * k)) | 1)  # noqa: E731
-    kw = dict(roi_size=odd(t["roi_size_px"]), detector=t["detector"],
-              max_features=t["max_features"], quality_level=t["quality_level"],
-              min_distance=max(1.0, t["min_distance_px"] * k), win_size=odd(t["win_size_px"]),
-              levels=t["levels"], fb_max_px=t["fb_max_px"], rmse_filter=t["rmse_filter"],
-              rmse_two_sided=t["rmse_two_sided"], svd_filter=t["svd_filter"],
-              svd_min=t["svd_min"])
-    kw.update(overrides)
-    return TrackingSettings(**kw)
+        t = TrackingParams.from_section(tracking)
+    return TrackingSettings.scaled(t, width / 1920.0, **overrides)
+
+
+def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Dataset:
+    """Eq. 1: divide each point's pixel response by its station's y′/y factor.
+
+    The factor is :func:`rotation_factor` of the tracked positions of a
+    station's bottom and top point and applies to both. The measured
+    response is kept as ``displacement_px_measured``; ``rotation_factor``
+    (time, point) is added.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tracking (:func:`~trussnb.stages.video_tracking.track_video`) (``reference_uv`` and
+        ``displacement_px`` [px] are used).
+    pairs : list of tuple of str
+        (bottom, top) point labels of one station each (e.g. S1 and S9).
+
+    Returns
+    -------
+    xarray.Dataset
+        A copy of ``ds`` whose ``displacement_px`` (time, point, axis) [px] is
+        divided by the factor, with ``displacement_px_measured`` (time, point,
+        axis) [px] and ``rotation_factor`` (time, point) [1] (1 for points in
+        no pair or left uncorrected).
+
+    Raises
+    ------
+    ValueError
+        A label of ``pairs`` is not a point of ``ds``.
+
+    Warns
+    -----
+    UserWarning
+        A pair with a point without a measurement (NaN) in some frame: both
+        are left uncorrected.
+    """
+    ds = ds.copy()
+    pos = ds.reference_uv.values[None] + ds.displacement_px.values
+    labels = [str(p) for p in ds.point.values]
+    factor = np.ones(ds.displacement_px.shape[:2])
+    for b, t in pairs:
+        i, j = labels.index(b), labels.index(t)
+        if not (np.isfinite(pos[:, i]).all() and np.isfinite(pos[:, j]).all()):
+            warnings.warn(f"Eq. 1 factor of {b}/{t} not computed: one of them has no "
+                          f"measurement; {b} and {t} are left uncorrected", stacklevel=2)
+            continue
+        f = rotation_factor(pos[:, i], pos[:, j])
+        factor[:, i] = factor[:, j] = f
+    ds["displacement_px_measured"] = ds.displacement_px.copy()
+    ds["displacement_px_measured"].attrs = cv.attrs("px", "mean displacement of the kept "
+                                                    "tracks, before Eq. 1")
+    ds["rotation_factor"] = (("time", "point"), factor,
+                             cv.attrs("1", "out-of-plane rotation factor y'/y (Eq. 1)"))
+    ds["displacement_px"] = ds.displacement_px / ds.rotation_factor
+    ds["displacement_px"].attrs = cv.attrs("px", "displacement divided by the Eq. 1 factor")
+    return ds
 
 
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
@@ -100,7 +151,7 @@ def lost_points(ds: xr.Dataset) -> list[str]:
     Parameters
     ----------
     ds : xarray.Dataset
-        A tracking (:func:`~trussnb.method.tracking.track_video` or the DIC
+        A tracking (:func:`~trussnb.stages.video_tracking.track_video` or the DIC
         tracker's), with ``displacement_px`` (time, point, axis) [px].
 
     Returns
@@ -420,7 +471,7 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     ------
     trussnb.method.tracking.TrackingError
         A point has no valid frame (unless ``allow_lost``), or as
-        :func:`~trussnb.method.tracking.track_video`; nothing is written.
+        :func:`~trussnb.stages.video_tracking.track_video`; nothing is written.
     """
     pts = read_points(points_csv)
     if settings is None:

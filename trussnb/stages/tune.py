@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from trussnb.io.method_params import TwinParams
 from trussnb.io import conventions as cv
 from trussnb.io.case import case_file
 from trussnb.method.modal_id import mac
@@ -56,7 +57,8 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
     phi_all, phi = phi, phi[:, measured]
     truss = build_truss()
     model = FEModel.from_truss(truss)
-    sweep = sweep_shear_ratio(model, truss.sensor_nodes[measured])
+    sweep = sweep_shear_ratio(model, truss.sensor_nodes[measured], E=YOUNGS_MODULUS,
+                              G=SHEAR_MODULUS, density=DENSITY)
     res = exhaustive_search(sweep, f_exp, phi)
     cf = _cross_frames(model, truss.sensor_nodes[measured], res, f_exp, phi,
                        open_input(folder, "modal_id"), measured)
@@ -92,7 +94,21 @@ def _at_measured(shapes: np.ndarray, measured: np.ndarray) -> np.ndarray:
 def paired_modes(m: xr.Dataset, min_mac: float) -> np.ndarray:
     """Indices of a user case's found modes that enter Eq. 13: those paired with a
     structure FE mode (``fe_mode``, stage 05) at MAC ≥ ``min_mac``, one per FE mode
-    (the higher MAC where two found modes pair with the same one), by frequency."""
+    (the higher MAC where two found modes pair with the same one), by frequency.
+
+    Parameters
+    ----------
+    m : xarray.Dataset
+        One record of stage 05's ``modal_id`` (``fe_mode``, ``mac_prior``,
+        ``frequency_efdd``).
+    min_mac : float
+        The least MAC of a pair [1].
+
+    Returns
+    -------
+    ndarray of int
+        The found modes' indices, in their order (empty without ``fe_mode``).
+    """
     if "fe_mode" not in m:
         return np.zeros(0, int)
     fe, mp = m.fe_mode.values, m.mac_prior.values
@@ -122,6 +138,15 @@ def tune_user_twin(params, folder: str | Path | None = None, *, record: str = "w
     each baseline twin mode matched to this visit's found mode of highest MAC
     (at least ``twin.pair_min_mac``), its frequency change [%] and that MAC.
 
+    Parameters
+    ----------
+    params : Params
+        The user case's parameters.
+    folder : path, optional
+        Its case folder (default: that of ``params``).
+    record : str, optional
+        The ``modal_id`` record tuned on.
+
     Returns
     -------
     xarray.Dataset or None
@@ -142,7 +167,7 @@ def tune_user_twin(params, folder: str | Path | None = None, *, record: str = "w
     from trussnb.model.structure_file import read_structure
 
     folder = folder_of(params, folder)
-    min_mac = float(params["twin.pair_min_mac"])
+    min_mac = params.typed(TwinParams).pair_min_mac
     baseline = str(params["case.baseline"])
     base = baseline_folder(params, folder)
     if base is not None:
@@ -189,7 +214,7 @@ def tune_user_twin(params, folder: str | Path | None = None, *, record: str = "w
 
 def _write_twin(params, folder, res, sweep, f_exp, phi_all, measured, modes, points, E, G,
                 rho, *, record, extra=None, attrs=None) -> xr.Dataset:
-    tolerance = float(params["twin.tolerance"])
+    tolerance = params.typed(TwinParams).tolerance
     phi = phi_all[:, measured]
     f0, s0 = sweep.frequencies(1.0), sweep.mode_shapes(1.0)
     near = res.J_grid_min_per_c <= res.J + tolerance * abs(res.J) + 1e-12
@@ -269,6 +294,11 @@ def twin_table(twin: xr.Dataset):
     """Table 5 of a ``twin`` dataset: per mode the experiment's, the untuned and the tuned
     twin's frequencies [Hz] and MACs (a user case's: also its structure FE mode; a later
     visit's: its frequencies against its baseline's, the change [%] and that MAC).
+
+    Parameters
+    ----------
+    twin : xarray.Dataset
+        A ``twin`` dataset (stage 06).
 
     Returns
     -------

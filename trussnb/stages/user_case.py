@@ -83,7 +83,18 @@ _COPLANAR_RATIO = 1e-3          # smallest / largest spread of the control point
 
 
 def user_input_dir(name: str) -> Path:
-    """The input folder of user case ``name``."""
+    """The input folder of user case ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The case's name.
+
+    Returns
+    -------
+    Path
+        ``<outputs>/user/cases/<name>`` (:func:`trussnb.io.params.user_cases_dir`).
+    """
     from trussnb.io.params import user_cases_dir
 
     return user_cases_dir() / name
@@ -195,6 +206,18 @@ MIN_REFERENCE_SAMPLES = 10
 
 def read_reference_sensors(path, measurement_labels) -> ReferenceSensors:
     """Read and check ``reference_sensors.csv`` (module docstring).
+
+    Parameters
+    ----------
+    path : path
+        The CSV.
+    measurement_labels : iterable of str
+        The case's measurement points (each sensor must be on one).
+
+    Returns
+    -------
+    ReferenceSensors
+        The clock [s], each sensor's point and direction, and the records [m].
 
     Raises
     ------
@@ -386,7 +409,7 @@ def _records_rate(rec: Records, fs: float | None) -> float:
 
 
 def identify_records(path, fs: float | None = None, bands=None, *, out=None,
-                     nperseg: int = 512, write: bool = True):
+                     nperseg: int | None = None, write: bool = True):
     """The modes of records in a CSV: :func:`~trussnb.method.modal_id.identify_modes`,
     written as stage 05 writes a user case's.
 
@@ -407,8 +430,10 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
         The folder written (created): :data:`RECORD_OUTPUTS`; default
         ``<stem>_modes`` beside the CSV.
     nperseg : int, optional
-        Welch segment length [samples] (resolution fs / nperseg); the records
-        need at least this many samples.
+        Welch segment length [samples] (resolution fs / nperseg); default the
+        schema's ``modal.nperseg``. A record shorter than it is analysed in one
+        segment of the whole record, with a warning
+        (:func:`~trussnb.method.modal_id.segment_length`).
     write : bool, optional
         Write the files (False: only return the dataset).
 
@@ -426,25 +451,29 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
     ------
     CaseError
         As :func:`read_records`; no rate, a non-uniform or contradicting time
-        column, fewer samples than ``nperseg``.
+        column.
     trussnb.method.modal_basics.ModalIDError
         From :func:`~trussnb.method.modal_id.identify_modes` (a bad band, one
-        channel without bands, …), or no mode found.
+        channel without bands, a record of fewer than
+        :data:`~trussnb.method.modal_id.MIN_SEGMENT` samples, …), or no mode found.
     """
     import xarray as xr
 
     from trussnb.io import conventions as cv
     from trussnb.method.modal_basics import ModalIDError
-    from trussnb.method.modal_id import identify_modes, svd_spectrum
+    from trussnb.io.params import schema_defaults
+    from trussnb.method.modal_id import identify_modes, segment_length, svd_spectrum
     from trussnb.stages.export import export_modes
 
     rec = read_records(path)
     rate = _records_rate(rec, fs)
     n, n_ch = rec.data.shape
-    if n < nperseg:
-        raise CaseError(f"{rec.path}: {n} samples, fewer than the Welch segment length "
-                        f"{nperseg} (nperseg, --nperseg): give a longer record, or a shorter "
-                        f"segment (a coarser resolution)")
+    if nperseg is None:
+        nperseg = schema_defaults("modal")["nperseg"]
+    try:
+        nperseg = segment_length(n, nperseg, fs=rate)
+    except ModalIDError as exc:
+        raise ModalIDError(f"{rec.path}: {exc}") from None
     y = rec.data
     modes = identify_modes(y, rate, bands, nperseg=nperseg)
     if not modes:
@@ -517,12 +546,19 @@ def check_user_inputs(video, control_points, measurement_points, fixed_points=No
     structure : path, optional
         A structure file (:mod:`trussnb.model.structure_file`); the point files
         may then give a ``node`` column instead of (or besides) X, Y, Z.
+    reference_sensors : path, optional
+        Contact sensors' records (:func:`read_reference_sensors`), spanning at
+        least half the video.
+    rois : path, optional
+        The measurement points' own ROI rectangles, inside the frame.
 
     Returns
     -------
     dict
-        ``size`` (width, height) [px], ``fps``, ``n_frames`` and the point tables
-        (``control``, ``measurement``, ``fixed``: :class:`~trussnb.io.case.PointsTable`).
+        ``size`` (width, height) [px], ``fps``, ``n_frames``, the point tables
+        (``control``, ``measurement``, ``fixed``: :class:`~trussnb.io.case.PointsTable`),
+        ``structure`` (the StructureFile or None) and ``reference``
+        (:class:`ReferenceSensors` or None).
 
     Raises
     ------
@@ -782,6 +818,8 @@ def import_case(params, folder, *, force: bool = False, jobs: int = 1,
         A user case's (world ``user``).
     folder : path
         The results folder (``<outputs>/user/<profile>/<case>``).
+    force, jobs, progress
+        Accepted and not used (see above).
 
     Returns
     -------

@@ -25,7 +25,18 @@ __all__ = ["found_modes_table", "user_cases_with_results", "user_summary", "user
 def found_modes_table(modal: xr.Dataset) -> pd.DataFrame:
     """A user case's found modes (the whole record): FDD and EFDD frequency [Hz], EFDD
     damping [%], the singular value each was picked on and, with a structure file, the
-    FE mode each is paired with, its frequency [Hz] and their MAC."""
+    FE mode each is paired with, its frequency [Hz] and their MAC.
+
+    Parameters
+    ----------
+    modal : xarray.Dataset
+        The case's ``modal_id`` (stage 05).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per found mode.
+    """
     r = modal.isel(record=-1)
     cols = {"FDD [Hz]": r.frequency_fdd.values, "EFDD [Hz]": r.frequency_efdd.values,
             "damping [%]": 100 * r.damping_efdd.values,
@@ -42,7 +53,20 @@ def _open(case: str, profile: str, key: str) -> xr.Dataset | None:
 
 
 def user_cases_with_results(profile: str, cases: Sequence[str] | None = None) -> list[str]:
-    """The user cases (``cases``, default all) whose modes stage 05 saved."""
+    """The user cases (``cases``, default all) whose modes stage 05 saved.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str, optional
+        The cases looked at (default: every user case).
+
+    Returns
+    -------
+    list of str
+        Those with a ``modal_id``, in their order.
+    """
     from trussnb.io.params import user_cases
 
     return [c for c in (user_cases() if cases is None else cases)
@@ -53,7 +77,20 @@ def user_summary(profile: str, cases: Sequence[str]) -> pd.DataFrame:
     """One row per user case: its baseline, the conversion its modes came from and why
     (stage 04's note: with or without reference sensors), the Eq. 10 fit on its own
     sensors (error std before and after [1e-4 m], against the sensors it was fitted on),
-    the modes found and the twin's factors (E/ρ, G/E; a later visit: its baseline's)."""
+    the modes found and the twin's factors (E/ρ, G/E; a later visit: its baseline's).
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str
+        The cases (each with a ``modal_id``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case (None where a dataset is missing).
+    """
     rows = {}
     for c in cases:
         m = _open(c, profile, "modal_id")
@@ -73,7 +110,20 @@ def user_summary(profile: str, cases: Sequence[str]) -> pd.DataFrame:
 
 
 def user_modes(profile: str, cases: Sequence[str]) -> pd.DataFrame:
-    """Every user case's found modes (:func:`found_modes_table`), one table."""
+    """Every user case's found modes (:func:`found_modes_table`), one table.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str
+        The cases (each with a ``modal_id``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by (case, mode); empty without cases.
+    """
     parts = {c: found_modes_table(_open(c, profile, "modal_id")) for c in cases}
     return pd.concat(parts, names=["case", "mode"]) if parts else pd.DataFrame()
 
@@ -81,7 +131,21 @@ def user_modes(profile: str, cases: Sequence[str]) -> pd.DataFrame:
 def user_changes(profile: str, cases: Sequence[str]) -> pd.DataFrame:
     """The later visits' modes against their baselines' (stage 06's ``twin`` of a visit:
     baseline and visit frequencies [Hz], the change [%], their MAC and the baseline
-    twin's frequency [Hz]); empty when no case has a baseline."""
+    twin's frequency [Hz]); empty when no case has a baseline.
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    cases : sequence of str
+        The cases.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`trussnb.stages.tune.twin_table` of each later visit, indexed by
+        (visit, mode).
+    """
     from trussnb.stages.tune import twin_table
 
     parts = {}

@@ -25,8 +25,45 @@ def composite_frame(out, pixels, starts, member, k_idx, frac, s0, rx, ry, rz, in
                     n_ang, tex_pad, radius, light, psf_sigma):
     """Shade and composite every covered pixel into ``out`` (flat, background).
 
-    P : (n_members, n_samples, 3) float32, deflected axis samples relative to
-        the optical centre; twist : (n_members, n_samples) torsion angles.
+    Parameters
+    ----------
+    out : ndarray, shape (H W,)
+        The frame, flat, holding the background; the tubes are composited over it
+        in place.
+    pixels, starts : ndarray of int, shape (n_pixels,)
+        Each covered pixel's flat index and its first fragment (the fragments are
+        sorted by pixel, then front to back).
+    member, k_idx, frac : ndarray, shape (n_fragments,)
+        Each fragment's member, axis-sample segment and fraction [1] along it.
+    s0 : ndarray, shape (n_fragments,)
+        Its position along the undeformed member [1] (0 … 1).
+    rx, ry, rz : ndarray, shape (n_fragments,)
+        Its pixel's unit ray (world).
+    inv_fp : ndarray, shape (n_fragments,)
+        Pixels per metre across the ray at the member [px/m].
+    e2, e3 : ndarray, shape (n_fragments, 3)
+        The member's cross-section axes (the texture's angle origin).
+    len_texels, len_m : ndarray, shape (n_fragments,)
+        The member's length in texels and [m].
+    P : ndarray, shape (n_members, n_samples, 3), float32
+        Deflected axis samples relative to the optical centre [m].
+    twist : ndarray, shape (n_members, n_samples), float32
+        Torsion angles [rad].
+    atlas : ndarray, float32
+        Every member's albedo texture (rows: arc length, ``n_ang + 1`` columns with
+        the wrap column), stacked and flat.
+    tex_offset : ndarray of int, shape (n_members,)
+        Each member's first row in the atlas.
+    tex_rows_f : ndarray, shape (n_members,), float32
+        Each member's last row that can be interpolated.
+    n_ang, tex_pad : int
+        Texels around a tube, and rows beyond each end.
+    radius : float
+        The tubes' outer radius [m].
+    light : ndarray, shape (3,)
+        Unit direction towards the light.
+    psf_sigma : float
+        The optics' Gaussian PSF std [px].
     """
     composite_segments(out, 0, starts.shape[0], pixels, starts, member, k_idx, frac, s0, rx,
                        ry, rz, inv_fp, e2, e3, len_texels, len_m, P, twist, atlas, tex_offset,
@@ -38,7 +75,19 @@ def composite_segments(out, g_start, g_stop, pixels, starts, member, k_idx, frac
                        rz, inv_fp, e2, e3, len_texels, len_m, P, twist, atlas, tex_offset,
                        tex_rows_f, n_ang, tex_pad, radius, light, psf_sigma):
     """:func:`composite_frame` for the covered pixels ``g_start`` … ``g_stop − 1`` only
-    (a band of rows: the pixels are sorted, so a band is a contiguous range)."""
+    (a band of rows: the pixels are sorted, so a band is a contiguous range).
+
+    Parameters
+    ----------
+    g_start, g_stop : int
+        The covered pixels (indices into ``pixels``) composited.
+    out, pixels, starts, member, k_idx, frac, s0, rx, ry, rz, inv_fp, e2, e3
+        As for :func:`composite_frame`.
+    len_texels, len_m, P, twist, atlas, tex_offset, tex_rows_f, n_ang, tex_pad
+        As for :func:`composite_frame`.
+    radius, light, psf_sigma
+        As for :func:`composite_frame`.
+    """
     n_seg = starts.shape[0]
     n_frag = member.shape[0]
     n = P.shape[1] - 1
@@ -145,6 +194,19 @@ def add_noise_quantise(img, bank, b, dy, dx, sigma, out):
     A bank of standard-normal frames, indexed and rolled afresh for every
     frame: spatially white Gaussian noise at a fraction of the cost of
     drawing 2 million normals per frame.
+
+    Parameters
+    ----------
+    img : ndarray, shape (H, W)
+        The noise-free frame [grey levels].
+    bank : ndarray, shape (n, H, W)
+        Standard-normal frames.
+    b, dy, dx : int
+        The bank's frame and its roll (rows, columns).
+    sigma : float
+        Noise std [grey levels].
+    out : ndarray of uint8, shape (H, W)
+        Written.
     """
     H, W = img.shape
     for y in range(H):
@@ -159,11 +221,21 @@ def add_noise_quantise(img, bank, b, dy, dx, sigma, out):
 def chain_axis(ext, piece, loc, dof, P, twist):
     """Axis samples through a station chain: cubic Hermite on each piece.
 
-    ext : (M, S, 3) undeformed stations (joints first and last) relative to
-    nothing in particular [m]; piece, loc : (M, N) the piece of every sample
-    and its local coordinate 0…1; dof : (M, S, 6) the stations' translations
-    and rotations. Writes P (M, N, 3) deflected positions and twist (M, N)
-    (the same shape functions as :func:`trussnb.synth.response.member_deflection`).
+    The same shape functions as :func:`trussnb.synth.response.member_deflection`.
+
+    Parameters
+    ----------
+    ext : ndarray, shape (M, S, 3)
+        Undeformed stations (joints first and last) relative to nothing in
+        particular [m].
+    piece, loc : ndarray, shape (M, N)
+        The piece of every sample and its local coordinate [1] (0 … 1).
+    dof : ndarray, shape (M, S, 6)
+        The stations' translations [m] and rotations [rad].
+    P : ndarray, shape (M, N, 3)
+        Written: the deflected positions [m].
+    twist : ndarray, shape (M, N)
+        Written: the torsion angles [rad].
     """
     M, N = piece.shape
     for m in range(M):
@@ -203,12 +275,23 @@ def chain_axis(ext, piece, loc, dof, P, twist):
 def sample_background(bg, scale, und, Hm, r0, r1, out):
     """out[r0:r1] = bg sampled bilinearly where the rows' pixels look through Hm.
 
-    und : (H, W, 2) float32 undistorted pixel coordinates of the frame's pixels;
-    Hm : (3, 3) homography from those to the (frame-scale) background plane;
-    bg : (scale H, scale W) float32, pixel centres at integers
-    (x_s = scale (x + 0.5) − 0.5). Positions are kept in float64 (OpenCV's
-    remap places samples to 1/32 of a pixel only); outside the image the
-    border is reflected.
+    Positions are kept in float64 (OpenCV's remap places samples to 1/32 of a
+    pixel only); outside the image the border is reflected.
+
+    Parameters
+    ----------
+    bg : ndarray, shape (scale H, scale W), float32
+        The background, pixel centres at integers (x_s = scale (x + 0.5) − 0.5).
+    scale : float
+        Its size over the frame's.
+    und : ndarray, shape (H, W, 2), float32
+        Undistorted pixel coordinates of the frame's pixels [px].
+    Hm : ndarray, shape (3, 3)
+        Homography from those to the (frame-scale) background plane.
+    r0, r1 : int
+        The frame's rows sampled.
+    out : ndarray, shape ((r1 − r0) W,), float32
+        Written, flat.
     """
     Hb, Wb = bg.shape
     W = und.shape[1]

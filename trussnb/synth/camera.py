@@ -53,25 +53,71 @@ class Camera:
         return float(self.K[0, 0])
 
     def to_camera(self, X: np.ndarray) -> np.ndarray:
-        """World points (…, 3) to camera coordinates (…, 3)."""
+        """World points (…, 3) to camera coordinates (…, 3).
+
+        Parameters
+        ----------
+        X : array_like, shape (..., 3)
+            World points [m].
+
+        Returns
+        -------
+        ndarray, shape (..., 3)
+            R X + T [m] (z along the optical axis).
+        """
         return np.asarray(X) @ self.R.T + self.T
 
     def project(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pixel coordinates (…, 2) as (u, v) and projective depth w (…)."""
+        """Pixel coordinates (…, 2) as (u, v) and projective depth w (…).
+
+        Parameters
+        ----------
+        X : array_like, shape (..., 3)
+            World points [m].
+
+        Returns
+        -------
+        uv : ndarray, shape (..., 2)
+            Their pixel positions [px].
+        w : ndarray, shape (...)
+            Their depth along the optical axis [m] (≤ 0: behind the camera).
+        """
         Xc = self.to_camera(X)
         w = Xc[..., 2]
         uvw = Xc @ self.K.T
         return uvw[..., :2] / w[..., None], w
 
     def rays(self, uv: np.ndarray) -> np.ndarray:
-        """Unit ray directions (world) through pixel positions ``uv`` (…, 2)."""
+        """Unit ray directions (world) through pixel positions ``uv`` (…, 2).
+
+        Parameters
+        ----------
+        uv : array_like, shape (..., 2)
+            Pixel positions [px].
+
+        Returns
+        -------
+        ndarray, shape (..., 3)
+            Unit directions in world axes, from the camera's centre.
+        """
         uv = np.asarray(uv, dtype=float)
         p = np.stack([uv[..., 0], uv[..., 1], np.ones(uv.shape[:-1])], -1)
         d = p @ np.linalg.inv(self.K).T @ self.R
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
     def scaled(self, factor: float) -> "Camera":
-        """The same camera with the image resampled by ``factor``."""
+        """The same camera with the image resampled by ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            New image size over the old [1].
+
+        Returns
+        -------
+        Camera
+            K scaled about the pixel centres, the same pose, the size rounded.
+        """
         S = np.diag([factor, factor, 1.0])
         # pixel centres at integers: u' + 0.5 = factor (u + 0.5)
         S[0, 2] = S[1, 2] = 0.5 * (factor - 1.0)
@@ -79,11 +125,30 @@ class Camera:
                       round(self.height * factor))
 
     def to_json(self) -> str:
+        """The camera as JSON text (what :meth:`from_json` reads).
+
+        Returns
+        -------
+        str
+            K, R, T as nested lists, width and height.
+        """
         return json.dumps({"K": self.K.tolist(), "R": self.R.tolist(), "T": self.T.tolist(),
                            "width": self.width, "height": self.height})
 
     @classmethod
     def from_json(cls, text: str) -> "Camera":
+        """A camera from :meth:`to_json`'s text.
+
+        Parameters
+        ----------
+        text : str
+            The JSON.
+
+        Returns
+        -------
+        Camera
+            The camera.
+        """
         d = json.loads(text)
         return cls(np.array(d["K"]), np.array(d["R"]), np.array(d["T"]), int(d["width"]),
                    int(d["height"]))
@@ -94,6 +159,20 @@ def look_at(center: np.ndarray, target: np.ndarray, roll_deg: float = 0.0) -> tu
     """Rotation and translation of a camera at ``center`` looking at ``target``.
 
     The image's x axis stays horizontal (before ``roll_deg``), y points down.
+
+    Parameters
+    ----------
+    center, target : array_like, shape (3,)
+        The camera's centre and the point it looks at [m] (not straight up or down).
+    roll_deg : float, optional
+        Rotation about the optical axis [°].
+
+    Returns
+    -------
+    R : ndarray, shape (3, 3)
+        World to camera rotation (rows: image x, image y, optical axis).
+    T : ndarray, shape (3,)
+        Translation, −R center [m].
     """
     center, target = np.asarray(center, float), np.asarray(target, float)
     f = target - center
@@ -109,7 +188,13 @@ def look_at(center: np.ndarray, target: np.ndarray, roll_deg: float = 0.0) -> tu
 
 
 def region_center() -> np.ndarray:
-    """Centre of the captured region (stations 3–10, near plane) [m], nominal."""
+    """Centre of the captured region (stations 3–10, near plane) [m], nominal.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        (x, 0, half the bay height) [m].
+    """
     s0, s1 = CAPTURED_STATIONS[0], CAPTURED_STATIONS[-1]
     return np.array([(s0 + s1) / 2 * BAY_LENGTH, 0.0, BAY_HEIGHT / 2])
 
@@ -121,6 +206,17 @@ def camera_from_params(params) -> Camera:
     the look-at point (the captured region's centre plus ``aim_dx_m``,
     ``aim_dz_m``), at azimuth ``yaw_deg`` (positive: toward +x) and elevation
     ``pitch_deg`` (positive: above, looking down).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``camera.*``, ``video.width``, ``video.height``).
+
+    Returns
+    -------
+    Camera
+        The camera; focal length ``focal_ratio`` × width [px], the principal point's
+        offsets scaled from a 1920-wide image.
     """
     c = params.section("camera")
     W, H = params["video.width"], params["video.height"]
@@ -138,7 +234,18 @@ def camera_from_params(params) -> Camera:
 
 
 def captured_region_points(truss: Truss) -> np.ndarray:
-    """Node coordinates of the captured region, both chords, both planes."""
+    """Node coordinates of the captured region, both chords, both planes.
+
+    Parameters
+    ----------
+    truss : Truss
+        The truss.
+
+    Returns
+    -------
+    ndarray, shape (4 n_stations, 3)
+        The nodes' coordinates [m].
+    """
     nodes = [truss.node(ch, p, s) for ch in ("bottom", "top") for p in ("near", "far")
              for s in CAPTURED_STATIONS]
     return truss.xyz[np.array(nodes) - 1]
@@ -150,6 +257,17 @@ def check_view(camera: Camera, truss: Truss, *, margin: float, case: str = "") -
     The captured region (stations 3–10, bottom and top chords, both planes,
     with the tube radius) must project inside the image shrunk by ``margin``
     (a fraction of width and height) and lie in front of the camera.
+
+    Parameters
+    ----------
+    camera : Camera
+        The camera.
+    truss : Truss
+        The truss.
+    margin : float
+        The border left free [1] (fraction of width and height).
+    case : str, optional
+        The case's name, for the message.
     """
     X = captured_region_points(truss)
     r = truss.section.outer_radius

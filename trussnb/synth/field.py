@@ -41,7 +41,18 @@ def _stream(params, k: int) -> int:
 
 def capture_times(params) -> np.ndarray:
     """Capture instants [s] of the stored frames: k / fps with the ``site.*`` timing
-    (jitter, dropped frames) of a variable-frame-rate phone video."""
+    (jitter, dropped frames) of a variable-frame-rate phone video.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``video.fps``, ``video.duration_s``, ``site.*``).
+
+    Returns
+    -------
+    ndarray, shape (n_frames,)
+        The true capture instant of each stored frame [s].
+    """
     fps = float(params["video.fps"])
     n = int(round(float(params["video.duration_s"]) * fps))
     t, _ = site.frame_times(n, fps, seed=_stream(params, _TIMING),
@@ -52,6 +63,13 @@ def capture_times(params) -> np.ndarray:
 
 def field_truth(params, built: CaseModel) -> tuple[xr.Dataset, SampledMotion, xr.Dataset]:
     """The truth at the frames' capture instants, its motion function and the record.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``excitation.*``, ``video.*``, ``site.*``).
+    built : CaseModel
+        The as-built, damaged case model (its damage and material).
 
     Returns
     -------
@@ -147,7 +165,26 @@ def _effects(params, camera, duration: float) -> SiteEffects:
 
 def field_renderer(params, truss, camera, motion: SampledMotion,
                    record: xr.Dataset | None = None) -> SiteRenderer:
-    """The site's renderer for this case (the ``site.*`` parameters)."""
+    """The site's renderer for this case (the ``site.*`` parameters).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    truss : Truss
+        The as-built truss.
+    camera : Camera
+        The true camera.
+    motion : SampledMotion
+        The truth's motion (it sizes the fragment lists).
+    record : xarray.Dataset, optional
+        :func:`field_truth`'s record: its members' stations (bowed members).
+
+    Returns
+    -------
+    SiteRenderer
+        The renderer with the effects, background and texture the parameters ask for.
+    """
     s = params.section("site")
     fx = _effects(params, camera, motion.duration)
     rng = np.random.default_rng(_stream(params, _SCENE))
@@ -189,7 +226,23 @@ def field_renderer(params, truss, camera, motion: SampledMotion,
 
 
 def reference_nodes(params) -> np.ndarray:
-    """Node numbers of the contact sensors (near bottom chord, ``reference.stations``)."""
+    """Node numbers of the contact sensors (near bottom chord, ``reference.stations``).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``reference.stations``: comma-separated 0 … 14).
+
+    Returns
+    -------
+    ndarray of int
+        The nodes, in the order given.
+
+    Raises
+    ------
+    ValueError
+        The stations are not numbers in 0 … 14, or none is given.
+    """
     try:
         stations = [int(x) for x in str(params["reference.stations"]).split(",") if x.strip()]
     except ValueError:
@@ -203,7 +256,20 @@ def reference_nodes(params) -> np.ndarray:
 
 
 def field_reference(params, record: xr.Dataset) -> xr.Dataset:
-    """The undamaged case's reference from contact sensors, on their own clock."""
+    """The undamaged case's reference from contact sensors, on their own clock.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``reference.*``).
+    record : xarray.Dataset
+        :func:`field_truth`'s record (the truth at the integration rate).
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`trussnb.synth.sensors.record_reference` of the sensors' nodes.
+    """
     from trussnb.synth.sensors import SensorLayout, record_reference
 
     nodes = reference_nodes(params)

@@ -50,7 +50,18 @@ __all__ = ["SampledMotion", "SiteEffects", "SiteRenderer", "distort_pixels",
 
 
 def rotation_matrix(omega: np.ndarray) -> np.ndarray:
-    """ΔR = exp([ω]×) of rotation vectors ``omega`` (…, 3) [rad] (Rodrigues)."""
+    """ΔR = exp([ω]×) of rotation vectors ``omega`` (…, 3) [rad] (Rodrigues).
+
+    Parameters
+    ----------
+    omega : array_like, shape (..., 3)
+        Rotation vectors [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        The rotation matrices.
+    """
     w = np.asarray(omega, float)
     th = np.linalg.norm(w, axis=-1)[..., None, None]
     K = np.zeros(w.shape[:-1] + (3, 3))
@@ -69,13 +80,43 @@ def _normalised(uv: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def distort_pixels(uv: np.ndarray, K: np.ndarray, k: np.ndarray) -> np.ndarray:
     """Undistorted pixel positions (…, 2) to where the lens puts them (Brown–Conrady,
-    :func:`trussnb.synth.site.distort_normalised` about the principal point of ``K``)."""
+    :func:`trussnb.synth.site.distort_normalised` about the principal point of ``K``).
+
+    Parameters
+    ----------
+    uv : ndarray, shape (..., 2)
+        Undistorted pixel positions [px].
+    K : ndarray, shape (3, 3)
+        The camera matrix.
+    k : array_like
+        (k1, k2, p1, p2[, k3]).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The distorted positions [px].
+    """
     xd, yd = site.distort_normalised(*_normalised(uv, K), k)
     return np.stack([xd * K[0, 0] + K[0, 2], yd * K[1, 1] + K[1, 2]], -1)
 
 
 def undistort_pixels(uv: np.ndarray, K: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`distort_pixels` (:func:`trussnb.synth.site.undistort_normalised`)."""
+    """Inverse of :func:`distort_pixels` (:func:`trussnb.synth.site.undistort_normalised`).
+
+    Parameters
+    ----------
+    uv : ndarray, shape (..., 2)
+        Distorted pixel positions [px].
+    K : ndarray, shape (3, 3)
+        The camera matrix.
+    k : array_like
+        (k1, k2, p1, p2[, k3]).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The undistorted positions [px].
+    """
     x, y = site.undistort_normalised(*_normalised(uv, K), k)
     return np.stack([x * K[0, 0] + K[0, 2], y * K[1, 1] + K[1, 2]], -1)
 
@@ -120,7 +161,20 @@ class SampledMotion:
         return idx, w
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """(u, rot, chain) at instant ``t`` [s] (chain None if there is none)."""
+        """(u, rot, chain) at instant ``t`` [s] (chain None if there is none).
+
+        Parameters
+        ----------
+        t : float
+            The instant [s] (4-point Lagrange interpolation of the records).
+
+        Returns
+        -------
+        u, rot : ndarray, shape (n_nodes, 3)
+            Node translations [m] and rotation vectors [rad].
+        chain : ndarray, shape (n_members, n_stations, 6) or None
+            The members' stations, if recorded.
+        """
         idx, w = self._weights(t)
         mix = lambda a: np.tensordot(w, a[idx].astype(np.float64), axes=1)  # noqa: E731
         return (mix(self.displacement), mix(self.rotation),
@@ -144,7 +198,23 @@ class SiteEffects:
     noise: object | None = None          #: a SensorNoise (apply(img, rng) → uint8) or None
 
     def instants(self, t: float, rows: tuple[int, int], height: int) -> np.ndarray:
-        """The sub-frame instants [s] of the band of ``rows`` of a frame captured at ``t``."""
+        """The sub-frame instants [s] of the band of ``rows`` of a frame captured at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            The frame's capture instant (its first row) [s].
+        rows : tuple of int
+            The band's first row and the row after its last.
+        height : int
+            The image's height [px].
+
+        Returns
+        -------
+        ndarray, shape (exposure_samples,) or (1,)
+            The band centre's row delay plus instants spread evenly over the
+            exposure (one, mid-exposure, without one).
+        """
         centre = 0.5 * (rows[0] + rows[1] - 1)
         tb = t + self.readout_s * centre / height
         n = self.exposure_samples if self.exposure_s > 0 else 1
@@ -294,7 +364,20 @@ class SiteRenderer(Renderer):
     def image_points(self, X: np.ndarray, t: float) -> np.ndarray:
         """Where world points ``X`` (n, 3) appear in the frame at instant ``t`` [s]:
         the camera rotated by its ego-motion, then the lens (the rolling shutter's
-        row delay is left out)."""
+        row delay is left out).
+
+        Parameters
+        ----------
+        X : ndarray, shape (n, 3)
+            World points [m].
+        t : float
+            The instant [s].
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            Their (distorted) pixel positions [px].
+        """
         X = np.asarray(X, float)
         if self.effects.ego is not None:
             om = np.asarray(self.effects.ego(np.array([t])), float)[0]
@@ -311,8 +394,23 @@ class SiteRenderer(Renderer):
         with the camera rotated by ω appears at K R(ω) K⁻¹ b, then through the
         lens — the inverse of the mapping the background is sampled through.
 
-        points : (n, 2) undistorted frame pixels of the unrotated view;
-        default :attr:`static_points`.
+        Parameters
+        ----------
+        t : float
+            The instant [s].
+        points : ndarray, shape (n, 2), optional
+            Undistorted frame pixels of the unrotated view [px]; default
+            :attr:`static_points`.
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            Their pixel positions in the frame [px].
+
+        Raises
+        ------
+        ValueError
+            No ``points`` and the renderer has no static points.
         """
         b = self.static_points if points is None else np.asarray(points, float)
         if b is None:
@@ -328,7 +426,25 @@ class SiteRenderer(Renderer):
 
     def render_at(self, t: float, motion: SampledMotion, *, noise_sigma: float = 0.0,
                   rng: np.random.Generator | None = None) -> np.ndarray:
-        """The uint8 frame (H, W) captured at instant ``t`` [s] (its first row's)."""
+        """The uint8 frame (H, W) captured at instant ``t`` [s] (its first row's).
+
+        Parameters
+        ----------
+        t : float
+            The capture instant [s].
+        motion : SampledMotion
+            The structure's motion.
+        noise_sigma : float, optional
+            White noise std [grey levels], when the effects have no sensor model
+            (0: quantised only).
+        rng : numpy.random.Generator, optional
+            The noise's generator (default: a fresh one).
+
+        Returns
+        -------
+        ndarray of uint8, shape (H, W)
+            The frame: :meth:`render_float_at` with the sensor's noise, quantised.
+        """
         img = self.render_float_at(t, motion)
         fx = self.effects
         if fx.noise is not None:
@@ -345,14 +461,34 @@ class SiteRenderer(Renderer):
         return out
 
     def bands(self) -> list[tuple[int, int]]:
-        """The row bands of the rolling shutter (one band: a global shutter)."""
+        """The row bands of the rolling shutter (one band: a global shutter).
+
+        Returns
+        -------
+        list of tuple of int
+            (first row, row after the last) of each band, top to bottom.
+        """
         H = self.camera.height
         n = max(1, int(self.effects.rs_bands)) if self.effects.readout_s > 0 else 1
         edges = np.round(np.linspace(0, H, min(n, H) + 1)).astype(int)
         return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
     def render_float_at(self, t: float, motion: SampledMotion) -> np.ndarray:
-        """Noise-free float32 frame (H, W) captured at ``t``, every effect but the noise."""
+        """Noise-free float32 frame (H, W) captured at ``t``, every effect but the noise.
+
+        Parameters
+        ----------
+        t : float
+            The capture instant [s].
+        motion : SampledMotion
+            The structure's motion.
+
+        Returns
+        -------
+        ndarray, shape (H, W), float32
+            Each row band averaged over its exposure's instants, times the
+            exposure's gain [grey levels].
+        """
         fx = self.effects
         fr = self.frags
         W, H = self.camera.width, self.camera.height
@@ -396,6 +532,28 @@ def band_error_px(camera: Camera, motion: SampledMotion, points: np.ndarray,
     of its band's centre row; the largest distance over points and frames is
     returned. ``points`` (n, 3) are the undeformed positions of the nodes
     ``node_index`` (0-based) of ``motion``.
+
+    Parameters
+    ----------
+    camera : Camera
+        The camera.
+    motion : SampledMotion
+        The structure's motion.
+    points : ndarray, shape (n, 3)
+        Undeformed positions [m].
+    node_index : ndarray of int, shape (n,)
+        Their nodes in ``motion`` (0-based).
+    readout_s : float
+        The rolling shutter's readout time [s].
+    bands : int
+        The number of row bands.
+    frames : ndarray
+        The frame instants [s].
+
+    Returns
+    -------
+    float
+        The largest error [px].
     """
     H = camera.height
     edges = np.round(np.linspace(0, H, min(bands, H) + 1)).astype(int)

@@ -106,12 +106,44 @@ def render_video(renderer: "Renderer", u: np.ndarray | None, rot: np.ndarray | N
                  ) -> float:
     """Render every frame and stream it to ``path``; returns frames per second.
 
-    u, rot : (n_frames, n_nodes, 3) node translations [m] and rotations [rad];
-    or, for a :class:`~trussnb.synth.field_render.SiteRenderer`, ``times``
-    (n_frames,) capture instants [s] and ``motion`` (a
-    :class:`~trussnb.synth.field_render.SampledMotion`).
     Frames are rendered by ``jobs`` processes and written in order as they
     arrive, so memory holds a few chunks, never the video.
+
+    Parameters
+    ----------
+    renderer : Renderer or SiteRenderer
+        The renderer.
+    u, rot : ndarray, shape (n_frames, n_nodes, 3), or None
+        Node translations [m] and rotations [rad] of each frame (a
+        :class:`~trussnb.synth.render.Renderer`; None with ``motion``).
+    path : Path
+        The video file written.
+    fps : float
+        Its frame rate [Hz].
+    codec : str
+        The :class:`~trussnb.io.video.VideoWriter` codec.
+    noise_sigma : float
+        Sensor noise std [grey levels] (a renderer without its own sensor model).
+    seed : int
+        Seeds each frame's noise.
+    jobs : int, optional
+        Rendering processes (forked; 1: in this process).
+    progress : bool, optional
+        Show a progress bar.
+    chunk : int, optional
+        Frames per task.
+    times : ndarray, shape (n_frames,), optional
+        A :class:`~trussnb.synth.field_render.SiteRenderer`'s capture instants [s]
+        (also the h264 video's own stamps).
+    motion : SampledMotion, optional
+        A site renderer's motion.
+    bitrate_mbps : float, optional
+        h264's bit rate [Mbit/s] (0: the writer's default).
+
+    Returns
+    -------
+    float
+        Frames rendered and written per second of wall time.
     """
     n = len(u) if motion is None else len(times)
     cam = renderer.camera
@@ -161,6 +193,14 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
         Output folder (default :func:`trussnb.io.paths.case_dir`).
     jobs : int
         Rendering processes.
+    progress : bool, optional
+        Show the rendering's progress bar.
+
+    Returns
+    -------
+    dict of str to Path
+        Dataset key (:data:`trussnb.io.case.FILES`) -> the file written (the video
+        and the manifest included).
 
     Raises
     ------
@@ -228,7 +268,8 @@ def generate_case(params, out: str | os.PathLike | None = None, *, jobs: int = 2
         from trussnb.synth.site import checkerboard_views, lens_distortion_presets
 
         views = checkerboard_views(camera.K, lens_distortion_presets()[params["site.lens"]]["k"],
-                                   (camera.width, camera.height), seed=seed)
+                                   (camera.width, camera.height), seed=seed,
+                                   noise_sigma=params["video.noise_sigma"])
         with VideoWriter(files["lens_target"], 2.0, (camera.width, camera.height),
                          codec="ffv1") as vw:
             for im in views:
@@ -299,7 +340,33 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
     """Generate the case unless a complete one exists with the same data settings
     (those of :data:`DATA_SECTIONS`; changing, say, the tracking parameters
     does not re-render the video). A user case (world ``user``) is not
-    generated: stage 00 imports its inputs (:func:`trussnb.stages.user_case.import_case`)."""
+    generated: stage 00 imports its inputs (:func:`trussnb.stages.user_case.import_case`).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default :func:`trussnb.io.paths.case_dir`).
+    force : bool, optional
+        Generate even if a complete case exists.
+    jobs : int, optional
+        Rendering processes.
+    progress : bool, optional
+        Show the rendering's progress bar.
+
+    Returns
+    -------
+    dict of str to Path
+        Dataset key -> file, from the existing manifest or :func:`generate_case`.
+
+    Raises
+    ------
+    ValueError
+        A user case.
+    trussnb.io.video.VideoError
+        The params' ``video.file`` does not exist.
+    """
     out = (Path(folder) if folder is not None
            else case_dir(params.case, params.profile, params.world))
     if world_of(params).user:
@@ -326,7 +393,22 @@ def ensure_case(params, folder: str | os.PathLike | None = None, *, force: bool 
 
 def first_frames(profile: str = "quick", cases=None, *, world: str = "paper"
                  ) -> dict[str, np.ndarray]:
-    """Frame 0 of every case's camera, undeformed, with sensor noise (Fig. 4)."""
+    """Frame 0 of every case's camera, undeformed, with sensor noise (Fig. 4).
+
+    Parameters
+    ----------
+    profile : str, optional
+        The profile (the image size).
+    cases : sequence of str, optional
+        The cases (default: Table 1's).
+    world : str, optional
+        The world whose parameters are read (the paper world's renderer draws).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Case -> its frame (uint8, (H, W)), rendered now (nothing is read from disk).
+    """
     from trussnb.io.params import CASES, load_params
 
     frames = {}

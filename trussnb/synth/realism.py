@@ -33,7 +33,21 @@ __all__ = ["realism_checks"]
 
 
 def realism_checks(params, folder: str | Path) -> dict:
-    """The arrays of the six realism checks of a field-world case (see the module)."""
+    """The arrays of the six realism checks of a field-world case (see the module).
+
+    Parameters
+    ----------
+    params : Params
+        The field-world case's parameters.
+    folder : path
+        Its case folder (stage 00's ``truth`` and video).
+
+    Returns
+    -------
+    dict
+        ``frames``, ``distortion``, ``ego``, ``row_time``, ``noise`` and
+        ``compression``, each a tuple of arrays (:func:`trussnb.plots.plot_realism`).
+    """
     from trussnb.io import conventions as cv
     from trussnb.synth import field, pbgm, site
 

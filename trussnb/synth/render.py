@@ -49,7 +49,22 @@ N_NOISE_FRAMES = 4    # frames of standard-normal sensor noise drawn once
 def speckle_texture(shape: tuple[int, int], rng: np.random.Generator, *,
                     texel: float = TEXEL, speckle: float = SPECKLE) -> np.ndarray:
     """Corner-rich albedo pattern in [0.12, 0.88]: blurred noise, hard-thresholded
-    into blobs, then softened (periodic in the second axis, the angle)."""
+    into blobs, then softened (periodic in the second axis, the angle).
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (rows, columns) of texels.
+    rng : numpy.random.Generator
+        The noise's generator.
+    texel, speckle : float, optional
+        Texel size and speckle size [m].
+
+    Returns
+    -------
+    ndarray, shape ``shape``, float32
+        The albedo [1].
+    """
     noise = rng.standard_normal(shape).astype(np.float32)
     sig = speckle / texel / 2
     k = int(4 * sig) | 1
@@ -68,6 +83,18 @@ def background_image(width: int, height: int, rng: np.random.Generator) -> np.nd
 
     Large soft shapes (out-of-focus scenery) plus a finer texture, blurred
     by about 2 px of a 1920-wide image; a darker 'ground' toward the bottom.
+
+    Parameters
+    ----------
+    width, height : int
+        Its size [px].
+    rng : numpy.random.Generator
+        The noise's generator.
+
+    Returns
+    -------
+    ndarray, shape (height, width), float32
+        The background [grey levels].
     """
     k = width / 1920.0
     out = np.zeros((height, width), np.float32)
@@ -264,8 +291,15 @@ class Renderer:
                      ) -> np.ndarray:
         """Noise-free frame, float32 grey levels (H, W).
 
+        Parameters
+        ----------
         u, rot : ndarrays of shape (n_nodes, 3), optional
             Node translations [m] and rotations [rad] (None: undeformed).
+
+        Returns
+        -------
+        ndarray, shape (H, W), float32
+            The tubes composited over the background [grey levels].
         """
         fr = self.frags
         P, twist = self._axis_samples(u, rot)
@@ -287,6 +321,20 @@ class Renderer:
         (seeded by the renderer's seed), picked and rolled by ``rng`` for
         every frame: spatially white, independent from frame to frame in
         every statistic that matters here, and cheap.
+
+        Parameters
+        ----------
+        u, rot : ndarrays of shape (n_nodes, 3), optional
+            Node translations [m] and rotations [rad] (None: undeformed).
+        noise_sigma : float, optional
+            Noise std [grey levels] (0: quantised only).
+        rng : numpy.random.Generator, optional
+            Picks and rolls the bank's frame (default: a fresh one).
+
+        Returns
+        -------
+        ndarray of uint8, shape (H, W)
+            The frame, rounded and clipped to 0 … 255.
         """
         img = self.render_float(u, rot)
         out = np.empty(img.shape, np.uint8)

@@ -108,6 +108,20 @@ def integrate_modal(omega, zeta, p: np.ndarray, dt: float) -> np.ndarray:
 
     Exact for p linear between steps (see :func:`modal_filters`). A 1-D ``p``
     is one mode.
+
+    Parameters
+    ----------
+    omega, zeta : array_like, shape (n,)
+        Natural circular frequencies [rad/s] and damping ratios [1].
+    p : ndarray, shape (n_steps, n) or (n_steps,)
+        Modal forces (per unit modal mass) at each step.
+    dt : float
+        Time step [s].
+
+    Returns
+    -------
+    ndarray, shape of ``p``
+        The modal coordinates.
     """
     p = np.asarray(p, float)
     one = p.ndim == 1

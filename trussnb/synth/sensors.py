@@ -86,7 +86,20 @@ _FINE = 16                         # fine-grid rate / max(sensor rate, cut-off)
 
 def accelerometer_noise_rms(density_g_per_rthz: float, rate_hz: float) -> float:
     """RMS [m/s²] of white noise of a density [g/√Hz] on samples at ``rate_hz``:
-    ``density · g · √(rate_hz / 2)`` (the density over the band to Nyquist)."""
+    ``density · g · √(rate_hz / 2)`` (the density over the band to Nyquist).
+
+    Parameters
+    ----------
+    density_g_per_rthz : float
+        Noise density [g/√Hz].
+    rate_hz : float
+        Sampling rate [Hz].
+
+    Returns
+    -------
+    float
+        The noise's RMS [m/s²].
+    """
     return float(density_g_per_rthz) * STANDARD_GRAVITY * np.sqrt(float(rate_hz) / 2.0)
 
 
@@ -225,7 +238,13 @@ class SensorLayout:
 
     def names(self) -> list[str]:
         """Sensor names: ``LVDT-S4`` (near bottom chord station 4, z), ``ACC-S7-x``,
-        ``LVDT-N40`` (a node elsewhere, by number)."""
+        ``LVDT-N40`` (a node elsewhere, by number).
+
+        Returns
+        -------
+        list of str
+            One name per sensor, in the layout's order.
+        """
         out = []
         for n, d in zip(self.nodes, self.direction):
             s = n - 1
@@ -236,7 +255,20 @@ class SensorLayout:
 
 def true_instants(sensor_time: np.ndarray, layout: SensorLayout) -> np.ndarray:
     """The true-clock instants [s] of samples stamped ``sensor_time`` [s] by ``layout``'s
-    clock: ``sensor_time / (1 + drift) − offset``."""
+    clock: ``sensor_time / (1 + drift) − offset``.
+
+    Parameters
+    ----------
+    sensor_time : ndarray
+        Sample stamps on the sensor's clock [s].
+    layout : SensorLayout
+        The sensors (their clock's offset and drift).
+
+    Returns
+    -------
+    ndarray
+        The true instants [s].
+    """
     return np.asarray(sensor_time, float) / (1.0 + layout.drift) - float(layout.clock_offset_s)
 
 

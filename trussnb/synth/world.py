@@ -28,13 +28,35 @@ class CaseModel:
     density: float
 
     def modes(self, n_modes: int = 20) -> xr.Dataset:
-        """Modal analysis of this case (see :func:`trussnb.model.fe.modal_analysis`)."""
+        """Modal analysis of this case (see :func:`trussnb.model.fe.modal_analysis`).
+
+        Parameters
+        ----------
+        n_modes : int, optional
+            Modes computed.
+
+        Returns
+        -------
+        xarray.Dataset
+            The modes of the case's model with its material and damage.
+        """
         return modal_analysis(self.model, n_modes=n_modes, E=self.E, G=self.G,
                               density=self.density, e_factors=self.e_factors)
 
 
 def as_built_scale(params) -> tuple[float, float, float]:
-    """The PBGM's (longitudinal, lateral, vertical) as-built / nominal factors."""
+    """The PBGM's (longitudinal, lateral, vertical) as-built / nominal factors.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (``structure.as_built_*``).
+
+    Returns
+    -------
+    tuple of float
+        The three factors [1].
+    """
     return (params["structure.as_built_longitudinal"], params["structure.as_built_lateral"],
             params["structure.as_built_vertical"])
 
@@ -42,9 +64,19 @@ def as_built_scale(params) -> tuple[float, float, float]:
 def case_model(params, *, as_built: bool = True) -> CaseModel:
     """FE model of a case from its parameters.
 
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (structure, damage, material).
     as_built : bool
         True for the PBGM's structure (the as-built factors of
         ``params``), False for the nominal drawing a user knows.
+
+    Returns
+    -------
+    CaseModel
+        The FE model, the members' Young's modulus factors of the case's damage
+        and the material.
     """
     scale = as_built_scale(params) if as_built else (1.0, 1.0, 1.0)
     model = FEModel.from_truss(build_truss(scale))

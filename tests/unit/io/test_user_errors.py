@@ -6,7 +6,7 @@ from scipy import ndimage
 from trussnb.io.case import CaseError, read_points
 from trussnb.io.params import ParamsError, check_notebook_parameters, load_params
 from trussnb.io.video import VideoError, VideoReader, VideoWriter
-from trussnb.method.tracking import track_video
+from trussnb.stages.video_tracking import track_video
 from trussnb.run.cli import main
 from trussnb.stages.track import tracking_settings
 

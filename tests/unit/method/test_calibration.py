@@ -79,7 +79,7 @@ def test_ga_lowers_eq5_stays_in_bounds_and_is_reproducible():
     X = _points()
     uv, _ = _project(P, X)
     picked = uv + np.random.default_rng(1).normal(0, 2.0, uv.shape)
-    kw = dict(pop_size=30, n_gen=15, bound_px=4.0, seed=7, progress=False)
+    kw = dict(pop_size=30, n_gen=15, crossover_prob=0.8, bound_px=4.0, seed=7, progress=False)
     a = refine_points(picked, X, **kw)
     b = refine_points(picked, X, **kw)
     assert np.array_equal(a.uv, b.uv)

@@ -6,7 +6,7 @@ from trussnb.method.calibration import dlt
 from trussnb.method.conversion import (depth_interpolated_calibration, eq10_objective, error_std,
                                 homography_tr, inv_displacement, optimise_inverse_projection,
                                 correction_factors, tr_displacement)
-from trussnb.model.structure import build_truss
+from trussnb.model.structure import DEPTH_BARS, build_truss
 
 from tests.helpers.synthetic_camera import calibration_points, camera_matrix, project
 
@@ -41,14 +41,15 @@ def test_n_int_2_equals_plain_dlt_and_more_points_change_it():
     nodes, X = _point_set(truss)
     uv = _proj(P, X) + np.random.default_rng(0).normal(0, 0.5, (len(X), 2))
     plain = dlt(uv, X).projection_matrix
-    two = depth_interpolated_calibration(uv, X, nodes, n_int=2).projection_matrix
+    two = depth_interpolated_calibration(uv, X, nodes, n_int=2, bars=DEPTH_BARS).projection_matrix
     np.testing.assert_allclose(two, plain, atol=1e-12 * np.abs(plain).max())
-    many = depth_interpolated_calibration(uv, X, nodes, n_int=500).projection_matrix
+    many = depth_interpolated_calibration(uv, X, nodes, n_int=500, bars=DEPTH_BARS).projection_matrix
     assert np.abs(many - plain).max() > 1e-6 * np.abs(plain).max()
     # scaling the nominal coordinates by the true factors of a scaled scene
     s = (0.97, 1.05, 1.02)
     uv_s = _proj(P, X * s)
-    cal = depth_interpolated_calibration(uv_s, X, nodes, scale=s, n_int=2)
+    cal = depth_interpolated_calibration(uv_s, X, nodes, scale=s, n_int=2,
+                                         bars=DEPTH_BARS)
     np.testing.assert_allclose(cal.project(X * s)[0], uv_s, atol=1e-8)
 
 
@@ -76,13 +77,13 @@ def test_ga_lowers_eq10_within_bounds_and_integer():
     sc = _scaled_scene()
     opt = optimise_inverse_projection(sc["cal_uv"], sc["X"], sc["nodes"], sc["uv0"], sc["X0"],
                                       sc["d_px"], sc["ref"], pop_size=16, n_gen=12, seed=3,
-                                      n_int_max=400, progress=False)
+                                      n_int_max=400, progress=False, bars=DEPTH_BARS)
     assert opt.final < 0.8 * opt.initial
     assert all(0.5 <= v <= 1.5 for v in opt.scale)
     assert isinstance(opt.n_int, int) and 2 <= opt.n_int <= 400
     assert np.all(np.diff(opt.history) <= 1e-18)
     cal = depth_interpolated_calibration(sc["cal_uv"], sc["X"], sc["nodes"], scale=opt.scale,
-                                         n_int=opt.n_int)
+                                         n_int=opt.n_int, bars=DEPTH_BARS)
     assert eq10_objective(cal, sc["uv0"], sc["X0"], sc["d_px"], sc["ref"], opt.scale) == \
         pytest.approx(opt.final, rel=1e-9)
 

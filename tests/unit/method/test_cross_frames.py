@@ -10,6 +10,7 @@ twin must find a member's loss where the untuned twin veers.
 import numpy as np
 import pytest
 
+from trussnb.io.params import schema_defaults
 from trussnb.method.cross_frames import cross_frame_factors, tune_cross_frames
 from trussnb.method.localisation import _predict, damage_model, localise
 from trussnb.method.modal_id import mac
@@ -17,6 +18,9 @@ from trussnb.model.fe import FEModel, modal_analysis
 from trussnb.model.structure import DENSITY, SHEAR_MODULUS, YOUNGS_MODULUS, build_truss
 
 TRUE_FACTOR = 1.6
+
+#: The pipeline's interval level (the schema's localisation.level).
+LEVEL = schema_defaults()["localisation.level"]
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +91,7 @@ def test_the_tuned_twin_localises_where_the_untuned_one_veers(stiff_frames):
     sd, sp = np.full(3, 0.002), np.full(p.shape, 0.005)
     # every mode's shapes (min_shape_gap 0): this is a test of the cross frames' effect on
     # V2's shape prediction, which the default rule leaves out (V2's neighbour is close)
-    loc = localise(tuned, d, p, sd, sp, n_refine=3, min_shape_gap=0.0)
+    loc = localise(tuned, d, p, sd, sp, n_refine=3, min_shape_gap=0.0, level=LEVEL)
     assert loc.shapes_used.all()
     assert mem in loc.group[0] and abs(loc.reduction[0] - r) <= 0.011 and loc.fits
     # the untuned twin: V2's predicted shape change at the true loss is far larger

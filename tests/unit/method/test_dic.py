@@ -68,7 +68,7 @@ def test_a_flat_or_outside_subset_is_a_clear_error():
 
 def test_track_subsets_follows_a_known_motion_through_a_video(tmp_path):
     from trussnb.io.video import VideoWriter
-    from trussnb.method.dic import track_subsets
+    from trussnb.stages.video_tracking import track_subsets
 
     t = np.arange(24) / 120.0
     du, dv = 0.4 * np.sin(2 * np.pi * 5 * t), -0.25 * np.sin(2 * np.pi * 8 * t)
@@ -135,7 +135,7 @@ def test_local_coefficients_match_as_the_whole_frames_do():
 
 def test_a_flat_subset_is_named_and_a_lost_one_is_warned(tmp_path):
     from trussnb.io.video import VideoWriter
-    from trussnb.method.dic import track_subsets
+    from trussnb.stages.video_tracking import track_subsets
 
     img = np.clip(IMG[100:260, 100:340], 0, 255)
     img[:, :60] = 128.0                                  # a flat, textureless strip

@@ -62,7 +62,7 @@ def _target(lens, n_views=10, size=(960, 540)):
     f = 1.08 * W
     K = np.array([[f, 0, W / 2 - 0.5], [0, f, H / 2 - 0.5], [0, 0, 1.0]])
     k = lens_distortion_presets()[lens]["k"]
-    return K, k, checkerboard_views(K, k, size, n_views=n_views, seed=3)
+    return K, k, checkerboard_views(K, k, size, n_views=n_views, seed=3, noise_sigma=1.5)
 
 
 def test_a_checkerboard_filmed_through_an_action_camera_gives_back_its_lens():

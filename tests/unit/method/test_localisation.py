@@ -8,6 +8,7 @@ frequencies alike returns them as one group.
 import numpy as np
 import pytest
 
+from trussnb.io.params import schema_defaults
 from trussnb.method import localisation
 from trussnb.method.cross_frames import cross_frame_factors
 from trussnb.method.localisation import (MIN_SHAPE_GAP, REDUCTIONS, damage_model,
@@ -17,6 +18,8 @@ from trussnb.model.structure import build_truss
 from trussnb.model.structure_file import read_structure
 
 SIGMA_F, SIGMA_PHI = 0.002, 0.005     # 0.2 % in frequency, 0.005 per shape component
+#: The pipeline's interval level and exact re-solves (the schema's localisation.*).
+LEVEL, N_REFINE = (schema_defaults()[f"localisation.{k}"] for k in ("level", "n_refine"))
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +95,7 @@ def test_every_captured_member_is_found(truss_twin, exact_once, index):
     for r in (0.3, 0.6):
         d, p = _observed(dm, model, t.sensor_nodes, mem, r)
         loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), n_refine=1,
-                       min_shape_gap=0.0)
+                       min_shape_gap=0.0, level=LEVEL)
         assert mem in loc.group[0], (index, r, loc.members[:3])
         assert abs(loc.reduction[0] - r) <= 0.011
         assert loc.interval[0] - 0.011 <= r <= loc.interval[1] + 0.011
@@ -142,19 +145,20 @@ def test_mirror_members_seen_alike_are_one_group(tmp_path):
                        e_factors=e)
     d, p = _predict(dm, m.frequency.values, m.shape.sel(node=sensors, dof="uz").values.T)
     loc = localise(dm, d, np.full(p.shape, np.nan), np.full(3, SIGMA_F),
-                   np.full(p.shape, np.inf))
+                   np.full(p.shape, np.inf), level=LEVEL, n_refine=N_REFINE)
     assert set(loc.group[0]) >= {mem, mirror}
     assert set(loc.members[:2]) == {mem, mirror}
     assert abs(loc.reduction[0] - 0.4) <= 0.011
     # with the shapes the sensors tell them apart
-    loc2 = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI))
+    loc2 = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), level=LEVEL,
+                    n_refine=N_REFINE)
     assert loc2.members[0] == mem and mirror not in loc2.group[0]
 
 
 def test_no_change_is_not_detectable(truss_twin):
     t, model, dm = truss_twin
     loc = localise(dm, np.zeros(3), np.zeros((3, 16)), np.full(3, SIGMA_F),
-                   np.full((3, 16), SIGMA_PHI))
+                   np.full((3, 16), SIGMA_PHI), level=LEVEL, n_refine=N_REFINE)
     assert not loc.detectable and loc.reduction[0] <= 0.05
     assert len(REDUCTIONS) == 96 and REDUCTIONS[-1] == 0.95
 
@@ -191,11 +195,11 @@ def test_shapes_of_a_mode_with_a_close_neighbour_are_left_out(truss_twin):
     d, p = _observed(dm, model, t.sensor_nodes, mem, 0.5)
     sd, sp = np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI)
     used = np.asarray(gaps) >= MIN_SHAPE_GAP
-    loc = localise(dm, d, p, sd, sp, n_refine=3)
+    loc = localise(dm, d, p, sd, sp, n_refine=3, level=LEVEL)
     np.testing.assert_array_equal(loc.shapes_used, used)
     assert loc.n_obs == 3 + p.shape[1] * int(used.sum())
     assert mem in loc.group[0] and abs(loc.reduction[0] - 0.5) <= 0.011
-    every = localise(dm, d, p, sd, sp, n_refine=3, min_shape_gap=0.0)
+    every = localise(dm, d, p, sd, sp, n_refine=3, min_shape_gap=0.0, level=LEVEL)
     assert every.shapes_used.all() and every.n_obs == 3 + p.size
 
 
@@ -227,7 +231,8 @@ def test_a_mode_the_sensors_do_not_see_is_no_neighbour(tmp_path):
     m = modal_analysis(model, n_modes=dm.basis.shape[1], E=st.E, G=st.G, density=st.density,
                        e_factors=e)
     d, p = _predict(dm, m.frequency.values, m.shape.sel(node=sensors, dof="uz").values.T)
-    loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI))
+    loc = localise(dm, d, p, np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI), level=LEVEL,
+                   n_refine=N_REFINE)
     assert loc.shapes_used.all() and loc.members[0] == 2 and 9 not in loc.group[0]
 
 
@@ -242,9 +247,9 @@ def test_the_left_out_shapes_do_not_steer_the_result(truss_twin):
     bad = p.copy()
     bad[1] = 20 * p_other[1]                      # V2's shape change: another member's, ×20
     sd, sp = np.full(3, SIGMA_F), np.full(p.shape, SIGMA_PHI)
-    clean = localise(dm, d, p, sd, sp, n_refine=3)
-    ruled = localise(dm, d, bad, sd, sp, n_refine=3)
-    every = localise(dm, d, bad, sd, sp, n_refine=3, min_shape_gap=0.0)
+    clean = localise(dm, d, p, sd, sp, n_refine=3, level=LEVEL)
+    ruled = localise(dm, d, bad, sd, sp, n_refine=3, level=LEVEL)
+    every = localise(dm, d, bad, sd, sp, n_refine=3, min_shape_gap=0.0, level=LEVEL)
     assert not ruled.shapes_used[1]
     assert ruled.members[0] == clean.members[0] == mem
     np.testing.assert_allclose(ruled.objective[0], clean.objective[0], atol=1e-9)

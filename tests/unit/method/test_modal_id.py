@@ -11,6 +11,8 @@ from trussnb.method.modal_id import (ModalIDError, correlation_coefficient, efdd
 from trussnb.synth.response import integrate_modal
 
 FS = 120.0
+#: The Welch segment these records were designed for (resolution FS / 512).
+NPERSEG = 512
 FREQS = np.array([8.0, 27.0, 45.0])
 ZETAS = np.array([0.015, 0.012, 0.018])
 BANDS = [(6, 10), (24, 30), (40, 50)]
@@ -45,7 +47,7 @@ def _record(seconds, seed=0, n_ch=8):
 def test_fdd_within_one_bin_and_mac(method):
     y, shapes = _record(300)
     refs = [shapes[:, k] for k in range(3)]
-    est = identify_modes(y, FS, BANDS, reference_shapes=refs, method=method)
+    est = identify_modes(y, FS, BANDS, nperseg=NPERSEG, reference_shapes=refs, method=method)
     df = FS / 512
     for e, f, k in zip(est, FREQS, range(3)):
         assert abs(e.frequency_fdd - f) <= df
@@ -87,18 +89,19 @@ def test_close_neighbour_naive_pick_wrong_robust_right(seed):
     band, df = (24.0, 30.0), FS / 512
     assert 0.5 < mac(nb, ref) < 0.8 < mac(v, ref)
     # naive: the highest s1 peak in the band is the neighbour's
-    f, S, U = fdd(y, FS)
+    f, S, U = fdd(y, FS, nperseg=NPERSEG)
     inb = np.flatnonzero((f >= band[0]) & (f <= band[1]))
     k_naive = inb[np.argmax(S[inb, 0])]
     assert abs(f[k_naive] - 26.1) <= df
     # the classic MAC >= 0.5 gate lets the neighbour through as well
-    classic = identify_modes(y, FS, [band], reference_shapes=[ref], method="classic")[0]
+    classic = identify_modes(y, FS, [band], nperseg=NPERSEG, reference_shapes=[ref],
+                             method="classic")[0]
     assert abs(classic.frequency_fdd - 26.1) <= df
     assert mac(classic.shape, v) < 0.8
     # the robust picker (MAC-tracked, gated at 0.8, smoothed) finds V
     with warnings.catch_warnings():
         warnings.simplefilter("error")           # and without falling back
-        robust = identify_modes(y, FS, [band], reference_shapes=[ref])[0]
+        robust = identify_modes(y, FS, [band], nperseg=NPERSEG, reference_shapes=[ref])[0]
     assert abs(robust.frequency_fdd - 27.0) <= df
     assert mac(robust.shape, v) > 0.9
     assert robust.mac_reference >= 0.8
@@ -108,7 +111,7 @@ def test_modal_filter_removes_a_known_neighbour():
     """projected_spectrum with the neighbour's shape: its peak is gone from V's
     spectrum and EFDD lands on V; the plain projection keeps MAC(V, N) of N."""
     y, v, nb, _ = _close_pair(0)
-    f, S, U, G = svd_spectrum(y, FS)
+    f, S, U, G = svd_spectrum(y, FS, nperseg=NPERSEG)
     k = int(np.argmin(np.abs(f - 27.0)))
     k_n = int(np.argmin(np.abs(f - 26.1)))
     plain = projected_spectrum(G, v)
@@ -159,13 +162,13 @@ def test_record_convergence_on_a_known_three_mode_record():
     seeds, the estimator's scatter is 1.5-3.2 times sqrt(zeta/(2 pi f T)))."""
     from trussnb.model.prior import fe_prior
 
-    f_true, _, refs = fe_prior()
+    f_true, _, refs = fe_prior(FS)
     zeta = np.array([0.0176, 0.0137, 0.018])
     y = _modal_record(400, f_true, zeta, np.array(refs), seed=5, noise=1e-3)
     rec = xr.Dataset({"displacement": (("time", "point", "component"), y[:, :, None]),
                       "fe_frequency": ("mode", f_true), "modal_damping": ("mode", zeta)},
                      coords={"component": ["z"], "mode": [1, 2, 3]}, attrs={"fps": FS})
-    c = record_convergence(rec, durations=(12.0, 100.0, 400.0))
+    c = record_convergence(rec, nperseg=512, durations=(12.0, 100.0, 400.0))
     lim = c.random_limit.values
     assert lim[0] == pytest.approx(np.sqrt(zeta / (2 * np.pi * f_true * 12.0)))
     err = np.abs(c.error.values)
@@ -173,7 +176,7 @@ def test_record_convergence_on_a_known_three_mode_record():
     assert np.all(err[-1] < 2e-3)
     assert err[-1].mean() < err[0].mean() / 3
     with pytest.raises(ValueError, match="durations"):
-        record_convergence(rec, durations=(500.0,))
+        record_convergence(rec, nperseg=512, durations=(500.0,))
 
 
 # ----- the rest ---------------------------------------------------------------------------
@@ -185,8 +188,8 @@ def test_eq12_equals_numpy():
 
 
 def test_bad_records():
-    with pytest.raises(ModalIDError, match="fewer than the segment"):
-        fdd(np.zeros((300, 4)), FS, nperseg=512)
+    with pytest.raises(ModalIDError, match="the record has 40 samples, fewer than the segment"):
+        fdd(np.zeros((40, 4)), FS, nperseg=512)
     y = np.random.default_rng(3).normal(size=(1000, 4))
     y[10, 2] = np.nan
     with pytest.raises(ModalIDError, match="NaN"):
@@ -230,7 +233,7 @@ def test_a_sampling_rate_that_is_not_a_number(no_spectrum):
 def test_a_transposed_record_gets_a_hint(no_spectrum):
     y = np.random.default_rng(0).normal(size=(6, 5000))
     msg = (r"the record has 6 samples × 5000 channels, fewer samples than the segment length "
-           r"512: did you pass \(channels, samples\)\? pass Y\.T")
+           r"64: did you pass \(channels, samples\)\? pass Y\.T")
     with pytest.raises(ModalIDError, match=msg):
         identify_modes(y, FS)
     with pytest.raises(ModalIDError, match=msg):
@@ -253,5 +256,29 @@ def test_the_transposed_hint_is_not_given_to_a_long_record():
     f, S, U = fdd(y, FS, nperseg=64)                         # but more samples than nperseg
     assert S.shape == (33, 120)
     with pytest.raises(ModalIDError, match="fewer than the segment length") as e:
-        fdd(np.zeros((300, 4)), FS)
+        fdd(np.zeros((40, 4)), FS)
     assert "Y.T" not in str(e.value)
+
+
+def test_a_short_record_gives_its_frequency_with_its_resolution_stated():
+    """A 75-frame recording (0.5 s at 150 fps) of a 30 Hz vibration on three points:
+    the segment is chosen from the record (64 samples, 2.3 Hz lines) and the peak is
+    within a line; asked for 512 it is analysed in one segment of 75 with a warning
+    that states the resolution fs / 75 = 2 Hz, and the peak is within that."""
+    fs, n = 150.0, 75
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(4)
+    y = np.outer(np.sin(2 * np.pi * 30.0 * t), [1.0, 0.6, -0.4])
+    y += 0.02 * rng.standard_normal(y.shape)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                  # the chosen segment: no warning
+        est = identify_modes(y, fs, [(20.0, 40.0)])[0]
+    assert abs(est.frequency_fdd - 30.0) <= fs / 64
+    with pytest.warns(UserWarning, match=r"the record has 75 samples, fewer than the segment "
+                                         r"length 512: it is analysed in one segment of 75 "
+                                         r"samples, a resolution of 2 Hz"):
+        est = identify_modes(y, fs, [(20.0, 40.0)], nperseg=512)[0]
+    assert abs(est.frequency_fdd - 30.0) <= fs / 75
+    with pytest.raises(ModalIDError, match="the record has 40 samples, fewer than the segment "
+                                           "length 64"):
+        identify_modes(y[:40], fs, [(20.0, 40.0)])

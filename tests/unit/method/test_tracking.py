@@ -5,8 +5,9 @@ from scipy import ndimage
 
 from trussnb.io import conventions as cv
 from trussnb.io.video import VideoError, VideoWriter
-from trussnb.method.tracking import (TrackingError, apply_rotation_factor, rmse_band_filter,
-                                     svd_similarity, track_video)
+from trussnb.stages.track import apply_rotation_factor
+from trussnb.stages.video_tracking import track_video
+from trussnb.method.tracking import TrackingError, rmse_band_filter, svd_similarity
 from trussnb.stages.track import track_points_file, tracking_settings
 
 S0 = tracking_settings(None, 1920)  # the schema's defaults, unscaled

@@ -8,12 +8,15 @@ from trussnb.method.twin import (GRID, brute_force_objective, exhaustive_search,
                           sweep_shear_ratio, vertical_modes_at)
 
 
+#: The SPEC truss's nominal material, which the twin's factors multiply.
+NOMINAL = dict(E=YOUNGS_MODULUS, G=SHEAR_MODULUS, density=DENSITY)
+
 @pytest.fixture(scope="module")
 def setup():
     truss = build_truss()
     model = FEModel.from_truss(truss)
     sens = truss.sensor_nodes
-    return model, sens, model.matrices(), sweep_shear_ratio(model, sens)
+    return model, sens, model.matrices(), sweep_shear_ratio(model, sens, **NOMINAL)
 
 
 def test_scaled_solution_equals_direct_eigen_solve(setup):
@@ -25,7 +28,7 @@ def test_scaled_solution_equals_direct_eigen_solve(setup):
     for _ in range(6):
         a, b, c = rng.choice(GRID, 3)
         J_direct, f_direct = brute_force_objective(model, sens, f_exp * 1.02, phi, a, b, c,
-                                                   matrices=mats,
+                                                   matrices=mats, **NOMINAL,
                                                    reference_shapes=sw.mode_shapes(c / a))
         f_scaled = np.sqrt(a / b) * sw.frequencies(c / a)
         J_scaled = float(objective(f_scaled, sw.mode_shapes(c / a), f_exp * 1.02, phi))
@@ -53,7 +56,8 @@ def test_points_with_the_same_ratios_tie(setup):
     model, sens, mats, sw = setup
     f_exp, phi = vertical_modes_at(model, sens, E=YOUNGS_MODULUS, G=SHEAR_MODULUS,
                                    density=DENSITY, matrices=mats)
-    J = [brute_force_objective(model, sens, f_exp * 1.01, phi, a, b, c, matrices=mats)[0]
+    J = [brute_force_objective(model, sens, f_exp * 1.01, phi, a, b, c, matrices=mats,
+                               **NOMINAL)[0]
          for a, b, c in ((1.0, 1.0, 1.05), (1.1, 1.1, 1.155), (1.1, 1.1, 1.05))]
     assert J[0] == pytest.approx(J[1], rel=1e-9)
     assert J[2] != pytest.approx(J[0], rel=1e-9)
@@ -71,6 +75,7 @@ def test_same_optimum_as_brute_force_on_a_coarse_subgrid(setup):
     sub = GRID[::50]                                   # 0.95, 1.00, …, 1.20
     fast = exhaustive_search(sw, f_exp, phi, grid=sub)
     J = np.array([[[brute_force_objective(model, sens, f_exp, phi, a, b, c, matrices=mats,
+                                          **NOMINAL,
                                           reference_shapes=sw.mode_shapes(c / a))[0]
                     for c in sub] for b in sub] for a in sub])
     i = np.unravel_index(np.argmin(J), J.shape)

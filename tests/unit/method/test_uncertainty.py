@@ -26,6 +26,8 @@ CASE = ModalCase(np.array([6.0, 19.0]), np.array([0.015, 0.02]),
                  0.05)
 BANDS = [(4.0, 9.0), (15.0, 24.0)]
 REFS = [s / np.linalg.norm(s) for s in CASE.shapes]
+#: The false-alarm rate tested (the pipeline's detection.alpha).
+ALPHA = 0.05
 
 
 def _identify(y):
@@ -44,7 +46,7 @@ def runs():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             m = _identify(y)
-            u, smp = bootstrap_modes(y, FS, m, _identify, n_boot=30, nperseg=NPERSEG,
+            u, smp = bootstrap_modes(y, FS, m, _identify, n_boot=30, level=0.9, nperseg=NPERSEG,
                                      seed=seed, return_samples=True)
         out.append((m, u, smp))
     return out
@@ -103,11 +105,11 @@ def test_bad_requests_are_refused():
     y = _record(1)
     m = _identify(y)
     with pytest.raises(ModalIDError, match="at least 10"):
-        bootstrap_modes(y, FS, m, _identify, n_boot=5)
+        bootstrap_modes(y, FS, m, _identify, n_boot=5, level=0.9, nperseg=NPERSEG)
     with pytest.raises(ModalIDError, match="no mode"):
-        bootstrap_modes(y, FS, [], _identify)
+        bootstrap_modes(y, FS, [], _identify, n_boot=30, level=0.9, nperseg=NPERSEG)
     with pytest.raises(ModalIDError, match="level"):
-        bootstrap_modes(y, FS, m, _identify, level=1.5)
+        bootstrap_modes(y, FS, m, _identify, n_boot=30, level=1.5, nperseg=NPERSEG)
 
 
 @pytest.mark.slow
@@ -118,9 +120,9 @@ def test_the_change_test_keeps_its_false_alarm_rate(runs):
 
     alarms = 0
     for a, b in zip(runs[0::2], runs[1::2]):
-        alarms += detect_change(_mode_set(a[0], a[2]), _mode_set(b[0], b[2])).detected
+        alarms += detect_change(_mode_set(a[0], a[2]), _mode_set(b[0], b[2]), alpha=ALPHA).detected
     # P(X >= alarms | n = 100, p = 0.05) must not be below 1 %
-    assert stats.binom.sf(alarms - 1, 100, 0.05) > 0.01, alarms
+    assert stats.binom.sf(alarms - 1, 100, ALPHA) > 0.01, alarms
 
 
 @pytest.mark.slow
@@ -140,7 +142,7 @@ def test_the_change_test_sees_a_frequency_fall_of_four_standard_errors(runs):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             md = _identify(y)
-            _, sd = bootstrap_modes(y, FS, md, _identify, n_boot=30, nperseg=NPERSEG,
+            _, sd = bootstrap_modes(y, FS, md, _identify, n_boot=30, level=0.9, nperseg=NPERSEG,
                                     seed=k, return_samples=True)
-        hits += detect_change(_mode_set(m, smp), _mode_set(md, sd)).detected
+        hits += detect_change(_mode_set(m, smp), _mode_set(md, sd), alpha=ALPHA).detected
     assert hits >= 80, hits

@@ -130,8 +130,8 @@ def _bad(tmp_path, y):
                                                for r in body]) + "\n", [],
                            "{path}: line 2 has 10 values, the header 9; the file looks "
                            "like ';'-separated"),
-        "short": ("\n".join([head] + body[:300]) + "\n", [],
-                  "{path}: 300 samples, fewer than the Welch segment length 512"),
+        "short": ("\n".join([head] + body[:40]) + "\n", [],
+                  "{path}: the record has 40 samples; modal identification needs at least 64"),
         "no rate": ("\n".join([head[5:]] + [r.split(",", 1)[1] for r in body]) + "\n", [],
                     "{path}: no sampling rate: give it (fs, --fs F [Hz]) or add a 'time' "
                     "column"),

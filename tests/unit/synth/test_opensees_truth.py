@@ -175,7 +175,8 @@ def test_field_response_layout_and_determinism(field_model):
     """A short record: dimensions, float32, rigid-zone end stations, and same seed →
     bit-identical output (one process, both force sets in turn)."""
     kw = dict(model=field_model, duration_s=0.05, seed=3, warmup_s=0.1, workers=1,
-              member_load_patterns=2, lateral_ratio=1.0)   # (the start-up is lateral-heavy)
+              member_load_patterns=2, lateral_ratio=1.0,   # (the start-up is lateral-heavy)
+              rms_vertical_m=1e-3)
     a = ot.field_response(**kw)
     b = ot.field_response(**kw)
     n_t = int(round(0.05 * 960))
@@ -220,7 +221,7 @@ def test_the_truth_does_not_use_the_pipelines_models():
     code = ("import sys; from trussnb.synth import opensees_truth as ot; "
             "m = ot.build_field_model(); ot.field_modes(m, 3); "
             "ot.field_response(model=m, duration_s=0.01, warmup_s=0.02, workers=1, "
-            "lateral_ratio=1.0, member_load_patterns=1); "
+            "lateral_ratio=1.0, rms_vertical_m=1e-3, member_load_patterns=1); "
             "print(sorted(k for k in sys.modules if k.startswith('trussnb.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300)

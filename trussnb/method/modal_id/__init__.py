@@ -68,9 +68,11 @@ from trussnb.method.modal_id._efdd import efdd, projected_spectrum, sdof_model_s
 from trussnb.method.modal_id._identify import METHODS, ModeEstimate, identify_modes
 from trussnb.method.modal_id._picking import pick_mode, pick_peak, tracked_spectrum
 from trussnb.method.modal_id._shapes import correlation_coefficient
-from trussnb.method.modal_id._spectra import cross_spectral_matrix, fdd, svd_spectrum, welch_csd
+from trussnb.method.modal_id._spectra import (MIN_SEGMENT, cross_spectral_matrix, fdd,
+                                              segment_length, svd_spectrum, welch_csd)
 
 __all__ = ["ModalIDError", "cross_spectral_matrix", "welch_csd", "fdd", "svd_spectrum",
+           "segment_length", "MIN_SEGMENT",
            "tracked_spectrum", "pick_peak", "pick_mode", "projected_spectrum",
            "sdof_model_spectrum", "efdd", "mac", "correlation_coefficient", "ModeEstimate",
            "identify_modes", "METHODS"]

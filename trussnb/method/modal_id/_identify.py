@@ -57,7 +57,7 @@ class ModeEstimate:
     bell_hz: tuple = (float("nan"), float("nan"))  #: EFDD bell's first and last line
 
 
-def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
+def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int | None = None,
                    reference_shapes=None, method: str = "robust", min_mac: float | None = None,
                    n_sv: int = 2, level: float = 0.2, decouple: bool = False,
                    detection: dict | None = None, spectrum=None) -> list[ModeEstimate]:
@@ -86,7 +86,10 @@ def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
         overlap (a mode in the shared stretch would be returned twice).
         None: every mode the record shows (at least 2 channels).
     nperseg : int, optional
-        Welch segment length [samples] (resolution fs / nperseg).
+        Welch segment length [samples] (resolution fs / nperseg): a case's
+        ``modal.nperseg``; None chooses it from the record, and a record shorter
+        than it is analysed in one segment, with a warning
+        (:func:`~trussnb.method.modal_id.segment_length`).
     reference_shapes : sequence of ndarray, shape (ch,), optional
         Expected shapes [1], one per band (e.g. an FE prior's). Without them
         the robust picker takes the highest smoothed s₁ peak of each band.
@@ -147,6 +150,7 @@ def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int = 512,
     fs = _check_rate(fs)
     if spectrum is None:
         y = _check_record(y, nperseg)
+        nperseg = _pkg.segment_length(len(y), nperseg, fs=fs)
         n_ch = y.shape[1]
     else:
         n_ch = np.shape(spectrum[2])[1]          # U (n_freq, ch, n): the shapes' length

@@ -2,16 +2,85 @@
 line (FDD), with the checks of the record and its rate."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy import signal
 
 from trussnb.method import modal_id as _pkg  # welch_csd, svd_spectrum (see __init__)
 from trussnb.method.modal_basics import ModalIDError, _check
 
-__all__ = ["cross_spectral_matrix", "welch_csd", "svd_spectrum", "fdd"]
+__all__ = ["cross_spectral_matrix", "welch_csd", "svd_spectrum", "fdd", "segment_length",
+           "MIN_SEGMENT"]
+
+#: Fewest samples a Welch segment (and so a record) may have: 33 lines from DC to
+#: the Nyquist frequency, enough for a peak and its half-power band in a few lines.
+MIN_SEGMENT = 64
 
 
-def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
+def segment_length(n_samples: int, nperseg: int | None = None, *, fs: float | None = None,
+                   warn: bool = True) -> int:
+    """The Welch segment length for a record of ``n_samples`` samples.
+
+    Given ``nperseg`` that the record holds, it is kept. A record shorter than
+    ``nperseg`` is analysed in one segment of the whole record (a warning states
+    the resolution); None chooses from the record: the largest power of two that
+    gives at least 15 half-overlapping segments (``n_samples / 8``: enough averages
+    for a stable spectrum), at least :data:`MIN_SEGMENT` and at most the record.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples in the record.
+    nperseg : int, optional
+        The segment length asked for [samples] (a case's ``modal.nperseg``).
+    fs : float, optional
+        Sampling rate [Hz], for the resolution the warning states.
+    warn : bool, optional
+        Warn of a record shorter than ``nperseg`` (False: a caller that has
+        already said so, e.g. the bootstrap after the identification).
+
+    Returns
+    -------
+    nperseg : int
+        The segment length used [samples].
+
+    Raises
+    ------
+    ModalIDError
+        The record is shorter than :data:`MIN_SEGMENT`, or ``nperseg`` is below it.
+
+    Warns
+    -----
+    UserWarning
+        The record is shorter than ``nperseg``.
+
+    Examples
+    --------
+    >>> from trussnb.method.modal_id import segment_length
+    >>> segment_length(7200), segment_length(1200, 512), segment_length(75)
+    (512, 512, 64)
+    """
+    n = int(n_samples)
+    if n < MIN_SEGMENT:
+        raise ModalIDError(f"the record has {n} samples; modal identification needs at least "
+                           f"{MIN_SEGMENT}")
+    if nperseg is None:
+        return int(min(n, max(MIN_SEGMENT, 2 ** int(np.floor(np.log2(n / 8))))))
+    nperseg = int(nperseg)
+    if nperseg < MIN_SEGMENT:
+        raise ModalIDError(f"the segment length is {nperseg} samples; at least {MIN_SEGMENT}")
+    if n < nperseg and not warn:
+        return n
+    if n < nperseg:
+        res = f", a resolution of {float(fs) / n:.3g} Hz" if fs else ""
+        warnings.warn(f"the record has {n} samples, fewer than the segment length {nperseg}: "
+                      f"it is analysed in one segment of {n} samples{res}", stacklevel=3)
+        return n
+    return nperseg
+
+
+def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int | None = None
                           ) -> tuple[np.ndarray, np.ndarray]:
     """Welch CSD matrix G of a record; Hann window, 50 % overlap.
 
@@ -23,7 +92,8 @@ def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
     fs : float
         Sampling rate [Hz].
     nperseg : int, optional
-        Welch segment length [samples].
+        Welch segment length [samples]; see :func:`segment_length` (None: chosen
+        from the record; longer than the record: the whole record, with a warning).
 
     Returns
     -------
@@ -37,11 +107,11 @@ def cross_spectral_matrix(y: np.ndarray, fs: float, *, nperseg: int = 512
     ModalIDError
         ``fs`` is not a finite positive rate, or the record is not (time, ch)
         (with a hint when it looks transposed), has NaN or infinite samples,
-        or is shorter than ``nperseg``.
+        or is shorter than :data:`MIN_SEGMENT`.
     """
     fs = _check_rate(fs)
     y = _check_record(y, nperseg)
-    return _pkg.welch_csd(y.T, y.T, fs, nperseg)
+    return _pkg.welch_csd(y.T, y.T, fs, segment_length(len(y), nperseg, fs=fs))
 
 
 def _check_rate(fs) -> float:
@@ -55,16 +125,17 @@ def _check_rate(fs) -> float:
     return rate
 
 
-def _check_record(y, nperseg: int) -> np.ndarray:
+def _check_record(y, nperseg: int | None) -> np.ndarray:
     """The record as (time, ch) floats (:func:`~trussnb.method.modal_basics._check`); a
-    record with fewer samples than channels and than ``nperseg`` gets the hint that it
-    may be (channels, samples)."""
+    record with fewer samples than channels and than ``nperseg`` (or
+    :data:`MIN_SEGMENT`) gets the hint that it may be (channels, samples)."""
     a = np.asarray(y, float)
-    if a.ndim == 2 and a.shape[0] < a.shape[1] and a.shape[0] < nperseg:
+    least = max(MIN_SEGMENT, nperseg or 0)
+    if a.ndim == 2 and a.shape[0] < a.shape[1] and a.shape[0] < least:
         raise ModalIDError(f"the record has {a.shape[0]} samples × {a.shape[1]} channels, fewer "
-                           f"samples than the segment length {nperseg}: did you pass "
+                           f"samples than the segment length {least}: did you pass "
                            f"(channels, samples)? pass Y.T (the record is (time, channel))")
-    return _check(a, nperseg)
+    return _check(a, MIN_SEGMENT)
 
 
 def welch_csd(a: np.ndarray, b: np.ndarray, fs: float, nperseg: int
@@ -77,7 +148,7 @@ def welch_csd(a: np.ndarray, b: np.ndarray, fs: float, nperseg: int
     return f, np.moveaxis(G, -1, 0)
 
 
-def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int = 512
+def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """FDD in full: the SVD G = U S Uᴴ of the CSD matrix at every line.
 
@@ -88,7 +159,8 @@ def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int = 512
     fs : float
         Sampling rate [Hz].
     nperseg : int, optional
-        Welch segment length [samples].
+        Welch segment length [samples]; see :func:`segment_length` (None: chosen
+        from the record; longer than the record: the whole record, with a warning).
 
     Returns
     -------
@@ -111,7 +183,7 @@ def svd_spectrum(y: np.ndarray, fs: float, *, nperseg: int = 512
     return f, S, U, G
 
 
-def fdd(y: np.ndarray, fs: float, *, nperseg: int = 512
+def fdd(y: np.ndarray, fs: float, *, nperseg: int | None = None
         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frequencies, singular values and first singular vectors (FDD).
 
@@ -122,7 +194,8 @@ def fdd(y: np.ndarray, fs: float, *, nperseg: int = 512
     fs : float
         Sampling rate [Hz].
     nperseg : int, optional
-        Welch segment length [samples].
+        Welch segment length [samples]; see :func:`segment_length` (None: chosen
+        from the record; longer than the record: the whole record, with a warning).
 
     Returns
     -------

@@ -33,7 +33,14 @@ class BatchInterrupted(KeyboardInterrupt):
         super().__init__(self.line())
 
     def line(self) -> str:
-        """The one line the command line prints."""
+        """The one line the command line prints.
+
+        Returns
+        -------
+        str
+            The cases done, those stopped, the report or the rest not run, and that
+            a rerun resumes.
+        """
         said = [f"{len(self.done)} case(s) done"]
         if self.stopped:
             said.append(f"{len(self.stopped)} stopped ({', '.join(self.stopped)})")

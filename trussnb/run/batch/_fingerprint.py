@@ -53,7 +53,13 @@ def notebook_content(path: Path) -> bytes:
 def code_fingerprint() -> str:
     """Hash of the sources a case's results depend on: the package (less
     :data:`NOT_CASE_CODE`) and the case notebooks' cells (:func:`notebook_content`:
-    a save that only rewrites a notebook's header changes nothing)."""
+    a save that only rewrites a notebook's header changes nothing).
+
+    Returns
+    -------
+    str
+        The SHA-256 hex digest of those files' paths and contents.
+    """
     h = hashlib.sha256()
     pkg = _pkg.PROJ_ROOT / "trussnb"
     files = sorted(f for f in pkg.rglob("*.py")
@@ -76,7 +82,28 @@ def case_fingerprint(case: str, profile: str, plan_: Mapping[str, Any], code: st
                      reference: str | None, settings: Mapping[str, Any] | None = None
                      ) -> dict[str, str]:
     """The fingerprint of one case's inputs (see the module docstring), with
-    its parts, so a rerun can say what changed."""
+    its parts, so a rerun can say what changed.
+
+    Parameters
+    ----------
+    case, profile : str
+        The case and the profile.
+    plan_ : mapping
+        Notebook -> the parameters papermill injects (:func:`validate`); the
+        resource parameters (``jobs`` …) are left out of the hash.
+    code : str
+        :func:`code_fingerprint`.
+    reference : str or None
+        The reference (or baseline) case's fingerprint; None for the reference case.
+    settings : mapping, optional
+        The batch's ``--set`` values.
+
+    Returns
+    -------
+    dict of str to str
+        ``fingerprint`` and its parts ``parameters`` (for a user case also its
+        input files), ``code`` and ``reference case``.
+    """
     plan_ = {nb: {k: v for k, v in kv.items() if k not in RESOURCE_PARAMETERS.get(nb, ())}
              for nb, kv in plan_.items()}
     params = load_params(case, profile, overrides=settings)

@@ -17,7 +17,18 @@ EXECUTABLE_DIR = ".notebooks"
 
 
 def notebook_source(name: str) -> Path:
-    """The text source of notebook ``name``: ``notebooks/<name>.py`` (jupytext percent format)."""
+    """The text source of notebook ``name``: ``notebooks/<name>.py`` (jupytext percent format).
+
+    Parameters
+    ----------
+    name : str
+        The notebook (``NN_name``).
+
+    Returns
+    -------
+    Path
+        Its source file (whether it exists or not).
+    """
     return _pkg.NOTEBOOKS_DIR / f"{name}.py"
 
 
@@ -61,6 +72,16 @@ def executable_notebook(name: str) -> Path:
     Written when a notebook is about to run (never by :func:`validate`),
     rewritten only when its content changes, atomically, so parallel
     batches and Dask workers never see a half-written file.
+
+    Parameters
+    ----------
+    name : str
+        The notebook (``NN_name``).
+
+    Returns
+    -------
+    Path
+        ``<outputs>/<EXECUTABLE_DIR>/<name>.ipynb``.
     """
     import nbformat
 
@@ -78,7 +99,22 @@ def executed_notebook(notebook: str, case: str | None, profile: str, world: str 
                       ) -> Path:
     """Where the batch saves an executed notebook: ``<case folder>/NN_name.<case>.ipynb``
     (``<profile folder>/07_report.<profile>.ipynb`` for the report), so that
-    executed copies, of different cases and of the source, tell apart in a tab."""
+    executed copies, of different cases and of the source, tell apart in a tab.
+
+    Parameters
+    ----------
+    notebook : str
+        The notebook (``NN_name``).
+    case : str or None
+        The case; None for a report.
+    profile, world : str
+        The profile and the world.
+
+    Returns
+    -------
+    Path
+        The executed notebook's path.
+    """
     if case is None:
         return profile_dir(profile, world) / f"{notebook}.{profile}.ipynb"
     return case_dir(case, profile, world) / f"{notebook}.{case}.ipynb"

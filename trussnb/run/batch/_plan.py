@@ -27,6 +27,36 @@ def plan(cases: Sequence[str], profile: str, *, force: bool = False,
     reference is not up to date, since its results are inputs. Each
     fingerprint has a ``reason`` (None when up to date, "--force" or what
     changed).
+
+    Parameters
+    ----------
+    cases : sequence of str
+        The cases asked for (duplicates dropped).
+    profile : str
+        The profile.
+    force : bool, optional
+        Rerun the asked cases even when up to date.
+    overrides : mapping, optional
+        The notebooks' run switches (``-p NAME=VALUE``).
+    render_jobs : int, optional
+        ``00_pbgm``'s ``jobs`` (:func:`validate`).
+    settings : mapping, optional
+        The batch's ``--set`` values (also the world).
+
+    Returns
+    -------
+    tasks : list of NotebookTask
+        Notebooks 00-06 of each case to run, the reference (or a user case's
+        baseline) first, with their dependencies.
+    fingerprints : dict of str to dict
+        Case -> :func:`case_fingerprint` with its ``reason``.
+    up_to_date : list of str
+        The asked cases that do not run.
+
+    Raises
+    ------
+    BatchError
+        What :func:`validate` raises, or a user case's baseline that is not a user case.
     """
     cases = list(dict.fromkeys(cases))
     world = world_of(settings)

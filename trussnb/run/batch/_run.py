@@ -39,6 +39,41 @@ def run_batch(cases: Sequence[str] | None = None, profile: str = "quick", *, job
     notebooks are stopped (their previous executed notebooks kept), the cases
     they belong to are stamped "interrupted", the cases that never started
     keep their stamps, and :class:`BatchInterrupted` is raised.
+
+    Parameters
+    ----------
+    cases : sequence of str, optional
+        The cases (default: the world's, :func:`world_cases`).
+    profile : str, optional
+        The profile.
+    jobs : int, optional
+        Notebooks run at once on this machine (local pool); 00_pbgm renders with
+        cpu_count // jobs processes (1 on Dask).
+    force : bool, optional
+        Rerun the cases even when up to date.
+    scheduler : str, optional
+        A Dask distributed scheduler's address, to run there instead.
+    overrides : mapping, optional
+        The notebooks' run switches (``-p NAME=VALUE``).
+    settings : mapping, optional
+        The batch's ``--set`` values.
+    report : bool, optional
+        Run the report (``07_report``, or ``07_user_report`` in the user world).
+    kernel : str, optional
+        The Jupyter kernel papermill starts.
+    progress : bool, optional
+        Show a progress bar.
+    log : callable, optional
+        Called with each line the batch reports.
+
+    Returns
+    -------
+    summaries : list of CaseSummary
+        One per case run or asked for.
+    report : TaskResult or None
+        The report's result, None if it did not run.
+    results : list of TaskResult
+        Every task's result.
     """
     from tqdm.auto import tqdm
 

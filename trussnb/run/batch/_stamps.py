@@ -57,6 +57,21 @@ def why_rerun(case: str, profile: str, fp: Mapping[str, str], world: str = "pape
     passed, and the outputs are there — those every complete run leaves
     (:func:`case_outputs` with ``required``) and those the stamp lists (what that
     run wrote).
+
+    Parameters
+    ----------
+    case, profile : str
+        The case and the profile.
+    fp : mapping
+        The case's current :func:`case_fingerprint`.
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    str or None
+        "not run before", what changed, the last run's status or the outputs
+        missing; None if up to date.
     """
     s = read_stamp(case, profile, world)
     if not s:
@@ -77,7 +92,20 @@ def why_rerun(case: str, profile: str, fp: Mapping[str, str], world: str = "pape
 
 
 def read_stamp(case: str, profile: str, world: str = "paper") -> dict:
-    """The case's batch stamp (``batch.json``: fingerprint, status, outputs), or {}."""
+    """The case's batch stamp (``batch.json``: fingerprint, status, outputs), or {}.
+
+    Parameters
+    ----------
+    case, profile : str
+        The case and the profile.
+    world : str, optional
+        The world.
+
+    Returns
+    -------
+    dict
+        The stamp; {} if there is none or it cannot be read.
+    """
     f = case_dir(case, profile, world) / STAMP
     try:
         return json.loads(f.read_text())
@@ -86,7 +114,17 @@ def read_stamp(case: str, profile: str, world: str = "paper") -> dict:
 
 
 def write_stamp(case: str, profile: str, *, world: str = "paper", **fields) -> None:
-    """Write the case's batch stamp atomically (``fields`` as JSON)."""
+    """Write the case's batch stamp atomically (``fields`` as JSON).
+
+    Parameters
+    ----------
+    case, profile : str
+        The case and the profile.
+    world : str, optional
+        The world.
+    **fields
+        The stamp's contents (fingerprint, parts, status, …), replacing the old.
+    """
     _write_stamp_in(case_dir(case, profile, world), fields)
 
 

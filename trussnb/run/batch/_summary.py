@@ -43,6 +43,15 @@ def report_inputs(profile: str, *, settings: Mapping[str, Any] | None = None,
     ``settings`` and ``overrides`` are the batch's ``--set`` and ``-p``
     values (a case run with them is current only with them).
 
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    settings : mapping, optional
+        The batch's ``--set`` values.
+    overrides : mapping, optional
+        The notebooks' run switches (``-p``).
+
     Returns
     -------
     dict
@@ -91,7 +100,20 @@ def _write_summary(profile: str, summaries: list[CaseSummary], world: str = "pap
 
 
 def format_summary(summaries: list[CaseSummary], report: TaskResult | None) -> str:
-    """The end-of-batch table: what passed, what failed and where."""
+    """The end-of-batch table: what passed, what failed and where.
+
+    Parameters
+    ----------
+    summaries : list of CaseSummary
+        The cases' outcomes.
+    report : TaskResult or None
+        The report's result (a last row), if it ran.
+
+    Returns
+    -------
+    str
+        The table: case, status, notebooks run, time [s] and the failure.
+    """
     lines = [f"{'case':<10} {'status':<8} {'notebooks':>9} {'time [s]':>8}  failure"]
     for s in summaries:
         why = ""

@@ -109,6 +109,16 @@ def partial_notebook(output: str | Path) -> tuple[Path, Path]:
     ``.log``), moved over the previous executed notebook and log only when the
     run ends (:func:`run_notebook`), so an interrupted run leaves the previous
     ones as they were.
+
+    Parameters
+    ----------
+    output : path
+        The executed notebook's path (``task.output``).
+
+    Returns
+    -------
+    notebook, log : Path
+        The partial notebook and its log.
     """
     out = Path(output)
     return (out.with_name(f".{out.stem}.partial.ipynb"),
@@ -173,6 +183,23 @@ def run_notebook(task: NotebookTask, env: Mapping[str, str] | None = None,
     (KeyboardInterrupt), the kernel it started is ended, the partial files are
     removed — the previous executed notebook stays — and the interrupt is
     raised again.
+
+    Parameters
+    ----------
+    task : NotebookTask
+        The notebook, its case, parameters and output.
+    env : mapping, optional
+        Environment variables set first.
+    *needed : TaskResult
+        The results of the tasks it depends on.
+    kernel : str, optional
+        The Jupyter kernel.
+
+    Returns
+    -------
+    TaskResult
+        Ok or not (the failing cell and error), skipped, time [s] and the peak
+        memory of the child processes [MB].
     """
     import papermill as pm
     import psutil

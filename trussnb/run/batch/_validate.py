@@ -20,20 +20,59 @@ BATCH_PARAMETERS = ("case", "profile", "overrides")
 
 def world_of(settings: Mapping[str, Any] | None = None) -> str:
     """The world a batch with these ``--set`` values runs in (``world.name``, which
-    ``--world`` sets; else the parameter files' value)."""
+    ``--world`` sets; else the parameter files' value).
+
+    Parameters
+    ----------
+    settings : mapping, optional
+        The batch's ``--set`` values.
+
+    Returns
+    -------
+    str
+        The world's name.
+    """
     if settings and "world.name" in settings:
         return str(settings["world.name"])
     return load_params(REFERENCE_CASE, "quick", overrides=settings).world
 
 
 def world_cases(world: str) -> tuple[str, ...]:
-    """The cases a batch in ``world`` runs by default: Table 1's 11, or the user cases."""
+    """The cases a batch in ``world`` runs by default: Table 1's 11, or the user cases.
+
+    Parameters
+    ----------
+    world : str
+        The world.
+
+    Returns
+    -------
+    tuple of str
+        The cases.
+    """
     return user_cases() if world == USER_WORLD else CASES
 
 
 def declared_parameters(names: Iterable[str]) -> dict[str, dict[str, Any]]:
     """Each notebook's parameters (name -> default source), as papermill reads
-    its cell tagged ``parameters``; nothing is written."""
+    its cell tagged ``parameters``; nothing is written.
+
+    Parameters
+    ----------
+    names : iterable of str
+        The notebooks.
+
+    Returns
+    -------
+    dict of str to dict
+        Notebook -> {parameter: its default's source text}.
+
+    Raises
+    ------
+    BatchError
+        A notebook has no ``parameters`` cell, or it does not declare one of the
+        parameters the batch sets.
+    """
     from papermill.translators import papermill_translators
 
     out = {}

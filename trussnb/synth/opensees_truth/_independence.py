@@ -69,7 +69,7 @@ def _field_vertical_sensor_shapes(model: FieldModel, numbers, n_modes: int) -> l
     return [fld.shape.values[m - 1][sensors - 1, :3].reshape(-1) for m in numbers]
 
 
-def compare_modes(model: FieldModel, n_modes: int = 40) -> dict:
+def compare_modes(model: FieldModel, n_modes: int) -> dict:
     """The field model's first three vertical modes against the nominal model's.
 
     Each nominal vertical mode (the package's FE model of the drawing,
@@ -81,7 +81,7 @@ def compare_modes(model: FieldModel, n_modes: int = 40) -> dict:
     ----------
     model : FieldModel
         The field model.
-    n_modes : int, optional
+    n_modes : int
         Field modes computed.
 
     Returns
@@ -119,8 +119,8 @@ def compare_modes(model: FieldModel, n_modes: int = 40) -> dict:
 def independence_report(truss: Truss | None = None, *, e_factors=None,
                         options: FieldModelOptions | None = None, seed: int = 0,
                         duration_s: float = 2.0, rate_hz: float = 960.0,
-                        response: xr.Dataset | None = None, n_modes: int = 40,
-                        video_fps: float = 120.0, **response_kwargs) -> dict:
+                        response: xr.Dataset | None = None, n_modes: int | None = None,
+                        video_fps: float | None = None, **response_kwargs) -> dict:
     """How far the field truth is from the pipeline's nominal model: the numbers to quote.
 
     The nominal reference is the package's own FE model of the drawing
@@ -145,13 +145,15 @@ def independence_report(truss: Truss | None = None, *, e_factors=None,
         A :func:`field_response` result (of this model) to use instead of
         computing one.
     n_modes : int, optional
-        Field modes computed (enough to hold the first three vertical ones).
+        Field modes computed (enough to hold the first three vertical ones;
+        default the schema's ``fe.n_modes``).
     video_fps : float, optional
         Frame rate of the video [1/s]: the expansion basis is the nominal
         modes below video_fps / 2; the share is also given for the record
-        sampled at the frame instants.
+        sampled at the frame instants (default the schema's ``video.fps``).
     **response_kwargs
-        Passed to :func:`field_response`.
+        Passed to :func:`field_response` (``rms_vertical_m`` and
+        ``lateral_ratio`` default to the schema's ``excitation.*``).
 
     Returns
     -------
@@ -167,6 +169,13 @@ def independence_report(truss: Truss | None = None, *, e_factors=None,
     """
     from trussnb.model.prior import modes_below_nyquist, nominal_mode_shapes
 
+    from trussnb.io.params import schema_defaults
+
+    d = schema_defaults()
+    n_modes = d["fe.n_modes"] if n_modes is None else n_modes
+    video_fps = d["video.fps"] if video_fps is None else video_fps
+    response_kwargs = {"rms_vertical_m": d["excitation.rms_vertical_m"],
+                       "lateral_ratio": d["excitation.lateral_ratio"], **response_kwargs}
     model = build_field_model(truss, e_factors=e_factors, options=options)
     out = compare_modes(model, n_modes)
     sensors = model.truss.sensor_nodes

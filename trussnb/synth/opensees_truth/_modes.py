@@ -24,14 +24,14 @@ def _classify_vertical(shapes: np.ndarray, truss: Truss) -> np.ndarray:
     return (frac >= 0.5) & (sym >= 0.5 * np.maximum(sym + anti, 1e-300))
 
 
-def field_modes(model: FieldModel, n_modes: int = 40) -> xr.Dataset:
+def field_modes(model: FieldModel, n_modes: int) -> xr.Dataset:
     """Natural frequencies and joint mode shapes of the field model (OpenSees eigen).
 
     Parameters
     ----------
     model : FieldModel
         The model (built into the OpenSees domain here).
-    n_modes : int, optional
+    n_modes : int
         Lowest modes computed (ARPACK, ``genBandArpack``).
 
     Returns

@@ -53,8 +53,8 @@ def _amplitudes(z_v, z_l, y_v, y_l, target_z: float, ratio: float) -> tuple[floa
 
 
 def field_response(truss: Truss | None = None, *, e_factors=None, duration_s: float = 12.0,
-                   rate_hz: float = 960.0, seed: int = 0, rms_vertical_m: float = 1.0e-3,
-                   lateral_ratio: float = 0.4, band_hz: float = 150.0,
+                   rate_hz: float = 960.0, seed: int = 0, rms_vertical_m: float,
+                   lateral_ratio: float, band_hz: float = 150.0,
                    member_load_ratio: float = 1.0, member_load_patterns: int = 24,
                    options: FieldModelOptions | None = None, warmup_s: float | None = None,
                    fine_warmup_s: float = 0.5, warmup_coarsening: int = 4,
@@ -74,9 +74,10 @@ def field_response(truss: Truss | None = None, *, e_factors=None, duration_s: fl
         Integration and record rate [Hz] (960 = 120 fps × 8).
     seed : int, optional
         Seed of the forces. Same seed (and model), same output bit for bit.
-    rms_vertical_m : float, optional
-        RMS vertical displacement of :data:`MIDSPAN_NODE` [m].
-    lateral_ratio : float, optional
+    rms_vertical_m : float
+        RMS vertical displacement of :data:`MIDSPAN_NODE` [m] (a case's
+        ``excitation.rms_vertical_m``).
+    lateral_ratio : float
         RMS lateral displacement of :data:`TOP_MIDSPAN_NODE` over
         ``rms_vertical_m`` [1].
     band_hz : float, optional

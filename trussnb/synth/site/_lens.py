@@ -145,7 +145,7 @@ def undistort_normalised(xd, yd, k, *, tol: float = 1e-13, max_iter: int = 50
 
 def checkerboard_views(K: np.ndarray, k, size: tuple[int, int], *, n_views: int = 12,
                        pattern: tuple[int, int] = (9, 6), square_m: float = 0.03,
-                       seed: int = 0, supersample: int = 2, noise_sigma: float = 1.5
+                       seed: int = 0, supersample: int = 2, noise_sigma: float
                        ) -> list[np.ndarray]:
     """Frames of a printed checkerboard held in front of the camera, seen through its lens.
 

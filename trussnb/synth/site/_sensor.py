@@ -128,7 +128,18 @@ class SensorNoise:
         return self.K
 
     def temporal_std_dn(self, level_dn) -> np.ndarray:
-        """Expected temporal noise [DN] at a noise-free grey level (before quantisation)."""
+        """Expected temporal noise [DN] at a noise-free grey level (before quantisation).
+
+        Parameters
+        ----------
+        level_dn : array_like
+            Noise-free grey levels [DN].
+
+        Returns
+        -------
+        ndarray
+            √(K e + (K σ_read)²) [DN], e the level above the black level.
+        """
         e = np.maximum(np.asarray(level_dn, float) - self.black, 0.0)
         return np.sqrt(self.K * e + (self.K * self.read_noise_e) ** 2)
 
