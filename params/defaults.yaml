@@ -105,6 +105,7 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   rmse_two_sided: false
   svd_filter: true
   svd_min: 0.95
+  static_filter: true   # drop features that do not move with their point (letterbox, background)
   rotation_correction: false   # divide by Eq. 1's out-of-plane rotation factor
 
 compensation:            # measuring on a site; each switchable (the ablation)

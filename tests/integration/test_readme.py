@@ -116,6 +116,7 @@ def test_short_readme_commands_run_as_written(copy):
             r = _run(cmd, copy)
             assert r.returncode == 0, f"{cmd}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
     assert (copy / "my_tracks.nc").exists()
+    assert (copy / "beam.nc").exists() and (copy / "beam_modes" / "modes.csv").exists()
     # the executed copy goes to /tmp (the batch's own in the case folder is left alone);
     # the notebook's datasets land in the case folder
     assert Path("/tmp/00_pbgm.undamaged.ipynb").exists()

@@ -14,7 +14,9 @@ Every dataset trussnb writes follows these rules:
 """
 from __future__ import annotations
 
+import contextlib
 import json
+import sys
 import os
 import tempfile
 from pathlib import Path
@@ -80,6 +82,28 @@ def _check(ds: xr.Dataset) -> None:
         raise ValueError(f"variables without units/long_name: {sorted(map(str, missing))}")
 
 
+@contextlib.contextmanager
+def _no_distributed_import():
+    """Keep ``to_netcdf`` from importing dask.distributed (0.7 s on this machine) to ask
+    whether a distributed client holds the write lock: in a process that has not
+    imported it, none can (the batch's Dask workers have it imported already, and
+    are left alone)."""
+    if "distributed" in sys.modules:
+        yield
+        return
+    sys.modules["distributed"] = None            # an import of it raises ImportError
+    try:
+        yield
+    finally:
+        if sys.modules.get("distributed", 0) is None:
+            del sys.modules["distributed"]
+        if sys.modules.get("dask.distributed", 0) is None:
+            del sys.modules["dask.distributed"]
+        base = sys.modules.get("dask.base")      # dask caches "no distributed": forget it,
+        if base is not None and getattr(base, "_DISTRIBUTED_AVAILABLE", None) is False:
+            base._DISTRIBUTED_AVAILABLE = None   # so a Client made later is still found
+
+
 def write_dataset(ds: xr.Dataset, path: str | os.PathLike, *,
                   settings: Mapping[str, Any] | None = None) -> Path:
     """Write ``ds`` to ``path`` (netCDF-4, h5netcdf) atomically.
@@ -124,7 +148,8 @@ def write_dataset(ds: xr.Dataset, path: str | os.PathLike, *,
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, engine=ENGINE, invalid_netcdf=False)
+        with _no_distributed_import():
+            ds.to_netcdf(tmp, engine=ENGINE, invalid_netcdf=False)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode

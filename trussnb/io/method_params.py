@@ -133,6 +133,7 @@ class TrackingParams(_SectionParams):
     rmse_two_sided: bool
     svd_filter: bool
     svd_min: float
+    static_filter: bool
     rotation_correction: bool
 
 

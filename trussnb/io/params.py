@@ -93,6 +93,14 @@ class Spec:
     choices: tuple[str, ...] | None = None
 
     def allowed(self) -> str:
+        """What the key accepts, in words (for error messages).
+
+        Returns
+        -------
+        str
+            "one of …" for choices, else the kind with its range
+            (e.g. ``"0 <= float value <= 1"``).
+        """
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         rng = []
@@ -104,7 +112,18 @@ class Spec:
         return " ".join(rng)
 
     def check(self, value: Any) -> str | None:
-        """None if ``value`` is allowed, else a sentence why not."""
+        """None if ``value`` is allowed, else a sentence why not.
+
+        Parameters
+        ----------
+        value : object
+            A value for the key (as read from YAML).
+
+        Returns
+        -------
+        str or None
+            Why the type, the choice or the range is wrong; None if allowed.
+        """
         if self.kind == "float":
             ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         elif self.kind == "int":
@@ -274,6 +293,9 @@ SCHEMA: dict[str, Spec] = {
     "tracking.rmse_two_sided": Spec("bool", "Eq. 7 with its lower bound"),
     "tracking.svd_filter": Spec("bool", "SVD similarity filter (Eq. 8-9)"),
     "tracking.svd_min": Spec("float", "least |similarity| kept (Eq. 9)", 0.0, 1.0),
+    "tracking.static_filter": Spec("bool", "drop a ROI's features that do not move with its "
+                                   "point (RMS motion under 10 % of its median feature's): "
+                                   "a letterbox edge, an overlay, the static background"),
     "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
                                          "factor (bottom/top sensor pairs)"),
     # measuring on a site (docs/site_measurement.md): each compensation switchable for the ablation
@@ -351,7 +373,13 @@ _SECTIONS = sorted({k.split(".")[0] for k in SCHEMA})
 
 
 def case_names() -> tuple[str, ...]:
-    """The 11 case names, in Table 1 order."""
+    """The 11 case names, in Table 1 order.
+
+    Returns
+    -------
+    tuple of str
+        :data:`CASES`.
+    """
     return CASES
 
 
@@ -517,7 +545,14 @@ class Params(Mapping[str, Any]):
         return cls.from_section(self.section(cls.SECTION))
 
     def to_dict(self) -> dict[str, Any]:
-        """Nested plain dict (for storing as a dataset's settings)."""
+        """Nested plain dict (for storing as a dataset's settings).
+
+        Returns
+        -------
+        dict
+            Section -> {key: value}, plus ``profile.name`` and ``seeds.run_seed``
+            (:attr:`seed`, what the run drew from).
+        """
         out: dict[str, dict[str, Any]] = {}
         for k, v in self._flat.items():
             s, name = k.split(".", 1)
@@ -527,10 +562,33 @@ class Params(Mapping[str, Any]):
         return out
 
     def to_json(self) -> str:
+        """:meth:`to_dict` as JSON text.
+
+        Returns
+        -------
+        str
+            The JSON, keys sorted.
+        """
         return json.dumps(self.to_dict(), sort_keys=True)
 
     def replace(self, **changes: Any) -> "Params":
-        """A copy with some dotted keys changed (``replace(**{"video.width": 320})``)."""
+        """A copy with some dotted keys changed (``replace(**{"video.width": 320})``).
+
+        Parameters
+        ----------
+        **changes
+            Dotted key -> value, each checked against :data:`SCHEMA`.
+
+        Returns
+        -------
+        Params
+            The copy (same case, profile and sources).
+
+        Raises
+        ------
+        ParamsError
+            An unknown key or a value it does not allow.
+        """
         flat = copy.deepcopy(self._flat)
         for k, v in changes.items():
             if k not in SCHEMA:
@@ -569,11 +627,29 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
         Sets ``world.name`` (the batch's ``--world``); default the files'
         value, ``paper``.
 
+    Returns
+    -------
+    Params
+        Every key of :data:`SCHEMA` with its value, read as ``p["section.key"]``;
+        the case, profile, world, seed and the files read.
+
     Raises
     ------
     ParamsError
         Unknown case or profile, unknown key, wrong type, out of range,
         missing key, or inconsistent values (names file and key).
+
+    Examples
+    --------
+    >>> from trussnb import load_params
+    >>> p = load_params("damage04", "full")
+    >>> p.case, p.profile, p.world, p["video.width"], p["video.fps"]
+    ('damage04', 'full', 'paper', 1920, 120.0)
+    >>> p["damage.member"], p["damage.reduction"]          # Table 1's damage of the case
+    (16, 0.725)
+    >>> load_params("undamaged", "quick", overrides={"tracking.detector": "HA"}
+    ...             )["tracking.detector"]
+    'HA'
     """
     root = Path(params_dir) if params_dir is not None else params_root()
     if profile not in PROFILES:
@@ -636,19 +712,42 @@ def load_params(case: str = "undamaged", profile: str = "quick", *,
 
 def user_cases_dir() -> Path:
     """Where the user cases' inputs live: ``<outputs>/user/cases`` (each a folder with its
-    ``case.yaml``, video and point files; the results go to ``<outputs>/user/<profile>/``)."""
+    ``case.yaml``, video and point files; the results go to ``<outputs>/user/<profile>/``).
+
+    Returns
+    -------
+    Path
+        The folder (not created).
+    """
     from trussnb.io.paths import outputs_dir
 
     return outputs_dir() / USER_WORLD / "cases"
 
 
 def user_case_file(case: str) -> Path:
-    """The parameter file of the user case ``case`` (it may not exist)."""
+    """The parameter file of the user case ``case`` (it may not exist).
+
+    Parameters
+    ----------
+    case : str
+        The user case's name.
+
+    Returns
+    -------
+    Path
+        ``user_cases_dir() / case / "case.yaml"``.
+    """
     return user_cases_dir() / case / "case.yaml"
 
 
 def user_cases() -> tuple[str, ...]:
-    """The user cases made so far (folders with a ``case.yaml``), sorted."""
+    """The user cases made so far (folders with a ``case.yaml``), sorted.
+
+    Returns
+    -------
+    tuple of str
+        Their names (empty without the folder).
+    """
     d = user_cases_dir()
     return tuple(sorted(p.parent.name for p in d.glob("*/case.yaml"))) if d.is_dir() else ()
 
@@ -663,6 +762,13 @@ def schema_defaults(section: str | None = None, profile: str | None = None, *,
         One section's keys without the prefix (e.g. "tracking"); all dotted
         keys if None.
     profile : {"quick", "full"}, optional
+    params_dir : path, optional
+        The parameter folder (default ``$TRUSSNB_PARAMS`` or ``<project>/params``).
+
+    Returns
+    -------
+    dict
+        Key -> value (no world or case file applied).
     """
     root = Path(params_dir) if params_dir is not None else params_root()
     shared, prof, _ = _read(root / "defaults.yaml")
@@ -702,14 +808,38 @@ def default_params(cls):
 
 
 def profile_caveat(profile: str, *, short: bool = False) -> str:
-    """The caveat to print beside a result of ``profile`` ("" for the full profile)."""
+    """The caveat to print beside a result of ``profile`` ("" for the full profile).
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+    short : bool, optional
+        The short form, for a line's end.
+
+    Returns
+    -------
+    str
+        The caveat.
+    """
     if profile == "full":
         return ""
     return " [quick profile: not the reproduction]" if short else QUICK_CAVEAT
 
 
 def profile_note(profile: str):
-    """:func:`profile_caveat` as a Markdown block for the top of a notebook (empty if full)."""
+    """:func:`profile_caveat` as a Markdown block for the top of a notebook (empty if full).
+
+    Parameters
+    ----------
+    profile : str
+        The profile.
+
+    Returns
+    -------
+    IPython.display.Markdown
+        The note, as a quoted bold line.
+    """
     from IPython.display import Markdown
 
     text = profile_caveat(profile)
@@ -728,6 +858,16 @@ def check_notebook_parameters(namespace: Mapping[str, Any], declared: tuple[str,
     with only a warning; a misspelt name would leave the default in force
     silently. Called in a notebook's first cell after its parameters, with
     ``globals()``, it raises for any other user-defined name.
+
+    Parameters
+    ----------
+    namespace : mapping
+        The notebook's ``globals()`` (modules, callables, ``_``-names and the
+        kernel's own names are ignored).
+    declared : tuple of str
+        The parameters the notebook declares.
+    notebook : str, optional
+        Its name, for the message.
 
     Raises
     ------
@@ -752,6 +892,16 @@ def parse_settings(items) -> dict[str, Any]:
 
     Values are read as YAML (``true``, ``3``, ``0.5``, ``HA``) and checked
     against :data:`SCHEMA` like a file's.
+
+    Parameters
+    ----------
+    items : iterable of str, or None
+        The ``section.key=value`` strings.
+
+    Returns
+    -------
+    dict
+        Dotted key -> value.
 
     Raises
     ------

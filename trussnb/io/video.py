@@ -154,7 +154,18 @@ class VideoError(IOError):
 
 
 def video_suffix(codec: str) -> str:
-    """File suffix for ``codec``."""
+    """File suffix for ``codec``.
+
+    Parameters
+    ----------
+    codec : str
+        One of :data:`CODECS`.
+
+    Returns
+    -------
+    str
+        ``".avi"`` or ``".mp4"``.
+    """
     return CODECS[codec][1]
 
 
@@ -281,6 +292,18 @@ class VideoWriter:
                           f"(exit code {proc.returncode}): {tail or 'no message'}")
 
     def write(self, frame: np.ndarray) -> None:
+        """Append one frame.
+
+        Parameters
+        ----------
+        frame : ndarray of uint8, shape (height, width)
+            A grey frame of the writer's size.
+
+        Raises
+        ------
+        VideoError
+            Another dtype or shape, a closed ``h264`` writer, or ffmpeg failed.
+        """
         if frame.dtype != np.uint8 or frame.shape != (self.size[1], self.size[0]):
             raise VideoError(f"frame must be uint8 of shape {(self.size[1], self.size[0])}, "
                              f"got {frame.dtype} {frame.shape}")
@@ -296,6 +319,18 @@ class VideoWriter:
         self.frames += 1
 
     def close(self, ok: bool = True) -> None:
+        """Finish the file: renamed to ``path`` if ``ok``, else removed.
+
+        Parameters
+        ----------
+        ok : bool, optional
+            The frames written are the video (False: an error; nothing is left).
+
+        Raises
+        ------
+        VideoError
+            ``h264``: ffmpeg failed, or the timestamps given are not one per frame.
+        """
         if self.codec == "h264":
             self._close_h264(ok)
             return
@@ -357,6 +392,20 @@ def retime_video(src: str | os.PathLike, dst: str | os.PathLike, times) -> None:
     presentation stamp ``times[k] − times[0]`` on a :data:`TIMESTAMP_RATE` clock
     and the decoding stamps stay increasing and no later than the presentation
     ones (shifted back by the largest reordering of the B-frames).
+
+    Parameters
+    ----------
+    src : path-like
+        The MP4 video.
+    dst : path-like
+        The copy written.
+    times : array_like, shape (n_frames,)
+        Each frame's instant [s], one per frame of ``src``.
+
+    Raises
+    ------
+    VideoError
+        ``times`` has another length than the video's frames.
     """
     import av
 

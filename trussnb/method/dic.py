@@ -14,25 +14,49 @@ gain bias measured at 0.85–1.10 per sensor on the rendered truss
 Warp parameters p = (u, u_x, u_y, v, v_x, v_y): a reference pixel at offset
 (dx, dy) from the subset centre maps to (x + u + u_x dx + u_y dy,
 y + v + v_x dx + v_y dy).
+
+Through a video (:func:`match_subsets`) each frame's IC-GN starts from the
+previous frame's warp, unless an integer-pixel ZNCC search
+(:func:`search_subset`, ``cv2.matchTemplate``) around the previous position finds
+the subset more than a pixel away, clearly better matched there: a motion of a
+few pixels between frames, past IC-GN's capture range on fine texture, is then
+caught. A subset that reaches the frame's edge is clipped to the part inside
+(:class:`ReferenceSubset`).
 """
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
+from trussnb.method.tracking import TrackingError
+
 __all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "match_subsets",
-           "SubsetTracks", "local_coefficients"]
+           "SubsetTracks", "local_coefficients", "search_subset", "default_search"]
 
 
 #: Order of the B-spline interpolant the deformed frames are sampled with (3: bicubic).
 SPLINE_ORDER = 3
 
 
-class DICError(ValueError):
-    """A subset cannot be matched (no texture, or it leaves the frame)."""
+#: Smallest width and height [px] a subset clipped by the frame's edge may keep
+#: (:class:`ReferenceSubset`'s ``min_size``).
+MIN_CLIPPED_SUBSET = 11
+
+#: Pixels a clipped subset keeps from the frame's edge: 1 for the bicubic spline's
+#: support, 2 for motion towards the edge before the match is lost.
+CLIP_MARGIN = 3
+
+
+class DICError(TrackingError):
+    """A subset cannot be matched (no texture, or it leaves the frame).
+
+    A :class:`~trussnb.method.tracking.TrackingError` (so a ``ValueError``): the
+    callers that report a tracking problem as one line report this one too.
+    """
 
 
 def _warp_matrix(p: np.ndarray) -> np.ndarray:
@@ -67,36 +91,96 @@ class SubsetMatch:
 class ReferenceSubset:
     """The reference subset and everything IC-GN precomputes on it.
 
+    A subset that does not fit in the frame (with the pixel the bicubic spline
+    needs around it) is clipped to its part at least :data:`CLIP_MARGIN` px
+    inside the frame, if that part is at least ``min_size`` px each way; its
+    centre, the origin of the warp, stays at the point.
+
     Parameters
     ----------
     image : ndarray, shape (H, W)
-        The reference frame (grey levels).
+        The reference frame (grey levels, any real dtype).
     center : (float, float)
         Subset centre (u column, v row) [px]; rounded to the nearest pixel.
     size : int
         Subset width and height [px] (odd).
+    min_size : int, optional
+        Smallest width and height [px] a subset clipped by the frame's edge may
+        keep (default :data:`MIN_CLIPPED_SUBSET`, 11; at most ``size``).
+    name : str, optional
+        The point's name: messages then begin "point <name>: ".
+
+    Attributes
+    ----------
+    center : ndarray, shape (2,)
+        The subset centre (the rounded ``center``) [px].
+    offset : ndarray, shape (2,)
+        ``center`` (the point) minus the subset centre [px].
+    dx, dy : ndarray, shape (rows, columns)
+        The subset pixels' offsets from its centre [px].
+    shape : (int, int)
+        The subset's (rows, columns): (``size``, ``size``) unless clipped.
+    clipped : bool
+        The frame's edge clipped the subset.
+    half : int
+        The subset's largest extent from its centre [px] (``size // 2``).
 
     Raises
     ------
     DICError
-        The subset leaves the frame, or has no texture (flat).
+        One line: the size is even or below 7; the image is not 2-D; the point
+        lies outside the frame; the subset leaves the frame and the part inside
+        is below ``min_size`` (naming the point, its position, the frame and
+        subset sizes); the subset has no texture (flat) or texture in one
+        direction only.
+
+    Warns
+    -----
+    UserWarning
+        The subset was clipped by the frame's edge (naming the point and the
+        clipped size).
     """
 
-    def __init__(self, image: np.ndarray, center, size: int):
+    def __init__(self, image: np.ndarray, center, size: int, *,
+                 min_size: int = MIN_CLIPPED_SUBSET, name: str | None = None):
+        who = "" if name is None else f"point {name}: "
         if size % 2 == 0 or size < 7:
-            raise DICError(f"subset size must be odd and at least 7, got {size}")
+            raise DICError(f"{who}subset size must be odd and at least 7, got {size}")
         img = np.asarray(image, float)
+        if img.ndim != 2:
+            raise DICError(f"{who}the frame must be grey, 2-D (height, width); got shape "
+                           f"{img.shape}")
         half = size // 2
         cu, cv = int(round(center[0])), int(round(center[1]))
-        if cu - half - 1 < 0 or cv - half - 1 < 0 or cu + half + 2 > img.shape[1] \
-                or cv + half + 2 > img.shape[0]:
-            raise DICError(f"the {size}×{size} subset at ({center[0]:.1f}, {center[1]:.1f}) "
-                           f"leaves the {img.shape[1]}×{img.shape[0]} frame")
+        Hf, Wf = img.shape
+        at_ = f"at ({center[0]:.1f}, {center[1]:.1f})"
+        lo_x = lo_y = -half
+        hi_x = hi_y = half
+        if cu - half - 1 < 0 or cv - half - 1 < 0 or cu + half + 2 > Wf or cv + half + 2 > Hf:
+            if not (0 <= cu < Wf and 0 <= cv < Hf):
+                raise DICError(f"{who}the point {at_} lies outside the {Wf}×{Hf} frame")
+            lo_x, hi_x = max(-half, CLIP_MARGIN - cu), min(half, Wf - 1 - CLIP_MARGIN - cu)
+            lo_y, hi_y = max(-half, CLIP_MARGIN - cv), min(half, Hf - 1 - CLIP_MARGIN - cv)
+            nx, ny = max(hi_x - lo_x + 1, 0), max(hi_y - lo_y + 1, 0)
+            need = min(int(min_size), size)
+            if nx < need or ny < need:
+                raise DICError(f"{who}the {size}×{size} px subset {at_} leaves the {Wf}×{Hf} "
+                               f"frame and its part inside ({nx}×{ny} px, {CLIP_MARGIN} px "
+                               f"from the edge) is below the {need}×{need} px minimum: pick "
+                               f"a point further from the edge or a smaller subset")
+            warnings.warn(f"{who}the {size}×{size} px subset {at_} reaches the edge of the "
+                          f"{Wf}×{Hf} frame; clipped to {nx}×{ny} px (width × height) "
+                          f"inside it", stacklevel=2)
+        self.clipped = (lo_x, hi_x, lo_y, hi_y) != (-half, half, -half, half)
+        self.half = half
         self.center = np.array([cu, cv], float)
         self.offset = np.asarray(center, float) - self.center  # point inside the subset
-        d = np.arange(-half, half + 1, dtype=float)
-        self.dx, self.dy = np.meshgrid(d, d)
-        f = img[cv - half:cv + half + 1, cu - half:cu + half + 1]
+        self.dx, self.dy = np.meshgrid(np.arange(lo_x, hi_x + 1, dtype=float),
+                                       np.arange(lo_y, hi_y + 1, dtype=float))
+        self.shape = self.dx.shape
+        f = img[cv + lo_y:cv + hi_y + 1, cu + lo_x:cu + hi_x + 1]
+        # the coarse search's template (ZNCC ignores the mean; OpenCV wants float32)
+        self.template = np.ascontiguousarray(f, np.float32)
         # gradients of the same bicubic B-spline the deformed frames are sampled with
         # (a finite difference of the interpolant, not of the pixels: accurate on fine
         # texture, which sets IC-GN's fixed point)
@@ -116,11 +200,17 @@ class ReferenceSubset:
         self.f = f - f.mean()
         self.f_norm = float(np.sqrt(np.sum(self.f ** 2)))
         if self.f_norm < 1e-6 * size:
-            raise DICError(f"the subset at ({center[0]:.1f}, {center[1]:.1f}) has no texture")
+            raise DICError(f"{who}the subset {at_} has no texture")
         # steepest-descent images ∇f · ∂W/∂p, and the constant Gauss-Newton Hessian
         self.J = np.stack([gx, gx * self.dx, gx * self.dy, gy, gy * self.dx, gy * self.dy],
                           axis=-1).reshape(-1, 6)
-        self.H_inv = np.linalg.inv(self.J.T @ self.J)
+        JtJ = self.J.T @ self.J
+        # textured subsets measure 1e2-1e5 (the columns' scales differ by the subset's
+        # half-width); stripes or one edge (motion along them undetermined) ~1e26
+        if not np.isfinite(JtJ).all() or np.linalg.cond(JtJ) > 1e10:
+            raise DICError(f"{who}the subset {at_} has texture in one direction only (an "
+                           f"edge or stripes): its motion along them is undetermined")
+        self.H_inv = np.linalg.inv(JtJ)
 
 
 def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter: int = 40,
@@ -192,8 +282,26 @@ def local_coefficients(frame: np.ndarray, ref: ReferenceSubset, p: np.ndarray,
     Prefiltering a window instead of the whole frame costs (subset + 2 margin)² per
     point instead of the frame's 2 million pixels, and changes the coefficients
     inside by less than :data:`SPLINE_MARGIN`'s bound.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W)
+        The deformed frame (grey levels).
+    ref : ReferenceSubset
+        The reference subset (its centre and size).
+    p : ndarray, shape (6,)
+        The current warp (u, u_x, u_y, v, v_x, v_y).
+    margin : int, optional
+        Pixels added on every side beyond the warped subset's reach [px].
+
+    Returns
+    -------
+    coefficients : ndarray
+        The window's spline coefficients (clipped to the frame).
+    origin : tuple of int
+        The window's first (column, row) in the frame [px].
     """
-    half = ref.dx.shape[0] // 2
+    half = ref.half
     ext = half * (1 + np.abs(p[[1, 2, 4, 5]]).sum()) + 2   # the warped subset's half-extent
     H, W = frame.shape
     u = ref.center[0] + p[0]
@@ -204,6 +312,92 @@ def local_coefficients(frame: np.ndarray, ref: ReferenceSubset, p: np.ndarray,
     y1 = min(int(np.ceil(v + ext)) + margin + 1, H)
     win = np.asarray(frame[y0:y1, x0:x1], float)
     return ndimage.spline_filter(win, order=SPLINE_ORDER), (x0, y0)
+
+
+#: How much better [ZNCC] the coarse search's best match must be than the subset at the
+#: previous warp for IC-GN to start from it instead; and a second start's match than
+#: the first's to replace it.
+SEARCH_MARGIN = 0.05
+
+
+def default_search(subset: int) -> int:
+    """The coarse search's default half-width [px] for a subset of ``subset`` px:
+    ``max(3, subset // 4)`` (10 px for a 41 px subset).
+
+    Parameters
+    ----------
+    subset : int
+        Subset size [px].
+
+    Returns
+    -------
+    int
+        Search half-width [px].
+    """
+    return max(3, int(subset) // 4)
+
+
+def search_subset(ref: ReferenceSubset, frame: np.ndarray, p: np.ndarray,
+                  radius: int) -> tuple[float, float, float] | None:
+    """Integer-pixel search for the reference subset in ``frame`` by ZNCC.
+
+    The unwarped reference subset is correlated (``cv2.matchTemplate``,
+    ``TM_CCOEFF_NORMED``) at every integer shift within ``radius`` px of the
+    position the warp ``p`` predicts, over the part of that window inside the
+    frame; the best shift is refined by a parabola through its neighbours
+    (at most half a pixel each way).
+
+    Parameters
+    ----------
+    ref : ReferenceSubset
+        The reference subset.
+    frame : ndarray, shape (H, W)
+        The deformed frame (grey levels, any real dtype).
+    p : ndarray, shape (6,)
+        The predicted warp (e.g. the previous frame's); only its translation
+        (``p[0]``, ``p[3]``) is used.
+    radius : int
+        Search half-width [px] around the prediction.
+
+    Returns
+    -------
+    (float, float, float) or None
+        The subset centre's translation (u, v) [px] at the best match, and the
+        ZNCC there [1]; None when the window left inside the frame is smaller
+        than the subset.
+    """
+    radius = int(radius)
+    H, W = frame.shape
+    lo_x, hi_x = int(ref.dx[0, 0]), int(ref.dx[0, -1])
+    lo_y, hi_y = int(ref.dy[0, 0]), int(ref.dy[-1, 0])
+    cu, cv = int(ref.center[0]), int(ref.center[1])
+    pu, pv = cu + int(round(p[0])), cv + int(round(p[3]))
+    x0, x1 = max(pu + lo_x - radius, 0), min(pu + hi_x + radius + 1, W)
+    y0, y1 = max(pv + lo_y - radius, 0), min(pv + hi_y + radius + 1, H)
+    ny, nx = ref.template.shape
+    if x1 - x0 < nx or y1 - y0 < ny:
+        return None
+    win = frame[y0:y1, x0:x1]
+    if win.dtype != np.float32:
+        win = win.astype(np.float32)
+    r = cv2.matchTemplate(win, ref.template, cv2.TM_CCOEFF_NORMED)
+    # (kept lean: called for every subset in every frame.) OpenCV gives a flat window 0;
+    # a non-finite score, should one appear, is never the best
+    _, best, _, (j, i) = cv2.minMaxLoc(r)
+    if not np.isfinite(r).all():
+        r = np.nan_to_num(r, nan=-1.0, posinf=-1.0, neginf=-1.0)
+        _, best, _, (j, i) = cv2.minMaxLoc(r)
+    rows, cols = r.shape
+    di = _vertex(float(r[i - 1, j]), best, float(r[i + 1, j])) if 0 < i < rows - 1 else 0.0
+    dj = _vertex(float(r[i, j - 1]), best, float(r[i, j + 1])) if 0 < j < cols - 1 else 0.0
+    return (x0 + j + dj - (cu + lo_x), y0 + i + di - (cv + lo_y), float(best))
+
+
+def _vertex(a: float, b: float, c: float) -> float:
+    """The vertex of the parabola through (-1, a), (0, b), (1, c), within ±0.5
+    (0 unless b is a maximum's sample)."""
+    den = a - 2.0 * b + c
+    return min(max(0.5 * (a - c) / den, -0.5), 0.5) if den < 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -231,19 +425,94 @@ class SubsetTracks:
     converged: np.ndarray
 
 
+def _zncc_at(ref: ReferenceSubset, coeffs: np.ndarray, origin, p: np.ndarray) -> float:
+    """ZNCC [1] of the reference subset and the frame warped by ``p`` (sub-pixel, the
+    spline IC-GN samples); NaN where the warped subset leaves the coefficients or is flat."""
+    x = ref.center[0] - origin[0] + p[0] + (1 + p[1]) * ref.dx + p[2] * ref.dy
+    y = ref.center[1] - origin[1] + p[3] + p[4] * ref.dx + (1 + p[5]) * ref.dy
+    H, W = coeffs.shape
+    if x.min() < 1 or y.min() < 1 or x.max() > W - 2 or y.max() > H - 2:
+        return float("nan")
+    g = ndimage.map_coordinates(coeffs, [y, x], order=SPLINE_ORDER, prefilter=False)
+    g = g - g.mean()
+    g_norm = float(np.sqrt(np.sum(g ** 2)))
+    if g_norm == 0:
+        return float("nan")
+    return float(np.sum(ref.f * g)) / (ref.f_norm * g_norm)
+
+
+def _match_in_frame(ref: ReferenceSubset, frame: np.ndarray, prev: np.ndarray, *,
+                    search: int, zncc_min: float, max_iter: int,
+                    tol: float) -> SubsetMatch | None:
+    """One subset in one frame: IC-GN from the previous warp or from the coarse
+    search's position, whichever the search says (the other too if the first does
+    not converge to ``zncc_min``; its match is kept only if clearly better); None
+    when every start leaves the frame."""
+    coeffs = {}
+
+    def attempt(key, p0):
+        c, origin = coeffs[key] if key in coeffs else local_coefficients(frame, ref, p0)
+        try:
+            return match_subset(ref, c, p0, max_iter=max_iter, tol=tol, origin=origin)
+        except DICError:
+            return None
+
+    # Always search: in the tracking loop the search costs 0.06-0.2 ms a subset and frame
+    # (15-41 px subsets, ±3-10 px) against IC-GN's 0.9-2 ms, about 10 % more time
+    # (measured on the rendered truss video), while waiting for IC-GN from the previous
+    # warp to fail first costs up to max_iter iterations in every fast frame and relies
+    # on its ZNCC to tell a false minimum. Where the search agrees with the previous warp to a pixel
+    # (the sub-pixel motion of structural vibration) IC-GN starts from the previous warp
+    # exactly as it always did, so those results are unchanged bit for bit. Where the
+    # search's best is more than a pixel away, IC-GN starts from it only if the subset at
+    # the previous warp (its ZNCC there, sub-pixel: the integer samples of a fine texture
+    # are far below its peak) is clearly worse (by SEARCH_MARGIN): the equal peaks of a
+    # periodic texture do not pull a subset that did not move.
+    starts = [("prev", prev)]
+    found = search_subset(ref, frame, prev, search) if search > 0 else None
+    if found is not None:
+        p_found = prev.copy()
+        p_found[0], p_found[3] = found[0], found[1]
+        moved = False
+        if max(abs(found[0] - prev[0]), abs(found[1] - prev[3])) > 1.0:
+            coeffs["prev"] = local_coefficients(frame, ref, prev)
+            moved = not _zncc_at(ref, *coeffs["prev"], prev) >= found[2] - SEARCH_MARGIN
+        starts = [("found", p_found)] + starts if moved else starts + [("found", p_found)]
+    best = attempt(*starts[0])
+    if len(starts) > 1 and (best is None or not best.converged or best.zncc < zncc_min):
+        # the other start replaces the first only when clearly better: a periodic
+        # texture's twin match scores the same, and must not win on noise
+        m = attempt(*starts[1])
+        if m is not None and (best is None or m.zncc > best.zncc + SEARCH_MARGIN):
+            best = m
+    return best
+
+
 def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
-                  tol: float = 1e-5) -> SubsetTracks:
+                  tol: float = 1e-5, search: int | None = None, zncc_min: float = 0.9,
+                  min_subset: int = MIN_CLIPPED_SUBSET) -> SubsetTracks:
     """Track points through grey frames by subset matching, always against frame 0.
 
-    Each frame's warp starts from the previous frame's (the motion between
-    frames is small), so no integer-pixel search is needed for structural
-    vibration; a subset that stops converging is reported per frame. A video
-    file is tracked by :func:`trussnb.stages.video_tracking.track_subsets`.
+    In each frame an integer-pixel ZNCC search (:func:`search_subset`) looks
+    for each subset within ``search`` px of its previous position. Where it
+    agrees with the previous frame's warp to a pixel, IC-GN starts from that
+    warp (the motion between frames is small: the results are those of the
+    tracker without the search, bit for bit). Where its best match is further
+    away and better than the subset's ZNCC at the previous warp by more than
+    :data:`SEARCH_MARGIN`, IC-GN starts from the search's position (keeping the
+    previous warp's gradients); a periodic texture's twins, no better matched,
+    do not pull it. If that start does not converge to a ZNCC of at least
+    ``zncc_min``, the other start is tried too, and its match kept if better by
+    more than :data:`SEARCH_MARGIN`. A subset that stops converging is reported
+    per frame. A video file is tracked by
+    :func:`trussnb.stages.video_tracking.track_subsets`.
 
     Parameters
     ----------
     frames : iterable of ndarray, shape (height, width)
-        The frames in order, the reference first.
+        The frames in order, the reference first; any real dtype (uint8, or
+        float32 of full bit depth in 8-bit-level units: the values are used as
+        they are).
     points_uv : ndarray, shape (point, 2)
         Points [px] (u column, v row) in frame 0.
     labels : sequence of str, length point
@@ -252,6 +521,17 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         Subset size [px] (odd).
     max_iter, tol : int, float
         As :func:`match_subset`'s.
+    search : int, optional
+        Half-width [px] of the coarse search around each subset's previous
+        position; default ``max(3, subset // 4)`` (:func:`default_search`); 0
+        turns it off (IC-GN always from the previous warp, the tracker before
+        the search).
+    zncc_min : float, optional
+        A match with a lower ZNCC [1] (or not converged) has the other start
+        tried (default 0.9).
+    min_subset : int, optional
+        Smallest width and height [px] a subset clipped by the frame's edge
+        may keep (:class:`ReferenceSubset`'s ``min_size``; default 11).
 
     Returns
     -------
@@ -261,38 +541,45 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
     Raises
     ------
     DICError
-        No frame, or a subset has no texture or leaves the first frame.
+        One line: no frame; a frame that is not 2-D or not the size of the
+        first; a point outside the first frame, or whose subset leaves it with
+        less than ``min_subset`` px inside; a subset with no texture (or
+        texture in one direction only).
 
     Warns
     -----
     UserWarning
-        A subset was lost in some frames (NaN there).
+        A subset was clipped by the frame's edge (naming the point and the
+        clipped size); a subset was lost in some frames (NaN there).
     """
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
+    search = default_search(subset) if search is None else int(search)
     frames = iter(frames)
     first = next(frames, None)
     if first is None:
         raise DICError("no frame to track")
+    first = np.asarray(first)
+    if first.ndim != 2:
+        raise DICError(f"the frames must be grey, 2-D (height, width); frame 0 has shape "
+                       f"{first.shape}")
     first = first.astype(float)
-    refs = []
-    for label, c in zip(labels, pts):
-        try:
-            refs.append(ReferenceSubset(first, c, subset))
-        except DICError as exc:
-            raise DICError(f"point {label}: {exc}") from None
+    refs = [ReferenceSubset(first, c, subset, min_size=min_subset, name=label)
+            for label, c in zip(labels, pts)]
     disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
         [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
     prev = [np.zeros(6) for _ in pts]
-    for frame in frames:
+    for i, frame in enumerate(frames, start=1):
+        frame = np.asarray(frame)
+        if frame.shape != first.shape:
+            raise DICError(f"frame {i} has shape {frame.shape}, frame 0 {first.shape}: the "
+                           f"frames must all be the same size")
         d, z, n, c = (np.full((len(pts), 2), np.nan), np.full(len(pts), np.nan),
                       np.zeros(len(pts), int), np.zeros(len(pts), bool))
         for k, ref in enumerate(refs):
-            coeffs, origin = local_coefficients(frame, ref, prev[k])
-            try:
-                m = match_subset(ref, coeffs, prev[k], max_iter=max_iter, tol=tol,
-                                 origin=origin)
-            except DICError:
+            m = _match_in_frame(ref, frame, prev[k], search=search, zncc_min=zncc_min,
+                                max_iter=max_iter, tol=tol)
+            if m is None:
                 continue
             ox, oy = ref.offset
             d[k] = (m.p[0] + m.p[1] * ox + m.p[2] * oy, m.p[3] + m.p[4] * ox + m.p[5] * oy)

@@ -56,7 +56,23 @@ def _references(references, records) -> list[list[int]]:
 
 def global_channels(records, references) -> list[tuple[int, int]]:
     """The global shape's rows as (setup, channel of that setup): the references (of
-    setup 0), then each setup's roving channels in order."""
+    setup 0), then each setup's roving channels in order.
+
+    Parameters
+    ----------
+    records, references
+        As :func:`pre_ger_spectrum`.
+
+    Returns
+    -------
+    list of tuple of int
+        (setup, channel) of each global row.
+
+    Raises
+    ------
+    ModalIDError
+        As :func:`pre_ger_spectrum` for the setups and references.
+    """
     records = [np.asarray(y) for y in records]
     refs = _references(references, records)
     out = [(0, r) for r in refs[0]]
@@ -138,6 +154,31 @@ def identify_multi_setup(records, references, fs: float, bands=None, *,
     -------
     modes : list of ModeEstimate
         Shapes over the global channels (:func:`global_channels`).
+
+    Examples
+    --------
+    Two modes (2 and 7 Hz) at four points, measured in two setups of another
+    excitation level each; point 0 is the reference of both, setup 0 roves over
+    point 1, setup 1 over points 2 and 3:
+
+    >>> import numpy as np
+    >>> from scipy.signal import lfilter
+    >>> from trussnb import identify_multi_setup
+    >>> fs, n = 50.0, 6000
+    >>> rng = np.random.default_rng(1)
+    >>> def mode(f, zeta=0.01):       # a lightly damped oscillator under white noise
+    ...     w = 2 * np.pi * f / fs
+    ...     r = np.exp(-zeta * w)
+    ...     return lfilter([1.0], [1.0, -2 * r * np.cos(w), r * r], rng.standard_normal(n))
+    >>> phi = np.array([[1.0, 2.0, 2.0, 1.0], [1.0, 1.0, -1.0, -1.0]])
+    >>> setups = [level * np.stack([mode(2.0), mode(7.0)], axis=1) @ phi[:, points]
+    ...           for level, points in ((1.0, [0, 1]), (3.0, [0, 2, 3]))]
+    >>> modes = identify_multi_setup(setups, [0], fs, [(1.5, 2.5), (6.0, 8.0)],
+    ...                              nperseg=1024)
+    >>> [round(m.frequency_efdd, 2) for m in modes]
+    [2.0, 7.01]
+    >>> [np.round(m.shape / m.shape[0], 1).tolist() for m in modes]   # the global shapes
+    [[1.0, 2.0, 2.0, 1.0], [1.0, 1.0, -1.0, -1.0]]
     """
     spec = pre_ger_spectrum(records, references, fs, nperseg=nperseg)
     return identify_modes(None, fs, bands, nperseg=nperseg, spectrum=spec, **kw)

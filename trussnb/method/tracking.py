@@ -27,16 +27,19 @@ reading a video and building the dataset is
 """
 from __future__ import annotations
 
+import collections
 import warnings
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from trussnb.io.method_params import DETECTORS, TrackingParams
 
 __all__ = ["TrackingSettings", "TrackingError", "FeatureTracks", "track_frames",
            "detect_features", "follow_features", "filter_tracks", "rmse_band_filter",
+           "roi_rectangle", "roi_directions", "screen_frame", "EdgeTrack",
            "svd_similarity", "rotation_factor"]
 
 
@@ -82,6 +85,8 @@ class TrackingSettings:
         Switch the SVD similarity filter (Eq. 8–9) on.
     svd_min : float
         Least |Γ| kept [1].
+    static_filter : bool
+        Drop a ROI's features that do not move with its point (:func:`filter_tracks`).
 
     Raises
     ------
@@ -102,6 +107,7 @@ class TrackingSettings:
     rmse_two_sided: bool
     svd_filter: bool
     svd_min: float
+    static_filter: bool
 
     def __post_init__(self):
         if self.detector not in DETECTORS:
@@ -114,9 +120,11 @@ class TrackingSettings:
     def scaled(cls, params: TrackingParams, k: float, **overrides) -> "TrackingSettings":
         """The settings of a case's ``tracking.*`` for an image ``k`` times 1920 px wide.
 
-        Sizes in px of a 1920-wide image (ROI, LK window: odd, at least 5 px; the
-        least feature distance: at least 1 px) are scaled by ``k``; the rest are
-        taken as they are, under their names here.
+        Sizes in px of a 1920-wide image are scaled by ``k``, odd, with floors in
+        pixels that a small frame does not go below (ROI :data:`ROI_FLOOR`, LK window
+        :data:`WINDOW_FLOOR`: a 640×40 high-speed recording still gets a ROI that
+        holds texture; the least feature distance: at least 1 px); the rest are taken
+        as they are, under their names here.
 
         Parameters
         ----------
@@ -131,27 +139,98 @@ class TrackingSettings:
         -------
         TrackingSettings
         """
-        odd = lambda x: max(5, int(round(x * k)) | 1)  # noqa: E731
-        kw = dict(roi_size=odd(params.roi_size_px), detector=params.detector,
+        odd = lambda x, floor: max(floor, int(round(x * k)) | 1)  # noqa: E731
+        kw = dict(roi_size=odd(params.roi_size_px, ROI_FLOOR), detector=params.detector,
                   max_features=params.max_features, quality_level=params.quality_level,
                   min_distance=max(1.0, params.min_distance_px * k),
-                  win_size=odd(params.win_size_px), levels=params.levels,
+                  win_size=odd(params.win_size_px, WINDOW_FLOOR), levels=params.levels,
                   fb_max_px=params.fb_max_px, rmse_filter=params.rmse_filter,
                   rmse_two_sided=params.rmse_two_sided, svd_filter=params.svd_filter,
-                  svd_min=params.svd_min)
+                  svd_min=params.svd_min, static_filter=params.static_filter)
         return cls(**{**kw, **overrides})
 
 
-def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str,
-            roi: tuple | None = None) -> np.ndarray:
-    """Features (n, 2) as (u, v) inside the ROI centred on ``center`` (or inside the
-    rectangle ``roi`` = (u0, v0, u1, v1) [px], the user's own)."""
-    H, W = ref.shape
+#: Smallest ROI side [px]: an ROI clipped at the frame's edge to less is refused.
+MIN_ROI = 9
+#: The ROI and LK window [px] the schema's sizes (px of a 1920-wide image) are not
+#: scaled below on a smaller frame (:meth:`TrackingSettings.scaled`).
+ROI_FLOOR = 15
+WINDOW_FLOOR = 9
+#: A ROI whose structure tensor's eigenvalues differ by more than this factor
+#: (λ₂ < ``EDGE_RATIO`` λ₁) is an edge: motion along it is not determined (the
+#: aperture problem); a texture's ratio is 0.1–1, a straight edge's ≲ 0.01.
+EDGE_RATIO = 0.03
+#: A frame whose grey levels have less spread than this [8-bit levels] is blank (a
+#: white, black or lens-cap frame). A frame is a repeat of the one before when it is
+#: identical to it, or when the recording shows a hold pattern and the frame is on
+#: its low side: the mean absolute differences of the last :data:`REPEAT_HISTORY`
+#: frames from the ones before them (floored at :data:`REPEAT_FLOOR` levels) fall in
+#: two groups, each at least :data:`REPEAT_SIDE` of them (split where the log
+#: differences' between-group variance is largest), the upper group's 10th
+#: percentile :data:`REPEAT_GAP` times the lower's 90th or more — a film digitised
+#: at a higher rate than it was shot, as the Tacoma Narrows film: 0.05–0.7 levels of
+#: compression noise between its copies, 4–16 between real frames, four copies in
+#: six — and the frame's difference lies below the gap. Sensor noise and smooth
+#: motion give one group. Judged once :data:`REPEAT_WARMUP` are known.
+BLANK_STD = 1.0
+REPEAT_FLOOR = 0.1
+REPEAT_GAP = 5.0
+REPEAT_SIDE = 0.2
+REPEAT_HISTORY = 60
+REPEAT_WARMUP = 12
+#: A feature valid in fewer than this share of the frames that were tracked is
+#: dropped from its point ('lost'); others keep the frames where they are valid.
+MIN_VALID_SHARE = 0.5
+#: A feature is static (a letterbox edge, an overlay, the background) when its RMS
+#: motion is below this share of its point's median feature's, and that median
+#: is above :data:`MOVING_PX`.
+STATIC_SHARE = 0.1
+MOVING_PX = 0.2
+
+
+def roi_rectangle(center, settings: TrackingSettings, label: str, shape, roi=None
+                  ) -> tuple[int, int, int, int]:
+    """The ROI of one point as (u0, v0, u1, v1) [px], clipped to the frame.
+
+    The ``settings.roi_size`` square centred on ``center`` (or the user's own
+    rectangle ``roi``); a part outside the frame is cut off, with a warning, as
+    long as at least :data:`MIN_ROI` px remain each way.
+
+    Parameters
+    ----------
+    center : array_like, shape (2,)
+        The point [px] (u column, v row).
+    settings : TrackingSettings
+        Its ``roi_size`` [px].
+    label : str
+        The point's name (for messages).
+    shape : tuple of int
+        The frame's (height, width) [px].
+    roi : tuple of float, optional
+        (u0, v0, u1, v1) [px]: the point's own rectangle.
+
+    Returns
+    -------
+    tuple of int
+        (u0, v0, u1, v1) [px], u1 and v1 exclusive.
+
+    Raises
+    ------
+    TrackingError
+        The point is outside the frame, or less than :data:`MIN_ROI` px of its ROI
+        is inside it.
+
+    Warns
+    -----
+    UserWarning
+        The ROI was clipped at the frame's edge.
+    """
+    H, W = shape
     if roi is None:
-        half = s.roi_size // 2
+        half = settings.roi_size // 2
         u0, v0 = int(round(center[0])) - half, int(round(center[1])) - half
-        u1, v1 = u0 + s.roi_size, v0 + s.roi_size
-        what = f"{s.roi_size}×{s.roi_size} px ROI"
+        u1, v1 = u0 + settings.roi_size, v0 + settings.roi_size
+        what = f"{settings.roi_size}×{settings.roi_size} px ROI"
     else:
         u0, v0, u1, v1 = (int(round(x)) for x in roi)
         what = f"ROI ({u0}, {v0})–({u1}, {v1})"
@@ -160,9 +239,67 @@ def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str
     if not (0 <= center[0] <= W - 1 and 0 <= center[1] <= H - 1):
         raise TrackingError(f"point {label} at ({center[0]:.1f}, {center[1]:.1f}) is outside "
                             f"the {W}×{H} frame")
-    if u0 < 0 or v0 < 0 or u1 > W or v1 > H:
-        raise TrackingError(f"the {what} of point {label} is partly outside the {W}×{H} "
-                            f"frame")
+    c0, r0, c1, r1 = max(u0, 0), max(v0, 0), min(u1, W), min(v1, H)
+    if (c0, r0, c1, r1) != (u0, v0, u1, v1):
+        if c1 - c0 < MIN_ROI or r1 - r0 < MIN_ROI:
+            raise TrackingError(
+                f"the {what} of point {label} at ({center[0]:.1f}, {center[1]:.1f}) is "
+                f"partly outside the {W}×{H} frame and only {c1 - c0}×{r1 - r0} px of it is "
+                f"inside (at least {MIN_ROI}×{MIN_ROI}); move the point inward or make the "
+                f"ROI smaller")
+        warnings.warn(f"the {what} of point {label} reaches beyond the {W}×{H} frame; it is "
+                      f"clipped to ({c0}, {r0})–({c1}, {r1}), {c1 - c0}×{r1 - r0} px",
+                      stacklevel=4)
+    return c0, r0, c1, r1
+
+
+def roi_directions(ref: np.ndarray, rect) -> tuple[np.ndarray, float]:
+    """Which image axes a ROI's texture determines (the structure tensor, the aperture problem).
+
+    G = Σ ∇I ∇Iᵀ over the ROI (Sobel gradients). With eigenvalues λ₁ ≥ λ₂ and λ₂ <
+    :data:`EDGE_RATIO` λ₁ the ROI is an edge: motion along the edge (the eigenvector
+    of λ₂) is not determined. An edge within 30° of an image axis leaves that axis
+    undetermined and the other determined; an oblique edge determines neither axis
+    alone. A flat ROI (λ₁ = 0) determines nothing.
+
+    Parameters
+    ----------
+    ref : ndarray, shape (height, width)
+        The reference frame.
+    rect : tuple of int
+        (u0, v0, u1, v1) [px] (:func:`roi_rectangle`).
+
+    Returns
+    -------
+    determined : ndarray of bool, shape (2,)
+        (u, v) determined.
+    ratio : float
+        λ₂ / λ₁ [1] (0 for a flat ROI).
+    """
+    u0, v0, u1, v1 = rect
+    crop = np.asarray(ref[v0:v1, u0:u1], np.float64)
+    gx = cv2.Sobel(crop, cv2.CV_64F, 1, 0, ksize=3)[1:-1, 1:-1]
+    gy = cv2.Sobel(crop, cv2.CV_64F, 0, 1, ksize=3)[1:-1, 1:-1]
+    G = np.array([[np.sum(gx * gx), np.sum(gx * gy)], [np.sum(gx * gy), np.sum(gy * gy)]])
+    lam, vec = np.linalg.eigh(G)                  # ascending: λ₂, λ₁
+    if lam[1] <= 0:
+        return np.zeros(2, bool), 0.0
+    ratio = float(max(lam[0], 0.0) / lam[1])
+    if ratio >= EDGE_RATIO:
+        return np.ones(2, bool), ratio
+    along = np.abs(vec[:, 0])                     # the undetermined direction (u, v)
+    cos30 = np.cos(np.radians(30.0))
+    if along[0] >= cos30:
+        return np.array([False, True]), ratio      # a horizontal edge: u undetermined
+    if along[1] >= cos30:
+        return np.array([True, False]), ratio      # a vertical edge: v undetermined
+    return np.zeros(2, bool), ratio
+
+
+def _detect(ref: np.ndarray, rect, s: TrackingSettings) -> np.ndarray:
+    """Features (n, 2) as (u, v) inside the rectangle ``rect`` = (u0, v0, u1, v1) [px]."""
+    H, W = ref.shape
+    u0, v0, u1, v1 = rect
     # detect on the ROI with a 3 px border of context (the corner measure's
     # 5 × 5 block), keep the features inside the ROI, then refine on the frame
     pad = 3
@@ -179,6 +316,60 @@ def _detect(ref: np.ndarray, center: np.ndarray, s: TrackingSettings, label: str
     pts = cv2.cornerSubPix(ref, pts.reshape(-1, 1, 2).astype(np.float32), (3, 3), (-1, -1),
                            (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 0.001))
     return pts.reshape(-1, 2)
+
+
+def screen_frame(frame: np.ndarray, previous: np.ndarray | None, history=None) -> str:
+    """A frame the trackers should skip: '' (a good one), 'blank' or 'repeated'.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (height, width)
+        The frame [8-bit levels].
+    previous : ndarray or None
+        The frame before it (None for the first).
+    history : collections.deque, optional
+        The mean absolute differences [8-bit levels] of the recent frames from the
+        ones before them; this frame's is appended.
+
+    Returns
+    -------
+    str
+        'blank' (grey levels spread less than :data:`BLANK_STD`: a white, black or
+        saturated frame), 'repeated' (identical to ``previous``, or below the gap of
+        a hold pattern: :data:`REPEAT_GAP`), or ''.
+    """
+    f = np.asarray(frame)
+    if float(f.std()) < BLANK_STD:
+        return "blank"
+    if previous is None or np.shape(previous) != f.shape:
+        return ""
+    change = float(cv2.absdiff(f, previous).mean())
+    if change == 0.0:
+        return "repeated"
+    if history is None:
+        return ""
+    history.append(change)
+    if len(history) < REPEAT_WARMUP:
+        return ""
+    return "repeated" if change < _hold_threshold(history) else ""
+
+
+def _hold_threshold(history) -> float:
+    """The difference [8-bit levels] below which a frame is a hold's copy (0: the
+    recording shows no hold pattern); see :data:`REPEAT_GAP`."""
+    v = np.log(np.sort(np.maximum(np.asarray(history, float), REPEAT_FLOOR)))
+    n = len(v)
+    lo_k, hi_k = int(np.ceil(REPEAT_SIDE * n)), int(np.floor((1 - REPEAT_SIDE) * n))
+    if hi_k <= lo_k:
+        return 0.0
+    ks = np.arange(lo_k, hi_k + 1)
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    m1, m2 = c[ks] / ks, (c[n] - c[ks]) / (n - ks)
+    k = int(ks[np.argmax(ks * (n - ks) * (m1 - m2) ** 2)])     # Otsu on the logs
+    low, high = np.percentile(v[:k], 90), np.percentile(v[k:], 10)
+    if high - low < np.log(REPEAT_GAP):
+        return 0.0
+    return float(np.exp(0.5 * (low + high)))
 
 
 def rmse_band_filter(d: np.ndarray, *, two_sided: bool = False) -> np.ndarray:
@@ -269,36 +460,75 @@ class FeatureTracks:
     ----------
     track : ndarray, shape (time, feature, 2)
         Feature positions [px] (u column, v row), frame 0 first.
+    valid : ndarray of bool, shape (time, feature)
+        A feature's position is a measurement in that frame (OpenCV's status and
+        the forward–backward check passed, the frame not skipped).
     feature_point : ndarray of int, shape (feature,)
         Index of the point whose ROI holds each feature.
     dropped_by : ndarray of str, shape (feature,)
-        Why a feature was left out of its point's mean: '' (kept), 'lost',
-        'rmse' (Eq. 6–7) or 'svd' (Eq. 8–9).
+        Why a feature was left out of its point's mean: '' (kept), 'lost' (valid in
+        fewer than :data:`MIN_VALID_SHARE` of the frames), 'static' (it does not move
+        with its point), 'rmse' (Eq. 6–7) or 'svd' (Eq. 8–9).
     similarity : ndarray, shape (feature,)
         Γ of Eq. 9 [1] (NaN for a lost feature).
     displacement : ndarray, shape (time, point, 2)
-        Mean displacement of each point's kept tracks relative to frame 0 [px]
-        (NaN where a point has none).
+        Mean displacement of each point's kept tracks valid in that frame, relative to
+        frame 0 [px] (NaN where a point has none, and along an undetermined axis).
     reference_uv : ndarray, shape (point, 2)
         The ROI centres in frame 0 [px].
+    frame_status : ndarray of str, shape (time,)
+        '' or why a frame was skipped ('blank', 'repeated'; :func:`screen_frame`).
+    determined : ndarray of bool, shape (point, 2)
+        The axes (u, v) each point's ROI texture determines (:func:`roi_directions`).
+    reseeds : ndarray of int, shape (point,)
+        Times a feature of the point was found again after frames where it was not
+        (tracked from its last valid position, still against frame 0).
     """
 
     track: np.ndarray
+    valid: np.ndarray
     feature_point: np.ndarray
     dropped_by: np.ndarray
     similarity: np.ndarray
     displacement: np.ndarray
     reference_uv: np.ndarray
+    frame_status: np.ndarray
+    determined: np.ndarray
+    reseeds: np.ndarray
 
     @property
     def kept(self) -> np.ndarray:
         """Features used in their point's mean, shape (feature,) (bool)."""
         return self.dropped_by == ""
 
+    @property
+    def valid_fraction(self) -> np.ndarray:
+        """Share of the frames tracked (after frame 0, not skipped) in which each point
+        is measured, (point,).
+
+        Returns
+        -------
+        ndarray, shape (point,)
+            [1]; a point's frame counts if its determined axes are finite there (a
+            point with no determined axis: 0).
+        """
+        use = self.frame_status[1:] == ""
+        d = self.displacement[1:][use]
+        if not len(d):
+            return np.ones(d.shape[1])
+        ok = np.array([np.isfinite(d[:, k][:, self.determined[k]]).all(-1)
+                       if self.determined[k].any() else np.zeros(len(d), bool)
+                       for k in range(d.shape[1])]).reshape(d.shape[1], len(d)).T
+        return ok.mean(0)
+
 
 def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: TrackingSettings,
-                    *, rois: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+                    *, rois: dict | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
     """Features in each point's ROI of the reference frame (§2.2's ME or HA detector).
+
+    A ROI that is an edge along an image axis (:func:`roi_directions`) gets no
+    features: :class:`EdgeTrack` follows it along the axis it determines.
 
     Parameters
     ----------
@@ -320,37 +550,62 @@ def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: Tr
         Feature positions [px], as OpenCV's LK takes them.
     owner : ndarray of int, shape (feature,)
         Index of each feature's point.
+    determined : ndarray of bool, shape (point, 2)
+        The axes (u, v) each ROI determines (:func:`roi_directions`).
+    rects : list of tuple of int
+        Each point's ROI (u0, v0, u1, v1) [px] (:func:`roi_rectangle`).
 
     Raises
     ------
     TrackingError
-        A point or its ROI lies (partly) outside the frame.
+        A point is outside the frame, or too little of its ROI is inside
+        (:func:`roi_rectangle`).
 
     Warns
     -----
     UserWarning
-        A point's ROI has no feature.
+        A point's ROI has no feature; a ROI clipped at the frame's edge; a ROI that
+        is an edge (one axis undetermined: NaN there).
     """
-    feats, owner = [], []
+    feats, owner, determined, rects = [], [], [], []
     for k, (c, lab) in enumerate(zip(points_uv, labels)):
-        f = _detect(ref, c, settings, lab, (rois or {}).get(lab))
-        if len(f) == 0:
+        rect = roi_rectangle(c, settings, lab, ref.shape, (rois or {}).get(lab))
+        ok, ratio = roi_directions(ref, rect)
+        flat = ratio == 0.0 and not ok.any()      # no gradient at all: no feature either
+        f = _detect(ref, rect, settings) if ok.all() else np.zeros((0, 2), np.float32)
+        if (ok.all() or flat) and len(f) == 0:
             warnings.warn(f"no feature found in the ROI of point {lab}; its displacement "
                           f"is NaN", stacklevel=3)
+        elif not ok.all():
+            what = ("u (along a horizontal edge; v is tracked along the edge's normal)"
+                    if ok[1] else "v (along a vertical edge; u is tracked along the edge's "
+                    "normal)" if ok[0] else "both axes (an oblique edge or no texture)")
+            warnings.warn(f"the ROI of point {lab} is an edge (structure tensor "
+                          f"λ₂/λ₁ = {ratio:.3g} < {EDGE_RATIO}): its motion along {what} "
+                          f"is not determined and is NaN", stacklevel=3)
         feats.append(f)
         owner += [k] * len(f)
+        determined.append(ok)
+        rects.append(rect)
     p0 = np.concatenate(feats).astype(np.float32).reshape(-1, 1, 2) if owner else \
         np.zeros((0, 1, 2), np.float32)
-    return p0, np.asarray(owner, int)
+    return p0, np.asarray(owner, int), np.array(determined, bool).reshape(-1, 2), rects
 
 
-def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingSettings
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingSettings,
+                    *, edges=()
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                               np.ndarray]:
     """Pyramidal Lucas–Kanade from the reference frame to every later frame.
 
-    Always against the reference (no drift from chaining); a feature is lost
-    for good when OpenCV's status drops or its forward–backward error exceeds
-    ``settings.fb_max_px``.
+    Always against the reference (no drift from chaining). A feature is valid in a
+    frame when OpenCV's status holds and its forward–backward error is within
+    ``settings.fb_max_px``; a feature
+    not valid in the frame before is tracked again from its last valid position as
+    LK's starting point (a re-seed) — still against the reference, so it rejoins
+    without a step. A blank or repeated frame (:func:`screen_frame`) is skipped:
+    no feature is valid there. The edge ROIs ``edges`` are followed in the same
+    pass (:meth:`EdgeTrack.step`).
 
     Parameters
     ----------
@@ -362,34 +617,105 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
         Features in ``ref`` [px] (:func:`detect_features`).
     settings : TrackingSettings
         LK window, pyramid levels and the forward–backward limit.
+    edges : sequence of EdgeTrack, optional
+        Edge ROIs followed along the axis each determines.
 
     Returns
     -------
     track : ndarray, shape (time, feature, 2), float64
         Positions [px], ``ref`` first (time = 1 + the frames given).
-    alive : ndarray of bool, shape (feature,)
-        Features never lost.
+    valid : ndarray of bool, shape (time, feature)
+        The position is a measurement (frame 0: all).
+    frame_status : ndarray of str, shape (time,)
+        '' or why the frame was skipped.
+    reseeds : ndarray of int, shape (feature,)
+        Times each feature was found again after invalid frames.
+    edge_shift : ndarray, shape (time, edge)
+        Each edge ROI's displacement along its axis relative to frame 0 [px].
+    edge_valid : ndarray of bool, shape (time, edge)
+        The edge's match holds there.
     """
     s = settings
     lk = dict(winSize=(s.win_size, s.win_size), maxLevel=s.levels,
               criteria=(cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 40, 0.001))
+    n = len(p0)
+    edges = list(edges)
+    shift, shift_ok = [np.zeros(len(edges))], [np.ones(len(edges), bool)]
     tracks = [p0.reshape(-1, 2).copy()]
-    alive = np.ones(len(p0), bool)
+    valid = [np.ones(n, bool)]
+    status = [""]
+    last = p0.reshape(-1, 2).copy()             # each feature's last valid position
+    was_valid = np.ones(n, bool)
+    reseeds = np.zeros(n, int)
+    prev = ref
+    history = collections.deque(maxlen=REPEAT_HISTORY)
+
     for frame in frames:
-        if len(p0):
-            p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
-            pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
-            fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-            alive &= (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
-            tracks.append(p1.reshape(-1, 2).copy())
-        else:
-            tracks.append(np.zeros((0, 2), np.float32))
-    return np.stack(tracks).astype(np.float64), alive
+        why = screen_frame(frame, prev, history)
+        if why != "repeated":                   # a hold's next frame: compared with the hold
+            prev = frame
+        status.append(why)
+        if edges:
+            if why:
+                shift.append(np.full(len(edges), np.nan))
+                shift_ok.append(np.zeros(len(edges), bool))
+            else:
+                f32 = np.asarray(frame, np.float32)
+                res = [e.step(f32) for e in edges]
+                shift.append(np.array([r[0] for r in res]))
+                shift_ok.append(np.array([r[1] for r in res], bool))
+        if not n or why:
+            tracks.append(np.full((n, 2), np.nan, np.float32))
+            valid.append(np.zeros(n, bool))
+            continue
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
+        retry = ~was_valid
+        if retry.any():                          # from the last valid position instead
+            guess = last[retry].reshape(-1, 1, 2).astype(np.float32)
+            q1, qs, _ = cv2.calcOpticalFlowPyrLK(ref, frame, np.ascontiguousarray(p0[retry]),
+                                                 guess, flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+                                                 **lk)
+            p1, st = p1.copy(), st.copy()
+            p1[retry], st[retry] = q1, qs
+        pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
+        fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
+        ok = (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
+        reseeds += ok & ~was_valid
+        was_valid = ok
+        last[ok] = p1.reshape(-1, 2)[ok]
+        tracks.append(p1.reshape(-1, 2).copy())
+        valid.append(ok)
+    return (np.stack(tracks).astype(np.float64), np.stack(valid), np.asarray(status, str),
+            reseeds, np.stack(shift).reshape(len(status), len(edges)),
+            np.stack(shift_ok).reshape(len(status), len(edges)))
 
 
-def filter_tracks(track: np.ndarray, owner: np.ndarray, alive: np.ndarray, labels,
-                  settings: TrackingSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _fill(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Tracks d (t, N, 2) with each invalid entry replaced by the mean of the valid
+    tracks in that frame (0 where none is): for the filters, which need whole tracks,
+    an invalid entry then says nothing about its track's deviation."""
+    if ok.all():
+        return d
+    d = np.where(ok[:, :, None], d, np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # frames with no valid track
+        m = np.nanmean(d, axis=1, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    return np.where(ok[:, :, None], d, m)
+
+
+def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, labels,
+                  settings: TrackingSettings, *, determined: np.ndarray | None = None,
+                  skipped: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each point's displacement: the mean of its tracks that pass Eq. 6–9's filters.
+
+    A feature valid in fewer than :data:`MIN_VALID_SHARE` of the tracked frames is
+    'lost'; with ``settings.static_filter``, one that does not move with its point
+    (RMS motion below :data:`STATIC_SHARE` of the point's median feature's, the
+    point moving by more than :data:`MOVING_PX`) is 'static' — a letterbox edge, an
+    overlay, the static background in the ROI. The filters then act on the rest, each frame's mean
+    taken over the kept features valid in it.
 
     Parameters
     ----------
@@ -397,21 +723,28 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, alive: np.ndarray, label
         Feature positions [px] (:func:`follow_features`).
     owner : ndarray of int, shape (feature,)
         Index of each feature's point.
-    alive : ndarray of bool, shape (feature,)
-        Features never lost.
+    valid : ndarray of bool, shape (time, feature) or (feature,)
+        Where each feature is a measurement (a 1-D mask: valid in every frame or
+        none).
+    skipped : ndarray of bool, shape (time,), optional
+        Frames skipped (blank, repeated): not counted in a feature's valid share.
     labels : sequence of str, length point
         The points' names (for warnings).
     settings : TrackingSettings
         Which filters, and the SVD threshold.
+    determined : ndarray of bool, shape (point, 2), optional
+        The axes each point's ROI determines (default: both); an undetermined axis
+        takes no part in the filters and is NaN in the displacement.
 
     Returns
     -------
     dropped_by : ndarray of str, shape (feature,)
-        '' (kept), 'lost', 'rmse' or 'svd'.
+        '' (kept), 'lost', 'static', 'rmse' or 'svd'.
     similarity : ndarray, shape (feature,)
-        Γ of Eq. 9 [1] (NaN for a lost feature).
+        Γ of Eq. 9 [1] (NaN for a lost or static feature).
     displacement : ndarray, shape (time, point, 2)
-        Mean of the kept tracks relative to frame 0 [px] (NaN where none).
+        Mean of the kept tracks valid in each frame, relative to frame 0 [px] (NaN
+        where none, and along an undetermined axis).
 
     Warns
     -----
@@ -420,13 +753,34 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, alive: np.ndarray, label
     """
     s = settings
     T = track
+    valid = np.asarray(valid, bool)
+    if valid.ndim == 1:
+        valid = np.broadcast_to(valid, T.shape[:2])
+    use = np.ones(len(T), bool) if skipped is None else ~np.asarray(skipped, bool)
+    use[0] = False
+    tracked = max(1, int(use.sum()))
+    share = valid[use].sum(0) / tracked if use.any() else np.ones(T.shape[1])
+    alive = share >= MIN_VALID_SHARE
+    determined = (np.ones((len(labels), 2), bool) if determined is None
+                  else np.asarray(determined, bool))
     dropped = np.where(alive, "", "lost").astype(object)
     gamma = np.full(len(owner), np.nan)
     disp = np.full((len(T), len(labels), 2), np.nan)
     for k, lab in enumerate(labels):
         idx = np.flatnonzero((owner == k) & alive)
+        axes = determined[k]
         if len(idx):
-            d = T[:, idx] - T[0, idx]
+            ok = valid[:, idx]
+            d = _fill(T[:, idx] - T[0, idx], ok)
+            if not axes.all():
+                d = np.where(axes, d, 0.0)       # the undetermined axis: no part in it
+            rms = np.sqrt(np.mean(np.sum(d ** 2, axis=2), axis=0))
+            moving = float(np.median(rms))
+            if s.static_filter and moving > MOVING_PX:
+                still = rms < STATIC_SHARE * moving
+                if still.any() and not still.all():
+                    dropped[idx[still]] = "static"
+                    idx, ok, d = idx[~still], ok[:, ~still], d[:, ~still]
             keep = np.ones(len(idx), bool)
             if s.rmse_filter:
                 band = rmse_band_filter(d, two_sided=s.rmse_two_sided)
@@ -438,13 +792,138 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, alive: np.ndarray, label
                 sim = np.abs(g) >= s.svd_min
                 dropped[idx[keep & ~sim]] = "svd"
                 keep &= sim
-            idx = idx[keep]
+            idx, ok = idx[keep], ok[:, keep]
         if len(idx):
-            disp[:, k] = np.mean(T[:, idx] - T[0, idx], axis=1)
+            d = T[:, idx] - T[0, idx]
+            if ok.all():
+                disp[:, k] = np.mean(d, axis=1)
+            else:
+                n_ok = ok.sum(1)
+                tot = np.where(ok[:, :, None], d, 0.0).sum(1)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    disp[:, k] = np.where(n_ok[:, None] > 0, tot / n_ok[:, None], np.nan)
+            disp[:, k, ~axes] = np.nan
         elif np.any(owner == k):
             warnings.warn(f"every track of point {lab} was lost or filtered out; its "
                           f"displacement is NaN", stacklevel=3)
     return dropped.astype(str), gamma, disp
+
+
+class EdgeTrack:
+    """One-direction Lucas–Kanade of an edge ROI: its shift along the axis it determines.
+
+    A ROI whose texture is an edge along an image axis (:func:`roi_directions`) has
+    its motion along the edge undetermined; 2-D LK wanders along it (and OpenCV's
+    refuses such features). Here the ROI is one template and only the shift s along
+    the edge's normal axis is solved, by inverse-compositional Gauss–Newton on the
+    zero-mean template, each frame from the last frame's s:
+    s ← s − Σ ∂T (I(x + s) − T) / Σ ∂T². The frame is sampled by a cubic B-spline
+    along the axis (the shift is the same for every pixel, so four weights do it,
+    exactly; OpenCV's remap rounds positions to 1/32 px). Where that fails (a jump
+    of more than the edge's width between frames), the best integer shift by ZNCC
+    within ± the ROI's size along the axis starts it again. A match holds when it
+    converges and its ZNCC is at least :data:`EDGE_MIN_ZNCC`.
+
+    Parameters
+    ----------
+    ref : ndarray, shape (height, width)
+        The reference frame.
+    rect : tuple of int
+        The ROI (u0, v0, u1, v1) [px].
+    axis : {0, 1}
+        The determined axis: 0 (u, a vertical edge) or 1 (v, a horizontal edge).
+    """
+
+    def __init__(self, ref: np.ndarray, rect, axis: int):
+        self.rect, self.axis = tuple(int(x) for x in rect), int(axis)
+        T = self._band(np.asarray(ref, np.float64), 0)
+        self.T = T - T.mean()
+        self.dT = np.gradient(self.T, axis=0)
+        self.H = float(np.sum(self.dT ** 2))
+        u0, v0, u1, v1 = self.rect
+        self.reach = float((u1 - u0) if self.axis == 0 else (v1 - v0))
+        self.margin = int(np.ceil(self.reach)) + 3
+        self.s = 0.0
+
+    def _band(self, frame: np.ndarray, margin: int) -> np.ndarray:
+        """The ROI's pixels with ``margin`` more along the axis, the axis first (edge
+        values repeated beyond the frame)."""
+        u0, v0, u1, v1 = self.rect
+        f = frame if self.axis == 1 else frame.T
+        lo, hi = (v0, v1) if self.axis == 1 else (u0, u1)
+        c0, c1 = (u0, u1) if self.axis == 1 else (v0, v1)
+        rows = np.clip(np.arange(lo - margin, hi + margin), 0, f.shape[0] - 1)
+        return f[rows][:, c0:c1]
+
+    def step(self, frame: np.ndarray) -> tuple[float, bool]:
+        """The shift [px] in ``frame`` along the axis, and whether it holds.
+
+        Parameters
+        ----------
+        frame : ndarray, shape (height, width)
+            A later frame.
+
+        Returns
+        -------
+        shift : float
+            Displacement along the axis relative to the reference [px] (NaN if the
+            match fails).
+        ok : bool
+            Converged with ZNCC ≥ :data:`EDGE_MIN_ZNCC`.
+        """
+        if not self.H > 0:
+            return float("nan"), False
+        m = self.margin
+        band = self._band(np.asarray(frame, np.float64), m)
+        c = ndimage.spline_filter1d(band, order=3, axis=0, mode="mirror")
+        s, ok, zncc = self._solve(c, self.s)
+        if not ok:                                  # a jump: the best integer shift first
+            n = self.T.shape[0]
+            shifts = np.arange(-int(self.reach), int(self.reach) + 1)
+            scores = []
+            for k in shifts:
+                win = band[m + k:m + k + n]
+                win = win - win.mean()
+                den = np.sqrt(np.sum(win ** 2) * np.sum(self.T ** 2))
+                scores.append(float(np.sum(win * self.T) / den) if den > 0 else -1.0)
+            s, ok, zncc = self._solve(c, float(shifts[int(np.argmax(scores))]))
+        if ok:
+            self.s = s
+        return (s if ok else float("nan")), ok
+
+    def _solve(self, c: np.ndarray, s: float) -> tuple[float, bool, float]:
+        """Gauss–Newton from ``s`` on the B-spline coefficients ``c`` of the frame's band:
+        (shift [px], holds, ZNCC)."""
+        m, n = self.margin, self.T.shape[0]
+        converged, W = False, None
+        for _ in range(EDGE_MAX_ITER):
+            k = int(np.floor(s))
+            t = s - k
+            w = ((1 - t) ** 3 / 6, (3 * t ** 3 - 6 * t ** 2 + 4) / 6,
+                 (-3 * t ** 3 + 3 * t ** 2 + 3 * t + 1) / 6, t ** 3 / 6)
+            base = m + k
+            if base - 1 < 0 or base + n + 2 > c.shape[0]:
+                break
+            W = sum(wj * c[base - 1 + j:base - 1 + j + n] for j, wj in enumerate(w))
+            W = W - W.mean()
+            d = float(np.sum(self.dT * (W - self.T))) / self.H
+            s -= d
+            if abs(d) < EDGE_TOL_PX:
+                converged = True
+                break
+            if abs(s) > self.reach:
+                break
+        if W is None:
+            return float("nan"), False, 0.0
+        den = float(np.sqrt(np.sum(W ** 2) * np.sum(self.T ** 2)))
+        zncc = float(np.sum(W * self.T)) / den if den > 0 else 0.0
+        return s, bool(converged and zncc >= EDGE_MIN_ZNCC and abs(s) <= self.reach), zncc
+
+
+#: One-direction LK (:class:`EdgeTrack`): iterations, convergence [px], least ZNCC.
+EDGE_MAX_ITER = 30
+EDGE_TOL_PX = 1e-4
+EDGE_MIN_ZNCC = 0.9
 
 
 def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSettings,
@@ -473,14 +952,15 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     Returns
     -------
     FeatureTracks
-        The tracks, what dropped each, and the points' displacements [px].
+        The tracks, where each is valid, what dropped each, the points'
+        displacements [px], the skipped frames and the determined axes.
 
     Raises
     ------
     TrackingError
         No frame, ``labels`` and ``points_uv`` differ in length, the detector
-        is DIC (subsets, not features), or a point or its ROI lies (partly)
-        outside the frame.
+        is DIC (subsets, not features), or a point or its ROI lies outside the
+        frame (:func:`roi_rectangle`).
 
     Examples
     --------
@@ -495,7 +975,8 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     >>> b = np.clip(ndimage.shift(a.astype(float), (-0.5, 1.5), order=3), 0, 255)
     >>> s = TrackingSettings(roi_size=21, detector="ME", max_features=20,
     ...     quality_level=0.01, min_distance=3, win_size=15, levels=2, fb_max_px=0.5,
-    ...     rmse_filter=False, rmse_two_sided=False, svd_filter=False, svd_min=0.0)
+    ...     rmse_filter=False, rmse_two_sided=False, svd_filter=False, svd_min=0.0,
+    ...     static_filter=False)
     >>> t = track_frames([a, b.round().astype(np.uint8)], [[30, 30]], ["P"], settings=s)
     >>> np.round(t.displacement[1, 0], 1)
     array([ 1.5, -0.5])
@@ -512,8 +993,18 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     ref = next(frames, None)
     if ref is None:
         raise TrackingError("no frame to track")
-    p0, owner = detect_features(ref, pts, labels, s, rois=rois)
-    T, alive = follow_features(ref, frames, p0, s)
-    dropped, gamma, disp = filter_tracks(T, owner, alive, labels, s)
-    return FeatureTracks(track=T, feature_point=owner, dropped_by=dropped, similarity=gamma,
-                         displacement=disp, reference_uv=pts)
+    p0, owner, determined, rects = detect_features(ref, pts, labels, s, rois=rois)
+    edge_pts = [k for k, ok in enumerate(determined) if ok.sum() == 1]
+    edges = [EdgeTrack(ref, rects[k], int(np.flatnonzero(determined[k])[0])) for k in edge_pts]
+    T, valid, status, reseeds, shift, shift_ok = follow_features(ref, frames, p0, s,
+                                                                 edges=edges)
+    dropped, gamma, disp = filter_tracks(T, owner, valid, labels, s, determined=determined,
+                                         skipped=status != "")
+    for j, (k, e) in enumerate(zip(edge_pts, edges)):
+        disp[:, k] = np.nan
+        disp[:, k, e.axis] = np.where(shift_ok[:, j], shift[:, j], np.nan)
+    per_point = np.bincount(owner, weights=reseeds, minlength=len(labels)).astype(int) \
+        if len(owner) else np.zeros(len(labels), int)
+    return FeatureTracks(track=T, valid=valid, feature_point=owner, dropped_by=dropped,
+                         similarity=gamma, displacement=disp, reference_uv=pts,
+                         frame_status=status, determined=determined, reseeds=per_point)

@@ -253,6 +253,17 @@ def simulate_records(model: RecordModel, n_records: int, *, seed: int = 0, sub: 
     filter: the spectrum of a sampled continuous oscillator, folded at fs/2 as a
     camera's record is, not the AR(2) of the sampling rate's own skirts.
 
+    Parameters
+    ----------
+    model : RecordModel
+        The record's model (:func:`record_model`).
+    n_records : int
+        B, the records made.
+    seed : int, optional
+        The generator's seed.
+    sub : int, optional
+        Steps of the AR(2) processes per sample.
+
     Returns
     -------
     ndarray, shape (n_records, n_samples, ch)
@@ -279,6 +290,24 @@ def match_modes(reference: Sequence[ModeEstimate], found: Sequence[ModeEstimate]
     By order (one mode per band: the same index) or, without bands, the found
     mode minimising ((f − f_ref)/f_ref)² + (1 − MAC) among those with MAC ≥
     ``min_mac`` within ``max_rel`` in frequency, each used once.
+
+    Parameters
+    ----------
+    reference : sequence of ModeEstimate
+        The record's own modes.
+    found : sequence of ModeEstimate
+        A bootstrap record's modes.
+    by_order : bool
+        Match by index (modes identified in bands).
+    min_mac : float, optional
+        The least MAC of a match [1].
+    max_rel : float, optional
+        The largest relative frequency difference of a match [1].
+
+    Returns
+    -------
+    list of ModeEstimate or None
+        One per reference mode.
     """
     if by_order:
         return [found[k] if k < len(found) else None for k in range(len(reference))]

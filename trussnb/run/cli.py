@@ -164,18 +164,29 @@ def _track(args: argparse.Namespace) -> int:
     if args.no_svd:
         given["svd_filter"] = False
     try:
-        with VideoReader(args.video) as v:
+        reader = {k: v for k, v in dict(fps=args.fps, frames=args.frames,
+                                        channel=args.channel).items() if v is not None}
+        with VideoReader(args.video, **reader) as v:
             s = tracking_settings(None, v.width, **given)
         ds = track_points_file(args.video, args.points, args.out, settings=s,
                                progress=not args.quiet, allow_short=args.allow_short,
                                fixed=args.fixed, camera_model=args.camera_model,
-                               readout_s=args.readout, allow_lost=args.allow_lost)
+                               readout_s=args.readout, allow_lost=args.allow_lost, **reader)
     except (TrackingError, VideoError, CaseError, EgoMotionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if "kept" in ds:
         how = (f"{int(ds.kept.values.astype(bool).sum())} of {ds.sizes['feature']} features "
                f"kept")
+        edges = [str(p) for p, d in zip(ds.point.values, ds.determined.values)
+                 if d.sum() == 1] if "determined" in ds else []
+        if edges:
+            how += f", {len(edges)} edge point(s) tracked along the edge's normal"
+        skipped = ds.attrs.get("frames_skipped_blank", 0) + ds.attrs.get(
+            "frames_skipped_repeated", 0)
+        if skipped:
+            how += (f"; {skipped} frame(s) skipped ({ds.attrs.get('frames_skipped_blank', 0)} "
+                    f"blank, {ds.attrs.get('frames_skipped_repeated', 0)} repeated)")
     else:
         how = (f"subset matching, {int(ds.converged.values.sum())} of {ds.converged.size} "
                f"matches converged, smallest ZNCC {float(ds.zncc.min()):.3f}")
@@ -187,8 +198,12 @@ def _track(args: argparse.Namespace) -> int:
           + (f"; no valid frame (NaN, --allow-lost): {', '.join(lost)}" if lost else ""))
     for p in ds.point.values:
         d = ds.displacement_px.sel(point=p)
-        print(f"  {p}: std u {float(d.sel(axis='u').std()):.3f} px, "
-              f"v {float(d.sel(axis='v').std()):.3f} px")
+        std = {a: float(d.sel(axis=a).std()) for a in ("u", "v")}
+        axes = ", ".join(f"{a} {v:.3f} px" if v == v else f"{a} —" for a, v in
+                         std.items())
+        share = (f", measured in {100 * float(ds.valid_fraction.sel(point=p)):.0f} % of the "
+                 f"frames" if "valid_fraction" in ds else "")
+        print(f"  {p}: std {axes}{share}")
     return 0
 
 
@@ -214,7 +229,8 @@ def _identify(args: argparse.Namespace) -> int:
     plt.close(fig)
     r = modal.isel(record=0)
     print(f"{args.records}: {modal.sizes['point']} channels, {int(r.n_samples)} samples at "
-          f"{modal.attrs['fs']:g} Hz (resolution {modal.attrs['fs'] / args.nperseg:.4g} Hz): "
+          f"{modal.attrs['fs']:g} Hz (Welch segments of {int(modal.attrs['nperseg'])}, "
+          f"resolution {modal.attrs['fs'] / modal.attrs['nperseg']:.4g} Hz): "
           f"{modal.sizes['mode']} mode(s)")
     print(f"{'mode':>4}  {'FDD [Hz]':>9}  {'EFDD [Hz]':>9}  {'damping [%]':>11}")
     for m in r.mode.values:
@@ -306,7 +322,10 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
                                    "RMSE-band and SVD filters) and write their pixel "
                                    "displacement as netCDF. Defaults are the params' "
                                    "tracking section (params/defaults.yaml).")
-    t.add_argument("video", help="the video file (any format OpenCV reads: AVI, MP4, ...)")
+    t.add_argument("video", help="the recording: a video file (any format OpenCV reads: AVI, "
+                                 "MP4, ...), a Photron .cih/.cihx (+ .mraw), a Phantom "
+                                 ".cine, a folder of PNG/TIFF images or a printf pattern "
+                                 "(frames/img_%%04d.png)")
     t.add_argument("points", help="CSV with a header and columns label,u,v [px of the first "
                                   "frame; u the column, v the row]; other columns ignored")
     t.add_argument("--out", required=True, help="output netCDF file")
@@ -326,6 +345,15 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
     t.add_argument("--fb-max", type=_positive_float, default=None,
                    help=f"largest forward-backward error of a kept track [px] (default "
                         f"{t_def['fb_max_px']:g})")
+    t.add_argument("--fps", type=_positive_float, default=None,
+                   help="frame rate [1/s] over the recording's own (a Photron header's "
+                        "record rate / save step, a container's rate); needed for an image "
+                        "sequence")
+    t.add_argument("--frames", metavar="START:STOP", default=None,
+                   help="track only these frames (Python's slice rules, e.g. 100:600 or "
+                        "::2; a step divides the rate)")
+    t.add_argument("--channel", choices=("grey", "r", "g", "b"), default=None,
+                   help="a colour recording's luminance (default) or one channel")
     t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")
     t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
     t.add_argument("--fixed", metavar="FIXED.csv", default=None,
@@ -381,8 +409,10 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
     n.add_argument("--force", action="store_true", help="replace an existing case")
     n.set_defaults(func=_new_case)
     i = sub.add_parser("identify",
-                       help="the modes of records in a CSV (FDD + EFDD)",
-                       description="Modal identification of records you have as a CSV "
+                       help="the modes of records in a CSV or of a tracking (FDD + EFDD)",
+                       description="Modal identification of records you have as a CSV, "
+                                   "or of the netCDF the track command wrote (each point's "
+                                   "measured axes in px, gaps filled) "
                                    "(frequency-domain decomposition, EFDD): a header of "
                                    "channel names, one row per sample, optionally a 'time' "
                                    "column [s] (the rate is then read from it; it must be "
@@ -391,7 +421,8 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
                                    "band. Writes modes.csv, modes.uff (the records as "
                                    "displacements [m]), modes.nc and modes.png (the "
                                    "singular values with the modes marked).")
-    i.add_argument("records", metavar="RECORDS.csv", help="the records (comma-separated)")
+    i.add_argument("records", metavar="RECORDS.csv",
+                   help="the records (comma-separated), or a tracking (.nc)")
     i.add_argument("--fs", type=_positive_float, default=None,
                    help="sampling rate [Hz] (default: from the 'time' column)")
     i.add_argument("--bands", type=_band, nargs="+", default=None, metavar="LO:HI",

@@ -51,10 +51,31 @@ def tracking_settings(tracking: Mapping[str, Any] | None, width: int, **override
     width : int
         Width of the video [px]; sizes given in px of a 1920-wide image
         (ROI, minimum distance, LK window) are scaled by ``width / 1920``
-        (odd, at least 5 px; the minimum distance at least 1 px).
+        (odd; not below 15 px for the ROI and 9 px for the window, so a small
+        frame's ROI still holds texture; the minimum distance at least 1 px:
+        :meth:`~trussnb.method.tracking.TrackingSettings.scaled`).
     overrides
         :class:`~trussnb.method.tracking.TrackingSettings` fields, in px of
         *this* video (not scaled), e.g. ``rmse_filter=False``.
+
+    Returns
+    -------
+    TrackingSettings
+        The KLT and filter settings, sizes in px of this video.
+
+    Examples
+    --------
+    The schema's 41 px ROI and 11 px window of a 1920-wide image, on a 640-wide
+    video (the window at its 9 px floor):
+
+    >>> from trussnb import tracking_settings
+    >>> s = tracking_settings(None, 640)
+    >>> s.roi_size, s.win_size, s.detector
+    (15, 9, 'ME')
+    >>> tracking_settings(None, 1920).roi_size
+    41
+    >>> tracking_settings(None, 640, roi_size=31, svd_filter=False).roi_size   # not scaled
+    31
     """
     if tracking is None:
         t = default_params(TrackingParams)
@@ -125,21 +146,28 @@ def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Da
 
 
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
-           allow_short: bool, stamps: bool = True, rois: dict | None = None) -> xr.Dataset:
+           allow_short: bool, stamps: bool = True, rois: dict | None = None,
+           fps: float | None = None, frames=None, channel: str | None = None) -> xr.Dataset:
     """The tracker ``settings.detector`` names: KLT features (ME, HA; in the user's ROI
     rectangles where given) or DIC subsets; on the frames' own stamps
-    (:func:`with_frame_stamps`)."""
+    (:func:`with_frame_stamps`) unless a rate or a frame range is given (the recording's
+    reader options ``fps``, ``frames``, ``channel``: :class:`~trussnb.io.video.VideoReader`)."""
+    reader = {k: v for k, v in dict(fps=fps, frames=frames, channel=channel).items()
+              if v is not None}
     if settings.detector == "DIC":
         if rois:
             raise TrackingError("the DIC tracker matches square subsets of "
                                 "tracking.roi_size_px: it takes no ROI rectangles "
                                 "(the user's ROI file); use the KLT detector ME or HA")
+        if reader:
+            raise TrackingError("the DIC tracker reads the whole recording at its own rate: "
+                                "--fps, --frames and --channel are the KLT detectors' (ME, HA)")
         ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
     else:
         ds = track_video(video, uv, labels, settings=settings, progress=progress,
-                         allow_short=allow_short, rois=rois)
-    if not stamps:
+                         allow_short=allow_short, rois=rois, **reader)
+    if not stamps or reader or isinstance(video, np.ndarray):
         ds.attrs["frame_clock"] = "nominal (k / fps)"
         return ds
     return with_frame_stamps(ds, video)
@@ -158,11 +186,18 @@ def lost_points(ds: xr.Dataset) -> list[str]:
     -------
     list of str
         The points whose ``displacement_px`` is NaN in every frame after the
-        first (frame 0 is the reference; a DIC tracking holds 0 there).
+        first (frame 0 is the reference; a DIC tracking holds 0 there) along every
+        axis their ROI determines (``determined``: an edge determines one; without
+        it, both axes).
     """
-    d = ds.displacement_px.values[1:]
-    return [str(p) for p, ok in zip(ds.point.values,
-                                    np.isfinite(d).all(-1).any(0)) if not ok]
+    d = np.isfinite(ds.displacement_px.values[1:])               # (time, point, axis)
+    if "determined" in ds:
+        det = ds.determined.values.astype(bool)
+        measured = np.array([d[:, k][:, det[k]].all(-1).any() if det[k].any() else False
+                             for k in range(d.shape[1])])
+    else:
+        measured = d.all(-1).any(0)
+    return [str(p) for p, ok in zip(ds.point.values, measured) if not ok]
 
 
 def _refuse_lost(ds: xr.Dataset, allow_lost: bool) -> None:
@@ -183,7 +218,22 @@ def with_frame_stamps(ds: xr.Dataset, video: str | Path) -> xr.Dataset:
     (a phone's variable-frame-rate video; dropped frames and the
     jitter are recorded as attributes ``frames_dropped`` and ``frame_jitter_s``).
     A container without per-frame stamps (AVI) keeps k / fps (``frame_clock``
-    says which)."""
+    says which).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tracking of ``video``.
+    video : path
+        The video.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``ds`` with the stamps as ``time`` [s] (from the first) and the clock's
+        attributes, or with ``frame_clock`` "nominal (k / fps)" only (no stamps,
+        or fewer than the frames).
+    """
     stamps = frame_timestamps(video)
     if stamps is None or len(stamps) < ds.sizes["time"]:
         ds.attrs["frame_clock"] = "nominal (k / fps)"
@@ -208,6 +258,20 @@ def rolling_shutter_correction(ds: xr.Dataset, readout_s: float, height: int) ->
     The tracked series is kept as ``displacement_px_row_time``; ``sample_delay_s``
     (point) is each point's delay after its frame's stamp; attribute
     ``readout_s``. With ``readout_s`` 0, ``ds`` is returned unchanged.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tracking (``displacement_px``, ``reference_uv``, ``time``).
+    readout_s : float
+        The camera's readout time of a whole frame [s].
+    height : int
+        The video's height [px].
+
+    Returns
+    -------
+    xarray.Dataset
+        A copy with the moved ``displacement_px`` [px] (or ``ds`` itself).
     """
     if readout_s <= 0:
         return ds
@@ -229,7 +293,20 @@ def rolling_shutter_correction(ds: xr.Dataset, readout_s: float, height: int) ->
 def ideal_positions(ds: xr.Dataset, lens) -> xr.Dataset:
     """A tracking's positions through the lens's inverse: ``reference_uv``
     and ``displacement_px`` in the ideal (pinhole) image the DLT models; the image's
-    kept as ``reference_uv_image`` and ``displacement_px_image``."""
+    kept as ``reference_uv_image`` and ``displacement_px_image``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tracking in the image.
+    lens : tuple or None
+        (K, coeffs) (:func:`trussnb.stages.calibrate.lens_of`).
+
+    Returns
+    -------
+    xarray.Dataset
+        A copy in the ideal image [px], attribute ``lens`` "removed".
+    """
     uv0 = ds.reference_uv.values
     pos = uv0[None] + ds.displacement_px.values
     ideal0 = to_ideal(uv0, lens)
@@ -247,7 +324,8 @@ def ideal_positions(ds: xr.Dataset, lens) -> xr.Dataset:
 def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Path, *,
                          settings: TrackingSettings, progress: bool = False,
                          allow_short: bool = False, model: str = "similarity",
-                         readout_s: float = 0.0, lens=None) -> xr.Dataset:
+                         readout_s: float = 0.0, lens=None, reader: dict | None = None
+                         ) -> xr.Dataset:
     """Track the static points of ``fixed_csv`` and remove the camera's motion from ``ds``.
 
     The static points (a ``label,u,v`` CSV, at least 4) are tracked with the
@@ -267,6 +345,12 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     video : path
     fixed_csv : path
     settings : TrackingSettings
+        The measurement points' settings (the static points are tracked without
+        the two filters, and by ME features instead of DIC).
+    progress : bool, optional
+        Show the static points' progress bar.
+    allow_short : bool, optional
+        As :func:`~trussnb.stages.video_tracking.track_video`.
     model : {"homography", "similarity", "translation"}
         The static scene's image motion
         (:func:`trussnb.method.ego_motion.estimate_camera_motion`).
@@ -276,6 +360,9 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
         The camera's lens: the static points are clicked on the image and
         fitted in the ideal image, where a rotating camera's motion is a
         homography (``ds`` must already be ideal, :func:`ideal_positions`).
+    reader : dict, optional
+        The recording's reader options (``fps``, ``frames``, ``channel``) ``ds``
+        was tracked with.
 
     Returns
     -------
@@ -294,11 +381,13 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     # features that share the structure's vibration (Eq. 6-9) — a static point has none,
     # so on a full-size video the SVD filter dropped every feature of most static points
     settings = replace(settings, detector="ME" if settings.detector == "DIC" else
-                       settings.detector, rmse_filter=False, svd_filter=False)
+                       settings.detector, rmse_filter=False, svd_filter=False,
+                       static_filter=False)
+    reader = dict(reader or {})
     fx = track_video(video, pts.uv, pts.labels, settings=settings, progress=progress,
-                     allow_short=allow_short)
+                     allow_short=allow_short, **reader)
     if readout_s > 0:
-        with VideoReader(video) as v:
+        with VideoReader(video, **reader) as v:
             fx = rolling_shutter_correction(fx, readout_s, v.height)
     if lens is not None:
         fx = ideal_positions(fx, lens)
@@ -344,6 +433,8 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
         Its ``tracking.*`` values are the settings (scaled to the video).
     folder : path, optional
         The case folder (default: that of ``params``).
+    progress : bool, optional
+        Show the progress bars.
     points : {"refined", "picked"}
         The GA-refined sensor points (the paper's method) or the raw clicks.
     key : str
@@ -408,13 +499,20 @@ def track_variants(params, folder: str | Path | None = None) -> dict[str, xr.Dat
     """Stage 03, Fig. 5(c)'s comparisons: every feature kept (no filters), from
     the raw clicks and from the GA-refined points.
 
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
     Returns
     -------
     dict
         {"picked, all features": dataset, "refined, all features": dataset},
         written as ``tracking_picked_all`` and ``tracking_refined_all``.
     """
-    off = dict(rmse_filter=False, svd_filter=False, progress=False)
+    off = dict(rmse_filter=False, svd_filter=False, static_filter=False, progress=False)
     return {"picked, all features": track_case(params, folder, points="picked",
                                                key="tracking_picked_all", **off),
             "refined, all features": track_case(params, folder, key="tracking_refined_all",
@@ -424,16 +522,31 @@ def track_variants(params, folder: str | Path | None = None) -> dict[str, xr.Dat
 def track_tutorial_ha(params, folder: str | Path | None = None) -> xr.Dataset:
     """Stage 03, the paper's tutorial baseline for Table 3's HA columns: Harris
     corners around the raw clicks, without the filters — by definition,
-    whatever ``tracking.detector`` says. Written as ``tracking_ha_picked``."""
+    whatever ``tracking.detector`` says. Written as ``tracking_ha_picked``.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The tracking (:func:`track_case`).
+    """
     return track_case(params, folder, points="picked", detector="HA", rmse_filter=False,
-                      svd_filter=False, key="tracking_ha_picked", progress=False)
+                      svd_filter=False, static_filter=False, key="tracking_ha_picked",
+                      progress=False)
 
 
 def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path | None = None,
                       *, settings: TrackingSettings | None = None, progress: bool = True,
                       allow_short: bool = False, fixed: str | Path | None = None,
                       camera_model: str | None = None, readout_s: float = 0.0,
-                      allow_lost: bool = False) -> xr.Dataset:
+                      allow_lost: bool = False, fps: float | None = None, frames=None,
+                      channel: str | None = None) -> xr.Dataset:
     """Track the points of a ``label,u,v`` CSV through a video of your own, in one call.
 
     Parameters
@@ -446,6 +559,8 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     settings : TrackingSettings, optional
         Default: the schema's (:func:`tracking_settings` of None) scaled to
         the video's width.
+    progress : bool, optional
+        Show a progress bar over the frames.
     allow_short : bool
         Track the frames that decode when a video has fewer than its
         container declares (a warning) instead of refusing it.
@@ -460,6 +575,12 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     allow_lost : bool
         Keep a point with no valid frame (its displacement NaN throughout, with
         a warning) instead of refusing the tracking (:func:`lost_points`).
+    fps : float, optional
+        Frame rate [1/s] over the recording's own (needed for an image sequence).
+    frames : slice or str, optional
+        The frames tracked, e.g. ``"100:600"``.
+    channel : {"grey", "r", "g", "b"}, optional
+        A colour recording's luminance (default) or one channel.
 
     Returns
     -------
@@ -472,24 +593,54 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     trussnb.method.tracking.TrackingError
         A point has no valid frame (unless ``allow_lost``), or as
         :func:`~trussnb.stages.video_tracking.track_video`; nothing is written.
+
+    Examples
+    --------
+    A blob moving 0.5 px a frame to the right, its point clicked in a CSV, the
+    result written as netCDF (all in a temporary folder):
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from trussnb import open_dataset, track_points_file, tracking_settings
+    >>> from trussnb.io.video import VideoWriter
+    >>> yy, xx = np.mgrid[0:96, 0:128]
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     video, points = Path(tmp) / "blob.avi", Path(tmp) / "points.csv"
+    ...     with VideoWriter(video, 30.0, (128, 96), codec="ffv1") as vw:
+    ...         for k in range(10):
+    ...             blob = np.exp(-((xx - 64 - 0.5 * k) ** 2 + (yy - 48) ** 2) / 32.0)
+    ...             vw.write((40 + 180 * blob).astype(np.uint8))
+    ...     _ = points.write_text("label,u,v\\nblob,64,48\\n")
+    ...     settings = tracking_settings(None, 128, roi_size=31, win_size=15)
+    ...     ds = track_points_file(video, points, Path(tmp) / "blob.nc", settings=settings,
+    ...                            progress=False)
+    ...     stored = open_dataset(Path(tmp) / "blob.nc")
+    >>> stored.displacement_px.sel(point="blob", axis="u").values.round(1).tolist()
+    [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5]
     """
     pts = read_points(points_csv)
+    reader = {k: v for k, v in dict(fps=fps, frames=frames, channel=channel).items()
+              if v is not None}
     if settings is None:
-        with VideoReader(video) as v:
+        with VideoReader(video, **reader) as v:
             settings = tracking_settings(None, v.width)
     model = camera_model or schema_defaults("compensation")["camera_model"]
-    ds = _track(video, pts.uv, pts.labels, settings, progress=progress, allow_short=allow_short)
+    ds = _track(video, pts.uv, pts.labels, settings, progress=progress, allow_short=allow_short,
+                **reader)
     _refuse_lost(ds, allow_lost)
     if readout_s > 0:
-        with VideoReader(video) as v:
+        with VideoReader(video, **reader) as v:
             ds = rolling_shutter_correction(ds, readout_s, v.height)
     if fixed is not None:
         ds = remove_camera_motion(ds, video, fixed, settings=settings, allow_short=allow_short,
-                                  model=model, readout_s=readout_s)
+                                  model=model, readout_s=readout_s, reader=reader)
     if out is not None:
+        name = f"array {np.shape(video)}" if isinstance(video, np.ndarray) else str(video)
         cv.write_dataset(ds, out, settings={"tracking": asdict(settings),
-                                            "video": str(video), "points": str(points_csv),
+                                            "video": name, "points": str(points_csv),
                                             "fixed": str(fixed or ""),
+                                            "reader": {k: str(v) for k, v in reader.items()},
                                             "compensation": {"camera_model": model,
                                                              "readout_s": readout_s}})
     return ds

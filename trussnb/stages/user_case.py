@@ -73,7 +73,8 @@ from trussnb.stages.export import MODES_CSV, MODES_UFF
 
 __all__ = ["USER_FILES", "MIN_CONTROL_POINTS", "MIN_MEASUREMENT_POINTS", "check_user_inputs",
            "new_case", "import_case", "user_input_dir", "read_reference_sensors",
-           "ReferenceSensors", "Records", "read_records", "identify_records", "RECORD_OUTPUTS"]
+           "ReferenceSensors", "Records", "read_records", "records_of_tracking",
+           "identify_records", "RECORD_OUTPUTS"]
 
 #: Eq. 2: 11 unknowns of the DLT, two equations per point; 6 points, not coplanar.
 MIN_CONTROL_POINTS = 6
@@ -373,6 +374,82 @@ def read_records(path) -> Records:
     return Records(path, channels, data, cols.get("time"))
 
 
+def records_of_tracking(path, *, min_share: float = 0.9) -> Records:
+    """A tracking's pixel displacements as records (the ``track`` command's netCDF).
+
+    Each point's axes its ROI determines (``determined``; an edge determines one)
+    become channels ``<point>_u`` / ``<point>_v`` [px]; a channel measured in fewer
+    than ``min_share`` of the frames is left out (a warning names it); the frames a
+    channel misses (skipped blank or repeated frames, lost frames) are filled by
+    linear interpolation in time, with a warning that counts them.
+
+    Parameters
+    ----------
+    path : path
+        A tracking written by :func:`trussnb.stages.track.track_points_file`
+        (``python -m trussnb track``).
+    min_share : float, optional
+        Least share of measured frames of a channel kept [1].
+
+    Returns
+    -------
+    Records
+        Channels [px] and the frames' ``time`` [s].
+
+    Raises
+    ------
+    CaseError
+        The file is missing or is not a tracking, or no channel is measured often
+        enough.
+
+    Warns
+    -----
+    UserWarning
+        Channels left out; samples filled in.
+    """
+    import warnings
+
+    from trussnb.io import conventions as cv
+
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"records file not found: {path}")
+    ds = cv.open_dataset(path)
+    if "displacement_px" not in ds:
+        raise CaseError(f"{path}: not a tracking (no displacement_px); give the netCDF the "
+                        f"track command wrote, or a records CSV")
+    d = ds.displacement_px.values                                # (time, point, axis)
+    det = (ds.determined.values.astype(bool) if "determined" in ds
+           else np.ones(d.shape[1:], bool))
+    t = ds.time.values.astype(float)
+    channels, cols, dropped, filled = [], [], [], 0
+    for k, p in enumerate(ds.point.values):
+        for j, a in enumerate(("u", "v")):
+            if not det[k, j]:
+                continue
+            y = d[:, k, j]
+            ok = np.isfinite(y)
+            if ok.mean() < min_share or ok.sum() < 2:
+                dropped.append(f"{p}_{a} ({100 * ok.mean():.0f} %)")
+                continue
+            if not ok.all():
+                filled += int((~ok).sum())
+                y = np.interp(t, t[ok], y[ok])
+            channels.append(f"{p}_{a}")
+            cols.append(y)
+    if dropped:
+        warnings.warn(f"{path}: channels measured in fewer than {100 * min_share:.0f} % of the "
+                      f"frames are left out: {', '.join(dropped)}", stacklevel=2)
+    if not channels:
+        raise CaseError(f"{path}: no point is measured in {100 * min_share:.0f} % of the "
+                        f"frames; nothing to identify")
+    if filled:
+        warnings.warn(f"{path}: {filled} samples of {len(channels)} channels were not "
+                      f"measured (skipped or lost frames) and are filled by linear "
+                      f"interpolation", stacklevel=2)
+    return Records(path, channels, np.column_stack(cols), t - t[0])
+
+
 #: The files :func:`identify_records` writes into its folder (the first two by
 #: :func:`trussnb.stages.export.export_modes`, as for a user case).
 RECORD_OUTPUTS = {"csv": MODES_CSV, "uff": MODES_UFF, "nc": "modes.nc"}
@@ -418,8 +495,9 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
     Parameters
     ----------
     path : path
-        The records (:func:`read_records`); taken as displacements [m] where a unit
-        is written (the UFF's records, the spectrum's label) — the frequencies,
+        The records: a CSV (:func:`read_records`) or the netCDF of a tracking
+        (``.nc``, :func:`records_of_tracking`: each point's measured axes [px]); taken
+        as displacements [m] where a unit is written (the UFF's records, the spectrum's label) — the frequencies,
         damping ratios and unit-norm shapes do not depend on it.
     fs : float, optional
         Sampling rate [Hz]; default: from the ``time`` column (uniform).
@@ -465,7 +543,7 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
     from trussnb.method.modal_id import identify_modes, segment_length, svd_spectrum
     from trussnb.stages.export import export_modes
 
-    rec = read_records(path)
+    rec = records_of_tracking(path) if Path(path).suffix == ".nc" else read_records(path)
     rate = _records_rate(rec, fs)
     n, n_ch = rec.data.shape
     if nperseg is None:

@@ -57,12 +57,12 @@ def _cihx_xml(path):
 # ----- Photron .cih/.cihx + .mraw (pyMRAW) -------------------------------------------------
 def test_photron_8bit_is_pymraws_frames_at_record_rate_over_save_step():
     raw, cih = _pymraw(DATA / "data_showcase.cih")
-    assert raw.dtype == np.uint8 and raw.shape == (15, 40, 640)
+    assert raw.dtype == np.uint8 and raw.shape == (75, 40, 640)
     assert (cih["Record Rate(fps)"], cih["Save Step"]) == (15000, 100)
     for given in ("data_showcase.cih", "data_showcase.mraw"):      # either file finds the other
         with VideoReader(DATA / given) as v:
             assert (v.kind, v.width, v.height, v.n_frames, v.bit_depth) == \
-                ("photron", 640, 40, 15, 8)
+                ("photron", 640, 40, 75, 8)
             assert v.fps == 150.0 and v.fps_source == "header (record rate / save step)"
             got = _all(v)
             assert got.dtype == np.uint8

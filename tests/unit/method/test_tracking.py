@@ -70,7 +70,8 @@ def test_filters_drop_background_and_second_layer(tmp_path):
     center = np.array([[60.0, 56.0]])
     s = dict(roi_size=77, max_features=80, min_distance=3.0, win_size=15)
     raw = track_video(video, center, ["N"], progress=False,
-                      settings=tracking_settings(None, 1920, rmse_filter=False, svd_filter=False, **s))
+                      settings=tracking_settings(None, 1920, rmse_filter=False, svd_filter=False,
+                                                static_filter=False, **s))
     filt = track_video(video, center, ["N"], progress=False, settings=tracking_settings(None, 1920, **s))
     v0 = raw.track.values[0, :, 1]
     in_main = (v0 > 38) & (v0 < 84)              # away from the band edges
@@ -126,15 +127,22 @@ def test_bad_inputs(tmp_path):
     one = _write(tmp_path / "one.avi", [_texture((60, 60), 5)])
     with pytest.raises(VideoError, match="one frame"):
         track_video(one, np.array([[30.0, 30.0]]), ["A"], settings=S0, progress=False)
-    frames = [_texture((60, 80), 6)] * 3
-    frames[0] = frames[0].copy()
-    frames[0][:, :30] = 128.0                      # flat: no feature on the left
+    tex = _texture((60, 80), 6)
+    frames = [_fourier_shift(tex, 0.3 * k, 0.0) for k in range(3)]   # three different frames
+    for f in frames:
+        f[:, :30] = 128.0                          # flat: no feature on the left
     vid = _write(tmp_path / "three.avi", frames)
     with pytest.raises(TrackingError, match="point B .*outside"):
         track_video(vid, np.array([[30.0, 30.0], [95.0, 10.0]]), ["A", "B"], settings=S0,
                     progress=False)
-    with pytest.raises(TrackingError, match="ROI of point C is partly outside"):
+    # a ROI reaching beyond the frame is clipped; refused when too little is inside
+    with pytest.warns(UserWarning, match=r"the 41×41 px ROI of point C reaches beyond the "
+                                         r"80×60 frame; it is clipped to \(0, 10\)–\(26, 51\)"):
         track_video(vid, np.array([[5.0, 30.0]]), ["C"], settings=S0, progress=False)
+    with pytest.raises(TrackingError, match=r"the 11×11 px ROI of point C at \(0\.4, 30\.0\) "
+                                            r"is partly outside the 80×60 frame and only 6×11 px"):
+        track_video(vid, np.array([[0.4, 30.0]]), ["C"], progress=False,
+                    settings=tracking_settings(None, 1920, roi_size=11))
     with pytest.warns(UserWarning, match="no feature found in the ROI of point D"):
         ds = track_video(vid, np.array([[14.0, 30.0], [55.0, 30.0]]), ["D", "E"],
                          settings=tracking_settings(None, 1920, roi_size=21), progress=False)
@@ -198,10 +206,84 @@ def test_a_users_roi_rectangle_replaces_the_square(tmp_path):
     tol = 3.0
     assert np.all((f0[:, 0] >= roi[0] - tol) & (f0[:, 0] <= roi[2] + tol)
                   & (f0[:, 1] >= roi[1] - tol) & (f0[:, 1] <= roi[3] + tol)), f0
-    err = lambda ds: np.sqrt(np.mean((ds.displacement_px.values[:, 0, 1] - (dv - dv[0])) ** 2))  # noqa
+    # noise-free 8-bit frames at the sine's turning points are identical to the one
+    # before: skipped as repeats (NaN), 3 of 40; the error is over the frames measured
+    err = lambda ds: np.sqrt(np.nanmean((ds.displacement_px.values[:, 0, 1] - (dv - dv[0])) ** 2))  # noqa
+    assert own.frame_status.values.tolist().count("repeated") <= 4
     assert err(own) < 0.03
     assert err(square) > 5 * err(own)               # the background's features pull it
     assert "rois" in own.attrs and "rois" not in square.attrs
-    with pytest.raises(TrackingError, match="partly outside"):
+    with pytest.warns(UserWarning, match=r"clipped to \(50, 58\)–\(160, 100\)"):
         track_video(video, at, ["P"], progress=False, settings=s,
                     rois={"P": (50.0, 58.0, 200.0, 100.0)})
+    with pytest.raises(TrackingError, match=r"partly outside the 160×120 frame and only 5×42"):
+        track_video(video, np.array([[157.0, 80.0]]), ["P"], progress=False, settings=s,
+                    rois={"P": (155.0, 58.0, 200.0, 100.0)})
+
+
+def _noisy_video(path, frames, seed=0, sigma=1.5):
+    """Frames with a camera's white noise (σ 1.5 levels, the renderer's default)."""
+    rng = np.random.default_rng(seed)
+    return _write(path, [f + sigma * rng.standard_normal(f.shape) for f in frames])
+
+
+def test_points_survive_a_white_frame_and_repeated_frames(tmp_path):
+    """Three points on a moving texture (σ 1.5 levels of noise). The same recording
+    with its frame 20 white and one frame in ten a copy of the one before (a camera
+    filling in dropped frames): every point stays measured in ≥ 95 % of the frames
+    tracked, the white and the copied frames are named and skipped, and the error
+    elsewhere is unchanged within 5 %."""
+    n = 80
+    t = np.arange(n) / 120
+    motion = np.c_[0.8 * np.sin(2 * np.pi * 3 * t), 0.6 * np.sin(2 * np.pi * 5 * t + 0.4)]
+    tex = _texture((120, 160), 7)
+    clean = [_fourier_shift(tex, *m) for m in motion]
+    rng = np.random.default_rng(1)
+    noisy = [f + 1.5 * rng.standard_normal(f.shape) for f in clean]
+    bad = [f.copy() for f in noisy]
+    bad[20] = np.full_like(bad[20], 255.0)
+    copies = list(range(5, n, 10))                 # 10 % of the frames: a copy of the last
+    for k in copies:
+        bad[k] = bad[k - 1].copy()
+    good_v, bad_v = _write(tmp_path / "good.avi", noisy), _write(tmp_path / "bad.avi", bad)
+    pts = np.array([[50.0, 50.0], [100.0, 60.0], [80.0, 80.0]])
+    s = tracking_settings(None, 1920, roi_size=31, win_size=15)
+    a = track_video(good_v, pts, ["A", "B", "C"], settings=s, progress=False)
+    b = track_video(bad_v, pts, ["A", "B", "C"], settings=s, progress=False)
+    assert (b.valid_fraction.values >= 0.95).all(), b.valid_fraction.values
+    status = b.frame_status.values
+    assert status[20] == "blank" and all(status[k] == "repeated" for k in copies)
+    assert b.attrs["frames_skipped_blank"] == 1
+    assert b.attrs["frames_skipped_repeated"] == len(copies)
+    assert np.isnan(b.displacement_px.values[[20] + copies]).all()
+    used = np.flatnonzero(status == "")
+    truth = motion - motion[0]
+    for k in range(3):
+        ea = np.sqrt(np.mean((a.displacement_px.values[used, k] - truth[used]) ** 2))
+        eb = np.sqrt(np.mean((b.displacement_px.values[used, k] - truth[used]) ** 2))
+        assert ea < 0.05 and eb == pytest.approx(ea, rel=0.05), (k, ea, eb)
+
+
+def test_a_horizontal_edge_gives_v_and_marks_u(tmp_path):
+    """A horizontal edge (a beam seen side-on) moving diagonally: the structure tensor
+    names u undetermined (NaN, a warning), and v follows the known motion to 0.01 px."""
+    n = 60
+    t = np.arange(n) / 120
+    dv = 0.7 * np.sin(2 * np.pi * 4 * t)
+    du = 2.0 * np.sin(2 * np.pi * 2 * t)           # along the edge: invisible
+    rows = np.arange(96)[:, None] + np.zeros((1, 128))
+
+    def edge(shift):
+        return 70 + 120 / (1 + np.exp(-(rows - 48 - shift) / 1.5))
+    frames = [edge(v) for v in dv]                 # the same image for any u
+    video = _noisy_video(tmp_path / "edge.avi", frames, sigma=0.5)
+    s = tracking_settings(None, 1920, roi_size=31, win_size=21, quality_level=0.001,
+                          min_distance=3.0)
+    with pytest.warns(UserWarning, match="point E is an edge .*along u .*not determined"):
+        ds = track_video(video, np.array([[64.0, 48.0]]), ["E"], settings=s, progress=False)
+    assert ds.determined.sel(point="E").values.tolist() == [False, True]
+    assert np.isnan(ds.displacement_px.sel(point="E", axis="u").values).all()
+    v = ds.displacement_px.sel(point="E", axis="v").values
+    assert ds.valid_fraction.values[0] >= 0.95
+    assert np.sqrt(np.nanmean((v - (dv - dv[0])) ** 2)) < 0.01
+    assert du.std() > 1.0                          # (the motion along the edge was large)

@@ -143,6 +143,26 @@ def identify_modes(y: np.ndarray, fs: float, bands=None, *, nperseg: int | None 
         A band has no peak of the expected shape (the best match is taken).
     MergedModesWarning
         Without bands: two modes the resolution may have merged.
+
+    Examples
+    --------
+    A record of two modes, 2 and 7 Hz with 1 % damping, at three channels:
+
+    >>> import numpy as np
+    >>> from scipy.signal import lfilter
+    >>> from trussnb import identify_modes
+    >>> fs, n = 50.0, 6000
+    >>> rng = np.random.default_rng(0)
+    >>> def mode(f, zeta=0.01):       # a lightly damped oscillator under white noise
+    ...     w = 2 * np.pi * f / fs
+    ...     r = np.exp(-zeta * w)
+    ...     return lfilter([1.0], [1.0, -2 * r * np.cos(w), r * r], rng.standard_normal(n))
+    >>> y = np.outer(mode(2.0), [1.0, 2.0, 1.0]) + np.outer(mode(7.0), [1.0, 0.0, -1.0])
+    >>> modes = identify_modes(y, fs, [(1.5, 2.5), (6.0, 8.0)], nperseg=1024)
+    >>> [round(m.frequency_efdd, 2) for m in modes]
+    [2.0, 6.98]
+    >>> [np.round(m.shape, 1).tolist() for m in modes]
+    [[0.4, 0.8, 0.4], [-0.7, 0.0, 0.7]]
     """
     # every input is checked before the spectrum is computed
     if method not in METHODS:

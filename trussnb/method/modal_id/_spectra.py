@@ -142,7 +142,26 @@ def welch_csd(a: np.ndarray, b: np.ndarray, fs: float, nperseg: int
               ) -> tuple[np.ndarray, np.ndarray]:
     """The Welch CSD of every channel of ``a`` with every channel of ``b`` (Hann, 50 %
     overlap, constant detrend): f (n_freq,) and G (n_freq, n_a, n_b), G[i, j] the CSD
-    of a_i with b_j; ``a``, ``b`` are (channel, time)."""
+    of a_i with b_j; ``a``, ``b`` are (channel, time).
+
+    Parameters
+    ----------
+    a : ndarray, shape (n_a, n_time)
+        The first channels.
+    b : ndarray, shape (n_b, n_time)
+        The second channels.
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int
+        Segment length [samples].
+
+    Returns
+    -------
+    f : ndarray, shape (n_freq,)
+        Frequencies [Hz].
+    G : ndarray of complex, shape (n_freq, n_a, n_b)
+        The CSDs [(unit)²/Hz].
+    """
     f, G = signal.csd(a[:, None, :], b[None, :, :], fs=fs, window="hann", nperseg=nperseg,
                       noverlap=nperseg // 2, detrend="constant", axis=-1)
     return f, np.moveaxis(G, -1, 0)
