@@ -30,7 +30,10 @@ Reader
   container's rate (OpenCV's: frames / duration) and the rate of its frames'
   stamps (FFmpeg's ``r_frame_rate``) disagree: a variable-frame-rate video.
 * **Photron** FASTCAM ``.cih``/``.cihx`` + ``.mraw`` (either file given, the
-  partner beside it), by ``pyMRAW`` (8-, packed 12- and 16-bit mono). The frame
+  partner beside it), 8-, packed 12- and 16-bit mono: the header read and the
+  8/16-bit frames mapped as ``pyMRAW`` does (its arrays are the tests' reference),
+  the packed 12 bits unpacked by pyMRAW itself (imported only then: its numba
+  import alone is a second of start-up). The frame
   rate is the header's record rate over its save step (``Save Step`` of a
   .cih, ``frameInfo/skipFrame`` of a .cihx, which pyMRAW's header dict leaves
   out): 15000 fps saved every 100th frame is 150 fps. The bit depth is the
@@ -735,25 +738,78 @@ def _cihx_fields(header: Path) -> dict:
     return out
 
 
+def _read_cih(header: Path) -> dict:
+    """A Photron header as pyMRAW's ``get_cih`` reads it (the same keys and values),
+    without importing pyMRAW, whose import (numba) takes a second: ``.cih`` is
+    "Key : Value" lines up to the first empty one; ``.cihx`` an XML ``<cih>`` block."""
+    import xml.etree.ElementTree as ET
+
+    if header.suffix.lower() == ".cih":
+        cih = {}
+        with open(header, "r", encoding="utf-8", errors="ignore") as f:
+            for line in f:
+                if line == "\n":
+                    break
+                parts = line.replace("\n", "").split(" : ")
+                if len(parts) == 2:
+                    key, value = parts
+                    try:
+                        cih[key] = float(value) if "." in value else int(value)
+                    except ValueError:
+                        cih[key] = value
+        return cih
+    text = header.read_text(encoding="utf-8", errors="ignore")
+    i, j = text.find("<cih>"), text.rfind("</cih>")
+    if i < 0 or j < 0:
+        raise VideoError(f"{header}: no <cih> block (not a Photron .cihx header)")
+    try:
+        root = ET.fromstring(text[i:j + len("</cih>")])
+    except ET.ParseError as e:
+        raise VideoError(f"{header}: the cihx header's XML does not parse ({e})") from e
+
+    def get(where, kind=str, default=None):
+        node = root.find(where)
+        if node is None or node.text is None:
+            if default is not None:
+                return default
+            raise VideoError(f"{header}: the header has no {where}")
+        return kind(node.text.strip())
+    return {"Date": get("fileInfo/date", default=""),
+            "Camera Type": get("deviceInfo/deviceName", default=""),
+            "Record Rate(fps)": get("recordInfo/recordRate", float),
+            "Shutter Speed(s)": get("recordInfo/shutterSpeed", float, 0.0),
+            "Total Frame": get("frameInfo/totalFrame", int),
+            "Original Total Frame": get("frameInfo/recordedFrame", int, 0),
+            "Image Width": get("imageDataInfo/resolution/width", int),
+            "Image Height": get("imageDataInfo/resolution/height", int),
+            "File Format": get("imageFileInfo/fileFormat", default="MRaw"),
+            "EffectiveBit Depth": get("imageDataInfo/effectiveBit/depth", int),
+            "EffectiveBit Side": get("imageDataInfo/effectiveBit/side", default="Lower"),
+            "Color Bit": get("imageDataInfo/colorInfo/bit", int),
+            "Comment Text": get("basicInfo/comment", default="")}
+
+
 class _PhotronSource(_Source):
-    """Photron FASTCAM ``.cih``/``.cihx`` + ``.mraw`` (pyMRAW)."""
+    """Photron FASTCAM ``.cih``/``.cihx`` + ``.mraw`` (pyMRAW's layout; its unpacking of
+    packed 12-bit frames)."""
 
     kind = "photron"
 
     def __init__(self, path: Path):
-        pyMRAW = _lib("pyMRAW", "pyMRAW", "Photron .cih/.cihx/.mraw files")
         header, mraw = _photron_pair(path)
         self.path, self.name = header, str(header)
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")      # pyMRAW: "Not 12bit image!"
-                cih = pyMRAW.get_cih(str(header))
-                pyMRAW.check_exceptions(cih)
+            cih = _read_cih(header)
         except VideoError:
             raise
         except Exception as e:
-            raise VideoError(f"{header}: not a Photron header pyMRAW reads "
-                             f"({type(e).__name__}: {e})") from e
+            raise VideoError(f"{header}: not a Photron header ({type(e).__name__}: {e})") from e
+        if str(cih.get("File Format", "mraw")).lower() != "mraw":
+            raise VideoError(f"{header}: file format {cih.get('File Format')!r}; the reader "
+                             f"takes MRaw recordings")
+        if str(cih.get("EffectiveBit Side", "Lower")).lower() not in ("lower", "higher"):
+            raise VideoError(f"{header}: unexpected EffectiveBit Side "
+                             f"{cih.get('EffectiveBit Side')!r}")
         try:
             n, h, w = int(cih["Total Frame"]), int(cih["Image Height"]), int(cih["Image Width"])
             bit = int(cih["Color Bit"])
@@ -792,11 +848,15 @@ class _PhotronSource(_Source):
             raise VideoError(f"{mraw}: holds {size // max(1, self._frame_bytes)} of the {n} "
                              f"frames its header {header.name} declares; the file is "
                              f"truncated")
-        if bit == 12:
+        if bit == 12:                        # packed: pyMRAW's unpacking (numba)
+            pyMRAW = _lib("pyMRAW", "pyMRAW", "Photron 12-bit packed .mraw files")
             self._raw = np.memmap(mraw, dtype=np.uint8, mode="r", shape=(n * self._frame_bytes,))
             self._unpack = pyMRAW.nb_read_uint12
+        elif bit in (8, 16):                 # as pyMRAW's load_images: the file mapped
+            self._raw = np.memmap(mraw, dtype=np.uint8 if bit == 8 else np.uint16, mode="r",
+                                  shape=(n, h, w))
         else:
-            self._raw = pyMRAW.load_images(str(mraw), h, w, n, bit, roll_axis=False)
+            raise VideoError(f"{header}: {bit}-bit samples; Photron MRaw has 8, 12 or 16")
 
     def frame(self, i: int) -> np.ndarray:
         if self._bit == 12:

@@ -16,11 +16,11 @@ Warp parameters p = (u, u_x, u_y, v, v_x, v_y): a reference pixel at offset
 y + v + v_x dx + v_y dy).
 
 Through a video (:func:`match_subsets`) each frame's IC-GN starts from the
-previous frame's warp, unless an integer-pixel ZNCC search
-(:func:`search_subset`, ``cv2.matchTemplate``) around the previous position finds
-the subset more than a pixel away, clearly better matched there: a motion of a
-few pixels between frames, past IC-GN's capture range on fine texture, is then
-caught. A subset that reaches the frame's edge is clipped to the part inside
+previous frame's warp; where that fails, or the subset moves more than a pixel,
+an integer-pixel ZNCC search (:func:`search_subset`, ``cv2.matchTemplate``)
+around the previous position finds it and IC-GN starts there: a motion of a few
+pixels between frames, past IC-GN's capture range on fine texture, is caught. A
+subset that reaches the frame's edge is clipped to the part inside
 (:class:`ReferenceSubset`).
 """
 from __future__ import annotations
@@ -381,7 +381,7 @@ def search_subset(ref: ReferenceSubset, frame: np.ndarray, p: np.ndarray,
     if win.dtype != np.float32:
         win = win.astype(np.float32)
     r = cv2.matchTemplate(win, ref.template, cv2.TM_CCOEFF_NORMED)
-    # (kept lean: called for every subset in every frame.) OpenCV gives a flat window 0;
+    # (kept lean: called for every subset in a fast frame.) OpenCV gives a flat window 0;
     # a non-finite score, should one appear, is never the best
     _, best, _, (j, i) = cv2.minMaxLoc(r)
     if not np.isfinite(r).all():
@@ -441,51 +441,77 @@ def _zncc_at(ref: ReferenceSubset, coeffs: np.ndarray, origin, p: np.ndarray) ->
     return float(np.sum(ref.f * g)) / (ref.f_norm * g_norm)
 
 
+def _moved(a: np.ndarray, b: np.ndarray) -> float:
+    """The larger of the two translations' differences between warps [px]."""
+    return max(abs(a[0] - b[0]), abs(a[3] - b[3]))
+
+
 def _match_in_frame(ref: ReferenceSubset, frame: np.ndarray, prev: np.ndarray, *,
-                    search: int, zncc_min: float, max_iter: int,
-                    tol: float) -> SubsetMatch | None:
-    """One subset in one frame: IC-GN from the previous warp or from the coarse
-    search's position, whichever the search says (the other too if the first does
-    not converge to ``zncc_min``; its match is kept only if clearly better); None
-    when every start leaves the frame."""
-    coeffs = {}
+                    search: int, zncc_min: float, max_iter: int, tol: float,
+                    search_first: bool) -> tuple[SubsetMatch | None, bool]:
+    """One subset in one frame: IC-GN from the previous warp, or from the coarse
+    search's position where the search finds the subset moved; (the match, or None
+    when every start leaves the frame; whether the subset moved more than a pixel)."""
+    tried = {}
 
     def attempt(key, p0):
-        c, origin = coeffs[key] if key in coeffs else local_coefficients(frame, ref, p0)
-        try:
-            return match_subset(ref, c, p0, max_iter=max_iter, tol=tol, origin=origin)
-        except DICError:
-            return None
+        if key not in tried:
+            c, origin = local_coefficients(frame, ref, p0)
+            try:
+                tried[key] = match_subset(ref, c, p0, max_iter=max_iter, tol=tol,
+                                          origin=origin)
+            except DICError:
+                tried[key] = None
+        return tried[key]
 
-    # Always search: in the tracking loop the search costs 0.06-0.2 ms a subset and frame
-    # (15-41 px subsets, ±3-10 px) against IC-GN's 0.9-2 ms, about 10 % more time
-    # (measured on the rendered truss video), while waiting for IC-GN from the previous
-    # warp to fail first costs up to max_iter iterations in every fast frame and relies
-    # on its ZNCC to tell a false minimum. Where the search agrees with the previous warp to a pixel
-    # (the sub-pixel motion of structural vibration) IC-GN starts from the previous warp
-    # exactly as it always did, so those results are unchanged bit for bit. Where the
-    # search's best is more than a pixel away, IC-GN starts from it only if the subset at
-    # the previous warp (its ZNCC there, sub-pixel: the integer samples of a fine texture
-    # are far below its peak) is clearly worse (by SEARCH_MARGIN): the equal peaks of a
-    # periodic texture do not pull a subset that did not move.
-    starts = [("prev", prev)]
-    found = search_subset(ref, frame, prev, search) if search > 0 else None
-    if found is not None:
-        p_found = prev.copy()
-        p_found[0], p_found[3] = found[0], found[1]
-        moved = False
-        if max(abs(found[0] - prev[0]), abs(found[1] - prev[3])) > 1.0:
-            coeffs["prev"] = local_coefficients(frame, ref, prev)
-            moved = not _zncc_at(ref, *coeffs["prev"], prev) >= found[2] - SEARCH_MARGIN
-        starts = [("found", p_found)] + starts if moved else starts + [("found", p_found)]
+    def good(m):
+        return m is not None and m.converged and m.zncc >= zncc_min
+
+    # When to search. Always searching was measured at 10-17 % more time (cv2.matchTemplate
+    # and its bookkeeping, 0.06-0.2 ms a subset and frame for 15-41 px subsets and ±3-10
+    # px, against IC-GN's 0.9-2 ms; the rendered truss and the clean-targets videos), for
+    # nothing in the sub-pixel motion of structural vibration. So IC-GN from the previous
+    # warp goes first, exactly as before the search (those results are unchanged bit for
+    # bit), and is kept when it converges to a ZNCC of zncc_min within a pixel of the
+    # previous warp. Otherwise (lost, not converged, a low ZNCC, or a move of more than a
+    # pixel), and first of all in the frame after one where the subset moved more than a
+    # pixel (sustained fast motion then pays one search a frame, not a failed IC-GN of
+    # max_iter iterations), the search runs.
+    if search <= 0 or not search_first:
+        m = attempt("prev", prev)
+        if search <= 0 or (good(m) and _moved(m.p, prev) <= 1.0):
+            return m, m is not None and _moved(m.p, prev) > 1.0
+    found = search_subset(ref, frame, prev, search)
+    if found is None:
+        m = attempt("prev", prev)
+        return m, m is not None and _moved(m.p, prev) > 1.0
+    p_found = prev.copy()
+    p_found[0], p_found[3] = found[0], found[1]
+    m = tried.get("prev")
+    if m is not None and _moved(m.p, p_found) <= 1.0:
+        # the search confirms IC-GN from the previous warp (which followed a fast move, or
+        # only scored below zncc_min, as a noisy subset does): starting again from the
+        # search's position would end in the same place
+        return m, _moved(m.p, prev) > 1.0
+    # Where the search agrees with the previous warp to a pixel, IC-GN starts from the
+    # previous warp. Where the search's best is further away, IC-GN starts from it only if
+    # the subset at the previous warp (its ZNCC there, sub-pixel: the integer samples of
+    # a fine texture are far below its peak) is clearly worse (by SEARCH_MARGIN): the
+    # equal peaks of a periodic texture do not pull a subset that did not move.
+    moved = False
+    if _moved(p_found, prev) > 1.0:
+        moved = not _zncc_at(ref, *local_coefficients(frame, ref, prev), prev) >= \
+            found[2] - SEARCH_MARGIN                          # (a NaN there: moved)
+    starts = [("found", p_found), ("prev", prev)] if moved else \
+        [("prev", prev), ("found", p_found)]
     best = attempt(*starts[0])
-    if len(starts) > 1 and (best is None or not best.converged or best.zncc < zncc_min):
+    if not good(best):
         # the other start replaces the first only when clearly better: a periodic
         # texture's twin match scores the same, and must not win on noise
         m = attempt(*starts[1])
         if m is not None and (best is None or m.zncc > best.zncc + SEARCH_MARGIN):
             best = m
-    return best
+    return best, best is not None and _moved(best.p, prev) > 1.0
 
 
 def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
@@ -493,18 +519,21 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
                   min_subset: int = MIN_CLIPPED_SUBSET) -> SubsetTracks:
     """Track points through grey frames by subset matching, always against frame 0.
 
-    In each frame an integer-pixel ZNCC search (:func:`search_subset`) looks
-    for each subset within ``search`` px of its previous position. Where it
-    agrees with the previous frame's warp to a pixel, IC-GN starts from that
-    warp (the motion between frames is small: the results are those of the
-    tracker without the search, bit for bit). Where its best match is further
-    away and better than the subset's ZNCC at the previous warp by more than
-    :data:`SEARCH_MARGIN`, IC-GN starts from the search's position (keeping the
-    previous warp's gradients); a periodic texture's twins, no better matched,
-    do not pull it. If that start does not converge to a ZNCC of at least
-    ``zncc_min``, the other start is tried too, and its match kept if better by
-    more than :data:`SEARCH_MARGIN`. A subset that stops converging is reported
-    per frame. A video file is tracked by
+    In each frame IC-GN starts from each subset's previous warp, and its match
+    is kept if it converges to a ZNCC of at least ``zncc_min`` within a pixel
+    of that warp (the sub-pixel motion of structural vibration: the results
+    are those of the tracker without the search, bit for bit). Otherwise, and
+    first of all in the frame after one where the subset moved more than a
+    pixel, an integer-pixel ZNCC search (:func:`search_subset`) looks for it
+    within ``search`` px of its previous position. Where the search agrees with
+    the previous warp to a pixel, IC-GN starts from that warp; where its best
+    match is further away and better than the subset's ZNCC at the previous
+    warp by more than :data:`SEARCH_MARGIN`, IC-GN starts from the search's
+    position (keeping the previous warp's gradients; a periodic texture's
+    twins, no better matched, do not pull it). If that start does not converge
+    to ``zncc_min``, the other start is tried too, and its match kept if better
+    by more than :data:`SEARCH_MARGIN`. A subset that stops converging is
+    reported per frame. A video file is tracked by
     :func:`trussnb.stages.video_tracking.track_subsets`.
 
     Parameters
@@ -527,8 +556,9 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         turns it off (IC-GN always from the previous warp, the tracker before
         the search).
     zncc_min : float, optional
-        A match with a lower ZNCC [1] (or not converged) has the other start
-        tried (default 0.9).
+        A match from the previous warp with a lower ZNCC [1] (or not converged)
+        has the search run, and one from either start the other start tried
+        (default 0.9).
     min_subset : int, optional
         Smallest width and height [px] a subset clipped by the frame's edge
         may keep (:class:`ReferenceSubset`'s ``min_size``; default 11).
@@ -569,6 +599,7 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
     disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
         [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
     prev = [np.zeros(6) for _ in pts]
+    fast = [False for _ in pts]              # moved more than a pixel in the last frame
     for i, frame in enumerate(frames, start=1):
         frame = np.asarray(frame)
         if frame.shape != first.shape:
@@ -577,8 +608,9 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         d, z, n, c = (np.full((len(pts), 2), np.nan), np.full(len(pts), np.nan),
                       np.zeros(len(pts), int), np.zeros(len(pts), bool))
         for k, ref in enumerate(refs):
-            m = _match_in_frame(ref, frame, prev[k], search=search, zncc_min=zncc_min,
-                                max_iter=max_iter, tol=tol)
+            m, fast[k] = _match_in_frame(ref, frame, prev[k], search=search,
+                                         zncc_min=zncc_min, max_iter=max_iter, tol=tol,
+                                         search_first=fast[k])
             if m is None:
                 continue
             ox, oy = ref.offset

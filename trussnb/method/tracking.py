@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from trussnb.io.method_params import DETECTORS, TrackingParams
 
@@ -178,8 +177,12 @@ REPEAT_GAP = 5.0
 REPEAT_SIDE = 0.2
 REPEAT_HISTORY = 60
 REPEAT_WARMUP = 12
-#: A feature valid in fewer than this share of the frames that were tracked is
-#: dropped from its point ('lost'); others keep the frames where they are valid.
+#: A point with at least :data:`MIN_WHOLE_FEATURES` features valid in every frame
+#: tracked uses only those (a feature that failed the forward–backward check once is
+#: less reliable in the others too: on the rendered truss keeping them raised the
+#: error from 0.0245 to 0.0289 px); a point with fewer keeps the features valid in at
+#: least :data:`MIN_VALID_SHARE` of the frames, each in the frames where it is valid.
+MIN_WHOLE_FEATURES = 3
 MIN_VALID_SHARE = 0.5
 #: A feature is static (a letterbox edge, an overlay, the background) when its RMS
 #: motion is below this share of its point's median feature's, and that median
@@ -339,11 +342,11 @@ def screen_frame(frame: np.ndarray, previous: np.ndarray | None, history=None) -
         a hold pattern: :data:`REPEAT_GAP`), or ''.
     """
     f = np.asarray(frame)
-    if float(f.std()) < BLANK_STD:
+    if float(cv2.meanStdDev(f)[1].ravel()[0]) < BLANK_STD:   # 50× numpy's std at 1080p
         return "blank"
     if previous is None or np.shape(previous) != f.shape:
         return ""
-    change = float(cv2.absdiff(f, previous).mean())
+    change = float(cv2.norm(f, np.asarray(previous), cv2.NORM_L1)) / f.size
     if change == 0.0:
         return "repeated"
     if history is None:
@@ -603,7 +606,8 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
     ``settings.fb_max_px``; a feature
     not valid in the frame before is tracked again from its last valid position as
     LK's starting point (a re-seed) — still against the reference, so it rejoins
-    without a step. A blank or repeated frame (:func:`screen_frame`) is skipped:
+    without a step; one that fails in a frame is tried once more from its last valid
+    position with :data:`DEEPER_LEVELS` more pyramid levels (a jump). A blank or repeated frame (:func:`screen_frame`) is skipped:
     no feature is valid there. The edge ROIs ``edges`` are followed in the same
     pass (:meth:`EdgeTrack.step`).
 
@@ -680,6 +684,21 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
         pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
         fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
         ok = (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
+        bad = ~ok
+        if bad.any():       # a jump beyond the pyramid's reach: two more levels, from the last
+            deep = {**lk, "maxLevel": s.levels + DEEPER_LEVELS}
+            q0 = np.ascontiguousarray(p0[bad])
+            q1, qs, _ = cv2.calcOpticalFlowPyrLK(
+                ref, frame, q0, last[bad].reshape(-1, 1, 2).astype(np.float32),
+                flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **deep)
+            qb, qbs, _ = cv2.calcOpticalFlowPyrLK(frame, ref, q1, None, **deep)
+            qok = ((qs.ravel() == 1) & (qbs.ravel() == 1)
+                   & (np.linalg.norm((qb - q0).reshape(-1, 2), axis=1) <= s.fb_max_px))
+            if qok.any():
+                p1 = p1.copy()
+                rows = np.flatnonzero(bad)[qok]
+                p1[rows] = q1[qok]
+                ok[rows] = True
         reseeds += ok & ~was_valid
         was_valid = ok
         last[ok] = p1.reshape(-1, 2)[ok]
@@ -710,12 +729,15 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each point's displacement: the mean of its tracks that pass Eq. 6–9's filters.
 
-    A feature valid in fewer than :data:`MIN_VALID_SHARE` of the tracked frames is
-    'lost'; with ``settings.static_filter``, one that does not move with its point
+    A point with :data:`MIN_WHOLE_FEATURES` features valid in every tracked frame uses
+    those only; otherwise a feature valid in fewer than :data:`MIN_VALID_SHARE` of the
+    tracked frames is 'lost'; with ``settings.static_filter``, one that does not move with its point
     (RMS motion below :data:`STATIC_SHARE` of the point's median feature's, the
     point moving by more than :data:`MOVING_PX`) is 'static' — a letterbox edge, an
     overlay, the static background in the ROI. The filters then act on the rest, each frame's mean
-    taken over the kept features valid in it.
+    taken over the kept features valid in it. The SVD filter is not applied to a point
+    where it would drop every track (no common motion above the noise: the filter's
+    premise fails), with a warning.
 
     Parameters
     ----------
@@ -760,7 +782,12 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     use[0] = False
     tracked = max(1, int(use.sum()))
     share = valid[use].sum(0) / tracked if use.any() else np.ones(T.shape[1])
+    whole = share >= 1.0
     alive = share >= MIN_VALID_SHARE
+    for k in np.unique(owner):
+        mine = owner == k
+        if np.count_nonzero(whole & mine) >= MIN_WHOLE_FEATURES:
+            alive[mine] = whole[mine]
     determined = (np.ones((len(labels), 2), bool) if determined is None
                   else np.asarray(determined, bool))
     dropped = np.where(alive, "", "lost").astype(object)
@@ -790,8 +817,13 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
             gamma[idx] = g
             if s.svd_filter:
                 sim = np.abs(g) >= s.svd_min
-                dropped[idx[keep & ~sim]] = "svd"
-                keep &= sim
+                if (keep & sim).any():
+                    dropped[idx[keep & ~sim]] = "svd"
+                    keep &= sim
+                elif keep.any():   # no motion common to the tracks stands above their noise
+                    warnings.warn(f"point {lab}: no track shares a dominant motion (every "
+                                  f"|Γ| < {s.svd_min:g}: a motion at the noise level); the "
+                                  f"SVD filter (Eq. 8–9) is not applied to it", stacklevel=3)
             idx, ok = idx[keep], ok[:, keep]
         if len(idx):
             d = T[:, idx] - T[0, idx]
@@ -873,6 +905,8 @@ class EdgeTrack:
         """
         if not self.H > 0:
             return float("nan"), False
+        from scipy import ndimage                 # here: a second of the track command's start
+
         m = self.margin
         band = self._band(np.asarray(frame, np.float64), m)
         c = ndimage.spline_filter1d(band, order=3, axis=0, mode="mirror")
@@ -920,6 +954,9 @@ class EdgeTrack:
         return s, bool(converged and zncc >= EDGE_MIN_ZNCC and abs(s) <= self.reach), zncc
 
 
+#: Pyramid levels added for a feature LK lost in a frame (tried again from its last
+#: valid position): a jump of the structure or the camera beyond the pyramid's reach.
+DEEPER_LEVELS = 2
 #: One-direction LK (:class:`EdgeTrack`): iterations, convergence [px], least ZNCC.
 EDGE_MAX_ITER = 30
 EDGE_TOL_PX = 1e-4

@@ -325,8 +325,9 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
     The frames are read at their full bit depth (``VideoReader(...,
     dtype="float32")``, 8-bit-level units: an 8-bit video gives exactly its
     values) and streamed through :func:`trussnb.method.dic.match_subsets`, which
-    searches each subset within ``search`` px of its previous position before
-    IC-GN and clips a subset the frame's edge cuts.
+    searches for a subset within ``search`` px of its previous position where
+    IC-GN from the previous warp fails or the subset moves more than a pixel, and
+    clips a subset the frame's edge cuts.
 
     Parameters
     ----------
@@ -347,8 +348,8 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
         Half-width [px] of the integer-pixel search around each subset's previous
         position; default ``max(3, subset // 4)``; 0 turns it off.
     zncc_min : float, optional
-        A match below this ZNCC [1] (or not converged) has IC-GN's other start
-        tried (default 0.9).
+        A match below this ZNCC [1] (or not converged) has the search run or
+        IC-GN's other start tried (default 0.9).
     min_subset : int, optional
         Smallest width and height [px] a subset clipped by the frame's edge may
         keep (default 11).

@@ -188,18 +188,25 @@ def test_a_motion_of_2_4_px_per_frame_is_found_by_the_integer_search():
     np.testing.assert_array_equal(f32.displacement, new.displacement)
 
 
-def test_the_search_leaves_a_subpixel_track_unchanged_bit_for_bit():
+@pytest.mark.parametrize("noise", [0.0, 3.0])
+def test_the_search_leaves_a_subpixel_track_unchanged_bit_for_bit(noise):
     """Where the motion between frames is well below a pixel IC-GN starts from the
-    previous warp as before the search: the same numbers as ``search=0``."""
+    previous warp as before the search: the same numbers as ``search=0``. With
+    camera noise (σ 3 grey levels) IC-GN's matches score below ``zncc_min`` or do not
+    converge in 40 iterations, so the search runs, and confirms them."""
     t = np.arange(12) / 120.0
     F = np.fft.fft2(IMG)
+    rng = np.random.default_rng(5)
     frames = [np.rint(np.real(np.fft.ifft2(ndimage.fourier_shift(F, (b, a)))))[180:340, 160:360]
+              + rng.normal(0, noise, (160, 200))
               for a, b in zip(0.4 * np.sin(2 * np.pi * 5 * t), -0.3 * np.sin(2 * np.pi * 8 * t))]
     pts = np.array([[100.3, 80.6], [60.0, 50.0]])
     a = match_subsets(frames, pts, "AB", subset=31)
     b = match_subsets(frames, pts, "AB", subset=31, search=0)
     for name in ("displacement", "zncc", "iterations", "converged"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    if noise:
+        assert not (b.converged & (b.zncc >= 0.9)).all()       # the search did run
 
 
 def test_a_periodic_texture_does_not_pull_a_subset_to_its_twin():
