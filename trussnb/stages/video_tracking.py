@@ -22,7 +22,6 @@ import xarray as xr
 from trussnb.io import conventions as cv
 from trussnb.io.progress import bar as progress_bar
 from trussnb.io.video import VideoError, VideoReader
-from trussnb.method.dic import match_subsets
 from trussnb.method.tracking import TrackingError, TrackingSettings, track_frames
 
 __all__ = ["track_video", "track_subsets"]
@@ -378,7 +377,7 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
         A subset was clipped by the frame's edge (naming the point and the
         clipped size); a subset was lost in some frames (NaN there).
     """
-    from trussnb.method.dic import default_search
+    from trussnb.method.dic import default_search, match_subsets   # scipy: only for DIC
 
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
