@@ -570,7 +570,7 @@ def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: Tr
         A point's ROI has no feature; a ROI clipped at the frame's edge; a ROI that
         is an edge (one axis undetermined: NaN there).
     """
-    feats, owner, determined, rects = [], [], [], []
+    feats, owner, determined, rects, edges = [], [], [], [], {}
     for k, (c, lab) in enumerate(zip(points_uv, labels)):
         rect = roi_rectangle(c, settings, lab, ref.shape, (rois or {}).get(lab))
         ok, ratio = roi_directions(ref, rect)
@@ -583,13 +583,20 @@ def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: Tr
             what = ("u (along a horizontal edge; v is tracked along the edge's normal)"
                     if ok[1] else "v (along a vertical edge; u is tracked along the edge's "
                     "normal)" if ok[0] else "both axes (an oblique edge or no texture)")
-            warnings.warn(f"the ROI of point {lab} is an edge (structure tensor "
-                          f"λ₂/λ₁ = {ratio:.3g} < {EDGE_RATIO}): its motion along {what} "
-                          f"is not determined and is NaN", stacklevel=3)
+            edges.setdefault(what, []).append((lab, ratio))
         feats.append(f)
         owner += [k] * len(f)
         determined.append(ok)
         rects.append(rect)
+    for what, pts in edges.items():               # one line for all the edges of a kind
+        names = ", ".join(lab for lab, _ in pts)
+        worst = max(r for _, r in pts)
+        one = len(pts) == 1
+        warnings.warn(f"the ROI{'' if one else 's'} of point{'' if one else 's'} {names} "
+                      f"{'is an edge' if one else 'are edges'} (structure tensor λ₂/λ₁ "
+                      f"{'=' if one else '≤'} {worst:.3g} < {EDGE_RATIO}): "
+                      f"{'its' if one else 'their'} motion along {what} is not determined "
+                      f"and is NaN", stacklevel=3)
     p0 = np.concatenate(feats).astype(np.float32).reshape(-1, 1, 2) if owner else \
         np.zeros((0, 1, 2), np.float32)
     return p0, np.asarray(owner, int), np.array(determined, bool).reshape(-1, 2), rects

@@ -159,10 +159,8 @@ def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
             raise TrackingError("the DIC tracker matches square subsets of "
                                 "tracking.roi_size_px: it takes no ROI rectangles "
                                 "(the user's ROI file); use the KLT detector ME or HA")
-        if reader:
-            raise TrackingError("the DIC tracker reads the whole recording at its own rate: "
-                                "--fps, --frames and --channel are the KLT detectors' (ME, HA)")
-        ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress)
+        ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress,
+                           **reader)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
     else:
         ds = track_video(video, uv, labels, settings=settings, progress=progress,

@@ -318,7 +318,8 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
 
 def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
                   tol: float = 1e-5, progress: bool = True, search: int | None = None,
-                  zncc_min: float = 0.9, min_subset: int = 11) -> xr.Dataset:
+                  zncc_min: float = 0.9, min_subset: int = 11, fps: float | None = None,
+                  frames=None, channel: str | None = None) -> xr.Dataset:
     """Track points through a video by subset matching (DIC), always against frame 0.
 
     The frames are read at their full bit depth (``VideoReader(...,
@@ -352,6 +353,13 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
     min_subset : int, optional
         Smallest width and height [px] a subset clipped by the frame's edge may
         keep (default 11).
+    fps : float, optional
+        Frame rate [1/s], over the recording's own (required for an array or an
+        image sequence).
+    frames : slice or str, optional
+        The frames tracked, e.g. ``"100:600"`` (:class:`~trussnb.io.video.VideoReader`).
+    channel : {"grey", "r", "g", "b"}, optional
+        A colour recording's luminance (default) or one channel.
 
     Returns
     -------
@@ -382,14 +390,15 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
     search = default_search(subset) if search is None else int(search)
-    with VideoReader(video, dtype="float32") as reader:
-        frames = iter(reader)
-        first = next(frames, None)
+    with VideoReader(video, dtype="float32", fps=fps, frames=frames,
+                     channel=channel) as reader:
+        stream = iter(reader)
+        first = next(stream, None)
         if first is None:
-            raise VideoError(f"{video}: the video has no frame")
+            raise VideoError(f"{_name(video)}: the video has no frame")
         bar = progress_bar(total=reader.n_frames, desc=f"DIC {len(pts)} subsets",
                            unit="frame", progress=progress, initial=1)
-        m = match_subsets(_counted(first, frames, bar, None), pts, labels, subset=subset,
+        m = match_subsets(_counted(first, stream, bar, None), pts, labels, subset=subset,
                           max_iter=max_iter, tol=tol, search=search, zncc_min=zncc_min,
                           min_subset=min_subset)
         bar.close()
@@ -405,5 +414,6 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
         coords={"time": ("time", time, cv.attrs("s", "time from the video's frame rate")),
                 "point": ("point", labels, cv.attrs("1", "tracked point")),
                 "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
-        attrs={"video": str(video), "fps": fps, "subset": subset, "search": search,
+        attrs={"video": _name(video) if isinstance(video, np.ndarray) else str(video),
+               "fps": fps, "subset": subset, "search": search,
                "tracker": "IC-GN ZNSSD"})

@@ -317,3 +317,21 @@ def test_a_subset_problem_is_one_line_at_the_track_command(tmp_path, capsys):
                        str(tmp_path / "o.nc"), "--detector", "DIC", "--roi", "21", "--quiet"])
         err = capsys.readouterr().err
         assert rc == 2 and err.startswith(f"error: {what}") and err.count("\n") == 1, err
+
+
+def test_dic_reads_an_array_at_a_given_rate_and_frame_range():
+    """Frames from Python (an array, with its rate) and a frame range, as the KLT takes
+    them: the subset follows the known sub-pixel motion of the frames asked for."""
+    from trussnb.stages.video_tracking import track_subsets
+
+    rng = np.random.default_rng(5)
+    tex = ndimage.gaussian_filter(rng.standard_normal((140, 180)), 1.5)
+    tex = 128 + 50 * tex / tex.std()
+    shift = 0.05 * np.arange(40)
+    frames = np.stack([ndimage.shift(tex, (0.0, s), order=3, mode="nearest")
+                       for s in shift]).round().clip(0, 255).astype(np.uint8)
+    ds = track_subsets(frames, np.array([[90.0, 70.0]]), ["A"], subset=31, progress=False,
+                       fps=200.0, frames="10:30")
+    assert ds.sizes["time"] == 20 and ds.attrs["fps"] == 200.0
+    u = ds.displacement_px.sel(point="A", axis="u").values
+    np.testing.assert_allclose(u, shift[10:30] - shift[10], atol=0.01)
