@@ -1,6 +1,7 @@
-"""Benchmark: modes without bands against pyOMA2's FDD and FSDD.
+"""Benchmark: modes without bands against pyOMA2's FDD and FSDD, and over report seeds.
 
     .venv/bin/python benchmarks/bench_auto_modes.py [--repeat 7] [--seed 500]
+                                                    [--report-seeds 500-509]
 
 One record: 8 channels × 13,000 samples at 100 Hz (130 s) of a deck with six
 modes, a close pair 1.5 lines apart among them
@@ -19,6 +20,20 @@ Prints each method's frequencies and MAC against the exact modes, then the
 median time of one identification over ``--repeat`` runs and the ratios,
 measured in this run. Target: trussnb ≤ 0.3 s and not slower than pyOMA2's
 FDD + FSDD.
+
+Then, over the report seeds (``--report-seeds``, default 500–509; the seeds 1–10
+of this deck and the random cases 1000–1019 were the only ones used to choose
+:data:`trussnb.method.modal_id._ssi.CLUSTERING`), ``identify_modes(y, fs,
+nperseg=1024)`` with ``method="robust"`` (FDD + EFDD) and ``method="ssi"``:
+
+- the close pair found as two modes: a distinct reported mode within 0.5 % of
+  each of its two frequencies (target: ≥ 9 of 10 seeds with SSI);
+- modes reported below 2 spectral lines (2 fs / 1024; target: none);
+- per exact mode, the seeds whose matched estimate (``ModeEstimate.frequency`` /
+  ``.damping``: SSI's with ``"ssi"``, EFDD's otherwise) lies within 0.3 % in
+  frequency and within 20 % in damping, beside the mode's damping time in the
+  record, T / τ = 2π ζ f T (τ = 1 / (ζ ω), the decay time constant), and ζ f T
+  (the record over 1 / (ζ f)); the target applies to modes with ≥ 10 of them.
 """
 from __future__ import annotations
 
@@ -57,6 +72,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--seed", type=int, default=500)
+    ap.add_argument("--report-seeds", default="500-509",
+                    help="first-last, or a comma list; never the tune seeds 1-10")
     a = ap.parse_args()
     logging.disable(logging.WARNING)
     warnings.simplefilter("ignore")
@@ -66,6 +83,8 @@ def main() -> None:
     f_true, phi_true = case.frequencies[order], case.shapes[order]
 
     t_ours, modes = _median_time(lambda: identify_modes(y, FS, nperseg=NPERSEG), a.repeat)
+    t_ssi, _ = _median_time(lambda: identify_modes(y, FS, nperseg=NPERSEG, method="ssi"),
+                            a.repeat)
 
     from pyoma2.algorithms.fdd import FDD, FSDD
     from pyoma2.setup.single import SingleSetup
@@ -99,7 +118,66 @@ def main() -> None:
     both = t_fdd + t_fsdd
     print(f"median of {a.repeat}: trussnb {t_ours:.3f} s (target <= 0.3 s), pyOMA2 FDD "
           f"{t_fdd:.3f} s, FSDD {t_fsdd:.3f} s, FDD + FSDD {both:.3f} s; ratio trussnb / "
-          f"(FDD + FSDD) {t_ours / both:.2f}, trussnb / FSDD {t_ours / t_fsdd:.2f}")
+          f"(FDD + FSDD) {t_ours / both:.2f}, trussnb / FSDD {t_ours / t_fsdd:.2f}; "
+          f"trussnb method='ssi' (SSI-cov + EFDD cross-check) {t_ssi:.3f} s")
+    _report(case, _seeds(a.report_seeds))
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        lo, hi = (int(x) for x in text.split("-"))
+        return list(range(lo, hi + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def _report(case, seeds) -> None:
+    """The close pair, the lines below 2, and each mode's accuracy over the seeds."""
+    order = np.argsort(case.frequencies)
+    f_true, z_true = case.frequencies[order], case.damping[order]
+    pair = f_true[:2]                                 # 2.0 and 2.0 + 1.5 lines
+    T, df = N / FS, FS / NPERSEG
+    print(f"\nreport seeds {seeds[0]}..{seeds[-1]} ({len(seeds)}), {T:g} s each:")
+    for method in ("robust", "ssi"):
+        n_pair, low, extra = 0, 0, 0
+        ok_f = np.zeros(len(f_true), int)
+        ok_z = np.zeros(len(f_true), int)
+        err_f = [[] for _ in f_true]
+        err_z = [[] for _ in f_true]
+        for seed in seeds:
+            y = modal_record(case, FS, N, seed=seed)
+            ms = identify_modes(y, FS, nperseg=NPERSEG, method=method)
+            fr = np.array([m.frequency for m in ms])
+            zr = np.array([m.damping for m in ms])
+            low += int(np.sum(fr < 2 * df))
+            hit = [int(np.argmin(np.abs(fr - f))) if len(fr) else -1 for f in pair]
+            n_pair += int(len(set(hit)) == 2 and all(
+                abs(fr[j] / f - 1) <= 0.005 for j, f in zip(hit, pair)))
+            used = set()
+            for i, (f0, z0) in enumerate(zip(f_true, z_true)):
+                if not len(fr):
+                    continue
+                j = int(np.argmin(np.abs(fr - f0)))
+                if abs(fr[j] / f0 - 1) > 0.02 or j in used:
+                    continue
+                used.add(j)
+                err_f[i].append(fr[j] / f0 - 1)
+                err_z[i].append(zr[j] / z0 - 1)
+                ok_f[i] += abs(fr[j] / f0 - 1) <= 0.003
+                ok_z[i] += bool(abs(zr[j] / z0 - 1) <= 0.2)
+            extra += len(fr) - len(used)
+        print(f"method={method!r}: close pair as two modes on {n_pair} of {len(seeds)} "
+              f"seeds; modes below 2 lines: {low}; modes matching no exact one: {extra}")
+        print("  exact [Hz] | T/tau | zeta f T | found | f within 0.3 % | zeta within "
+              "20 % | rms f err % | rms zeta err %")
+        for i, (f0, z0) in enumerate(zip(f_true, z_true)):
+            e_f, e_z = np.array(err_f[i]), np.array(err_z[i])
+            print(f"  {f0:.3f} | {2 * np.pi * z0 * f0 * T:.1f} | {z0 * f0 * T:.1f} | "
+                  f"{len(e_f)} | {ok_f[i]} | {ok_z[i]} | {_rms(e_f)} | {_rms(e_z)}")
+
+
+def _rms(e) -> str:
+    """The rms of relative errors, in %."""
+    return f"{100 * np.sqrt(np.mean(np.square(e))):.2f}" if len(e) else "-"
 
 
 if __name__ == "__main__":

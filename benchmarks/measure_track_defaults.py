@@ -31,7 +31,8 @@ from trussnb.stages.track import tracking_settings
 #: The command's own defaults, before it took the schema's (px of the video, not scaled).
 OLD = dict(roi_size=41, detector="ME", max_features=60, quality_level=0.01, min_distance=2.0,
            win_size=11, levels=2, fb_max_px=0.3, rmse_filter=True, rmse_two_sided=False,
-           svd_filter=True, svd_min=0.95, static_filter=False)
+           svd_filter=True, svd_min=0.95, static_filter=False, redetect=False,
+           dic_shape="affine")
 
 
 def main() -> None:

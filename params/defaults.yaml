@@ -106,6 +106,8 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   svd_filter: true
   svd_min: 0.95
   static_filter: true   # drop features that do not move with their point (letterbox, background)
+  redetect: true        # new features where a point lost most of its own, joined on the overlap
+  dic_shape: translation   # DIC subsets translate (affine: 0.032 against 0.018 px on real textures, benchmarks/bench_textures.py)
   rotation_correction: false   # divide by Eq. 1's out-of-plane rotation factor
 
 compensation:            # measuring on a site; each switchable (the ablation)
@@ -124,7 +126,7 @@ conversion:              # Eq. 10-11 GA (on the undamaged case, then frozen)
 
 modal:                   # modal identification (notebook 05)
   conversion: proposed
-  method: robust
+  method: robust         # robust | classic | ssi (SSI-cov beside FDD/EFDD: close modes)
   nperseg: 512           # Welch segment (the paper's Table 4)
   first_samples: 1200    # the paper's Table 4 record, besides the whole one
   bootstrap: 100         # records of each mode's parametric bootstrap (uncertainty); 0: none

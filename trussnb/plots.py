@@ -20,7 +20,7 @@ __all__ = ["plot_ablation", "plot_found_modes", "plot_truss", "plot_vertical_mod
            "plot_roi_features", "plot_track_comparison", "plot_node_errors",
            "plot_psd_compare", "plot_mode_shapes", "plot_table3", "plot_correlation_heatmap",
            "plot_twin_comparison", "plot_record_convergence", "plot_realism", "plot_localisation",
-           "SOURCE_COLOURS",
+           "plot_stabilisation", "SOURCE_COLOURS",
            "LEGEND_SIZE"]
 
 #: The colour of each source of a number, the same in every figure.
@@ -405,6 +405,8 @@ def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
     half = settings["roi_size"] / 2
     c = tracking.reference_uv.sel(point=point).values
     sel = tracking.feature_point.values == point
+    if "keyframe" in tracking:                  # features re-detected later are not in frame 0
+        sel &= tracking.keyframe.values == 0
     xy = tracking.track.values[0][sel]
     why = tracking.dropped_by.values[sel]
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
@@ -1017,5 +1019,76 @@ def plot_localisation(damage: xr.Dataset, *, true_member: int | None = None):
     a2.set_xlabel("reduction of E of the best member")
     a2.set_ylabel("J")
     a2.legend(fontsize=LEGEND_SIZE)
+    fig.tight_layout()
+    return fig
+
+
+def plot_stabilisation(result, f=None, S=None, *, n_sv: int = 3, f_max: float | None = None):
+    """The stabilisation diagram of an SSI-cov run over the singular values of the CSD
+    matrix: every pole at its frequency and model order (grey: unstable or not
+    physical; blue: stable; black: in a mode), each mode's frequency dashed, and
+    behind them the first ``n_sv`` singular values s_j(f) on a log axis of their own.
+
+    Parameters
+    ----------
+    result : SSIResult
+        From :func:`trussnb.method.modal_id.ssi_cov`.
+    f : ndarray, shape (n_freq,), optional
+        Frequencies of the singular values [Hz].
+    S : ndarray, shape (n_freq, n), optional
+        Singular values of the CSD matrix [(unit)²/Hz]
+        (:func:`trussnb.method.modal_id.svd_spectrum`); None: none drawn.
+    n_sv : int, optional
+        Singular values drawn.
+    f_max : float, optional
+        Upper end of the frequency axis [Hz]; default fs / 2.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The diagram: ``fig.axes[0]`` the poles (model order), ``fig.axes[1]``
+        the singular values (when given).
+    """
+    p = result.poles
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax2 = None
+    if S is not None:
+        ax2 = ax.twinx()
+        shades = _camera_shades(min(n_sv, S.shape[1]))
+        for j, c in zip(range(min(n_sv, S.shape[1])), shades):
+            ax2.semilogy(f, S[:, j], color=c, lw=0.8, alpha=0.6, label=f"s{j + 1}", zorder=0)
+        ax2.set_ylabel("singular value of the CSD [(unit)²/Hz]")
+        ax.set_zorder(ax2.get_zorder() + 1)
+        ax.patch.set_visible(False)
+    labels = np.asarray(result.labels)
+    good = p.stable & p.physical
+    rest = ~good
+    ax.plot(p.frequency[rest], p.order[rest], "x", color="0.7", ms=3, mew=0.6,
+            label="unstable or not physical")
+    free = good & (labels < 0)
+    ax.plot(p.frequency[free], p.order[free], "o", color="tab:blue", ms=3, mfc="none",
+            mew=0.7, label="stable")
+    used = labels >= 0
+    ax.plot(p.frequency[used], p.order[used], "o", color="k", ms=3, label="stable, in a mode")
+    top = p.orders.max() * 1.45            # the modes' labels above the highest order
+    x_max = p.fs / 2 if f_max is None else f_max
+    for k, m in enumerate(result.modes):
+        ax.axvline(m.frequency, color="k", lw=0.6, ls="--")
+        close = k > 0 and m.frequency - result.modes[k - 1].frequency < 0.02 * x_max
+        ax.annotate(f"{k + 1}: {m.frequency:.3f} Hz, {100 * m.damping:.2f} %",
+                    (m.frequency, top), rotation=90, va="top",
+                    ha="left" if close else "right", fontsize=7)
+    ax.set_xlim(0, x_max)
+    ax.set_ylim(0, top)
+    ax.set_yticks([t for t in ax.get_yticks() if 0 <= t <= p.orders.max()])
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("model order")
+    handles = ax.get_legend_handles_labels()
+    if ax2 is not None:
+        handles = [a + b for a, b in zip(handles, ax2.get_legend_handles_labels())]
+    ax.legend(*handles, fontsize=LEGEND_SIZE, loc="upper center", ncol=6,
+              bbox_to_anchor=(0.5, -0.13))
+    ax.set_title(f"SSI-cov stabilisation diagram ({p.block_rows} block rows, "
+                 f"{len(result.modes)} modes)", fontsize=10)
     fig.tight_layout()
     return fig

@@ -26,7 +26,7 @@ site:
   ego_drift_rad_per_s: 2.0e-6  # slow drift (thermal, tripod settling; plus a random walk)
   lens: standard               # a standard lens; 'action' for an action camera
   readout_s: 0.006             # rolling shutter: a phone sensor's readout at 120 fps
-  rs_bands: 24                 # measured band error < 0.01 px (tests/test_field_render.py)
+  rs_bands: 24                 # measured band error < 0.01 px (tests/unit/synth/test_field_render.py)
   exposure_s: 0.002            # 1/500 s, daylight
   exposure_samples: 3
   frame_jitter_s: 0.0005       # variable-frame-rate phone video

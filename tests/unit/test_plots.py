@@ -122,3 +122,33 @@ def test_mode_shapes_are_drawn_with_the_second_sources_sign_aligned():
         np.testing.assert_allclose(lines[3].get_ydata(), a[k, 8:])
         np.testing.assert_array_equal(lines[0].get_xdata(), np.arange(3, 11))
         assert ax.get_title() == f"mode {k + 1}, MAC 1.000"
+
+
+def test_the_stabilisation_diagram_draws_each_pole_at_its_frequency_and_order():
+    """Black: the poles of the modes; blue rings: stable ones in none; grey crosses: the
+    rest; a dashed line at each mode; s1 of the CSD on the second axis as given."""
+    from types import SimpleNamespace
+
+    poles = SimpleNamespace(frequency=np.array([1.0, 2.0, 1.01, 3.0, 1.0]),
+                            order=np.array([2, 2, 4, 4, 6]),
+                            stable=np.array([False, False, True, True, True]),
+                            physical=np.array([True, True, True, True, True]),
+                            orders=np.array([2, 4, 6]), fs=10.0, block_rows=4)
+    modes = [SimpleNamespace(frequency=1.005, damping=0.02)]
+    res = SimpleNamespace(poles=poles, modes=modes, labels=np.array([-1, -1, 0, -1, 0]))
+    f = np.linspace(0, 5, 11)
+    S = np.column_stack([np.linspace(1, 2, 11), np.linspace(0.1, 0.2, 11)])
+    fig = plots.plot_stabilisation(res, f, S)
+    ax, ax2 = fig.axes
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    grey, blue, black = (lines["unstable or not physical"], lines["stable"],
+                         lines["stable, in a mode"])
+    np.testing.assert_array_equal(np.c_[grey.get_xdata(), grey.get_ydata()], [[1, 2], [2, 2]])
+    np.testing.assert_array_equal(np.c_[blue.get_xdata(), blue.get_ydata()], [[3, 4]])
+    np.testing.assert_array_equal(np.c_[black.get_xdata(), black.get_ydata()],
+                                  [[1.01, 4], [1.0, 6]])
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert [ln.get_xdata()[0] for ln in dashed] == [1.005]
+    assert "1.005 Hz, 2.00 %" in ax.texts[0].get_text()
+    np.testing.assert_array_equal(ax2.get_lines()[0].get_ydata(), S[:, 0])
+    assert ax.get_xlim() == (0.0, 5.0) and ax.get_ylabel() == "model order"

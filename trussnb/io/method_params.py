@@ -22,13 +22,16 @@ from typing import Any, ClassVar, Literal, Mapping, get_args, get_origin, get_ty
 __all__ = ["MethodParamsError", "TrackingParams", "CompensationParams", "CalibrationParams",
            "ConversionParams", "ModalParams", "TwinParams", "DetectionParams",
            "LocalisationParams", "METHOD_PARAMS", "DETECTORS", "MODAL_METHODS", "CONVERSIONS",
-           "CAMERA_MODELS"]
+           "CAMERA_MODELS", "DIC_SHAPES"]
 
 #: The feature detectors (ME: minimum eigenvalue, HA: Harris) and the subset matcher.
 Detector = Literal["ME", "HA", "DIC"]
 DETECTORS: tuple[str, ...] = get_args(Detector)
+#: The subset matcher's shape functions (:mod:`trussnb.method.dic`).
+DicShape = Literal["affine", "translation"]
+DIC_SHAPES: tuple[str, ...] = get_args(DicShape)
 #: The modal estimators (:func:`trussnb.method.modal_id.identify_modes`).
-ModalMethod = Literal["robust", "classic"]
+ModalMethod = Literal["robust", "classic", "ssi"]
 MODAL_METHODS: tuple[str, ...] = get_args(ModalMethod)
 #: The conversions of Table 3 whose displacements stage 05 may identify.
 Conversion = Literal["tutorial_HA_TR", "OPTME_TR", "OPTME_INV", "HA_OPTTR", "OPTME_OPTTR",
@@ -134,6 +137,8 @@ class TrackingParams(_SectionParams):
     svd_filter: bool
     svd_min: float
     static_filter: bool
+    redetect: bool
+    dic_shape: DicShape
     rotation_correction: bool
 
 

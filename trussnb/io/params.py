@@ -35,8 +35,8 @@ from typing import Any, Iterator, Mapping
 
 import yaml
 
-from trussnb.io.method_params import (CAMERA_MODELS, CONVERSIONS, DETECTORS, METHOD_PARAMS,
-                                      MODAL_METHODS)
+from trussnb.io.method_params import (CAMERA_MODELS, CONVERSIONS, DETECTORS, DIC_SHAPES,
+                                      METHOD_PARAMS, MODAL_METHODS)
 from trussnb.io.paths import params_root
 from trussnb.io.worlds import USER_WORLD, WORLDS as _WORLDS
 
@@ -84,6 +84,8 @@ class Spec:
     low, high : inclusive bounds for numbers
     choices : allowed values for strings
     doc : one line, with the unit
+    excluded : an inclusive range of numbers inside [low, high] not allowed (e.g. a
+        count where 0 means "none" and a few are too few)
     """
 
     kind: str
@@ -91,6 +93,7 @@ class Spec:
     low: float | None = None
     high: float | None = None
     choices: tuple[str, ...] | None = None
+    excluded: tuple[float, float] | None = None
 
     def allowed(self) -> str:
         """What the key accepts, in words (for error messages).
@@ -104,8 +107,12 @@ class Spec:
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         rng = []
-        if self.low is not None:
-            rng.append(f"{self.low} <=")
+        low = self.low
+        if self.excluded is not None:
+            rng.append(f"{self.low} or")
+            low = self.excluded[1] + 1
+        if low is not None:
+            rng.append(f"{low} <=")
         rng.append(f"{self.kind} value")
         if self.high is not None:
             rng.append(f"<= {self.high}")
@@ -138,7 +145,10 @@ class Spec:
             return f"has type {type(value).__name__}, expected {self.kind}"
         if self.choices is not None and value not in self.choices:
             return f"is {value!r}, not {self.allowed()}"
-        if self.low is not None and value < self.low or self.high is not None and value > self.high:
+        if (self.low is not None and value < self.low
+                or self.high is not None and value > self.high
+                or self.excluded is not None
+                and self.excluded[0] <= value <= self.excluded[1]):
             return f"is {value!r}, out of range ({self.allowed()})"
         return None
 
@@ -296,6 +306,11 @@ SCHEMA: dict[str, Spec] = {
     "tracking.static_filter": Spec("bool", "drop a ROI's features that do not move with its "
                                    "point (RMS motion under 10 % of its median feature's): "
                                    "a letterbox edge, an overlay, the static background"),
+    "tracking.redetect": Spec("bool", "new features where a point has lost most of its "
+                              "own (under half), in its last good frame, joined by an "
+                              "offset fitted on the overlap"),
+    "tracking.dic_shape": Spec("str", "DIC's shape function: translation (u, v) or affine "
+                               "(with the four gradients)", choices=DIC_SHAPES),
     "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
                                          "factor (bottom/top sensor pairs)"),
     # measuring on a site (docs/site_measurement.md): each compensation switchable for the ablation
@@ -333,11 +348,13 @@ SCHEMA: dict[str, Spec] = {
     "modal.conversion": Spec("str", "the conversion whose displacements are identified",
                              choices=CONVERSIONS),
     "modal.method": Spec("str", "estimator: 'robust' (MAC-tracked gated picking, bias-corrected "
-                         "EFDD) or 'classic' (the first implementation)",
+                         "EFDD), 'classic' (the first implementation) or 'ssi' (the robust "
+                         "pick plus covariance-driven SSI; without a prior SSI's modes)",
                          choices=MODAL_METHODS),
     "modal.nperseg": Spec("int", "Welch segment length of the FDD [samples]", 16, 1 << 20),
     "modal.bootstrap": Spec("int", "records of the parametric bootstrap of each mode's "
-                            "uncertainty (trussnb.method.uncertainty); 0: none", 0, 10000),
+                            "uncertainty (trussnb.method.uncertainty), at least 10; 0: none",
+                            0, 10000, excluded=(1, 9)),
     "modal.ci_level": Spec("float", "nominal level of the modes' intervals", 0.5, 0.999),
     "modal.first_samples": Spec("int", "also identify the first N samples alone (the paper's "
                                 "Table 4: 1200); 0: the whole record only", 0, 1 << 30),

@@ -86,7 +86,8 @@ import numpy as np
 
 __all__ = ["CODECS", "VideoWriter", "VideoReader", "VideoError", "video_suffix",
            "h264_bitrate", "H264_ANCHOR", "H264_PRESET", "retime_video", "frame_timestamps",
-           "TIMESTAMP_RATE", "check_decodes", "short_tolerance", "IMAGE_SUFFIXES"]
+           "TIMESTAMP_RATE", "check_decodes", "short_tolerance", "IMAGE_SUFFIXES",
+           "reader_options"]
 
 #: Time base of the stamps :func:`retime_video` writes [1/s] (MPEG's 90 kHz clock).
 TIMESTAMP_RATE = 90000
@@ -1424,6 +1425,33 @@ class VideoReader:
         return (f"VideoReader({self._src.name!r}: {self.kind}, {self.width}x{self.height}, "
                 f"{self.n_frames} frames at {self.fps:.6g} fps ({self.fps_source}), "
                 f"{self.bit_depth}-bit)")
+
+
+def reader_options(fps: float | None = None, frames=None, channel: str | None = None
+                   ) -> dict:
+    """The :class:`VideoReader` options a caller was given, without the ones left unset.
+
+    Parameters
+    ----------
+    fps : float, optional
+        Frame rate over the recording's own [1/s].
+    frames : slice or str, optional
+        The frames to read (``"START:STOP"``).
+    channel : {"grey", "r", "g", "b"}, optional
+        Luminance or one colour channel.
+
+    Returns
+    -------
+    dict
+        The options that are not None, as ``VideoReader``'s keywords.
+
+    Examples
+    --------
+    >>> reader_options(fps=150.0, frames=None)
+    {'fps': 150.0}
+    """
+    return {k: v for k, v in dict(fps=fps, frames=frames, channel=channel).items()
+            if v is not None}
 
 
 def short_tolerance(declared: int) -> float:

@@ -15,6 +15,32 @@ Warp parameters p = (u, u_x, u_y, v, v_x, v_y): a reference pixel at offset
 (dx, dy) from the subset centre maps to (x + u + u_x dx + u_y dy,
 y + v + v_x dx + v_y dy).
 
+Shape function. :class:`ReferenceSubset` and :func:`match_subset` take the
+first-order (affine) warp above (``shape="affine"``, the default there) or its
+translation alone (``shape="translation"``, zero-order: u and v, the gradients
+held at 0). The tracker :func:`match_subsets` takes either (``shape``; "affine"
+by default, the first tracker, whose tests pin its behaviour; the stages take the
+schema's ``tracking.dic_shape``); the translation is the better choice for structural vibration: on real
+photographs moved rigidly through H.264
+(``benchmarks/bench_textures.py``, tune seeds) the affine warp's four gradients
+trade against the translation wherever a subset's texture lies off its centre
+(a brick's mortar line, a cup's rim at one side) — the centre's translation is
+then an extrapolation, and IC-GN converges slowly along that direction: RMS
+0.032 px (0.021 on the same frames before the codec), against 0.018 (0.007) with
+the translation alone; the brick's worst point's mean error 0.18 px against 0.02. A bridge's
+subsets translate: strains of 1e-4 and rotations of 1e-3 rad move a 41 px
+subset's corners by less than 0.02 px.
+
+Periodic textures. A subset whose texture repeats within the search's reach
+has a twin: a second peak of its correlation surface that the integer search,
+or IC-GN from a start past half a period, can lock on, and near which the
+sub-pixel solution is pulled. :func:`subset_periodicity` measures the reference
+subset's autocorrelation (its ZNCC against the reference frame at every integer
+shift within the radius); a local maximum other than the centre scoring at
+least :data:`PERIODIC_ZNCC` flags the subset: :func:`match_subsets` warns naming
+it (the twin's offset and score) and gives it :data:`PERIODIC_WEIGHT` of its
+weight (:attr:`SubsetTracks.weight`).
+
 Through a video (:func:`match_subsets`) each frame's IC-GN starts from the
 previous frame's warp; where that fails, or the subset moves more than a pixel,
 an integer-pixel ZNCC search (:func:`search_subset`, ``cv2.matchTemplate``)
@@ -35,11 +61,36 @@ from scipy import ndimage
 from trussnb.method.tracking import TrackingError
 
 __all__ = ["SubsetMatch", "DICError", "ReferenceSubset", "match_subset", "match_subsets",
-           "SubsetTracks", "local_coefficients", "search_subset", "default_search"]
+           "SubsetTracks", "local_coefficients", "search_subset", "default_search",
+           "subset_periodicity", "Periodicity"]
 
 
 #: Order of the B-spline interpolant the deformed frames are sampled with (3: bicubic).
 SPLINE_ORDER = 3
+
+#: The shape functions: the warp parameters each one solves for (indices into p).
+SHAPES = {"affine": (0, 1, 2, 3, 4, 5), "translation": (0, 3)}
+
+#: The shape function recommended for :func:`match_subsets` on structural vibration
+#: (the module docstring says why): the schema's ``tracking.dic_shape`` default.
+TRACK_SHAPE = "translation"
+
+#: A secondary peak of a subset's autocorrelation [ZNCC] at or above this flags the
+#: subset periodic. Chosen on the autocorrelations alone (tune seeds of
+#: ``benchmarks/bench_textures.py``, no tracking error looked at): of the 94 subsets
+#: of 41 px on eight photographs, 19 have a secondary peak (inside the ±10 px
+#: shifts), scoring 0.09-0.83 (the highest on repeated detail in camera); a grating's
+#: twins score 0.95-1.
+PERIODIC_ZNCC = 0.9
+
+#: Smallest radius [px] of the autocorrelation :func:`match_subsets` looks for twins in
+#: (the search's half-width when larger: the reach of a twin).
+PERIODIC_RADIUS = 2
+
+#: The factor a periodic subset's weight is multiplied by: its error is not the noise's
+#: (a periodic brick texture was tracked to 0.116 px where five others were at
+#: 0.025-0.041 px: a variance about ten times larger).
+PERIODIC_WEIGHT = 0.1
 
 
 #: Smallest width and height [px] a subset clipped by the frame's edge may keep
@@ -109,6 +160,9 @@ class ReferenceSubset:
         keep (default :data:`MIN_CLIPPED_SUBSET`, 11; at most ``size``).
     name : str, optional
         The point's name: messages then begin "point <name>: ".
+    shape : {"affine", "translation"}, optional
+        The shape function IC-GN solves for (default "affine"; "translation":
+        u and v only, the gradients held at those of the start).
 
     Attributes
     ----------
@@ -124,6 +178,11 @@ class ReferenceSubset:
         The frame's edge clipped the subset.
     half : int
         The subset's largest extent from its centre [px] (``size // 2``).
+    shape_function : str
+        The shape function (``shape``).
+    translation_cov : ndarray, shape (2, 2)
+        (JᵀJ)⁻¹ of the translation alone [px² per grey level²]: times the
+        variance of the noise of both frames (2σ²), the covariance of (u, v).
 
     Raises
     ------
@@ -142,8 +201,13 @@ class ReferenceSubset:
     """
 
     def __init__(self, image: np.ndarray, center, size: int, *,
-                 min_size: int = MIN_CLIPPED_SUBSET, name: str | None = None):
+                 min_size: int = MIN_CLIPPED_SUBSET, name: str | None = None,
+                 shape: str = "affine"):
         who = "" if name is None else f"point {name}: "
+        if shape not in SHAPES:
+            raise DICError(f"{who}unknown shape function {shape!r}; choose one of "
+                           f"{', '.join(SHAPES)}")
+        self.shape_function = shape
         if size % 2 == 0 or size < 7:
             raise DICError(f"{who}subset size must be odd and at least 7, got {size}")
         img = np.asarray(image, float)
@@ -211,6 +275,11 @@ class ReferenceSubset:
             raise DICError(f"{who}the subset {at_} has texture in one direction only (an "
                            f"edge or stripes): its motion along them is undetermined")
         self.H_inv = np.linalg.inv(JtJ)
+        self.translation_cov = np.linalg.inv(JtJ[np.ix_([0, 3], [0, 3])])
+        # the parameters solved for: their steepest-descent images and inverse Hessian
+        self.active = np.array(SHAPES[shape])
+        self.J_active = np.ascontiguousarray(self.J[:, self.active])
+        self.H_inv_active = np.linalg.inv(JtJ[np.ix_(self.active, self.active)])
 
 
 def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter: int = 40,
@@ -258,7 +327,8 @@ def match_subset(ref: ReferenceSubset, coeffs: np.ndarray, p0=None, *, max_iter:
         if g_norm == 0:
             raise DICError("the deformed subset is flat")
         r = (ref.f - (ref.f_norm / g_norm) * g).ravel()
-        dp = -ref.H_inv @ (ref.J.T @ r)
+        dp = np.zeros(6)
+        dp[ref.active] = -ref.H_inv_active @ (ref.J_active.T @ r)
         # inverse composition: W(p) <- W(p) ∘ W(dp)^-1
         p = _params(_warp_matrix(p) @ np.linalg.inv(_warp_matrix(dp)))
         if np.linalg.norm(dp) < tol:
@@ -401,6 +471,98 @@ def _vertex(a: float, b: float, c: float) -> float:
 
 
 @dataclass(frozen=True)
+class Periodicity:
+    """What :func:`subset_periodicity` finds in a reference subset's autocorrelation.
+
+    Parameters
+    ----------
+    periodic : bool
+        A secondary peak scores at least the threshold: the texture repeats.
+    twin_zncc : float
+        ZNCC [1] of the highest secondary peak (a local maximum other than the
+        centre) within the radius; -1 when there is none.
+    twin_offset : (float, float)
+        That peak's offset (du, dv) [px] from the subset (NaN when there is none).
+    """
+
+    periodic: bool
+    twin_zncc: float
+    twin_offset: tuple[float, float]
+
+
+def subset_periodicity(ref: ReferenceSubset, image: np.ndarray, radius: int, *,
+                       threshold: float = PERIODIC_ZNCC) -> Periodicity:
+    """The reference subset's autocorrelation: is there a twin within ``radius`` px?
+
+    The subset is correlated (ZNCC, ``cv2.matchTemplate``) with the reference
+    frame at every integer shift within ``radius`` px of its own place (the part
+    of that window inside the frame). The centre scores 1; a periodic texture has
+    further local maxima (3 × 3) that score almost as much, a random or natural
+    texture's correlation falls away from the centre with at most low ripples.
+    A maximum on the border of the shifts is not a peak (a ridge along an edge
+    rising out of reach).
+
+    Parameters
+    ----------
+    ref : ReferenceSubset
+        The subset, of ``image``.
+    image : ndarray, shape (H, W)
+        The reference frame the subset was cut from.
+    radius : int
+        Largest shift [px] each way (at least 2).
+    threshold : float, optional
+        The least ZNCC [1] of a secondary peak that makes the subset periodic
+        (default :data:`PERIODIC_ZNCC`).
+
+    Returns
+    -------
+    Periodicity
+        Whether it is periodic, and the highest secondary peak's score and offset.
+
+    Examples
+    --------
+    A grating repeating every 5 px across and 6 px down has twins 5 and 6 px
+    away; a random speckle has none:
+
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> y, x = np.mgrid[:120, :120]
+    >>> grating = 128 + 60 * np.sin(2 * np.pi * x / 5) * np.sin(2 * np.pi * y / 6)
+    >>> p = subset_periodicity(ReferenceSubset(grating, (60, 60), 31), grating, 8)
+    >>> p.periodic, round(p.twin_zncc, 2)
+    (True, 1.0)
+    >>> sp = ndimage.gaussian_filter(np.random.default_rng(0).normal(size=(120, 120)), 1.5)
+    >>> speckle = 128 + 40 * sp / sp.std()
+    >>> subset_periodicity(ReferenceSubset(speckle, (60, 60), 31), speckle, 8).periodic
+    False
+    """
+    radius = max(int(radius), 2)
+    img = np.asarray(image)
+    Hf, Wf = img.shape
+    lo_x, hi_x = int(ref.dx[0, 0]), int(ref.dx[0, -1])
+    lo_y, hi_y = int(ref.dy[0, 0]), int(ref.dy[-1, 0])
+    cu, cv = int(ref.center[0]), int(ref.center[1])
+    x0, x1 = max(cu + lo_x - radius, 0), min(cu + hi_x + radius + 1, Wf)
+    y0, y1 = max(cv + lo_y - radius, 0), min(cv + hi_y + radius + 1, Hf)
+    win = np.ascontiguousarray(img[y0:y1, x0:x1], np.float32)
+    r = cv2.matchTemplate(win, ref.template, cv2.TM_CCOEFF_NORMED).astype(float)
+    r = np.nan_to_num(r, nan=-1.0, posinf=-1.0, neginf=-1.0)
+    ci, cj = cv + lo_y - y0, cu + lo_x - x0                 # the subset's own place in r
+    # peaks: local maxima (3 x 3) inside the surface; one on its border is a ridge
+    # (an edge's correlation along it) rising out of reach, not a twin
+    peaks = r == ndimage.maximum_filter(r, size=3, mode="nearest")
+    peaks[[0, -1], :] = False
+    peaks[:, [0, -1]] = False
+    ii, jj = np.nonzero(peaks)
+    far = np.hypot(ii - ci, jj - cj) >= 1.5                 # not the centre's own peak
+    if not far.any():
+        return Periodicity(False, -1.0, (float("nan"), float("nan")))
+    k = int(np.argmax(np.where(far, r[ii, jj], -np.inf)))
+    z = float(r[ii[k], jj[k]])
+    return Periodicity(z >= threshold, z, (float(jj[k] - cj), float(ii[k] - ci)))
+
+
+@dataclass(frozen=True)
 class SubsetTracks:
     """What :func:`match_subsets` returns, as plain arrays (time, point, …).
 
@@ -417,12 +579,32 @@ class SubsetTracks:
         IC-GN iterations.
     converged : ndarray of bool, shape (time, point)
         IC-GN converged.
+    std_error : ndarray, shape (point, 2)
+        Each subset's predicted standard error [px] of a frame's (u, v): the
+        reference subset's gradients, (JᵀJ)⁻¹ of the translation, times twice
+        the noise variance the matches' own residuals measure (their median
+        over frames, ZNSSD: σ² = (1 - ZNCC) |f|² / N, the noise of both frames);
+        NaN where no frame after the first was matched. A periodic subset's
+        error is not the noise's, and is not in it: see ``weight``.
+    periodic : ndarray of bool, shape (point,)
+        The subset's texture repeats within the search's reach
+        (:func:`subset_periodicity`, threshold :data:`PERIODIC_ZNCC`).
+    twin_zncc : ndarray, shape (point,)
+        Its autocorrelation's highest secondary peak [ZNCC] (-1: none).
+    weight : ndarray, shape (point,)
+        The subset's weight [1/px²] in an inverse-variance mean of subsets:
+        1 / mean(``std_error``²) over the two axes, times
+        :data:`PERIODIC_WEIGHT` for a periodic subset (0 where NaN).
     """
 
     displacement: np.ndarray
     zncc: np.ndarray
     iterations: np.ndarray
     converged: np.ndarray
+    std_error: np.ndarray | None = None
+    periodic: np.ndarray | None = None
+    twin_zncc: np.ndarray | None = None
+    weight: np.ndarray | None = None
 
 
 def _zncc_at(ref: ReferenceSubset, coeffs: np.ndarray, origin, p: np.ndarray) -> float:
@@ -516,7 +698,8 @@ def _match_in_frame(ref: ReferenceSubset, frame: np.ndarray, prev: np.ndarray, *
 
 def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
                   tol: float = 1e-5, search: int | None = None, zncc_min: float = 0.9,
-                  min_subset: int = MIN_CLIPPED_SUBSET) -> SubsetTracks:
+                  min_subset: int = MIN_CLIPPED_SUBSET, shape: str = "affine"
+                  ) -> SubsetTracks:
     """Track points through grey frames by subset matching, always against frame 0.
 
     In each frame IC-GN starts from each subset's previous warp, and its match
@@ -535,6 +718,12 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
     by more than :data:`SEARCH_MARGIN`. A subset that stops converging is
     reported per frame. A video file is tracked by
     :func:`trussnb.stages.video_tracking.track_subsets`.
+
+    Each subset's texture is checked for twins within ``max(search,
+    PERIODIC_RADIUS)`` px (:func:`subset_periodicity`): a periodic subset is
+    named in a warning and down-weighted (``weight``); each subset's
+    predicted standard error comes from its gradients and the noise its
+    matches' residuals show (``std_error``).
 
     Parameters
     ----------
@@ -562,11 +751,16 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
     min_subset : int, optional
         Smallest width and height [px] a subset clipped by the frame's edge
         may keep (:class:`ReferenceSubset`'s ``min_size``; default 11).
+    shape : {"affine", "translation"}, optional
+        The shape function (default "affine", the first-order warp;
+        "translation", :data:`TRACK_SHAPE`, is recommended for rigid motion:
+        the module docstring says why).
 
     Returns
     -------
     SubsetTracks
-        Displacements [px], ZNCC, iterations and convergence per frame and point.
+        Displacements [px], ZNCC, iterations and convergence per frame and point;
+        per point the predicted standard error, the periodic flag and the weight.
 
     Raises
     ------
@@ -580,7 +774,8 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
     -----
     UserWarning
         A subset was clipped by the frame's edge (naming the point and the
-        clipped size); a subset was lost in some frames (NaN there).
+        clipped size); a subset's texture is periodic (naming the point, its
+        twin's offset and score); a subset was lost in some frames (NaN there).
     """
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
@@ -594,8 +789,15 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         raise DICError(f"the frames must be grey, 2-D (height, width); frame 0 has shape "
                        f"{first.shape}")
     first = first.astype(float)
-    refs = [ReferenceSubset(first, c, subset, min_size=min_subset, name=label)
+    refs = [ReferenceSubset(first, c, subset, min_size=min_subset, name=label, shape=shape)
             for label, c in zip(labels, pts)]
+    per = [subset_periodicity(ref, first, max(search, PERIODIC_RADIUS)) for ref in refs]
+    twins = [f"{labels[k]} (a twin at ({q.twin_offset[0]:+.0f}, {q.twin_offset[1]:+.0f}) px, "
+             f"ZNCC {q.twin_zncc:.2f})" for k, q in enumerate(per) if q.periodic]
+    if twins:
+        warnings.warn("periodic texture: the subset of " + ", ".join(twins) + " matches "
+                      "itself shifted; its match may be pulled towards the twin, and its "
+                      f"weight is {PERIODIC_WEIGHT:g} of its precision's", stacklevel=2)
     disp, zncc, its, conv = [np.zeros((len(pts), 2))], [np.ones(len(pts))], \
         [np.zeros(len(pts), int)], [np.ones(len(pts), bool)]
     prev = [np.zeros(6) for _ in pts]
@@ -621,10 +823,24 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         zncc.append(z)
         its.append(n)
         conv.append(c)
-    lost = np.isnan(np.stack(disp)[:, :, 0]).sum(0)
+    D, Z = np.stack(disp), np.stack(zncc)
+    # the noise both frames' residuals show, per subset: σ² = (1 - ZNCC)|f|²/N (median)
+    std = np.full((len(pts), 2), np.nan)
+    for k, ref in enumerate(refs):
+        z = Z[1:, k][np.isfinite(Z[1:, k])]
+        if len(z):
+            var = max(1.0 - float(np.median(z)), 0.0) * ref.f_norm ** 2 / ref.f.size
+            std[k] = np.sqrt(2.0 * var * np.diag(ref.translation_cov))
+    periodic = np.array([q.periodic for q in per], bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weight = 1.0 / np.mean(std ** 2, axis=1)
+    weight = np.where(np.isfinite(weight), weight, 0.0) * np.where(periodic, PERIODIC_WEIGHT,
+                                                                   1.0)
+    lost = np.isnan(D[:, :, 0]).sum(0)
     if lost.any():
         warnings.warn("subset matching lost " + ", ".join(
             f"{labels[k]} in {int(n)} frames" for k, n in enumerate(lost) if n) +
             " (the warped subset left the frame or went flat); NaN there", stacklevel=2)
-    return SubsetTracks(displacement=np.stack(disp), zncc=np.stack(zncc),
-                        iterations=np.stack(its), converged=np.stack(conv))
+    return SubsetTracks(displacement=D, zncc=Z, iterations=np.stack(its),
+                        converged=np.stack(conv), std_error=std, periodic=periodic,
+                        twin_zncc=np.array([q.twin_zncc for q in per]), weight=weight)

@@ -37,7 +37,7 @@ import numpy as np
 from trussnb.io.method_params import DETECTORS, TrackingParams
 
 __all__ = ["TrackingSettings", "TrackingError", "FeatureTracks", "track_frames",
-           "detect_features", "follow_features", "filter_tracks", "rmse_band_filter",
+           "detect_features", "follow_features", "FollowedFeatures", "filter_tracks", "rmse_band_filter",
            "roi_rectangle", "roi_directions", "screen_frame", "EdgeTrack",
            "svd_similarity", "rotation_factor"]
 
@@ -86,6 +86,11 @@ class TrackingSettings:
         Least |Γ| kept [1].
     static_filter : bool
         Drop a ROI's features that do not move with its point (:func:`filter_tracks`).
+    redetect : bool
+        Detect new features where a point has lost most of its own, and join them
+        (:func:`follow_features`).
+    dic_shape : {"affine", "translation"}
+        With ``detector="DIC"``: the subsets' shape function (:mod:`trussnb.method.dic`).
 
     Raises
     ------
@@ -107,6 +112,8 @@ class TrackingSettings:
     svd_filter: bool
     svd_min: float
     static_filter: bool
+    redetect: bool
+    dic_shape: str
 
     def __post_init__(self):
         if self.detector not in DETECTORS:
@@ -145,7 +152,8 @@ class TrackingSettings:
                   win_size=odd(params.win_size_px, WINDOW_FLOOR), levels=params.levels,
                   fb_max_px=params.fb_max_px, rmse_filter=params.rmse_filter,
                   rmse_two_sided=params.rmse_two_sided, svd_filter=params.svd_filter,
-                  svd_min=params.svd_min, static_filter=params.static_filter)
+                  svd_min=params.svd_min, static_filter=params.static_filter,
+                  redetect=params.redetect, dic_shape=params.dic_shape)
         return cls(**{**kw, **overrides})
 
 
@@ -485,7 +493,12 @@ class FeatureTracks:
         The axes (u, v) each point's ROI texture determines (:func:`roi_directions`).
     reseeds : ndarray of int, shape (point,)
         Times a feature of the point was found again after frames where it was not
-        (tracked from its last valid position, still against frame 0).
+        (tracked from its last valid position, still against its key frame).
+    keyframe : ndarray of int, shape (feature,)
+        The frame each feature was detected in and tracked against (0, or the frame
+        of a re-detection; :func:`follow_features`).
+    redetections : ndarray of int, shape (point,)
+        Times the point's features were detected anew.
     """
 
     track: np.ndarray
@@ -498,6 +511,8 @@ class FeatureTracks:
     frame_status: np.ndarray
     determined: np.ndarray
     reseeds: np.ndarray
+    keyframe: np.ndarray
+    redetections: np.ndarray
 
     @property
     def kept(self) -> np.ndarray:
@@ -602,21 +617,112 @@ def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: Tr
     return p0, np.asarray(owner, int), np.array(determined, bool).reshape(-1, 2), rects
 
 
+@dataclass(frozen=True)
+class FollowedFeatures:
+    """What :func:`follow_features` returns, as plain arrays.
+
+    Each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    track : ndarray, shape (time, feature, 2), float64
+        Positions [px], frame 0 first (NaN where a feature is not measured: before
+        its key frame, after it was retired, in a skipped frame).
+    valid : ndarray of bool, shape (time, feature)
+        The position is a measurement (a feature's key frame: always).
+    frame_status : ndarray of str, shape (time,)
+        '' or why the frame was skipped (:func:`screen_frame`).
+    reseeds : ndarray of int, shape (feature,)
+        Times each feature was found again after invalid frames.
+    edge_shift : ndarray, shape (time, edge)
+        Each edge ROI's displacement along its axis relative to frame 0 [px].
+    edge_valid : ndarray of bool, shape (time, edge)
+        The edge's match holds there.
+    feature_point : ndarray of int, shape (feature,)
+        Index of each feature's point (the ``owner`` given, then the re-detected
+        features' points).
+    keyframe : ndarray of int, shape (feature,)
+        The frame each feature was detected in and is tracked against (0, or the
+        frame of its re-detection).
+    last_frame : ndarray of int, shape (feature,)
+        The last frame each feature was tracked in (a feature whose point was
+        re-detected is followed :data:`REJOIN_OVERLAP` frames more, then retired).
+    replaced : ndarray of int, shape (feature,)
+        The last frame before its point's features were detected anew (the last
+        frame: never).
+    """
+
+    track: np.ndarray
+    valid: np.ndarray
+    frame_status: np.ndarray
+    reseeds: np.ndarray
+    edge_shift: np.ndarray
+    edge_valid: np.ndarray
+    feature_point: np.ndarray
+    keyframe: np.ndarray
+    last_frame: np.ndarray
+    replaced: np.ndarray
+
+
+def _lk_step(ref: np.ndarray, frame: np.ndarray, p0: np.ndarray, last: np.ndarray,
+             was_valid: np.ndarray, lk: dict, s: TrackingSettings
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """One frame of LK against ``ref`` for features ``p0`` (n, 1, 2): positions (n, 2)
+    and validity (n,). A feature not valid in the frame before starts from its
+    ``last`` valid position; one that fails is tried again from there with
+    :data:`DEEPER_LEVELS` more pyramid levels."""
+    p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
+    retry = ~was_valid
+    if retry.any():                          # from the last valid position instead
+        guess = last[retry].reshape(-1, 1, 2).astype(np.float32)
+        q1, qs, _ = cv2.calcOpticalFlowPyrLK(ref, frame, np.ascontiguousarray(p0[retry]),
+                                             guess, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **lk)
+        p1, st = p1.copy(), st.copy()
+        p1[retry], st[retry] = q1, qs
+    pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
+    fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
+    ok = (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
+    bad = ~ok
+    if bad.any():       # a jump beyond the pyramid's reach: two more levels, from the last
+        deep = {**lk, "maxLevel": s.levels + DEEPER_LEVELS}
+        q0 = np.ascontiguousarray(p0[bad])
+        q1, qs, _ = cv2.calcOpticalFlowPyrLK(
+            ref, frame, q0, last[bad].reshape(-1, 1, 2).astype(np.float32),
+            flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **deep)
+        qb, qbs, _ = cv2.calcOpticalFlowPyrLK(frame, ref, q1, None, **deep)
+        qok = ((qs.ravel() == 1) & (qbs.ravel() == 1)
+               & (np.linalg.norm((qb - q0).reshape(-1, 2), axis=1) <= s.fb_max_px))
+        if qok.any():
+            p1 = p1.copy()
+            rows = np.flatnonzero(bad)[qok]
+            p1[rows] = q1[qok]
+            ok[rows] = True
+    return p1.reshape(-1, 2), ok
+
+
 def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingSettings,
-                    *, edges=()
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                               np.ndarray]:
+                    *, edges=(), owner=None, points_uv=None, labels=None
+                    ) -> FollowedFeatures:
     """Pyramidal Lucas–Kanade from the reference frame to every later frame.
 
-    Always against the reference (no drift from chaining). A feature is valid in a
-    frame when OpenCV's status holds and its forward–backward error is within
-    ``settings.fb_max_px``; a feature
-    not valid in the frame before is tracked again from its last valid position as
-    LK's starting point (a re-seed) — still against the reference, so it rejoins
-    without a step; one that fails in a frame is tried once more from its last valid
-    position with :data:`DEEPER_LEVELS` more pyramid levels (a jump). A blank or repeated frame (:func:`screen_frame`) is skipped:
-    no feature is valid there. The edge ROIs ``edges`` are followed in the same
-    pass (:meth:`EdgeTrack.step`).
+    Always against the feature's key frame — frame 0 (no drift from chaining). A
+    feature is valid in a frame when OpenCV's status holds and its forward–backward
+    error is within ``settings.fb_max_px``; a feature not valid in the frame before
+    is tracked again from its last valid position as LK's starting point (a re-seed)
+    — still against its key frame, so it rejoins without a step; one that fails in a
+    frame is tried once more from its last valid position with
+    :data:`DEEPER_LEVELS` more pyramid levels (a jump). A blank or repeated frame
+    (:func:`screen_frame`) is skipped: no feature is valid there. The edge ROIs
+    ``edges`` are followed in the same pass (:meth:`EdgeTrack.step`).
+
+    **Re-detection** (``settings.redetect``, with ``owner`` and ``points_uv``): when
+    fewer than :data:`REDETECT_SHARE` of a point's current features are valid in a
+    frame (the texture changed: a film, a large rotation, light), new features are
+    detected in the point's last frame where any of them was valid (this frame,
+    if one still is), in the ROI moved by the point's displacement there, and
+    tracked against that frame from then on; the old ones are followed
+    :data:`REJOIN_OVERLAP` frames more, so the two overlap and
+    :func:`filter_tracks` joins them without a step.
 
     Parameters
     ----------
@@ -627,41 +733,53 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
     p0 : ndarray, shape (feature, 1, 2), float32
         Features in ``ref`` [px] (:func:`detect_features`).
     settings : TrackingSettings
-        LK window, pyramid levels and the forward–backward limit.
+        LK window, pyramid levels, the forward–backward limit; the detector's
+        settings and ``redetect`` for re-detection.
     edges : sequence of EdgeTrack, optional
         Edge ROIs followed along the axis each determines.
+    owner : ndarray of int, shape (feature,), optional
+        Each feature's point (needed for re-detection).
+    points_uv : ndarray, shape (point, 2), optional
+        The points' ROI centres in ``ref`` [px] (needed for re-detection).
+    labels : sequence of str, optional
+        The points' names (for messages).
 
     Returns
     -------
-    track : ndarray, shape (time, feature, 2), float64
-        Positions [px], ``ref`` first (time = 1 + the frames given).
-    valid : ndarray of bool, shape (time, feature)
-        The position is a measurement (frame 0: all).
-    frame_status : ndarray of str, shape (time,)
-        '' or why the frame was skipped.
-    reseeds : ndarray of int, shape (feature,)
-        Times each feature was found again after invalid frames.
-    edge_shift : ndarray, shape (time, edge)
-        Each edge ROI's displacement along its axis relative to frame 0 [px].
-    edge_valid : ndarray of bool, shape (time, edge)
-        The edge's match holds there.
+    FollowedFeatures
+        The tracks (the re-detected features after the given ones), where each is
+        valid, the skipped frames, the edges' shifts, each feature's point and key
+        frame.
     """
     s = settings
     lk = dict(winSize=(s.win_size, s.win_size), maxLevel=s.levels,
               criteria=(cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 40, 0.001))
     n = len(p0)
     edges = list(edges)
+    own = np.zeros(n, int) if owner is None else np.asarray(owner, int).copy()
+    redetect = bool(s.redetect and owner is not None and points_uv is not None and n)
+    pts = None if points_uv is None else np.asarray(points_uv, float).reshape(-1, 2)
     shift, shift_ok = [np.zeros(len(edges))], [np.ones(len(edges), bool)]
-    tracks = [p0.reshape(-1, 2).copy()]
+    tracks = [p0.reshape(-1, 2).astype(np.float64)]
     valid = [np.ones(n, bool)]
     status = [""]
-    last = p0.reshape(-1, 2).copy()             # each feature's last valid position
+    base = p0.reshape(-1, 2).astype(np.float32)         # each feature in its key frame
+    last = base.copy()                                  # each feature's last valid position
     was_valid = np.ones(n, bool)
     reseeds = np.zeros(n, int)
+    keyframe = np.zeros(n, int)
+    until = np.full(n, _ALWAYS, int)                    # the last frame each is followed
+    replaced = np.full(n, _ALWAYS, int)                 # ... and is its point's current one
+    images = {0: ref}
+    n_pts = 0 if pts is None else len(pts)
+    current = np.zeros(n_pts, int)                      # key frame of each point's features
+    n_start = np.bincount(own, minlength=n_pts) if n_pts else np.zeros(0, int)
+    good = [(0, ref, np.zeros(2))] * n_pts              # last good frame, image, shift
+    shift_at_key = np.zeros((n_pts, 2))
     prev = ref
     history = collections.deque(maxlen=REPEAT_HISTORY)
 
-    for frame in frames:
+    for t, frame in enumerate(frames, start=1):
         why = screen_frame(frame, prev, history)
         if why != "repeated":                   # a hold's next frame: compared with the hold
             prev = frame
@@ -675,45 +793,97 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
                 res = [e.step(f32) for e in edges]
                 shift.append(np.array([r[0] for r in res]))
                 shift_ok.append(np.array([r[1] for r in res], bool))
-        if not n or why:
-            tracks.append(np.full((n, 2), np.nan, np.float32))
-            valid.append(np.zeros(n, bool))
+        m = len(base)
+        p1 = np.full((m, 2), np.nan)
+        ok = np.zeros(m, bool)
+        active = until >= t
+        if not m or why or not active.any():
+            tracks.append(p1)
+            valid.append(ok)
             continue
-        p1, st, _ = cv2.calcOpticalFlowPyrLK(ref, frame, p0, None, **lk)
-        retry = ~was_valid
-        if retry.any():                          # from the last valid position instead
-            guess = last[retry].reshape(-1, 1, 2).astype(np.float32)
-            q1, qs, _ = cv2.calcOpticalFlowPyrLK(ref, frame, np.ascontiguousarray(p0[retry]),
-                                                 guess, flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-                                                 **lk)
-            p1, st = p1.copy(), st.copy()
-            p1[retry], st[retry] = q1, qs
-        pb, stb, _ = cv2.calcOpticalFlowPyrLK(frame, ref, p1, None, **lk)
-        fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-        ok = (st.ravel() == 1) & (stb.ravel() == 1) & (fb <= s.fb_max_px)
-        bad = ~ok
-        if bad.any():       # a jump beyond the pyramid's reach: two more levels, from the last
-            deep = {**lk, "maxLevel": s.levels + DEEPER_LEVELS}
-            q0 = np.ascontiguousarray(p0[bad])
-            q1, qs, _ = cv2.calcOpticalFlowPyrLK(
-                ref, frame, q0, last[bad].reshape(-1, 1, 2).astype(np.float32),
-                flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **deep)
-            qb, qbs, _ = cv2.calcOpticalFlowPyrLK(frame, ref, q1, None, **deep)
-            qok = ((qs.ravel() == 1) & (qbs.ravel() == 1)
-                   & (np.linalg.norm((qb - q0).reshape(-1, 2), axis=1) <= s.fb_max_px))
-            if qok.any():
-                p1 = p1.copy()
-                rows = np.flatnonzero(bad)[qok]
-                p1[rows] = q1[qok]
-                ok[rows] = True
-        reseeds += ok & ~was_valid
-        was_valid = ok
-        last[ok] = p1.reshape(-1, 2)[ok]
-        tracks.append(p1.reshape(-1, 2).copy())
+        for key in np.unique(keyframe[active]):
+            idx = np.flatnonzero(active & (keyframe == key))
+            q, qok = _lk_step(images[key], frame, np.ascontiguousarray(
+                base[idx].reshape(-1, 1, 2)), last[idx], was_valid[idx], lk, s)
+            p1[idx], ok[idx] = q, qok
+        reseeds[active] += ok[active] & ~was_valid[active]
+        was_valid[active] = ok[active]
+        last[ok] = p1[ok]
+        if redetect:
+            new = []
+            for k in range(n_pts):
+                mine = active & (own == k) & (keyframe == current[k])
+                if not n_start[k]:
+                    continue
+                live = mine & ok
+                if live.any():                    # measured here: a frame to start again from
+                    good[k] = (t, frame, shift_at_key[k] + np.mean(p1[live] - base[live], 0))
+                if live.sum() >= REDETECT_SHARE * n_start[k]:
+                    continue
+                t_good, img, moved = good[k]
+                if t_good <= current[k]:          # nothing measured since its key frame
+                    continue
+                f = _redetect(img, pts[k] + moved, s, labels[k] if labels else str(k))
+                if not len(f):
+                    continue
+                until[mine] = t + REJOIN_OVERLAP
+                replaced[mine] = t - 1
+                current[k], n_start[k], shift_at_key[k] = t_good, len(f), moved
+                images[t_good] = img
+                new.append((k, t_good, img, f))
+            for k, t_good, img, f in new:
+                if t_good == t:                   # detected in this frame: there already
+                    q, qok = f.astype(np.float64), np.ones(len(f), bool)
+                else:
+                    q, qok = _lk_step(img, frame, np.ascontiguousarray(f.reshape(-1, 1, 2)),
+                                      f, np.ones(len(f), bool), lk, s)
+                base = np.concatenate([base, f])
+                last = np.concatenate([last, np.where(qok[:, None], q, f)])
+                was_valid = np.concatenate([was_valid, qok])
+                reseeds = np.concatenate([reseeds, np.zeros(len(f), int)])
+                keyframe = np.concatenate([keyframe, np.full(len(f), t_good)])
+                until = np.concatenate([until, np.full(len(f), _ALWAYS)])
+                replaced = np.concatenate([replaced, np.full(len(f), _ALWAYS)])
+                own = np.concatenate([own, np.full(len(f), k)])
+                p1 = np.concatenate([p1, q])
+                ok = np.concatenate([ok, qok])
+                if qok.any() and t_good < t:
+                    good[k] = (t, frame, shift_at_key[k] + np.mean(q[qok] - f[qok], axis=0))
+            if new:                            # key frames no feature is tracked against
+                images = {key: im for key, im in images.items()
+                          if np.any((keyframe == key) & (until > t))}
+        tracks.append(p1)
         valid.append(ok)
-    return (np.stack(tracks).astype(np.float64), np.stack(valid), np.asarray(status, str),
-            reseeds, np.stack(shift).reshape(len(status), len(edges)),
-            np.stack(shift_ok).reshape(len(status), len(edges)))
+    T = len(status)
+    F = len(base)
+    track = np.full((T, F, 2), np.nan)
+    ok_all = np.zeros((T, F), bool)
+    for i, (p, v) in enumerate(zip(tracks, valid)):
+        track[i, :len(p)] = p
+        ok_all[i, :len(v)] = v
+    track[keyframe, np.arange(F)] = base                # each feature in its key frame
+    ok_all[keyframe, np.arange(F)] = True
+    last_frame = np.minimum(until, T - 1)
+    replaced = np.minimum(replaced, T - 1)
+    return FollowedFeatures(
+        track=track, valid=ok_all, frame_status=np.asarray(status, str), reseeds=reseeds,
+        edge_shift=np.stack(shift).reshape(T, len(edges)),
+        edge_valid=np.stack(shift_ok).reshape(T, len(edges)), feature_point=own,
+        keyframe=keyframe, last_frame=last_frame, replaced=replaced)
+
+
+def _redetect(image: np.ndarray, centre, s: TrackingSettings, label: str) -> np.ndarray:
+    """Features (n, 2) of a point's ROI centred on ``centre`` in ``image`` (none where the
+    ROI leaves the frame or its texture is an edge)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")         # a clipped ROI: said at frame 0
+            rect = roi_rectangle(centre, s, label, image.shape)
+    except TrackingError:
+        return np.zeros((0, 2), np.float32)
+    if not roi_directions(image, rect)[0].all():
+        return np.zeros((0, 2), np.float32)
+    return _detect(image, rect, s).astype(np.float32)
 
 
 def _fill(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
@@ -732,7 +902,8 @@ def _fill(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
 
 def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, labels,
                   settings: TrackingSettings, *, determined: np.ndarray | None = None,
-                  skipped: np.ndarray | None = None
+                  skipped: np.ndarray | None = None, keyframe: np.ndarray | None = None,
+                  last_frame: np.ndarray | None = None, replaced: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each point's displacement: the mean of its tracks that pass Eq. 6–9's filters.
 
@@ -745,6 +916,13 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     taken over the kept features valid in it. The SVD filter is not applied to a point
     where it would drop every track (no common motion above the noise: the filter's
     premise fails), with a warning.
+
+    Features re-detected in a later key frame (:func:`follow_features`) are filtered
+    with the others of their key frame, over the frames they were tracked in, and
+    their mean joined to the point's displacement so far: an offset, the mean
+    difference over the frames both measure (the key frame and the old features'
+    :data:`REJOIN_OVERLAP` frames more), is added, and after their key frame they
+    take over. A key frame that overlaps nothing measured before is left out.
 
     Parameters
     ----------
@@ -764,6 +942,14 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     determined : ndarray of bool, shape (point, 2), optional
         The axes each point's ROI determines (default: both); an undetermined axis
         takes no part in the filters and is NaN in the displacement.
+    keyframe : ndarray of int, shape (feature,), optional
+        The frame each feature is tracked against (default 0;
+        :class:`FollowedFeatures`).
+    last_frame : ndarray of int, shape (feature,), optional
+        The last frame each feature was tracked in (default: the last).
+    replaced : ndarray of int, shape (feature,), optional
+        The last frame before its point's features were detected anew (default:
+        ``last_frame``): a feature's valid share counts the frames up to it.
 
     Returns
     -------
@@ -785,67 +971,129 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     valid = np.asarray(valid, bool)
     if valid.ndim == 1:
         valid = np.broadcast_to(valid, T.shape[:2])
+    n_f = T.shape[1]
+    keyframe = np.zeros(n_f, int) if keyframe is None else np.asarray(keyframe, int)
+    last_frame = (np.full(n_f, len(T) - 1, int) if last_frame is None
+                  else np.asarray(last_frame, int))
+    replaced = last_frame if replaced is None else np.asarray(replaced, int)
     use = np.ones(len(T), bool) if skipped is None else ~np.asarray(skipped, bool)
-    use[0] = False
+    determined = (np.ones((len(labels), 2), bool) if determined is None
+                  else np.asarray(determined, bool))
+    dropped = np.full(n_f, "", object)
+    gamma = np.full(n_f, np.nan)
+    disp = np.full((len(T), len(labels), 2), np.nan)
+    for k, lab in enumerate(labels):
+        mine = np.flatnonzero(owner == k)
+        axes = determined[k]
+        joined = np.full((len(T), 2), np.nan)
+        offset, before = np.zeros(2), None           # the last key frame's offset, features
+        for key in np.unique(keyframe[mine]):       # the point's features, key frame by key frame
+            g = mine[keyframe[mine] == key]
+            a, b = int(key), int(last_frame[g].max())
+            w = use[a:b + 1].copy()
+            w[0] = False                             # the key frame itself is no measurement
+            w[int(replaced[g].max()) - a + 1:] = False   # the share: while they were current
+            d = _point_mean(T[a:b + 1, g], valid[a:b + 1, g], w, axes, s, lab, g,
+                            dropped, gamma)
+            if before is not None:                   # a re-detection: join it
+                offset = _join_offset(T, valid, before, a, d)
+            before = (g, dropped[g] == "", a, offset)
+            if d is None or offset is None:
+                continue
+            later = np.isfinite(d).all(1)
+            if a:
+                later[0] = False                     # after its key frame it takes over
+            joined[a:b + 1][later] = d[later] + offset
+        if np.isfinite(joined).any():
+            disp[:, k] = joined
+            disp[:, k, ~axes] = np.nan
+        elif len(mine):
+            warnings.warn(f"every track of point {lab} was lost or filtered out; its "
+                          f"displacement is NaN", stacklevel=3)
+    return dropped.astype(str), gamma, disp
+
+
+def _join_offset(T: np.ndarray, valid: np.ndarray, before, a: int, d: np.ndarray | None
+                 ) -> np.ndarray | None:
+    """The offset [px] (2,) that joins a point's features re-detected in key frame ``a``
+    (their mean ``d`` from frame ``a`` on, None if the filters kept none) to its
+    displacement so far.
+
+    ``before`` = (the old features' indices, which of them the filters kept, their key
+    frame, their offset). In each frame the old features were still followed in, the
+    median of their displacements less the new mean (0 at the key frame, by
+    definition); the offset is the median of those. The old features the filters kept
+    are used if any was followed there, else all: a feature that still passes the
+    forward–backward check where the texture changed under it can be far off, hence
+    medians. None where nothing was measured to join to."""
+    g0, kept, k0, off0 = before
+    if off0 is None:
+        return None
+    for use in (g0[kept], g0):
+        diffs = []
+        for r in range(a, a + (1 if d is None else len(d))):
+            seen = use[valid[r, use]]
+            new = np.zeros(2) if r == a else d[r - a]
+            if len(seen) and np.isfinite(new).all():
+                diffs.append(off0 + np.median(T[r, seen] - T[k0, seen], axis=0) - new)
+        if diffs:
+            return np.median(diffs, axis=0)
+    return None
+
+
+def _point_mean(T: np.ndarray, valid: np.ndarray, use: np.ndarray, axes: np.ndarray,
+                s: TrackingSettings, lab: str, g: np.ndarray, dropped: np.ndarray,
+                gamma: np.ndarray) -> np.ndarray | None:
+    """The filters and the mean of one point's features tracked against one key frame
+    (T (time, feature, 2) from it, frame 0 of T the key frame): (time, 2) relative to
+    it, or None when nothing is kept. Writes the features' ``dropped`` and ``gamma``
+    (indices ``g``)."""
     tracked = max(1, int(use.sum()))
     share = valid[use].sum(0) / tracked if use.any() else np.ones(T.shape[1])
     whole = share >= 1.0
     alive = share >= MIN_VALID_SHARE
-    for k in np.unique(owner):
-        mine = owner == k
-        if np.count_nonzero(whole & mine) >= MIN_WHOLE_FEATURES:
-            alive[mine] = whole[mine]
-    determined = (np.ones((len(labels), 2), bool) if determined is None
-                  else np.asarray(determined, bool))
-    dropped = np.where(alive, "", "lost").astype(object)
-    gamma = np.full(len(owner), np.nan)
-    disp = np.full((len(T), len(labels), 2), np.nan)
-    for k, lab in enumerate(labels):
-        idx = np.flatnonzero((owner == k) & alive)
-        axes = determined[k]
-        if len(idx):
-            ok = valid[:, idx]
-            d = _fill(T[:, idx] - T[0, idx], ok)
-            if not axes.all():
-                d = np.where(axes, d, 0.0)       # the undetermined axis: no part in it
-            rms = np.sqrt(np.mean(np.sum(d ** 2, axis=2), axis=0))
-            moving = float(np.median(rms))
-            if s.static_filter and moving > MOVING_PX:
-                still = rms < STATIC_SHARE * moving
-                if still.any() and not still.all():
-                    dropped[idx[still]] = "static"
-                    idx, ok, d = idx[~still], ok[:, ~still], d[:, ~still]
-            keep = np.ones(len(idx), bool)
-            if s.rmse_filter:
-                band = rmse_band_filter(d, two_sided=s.rmse_two_sided)
-                dropped[idx[~band]] = "rmse"
-                keep &= band
-            g = svd_similarity(d) if len(idx) else np.zeros(0)
-            gamma[idx] = g
-            if s.svd_filter:
-                sim = np.abs(g) >= s.svd_min
-                if (keep & sim).any():
-                    dropped[idx[keep & ~sim]] = "svd"
-                    keep &= sim
-                elif keep.any():   # no motion common to the tracks stands above their noise
-                    warnings.warn(f"point {lab}: no track shares a dominant motion (every "
-                                  f"|Γ| < {s.svd_min:g}: a motion at the noise level); the "
-                                  f"SVD filter (Eq. 8–9) is not applied to it", stacklevel=3)
-            idx, ok = idx[keep], ok[:, keep]
-        if len(idx):
-            d = T[:, idx] - T[0, idx]
-            if ok.all():
-                disp[:, k] = np.mean(d, axis=1)
-            else:
-                n_ok = ok.sum(1)
-                tot = np.where(ok[:, :, None], d, 0.0).sum(1)
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    disp[:, k] = np.where(n_ok[:, None] > 0, tot / n_ok[:, None], np.nan)
-            disp[:, k, ~axes] = np.nan
-        elif np.any(owner == k):
-            warnings.warn(f"every track of point {lab} was lost or filtered out; its "
-                          f"displacement is NaN", stacklevel=3)
-    return dropped.astype(str), gamma, disp
+    if np.count_nonzero(whole) >= MIN_WHOLE_FEATURES:
+        alive = whole
+    dropped[g[~alive]] = "lost"
+    idx = np.flatnonzero(alive)
+    if len(idx):
+        ok = valid[:, idx]
+        d = _fill(T[:, idx] - T[0, idx], ok)
+        if not axes.all():
+            d = np.where(axes, d, 0.0)       # the undetermined axis: no part in it
+        rms = np.sqrt(np.mean(np.sum(d ** 2, axis=2), axis=0))
+        moving = float(np.median(rms))
+        if s.static_filter and moving > MOVING_PX:
+            still = rms < STATIC_SHARE * moving
+            if still.any() and not still.all():
+                dropped[g[idx[still]]] = "static"
+                idx, ok, d = idx[~still], ok[:, ~still], d[:, ~still]
+        keep = np.ones(len(idx), bool)
+        if s.rmse_filter:
+            band = rmse_band_filter(d, two_sided=s.rmse_two_sided)
+            dropped[g[idx[~band]]] = "rmse"
+            keep &= band
+        sim = svd_similarity(d) if len(idx) else np.zeros(0)
+        gamma[g[idx]] = sim
+        if s.svd_filter:
+            high = np.abs(sim) >= s.svd_min
+            if (keep & high).any():
+                dropped[g[idx[keep & ~high]]] = "svd"
+                keep &= high
+            elif keep.any():   # no motion common to the tracks stands above their noise
+                warnings.warn(f"point {lab}: no track shares a dominant motion (every "
+                              f"|Γ| < {s.svd_min:g}: a motion at the noise level); the "
+                              f"SVD filter (Eq. 8–9) is not applied to it", stacklevel=4)
+        idx, ok = idx[keep], ok[:, keep]
+    if not len(idx):
+        return None
+    d = T[:, idx] - T[0, idx]
+    if ok.all():
+        return np.mean(d, axis=1)
+    n_ok = ok.sum(1)
+    tot = np.where(ok[:, :, None], d, 0.0).sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n_ok[:, None] > 0, tot / n_ok[:, None], np.nan)
 
 
 class EdgeTrack:
@@ -961,6 +1209,12 @@ class EdgeTrack:
         return s, bool(converged and zncc >= EDGE_MIN_ZNCC and abs(s) <= self.reach), zncc
 
 
+#: Re-detection (:func:`follow_features`): a point whose valid features fall below this
+#: share of those it had at its key frame gets new ones in its last good frame; the old
+#: ones are followed this many frames more, the overlap its offset is fitted on.
+REDETECT_SHARE = 0.5
+REJOIN_OVERLAP = 5
+_ALWAYS = np.iinfo(np.int64).max
 #: Pyramid levels added for a feature LK lost in a frame (tried again from its last
 #: valid position): a jump of the structure or the camera beyond the pyramid's reach.
 DEEPER_LEVELS = 2
@@ -1020,7 +1274,7 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     >>> s = TrackingSettings(roi_size=21, detector="ME", max_features=20,
     ...     quality_level=0.01, min_distance=3, win_size=15, levels=2, fb_max_px=0.5,
     ...     rmse_filter=False, rmse_two_sided=False, svd_filter=False, svd_min=0.0,
-    ...     static_filter=False)
+    ...     static_filter=False, redetect=True, dic_shape="translation")
     >>> t = track_frames([a, b.round().astype(np.uint8)], [[30, 30]], ["P"], settings=s)
     >>> np.round(t.displacement[1, 0], 1)
     array([ 1.5, -0.5])
@@ -1040,15 +1294,23 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     p0, owner, determined, rects = detect_features(ref, pts, labels, s, rois=rois)
     edge_pts = [k for k, ok in enumerate(determined) if ok.sum() == 1]
     edges = [EdgeTrack(ref, rects[k], int(np.flatnonzero(determined[k])[0])) for k in edge_pts]
-    T, valid, status, reseeds, shift, shift_ok = follow_features(ref, frames, p0, s,
-                                                                 edges=edges)
-    dropped, gamma, disp = filter_tracks(T, owner, valid, labels, s, determined=determined,
-                                         skipped=status != "")
+    f = follow_features(ref, frames, p0, s, edges=edges, owner=owner, points_uv=pts,
+                        labels=labels)
+    owner = f.feature_point
+    dropped, gamma, disp = filter_tracks(f.track, owner, f.valid, labels, s,
+                                         determined=determined, skipped=f.frame_status != "",
+                                         keyframe=f.keyframe, last_frame=f.last_frame,
+                                         replaced=f.replaced)
     for j, (k, e) in enumerate(zip(edge_pts, edges)):
         disp[:, k] = np.nan
-        disp[:, k, e.axis] = np.where(shift_ok[:, j], shift[:, j], np.nan)
-    per_point = np.bincount(owner, weights=reseeds, minlength=len(labels)).astype(int) \
-        if len(owner) else np.zeros(len(labels), int)
-    return FeatureTracks(track=T, valid=valid, feature_point=owner, dropped_by=dropped,
-                         similarity=gamma, displacement=disp, reference_uv=pts,
-                         frame_status=status, determined=determined, reseeds=per_point)
+        disp[:, k, e.axis] = np.where(f.edge_valid[:, j], f.edge_shift[:, j], np.nan)
+    n = len(labels)
+    per_point = np.bincount(owner, weights=f.reseeds, minlength=n).astype(int) \
+        if len(owner) else np.zeros(n, int)
+    redetections = np.array([len(np.unique(f.keyframe[owner == k])) - 1
+                             if np.any(owner == k) else 0 for k in range(n)], int)
+    return FeatureTracks(track=f.track, valid=f.valid, feature_point=owner,
+                         dropped_by=dropped, similarity=gamma, displacement=disp,
+                         reference_uv=pts, frame_status=f.frame_status,
+                         determined=determined, reseeds=per_point, keyframe=f.keyframe,
+                         redetections=redetections)

@@ -151,7 +151,7 @@ def _new_case(args: argparse.Namespace) -> int:
 
 def _track(args: argparse.Namespace) -> int:
     from trussnb.io.case import CaseError
-    from trussnb.io.video import VideoError, VideoReader
+    from trussnb.io.video import VideoError, VideoReader, reader_options
     from trussnb.method.ego_motion import EgoMotionError
     from trussnb.method.tracking import TrackingError
     from trussnb.stages.track import track_points_file, tracking_settings
@@ -163,15 +163,17 @@ def _track(args: argparse.Namespace) -> int:
         given["rmse_filter"] = False
     if args.no_svd:
         given["svd_filter"] = False
+    if args.no_redetect:
+        given["redetect"] = False
     try:
-        reader = {k: v for k, v in dict(fps=args.fps, frames=args.frames,
-                                        channel=args.channel).items() if v is not None}
+        reader = reader_options(args.fps, args.frames, args.channel)
         with VideoReader(args.video, **reader) as v:
             s = tracking_settings(None, v.width, **given)
         ds = track_points_file(args.video, args.points, args.out, settings=s,
                                progress=not args.quiet, allow_short=args.allow_short,
                                fixed=args.fixed, camera_model=args.camera_model,
-                               readout_s=args.readout, allow_lost=args.allow_lost, **reader)
+                               readout_s=args.readout, allow_lost=args.allow_lost,
+                               search=args.search, **reader)
     except (TrackingError, VideoError, CaseError, EgoMotionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -356,6 +358,12 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
                    help="a colour recording's luminance (default) or one channel")
     t.add_argument("--no-rmse", action="store_true", help="switch off the RMSE-band filter")
     t.add_argument("--no-svd", action="store_true", help="switch off the SVD filter")
+    t.add_argument("--no-redetect", action="store_true",
+                   help="no new features where a point has lost most of its own (KLT)")
+    t.add_argument("--search", type=_positive_int, default=None, metavar="PX",
+                   help="DIC: reach of the integer-pixel search where a subset's match "
+                        "fails or it moves more than a pixel (default: a quarter of the subset, "
+                        "at least 3)")
     t.add_argument("--fixed", metavar="FIXED.csv", default=None,
                    help="CSV (label,u,v) of static scene points: the camera's motion is "
                         "estimated from them and removed, so displacement_px is relative to "

@@ -40,7 +40,7 @@ class Estimator:
     nperseg : int
         Welch segment length [samples] (``modal.nperseg``; a shorter record is
         analysed in one segment, :func:`~trussnb.method.modal_id.segment_length`).
-    method : {"robust", "classic"}
+    method : {"robust", "classic", "ssi"}
         The estimator of :func:`~trussnb.method.modal_id.identify_modes`.
     components : tuple of str
         Displacement components stacked into the channels, "z" among them.
@@ -71,7 +71,7 @@ class Estimator:
             Sampling rate [Hz].
         nperseg : int
             Welch segment length [samples].
-        method : {"robust", "classic"}
+        method : {"robust", "classic", "ssi"}
             The estimator.
         components : sequence of str
             Components stacked, "z" among them.
@@ -313,6 +313,13 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                "frames_dropped": clock["frames_dropped"], "frame_jitter_s": clock["jitter_s"],
                **({"conversion_note": disp.attrs["note"]}
                   if world.reference_optional and "note" in disp.attrs else {})})
+    if method == "ssi":          # SSI-cov's estimates beside FDD/EFDD (NaN: not found by SSI)
+        ds["frequency_ssi"] = (dims, [[e.frequency_ssi for e in r] for r in rec],
+                               cv.attrs("Hz", "SSI-cov natural frequency"))
+        ds["damping_ssi"] = (dims, [[e.damping_ssi for e in r] for r in rec],
+                             cv.attrs("1", "SSI-cov damping ratio"))
+        ds["mpc_ssi"] = (dims, [[e.mpc_ssi for e in r] for r in rec],
+                         cv.attrs("1", "modal phase collinearity of the SSI shape"))
     if any(u is not None for u in unc):
         ds = ds.merge(_uncertainty_dataset(unc, ds, n_boot))
         ds.attrs.update(ci_level=m.ci_level, bootstrap=n_boot,

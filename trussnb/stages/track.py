@@ -20,7 +20,7 @@ from trussnb.io import conventions as cv
 from trussnb.io.case import case_file, point_rois, read_points
 from trussnb.io.method_params import TrackingParams
 from trussnb.io.params import default_params, schema_defaults
-from trussnb.io.video import VideoReader, frame_timestamps
+from trussnb.io.video import VideoReader, frame_timestamps, reader_options
 from trussnb.method.ego_motion import compensate, estimate_camera_motion
 from trussnb.method.timing import frame_clock_report, to_frame_clock
 from trussnb.method.tracking import TrackingError, TrackingSettings, rotation_factor
@@ -147,20 +147,21 @@ def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Da
 
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
            allow_short: bool, stamps: bool = True, rois: dict | None = None,
-           fps: float | None = None, frames=None, channel: str | None = None) -> xr.Dataset:
+           fps: float | None = None, frames=None, channel: str | None = None,
+           search: int | None = None) -> xr.Dataset:
     """The tracker ``settings.detector`` names: KLT features (ME, HA; in the user's ROI
-    rectangles where given) or DIC subsets; on the frames' own stamps
+    rectangles where given) or DIC subsets (integer search ``search`` px; None: the
+    tracker's default); on the frames' own stamps
     (:func:`with_frame_stamps`) unless a rate or a frame range is given (the recording's
     reader options ``fps``, ``frames``, ``channel``: :class:`~trussnb.io.video.VideoReader`)."""
-    reader = {k: v for k, v in dict(fps=fps, frames=frames, channel=channel).items()
-              if v is not None}
+    reader = reader_options(fps, frames, channel)
     if settings.detector == "DIC":
         if rois:
             raise TrackingError("the DIC tracker matches square subsets of "
                                 "tracking.roi_size_px: it takes no ROI rectangles "
                                 "(the user's ROI file); use the KLT detector ME or HA")
         ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress,
-                           **reader)
+                           search=search, shape=settings.dic_shape, **reader)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
     else:
         ds = track_video(video, uv, labels, settings=settings, progress=progress,
@@ -544,7 +545,7 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
                       allow_short: bool = False, fixed: str | Path | None = None,
                       camera_model: str | None = None, readout_s: float = 0.0,
                       allow_lost: bool = False, fps: float | None = None, frames=None,
-                      channel: str | None = None) -> xr.Dataset:
+                      channel: str | None = None, search: int | None = None) -> xr.Dataset:
     """Track the points of a ``label,u,v`` CSV through a video of your own, in one call.
 
     Parameters
@@ -579,6 +580,10 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
         The frames tracked, e.g. ``"100:600"``.
     channel : {"grey", "r", "g", "b"}, optional
         A colour recording's luminance (default) or one channel.
+    search : int, optional
+        DIC only: the integer-pixel search's reach [px] where a subset's match fails
+        or it moves more than a pixel (default
+        :func:`~trussnb.method.dic.default_search` of the subset).
 
     Returns
     -------
@@ -618,14 +623,16 @@ def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path
     [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5]
     """
     pts = read_points(points_csv)
-    reader = {k: v for k, v in dict(fps=fps, frames=frames, channel=channel).items()
-              if v is not None}
+    reader = reader_options(fps, frames, channel)
     if settings is None:
         with VideoReader(video, **reader) as v:
             settings = tracking_settings(None, v.width)
     model = camera_model or schema_defaults("compensation")["camera_model"]
+    if search is not None and settings.detector != "DIC":
+        raise TrackingError(f"search is the DIC tracker's integer-pixel search; the "
+                            f"detector is {settings.detector!r}")
     ds = _track(video, pts.uv, pts.labels, settings, progress=progress, allow_short=allow_short,
-                **reader)
+                search=search, **reader)
     _refuse_lost(ds, allow_lost)
     if readout_s > 0:
         with VideoReader(video, **reader) as v:

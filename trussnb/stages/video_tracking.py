@@ -20,6 +20,8 @@ import numpy as np
 import xarray as xr
 
 from trussnb.io import conventions as cv
+from trussnb.io.method_params import TrackingParams
+from trussnb.io.params import default_params
 from trussnb.io.progress import bar as progress_bar
 from trussnb.io.video import VideoError, VideoReader
 from trussnb.method.tracking import TrackingError, TrackingSettings, track_frames
@@ -183,9 +185,11 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
         feature): a measurement there; ``feature_point`` (feature): the point whose
         ROI holds it; ``kept`` (feature); ``dropped_by`` (feature): '', 'lost',
         'static', 'rmse' or 'svd'; ``similarity`` (feature): Γ of Eq. 9 [1];
+        ``keyframe`` (feature): the frame it was detected in (0, or a re-detection's);
         ``reference_uv`` (point, axis) [px]: the ROI centres; ``displacement_px``
-        (time, point, axis) [px]: mean of the kept tracks relative to frame 0 (NaN,
-        with a warning, where a point has none); ``valid_fraction``, ``reseeds`` and
+        (time, point, axis) [px]: mean of the kept tracks relative to frame 0, the
+        re-detected features joined on their overlap (NaN, with a warning, where a
+        point has none); ``valid_fraction``, ``reseeds``, ``redetections`` and
         ``determined`` (point[, axis]); ``frame_status`` (time). Coordinate ``time``
         [s] from the frame rate; attributes ``video``, ``fps``, ``fps_source``,
         ``bit_depth``, ``frames_declared``, ``frames_decoded``, ``frames_skipped``
@@ -273,6 +277,11 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
     if low:
         warnings.warn(f"{len(low)} point(s) measured in fewer than 90 % of the frames: "
                       f"{', '.join(low)}", stacklevel=2)
+    again = [f"{lab} ({n}×)" for lab, n in zip(labels, t.redetections) if n]
+    if again:
+        warnings.warn(f"new features were detected for {len(again)} point(s) whose own were "
+                      f"lost: {', '.join(again)}; each join adds its offset's error, and a "
+                      f"chain of them can drift (tracking.redetect)", stacklevel=2)
     skipped = {w: int(np.sum(t.frame_status == w)) for w in ("blank", "repeated")}
     owner = t.feature_point
     time = np.arange(decoded) / reader.fps
@@ -290,6 +299,8 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
          "kept": ("feature", t.kept, cv.attrs("1", "used in the point's mean")),
          "dropped_by": ("feature", t.dropped_by, cv.attrs("1", "why it was dropped")),
          "similarity": ("feature", t.similarity, cv.attrs("1", "SVD similarity index (Eq. 9)")),
+         "keyframe": ("feature", t.keyframe, cv.attrs("1", "frame the feature was detected "
+                                                      "in and is tracked against")),
          "reference_uv": (("point", "axis"), pts, cv.attrs("px", "ROI centre (frame 0)")),
          "displacement_px": (("time", "point", "axis"), t.displacement,
                              cv.attrs("px", "mean displacement of the kept tracks")),
@@ -297,6 +308,8 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
                                                      "first in which the point is measured")),
          "reseeds": ("point", t.reseeds, cv.attrs("1", "features found again after frames "
                                                   "where they were lost")),
+         "redetections": ("point", t.redetections, cv.attrs("1", "times the point's features "
+                                                            "were detected anew")),
          "determined": (("point", "axis"), t.determined,
                         cv.attrs("1", "the ROI's texture determines the axis (an edge "
                                  "determines one)")),
@@ -319,7 +332,8 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
 def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
                   tol: float = 1e-5, progress: bool = True, search: int | None = None,
                   zncc_min: float = 0.9, min_subset: int = 11, fps: float | None = None,
-                  frames=None, channel: str | None = None) -> xr.Dataset:
+                  frames=None, channel: str | None = None, shape: str | None = None
+                  ) -> xr.Dataset:
     """Track points through a video by subset matching (DIC), always against frame 0.
 
     The frames are read at their full bit depth (``VideoReader(...,
@@ -360,14 +374,21 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
         The frames tracked, e.g. ``"100:600"`` (:class:`~trussnb.io.video.VideoReader`).
     channel : {"grey", "r", "g", "b"}, optional
         A colour recording's luminance (default) or one channel.
+    shape : {"affine", "translation"}, optional
+        The subsets' shape function (default the schema's ``tracking.dic_shape``).
 
     Returns
     -------
     xarray.Dataset
         ``displacement_px`` (time, point, axis) [px] of each point relative to
         frame 0 (NaN where a match failed); ``zncc``, ``iterations`` and
-        ``converged`` (time, point); ``reference_uv`` (point, axis) [px].
-        Attributes ``video``, ``fps``, ``subset``, ``search`` [px], ``tracker``.
+        ``converged`` (time, point); ``reference_uv`` (point, axis) [px];
+        ``std_error`` (point, axis) [px], each subset's predicted standard error
+        of a frame's displacement (its gradients and the noise its matches show);
+        ``periodic`` and ``twin_zncc`` (point): a texture that repeats within the
+        search's reach, named in a warning; ``weight`` (point) [1/px²], the
+        inverse variance (a tenth of it for a periodic subset). Attributes
+        ``video``, ``fps``, ``subset``, ``search`` [px], ``shape``, ``tracker``.
 
     Raises
     ------
@@ -383,9 +404,13 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
     -----
     UserWarning
         A subset was clipped by the frame's edge (naming the point and the
-        clipped size); a subset was lost in some frames (NaN there).
+        clipped size); a subset's texture is periodic; a subset was lost in some
+        frames (NaN there).
     """
     from trussnb.method.dic import default_search, match_subsets   # scipy: only for DIC
+
+    if shape is None:
+        shape = default_params(TrackingParams).dic_shape
 
     pts = np.asarray(points_uv, float).reshape(-1, 2)
     labels = [str(x) for x in labels]
@@ -400,7 +425,7 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
                            unit="frame", progress=progress, initial=1)
         m = match_subsets(_counted(first, stream, bar, None), pts, labels, subset=subset,
                           max_iter=max_iter, tol=tol, search=search, zncc_min=zncc_min,
-                          min_subset=min_subset)
+                          min_subset=min_subset, shape=shape)
         bar.close()
         fps = reader.fps
     time = np.arange(len(m.displacement)) / fps
@@ -410,10 +435,17 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
          "zncc": (("time", "point"), m.zncc, cv.attrs("1", "ZNCC of the match")),
          "iterations": (("time", "point"), m.iterations, cv.attrs("1", "IC-GN iterations")),
          "converged": (("time", "point"), m.converged, cv.attrs("1", "IC-GN converged")),
-         "reference_uv": (("point", "axis"), pts, cv.attrs("px", "point in frame 0"))},
+         "reference_uv": (("point", "axis"), pts, cv.attrs("px", "point in frame 0")),
+         "std_error": (("point", "axis"), m.std_error,
+                       cv.attrs("px", "predicted standard error of a frame's displacement")),
+         "periodic": ("point", m.periodic, cv.attrs("1", "the texture repeats within the "
+                                                   "search's reach")),
+         "twin_zncc": ("point", m.twin_zncc, cv.attrs("1", "ZNCC of the autocorrelation's "
+                                                     "highest secondary peak")),
+         "weight": ("point", m.weight, cv.attrs("1/px^2", "inverse-variance weight"))},
         coords={"time": ("time", time, cv.attrs("s", "time from the video's frame rate")),
                 "point": ("point", labels, cv.attrs("1", "tracked point")),
                 "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},
         attrs={"video": _name(video) if isinstance(video, np.ndarray) else str(video),
-               "fps": fps, "subset": subset, "search": search,
+               "fps": fps, "subset": subset, "search": search, "shape": shape,
                "tracker": "IC-GN ZNSSD"})

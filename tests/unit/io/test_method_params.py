@@ -50,7 +50,7 @@ def test_every_case_of_both_worlds_and_profiles_builds_every_class():
 def test_an_unknown_missing_mistyped_or_unlisted_value_is_refused():
     good = schema_defaults("tracking")
     with pytest.raises(MethodParamsError, match=r"unknown key tracking\.roi_px; tracking "
-                                                r"takes detector, fb_max_px"):
+                                                r"takes detector, dic_shape, fb_max_px"):
         TrackingParams.from_section({**good, "roi_px": 41})
     short = {k: v for k, v in good.items() if k != "levels"}
     with pytest.raises(MethodParamsError, match=r"^tracking lacks levels$"):

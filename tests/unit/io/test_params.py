@@ -82,3 +82,19 @@ def test_profile_overrides_in_case_file(pdir):
         fh.write("quick:\n  video:\n    width: 320\n")
     assert load_params("damage02", "quick", params_dir=pdir)["video.width"] == 320
     assert load_params("damage02", "full", params_dir=pdir)["video.width"] == 1920
+
+
+@pytest.mark.parametrize("value, ok", [(0, True), (5, False), (9, False), (10, True)])
+def test_a_bootstrap_of_one_to_nine_records_is_refused_where_it_is_read(pdir, value, ok):
+    """modal.bootstrap: 0 (none) or at least 10 records, as the bootstrap itself needs;
+    1-9 are refused when the parameters are read, not deep in stage 05."""
+    import re
+
+    text = (pdir / "defaults.yaml").read_text()
+    (pdir / "defaults.yaml").write_text(re.sub(r"(?m)^(  bootstrap:) *\d+", rf"\g<1> {value}",
+                                               text, count=1))
+    if ok:
+        load_params("undamaged", params_dir=pdir)
+    else:
+        with pytest.raises(ParamsError, match=r"modal.bootstrap.*0 or 10 <= int value"):
+            load_params("undamaged", params_dir=pdir)

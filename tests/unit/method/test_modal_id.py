@@ -196,7 +196,7 @@ def test_bad_records():
         fdd(y, FS)
     y = np.random.default_rng(3).normal(size=(1000, 4))
     with pytest.raises(ModalIDError, match="method"):
-        identify_modes(y, FS, [(5, 10)], method="ssi")
+        identify_modes(y, FS, [(5, 10)], method="lscf")
     with pytest.raises(ModalIDError, match="reference shape has 3 entries"):
         identify_modes(y, FS, [(5, 10)], reference_shapes=[np.ones(3)])
     with pytest.raises(ModalIDError, match="1 bands but 2"):

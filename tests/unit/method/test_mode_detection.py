@@ -167,8 +167,9 @@ def test_multi_setup_bad_input():
 
 
 def test_one_mode_whose_efdd_fails_does_not_lose_the_others(monkeypatch):
-    """EFDD raising on one found mode: that mode keeps its FDD line (EFDD NaN, a
-    warning), the others are fitted."""
+    """EFDD raising on one found mode: that mode is not reported (a mode needs a finite
+    damping fit: issue 31, the drift line reported with NaN damping), with warnings
+    naming it; the others are fitted."""
     import trussnb.method.modal_id as mid
 
     case = _six_modes()
@@ -180,11 +181,17 @@ def test_one_mode_whose_efdd_fails_does_not_lose_the_others(monkeypatch):
             raise ModalIDError("the SDOF correlation function has too few zero crossings")
         return real(f, s, u, k, fs, **kw)
     monkeypatch.setattr(mid, "efdd", flaky)
-    with pytest.warns(UserWarning, match="EFDD failed"):
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
         modes = identify_modes(y, FS, nperseg=NPERSEG)
-    bad = [m for m in modes if np.isnan(m.frequency_efdd)]
-    assert len(bad) == 1 and abs(bad[0].frequency_fdd - 8.5) < 0.2
-    assert sum(np.isfinite(m.frequency_efdd) for m in modes) == len(modes) - 1
+    text = [str(w.message) for w in rec]
+    assert any("EFDD failed" in t for t in text)
+    assert any("not taken as modes" in t and "8.49" in t for t in text)
+    assert not any(abs(m.frequency_fdd - 8.5) < 0.2 for m in modes)
+    assert all(np.isfinite(m.frequency_efdd) for m in modes)
+    truth = sorted(case.frequencies[np.abs(case.frequencies - 8.5) >= 0.2])
+    assert len(modes) == len(truth)
+    np.testing.assert_allclose([m.frequency_efdd for m in modes], truth, rtol=0.01)
 
 
 # ----- one channel: automatic picking refused, bands allowed --------------------------------

@@ -287,3 +287,87 @@ def test_a_horizontal_edge_gives_v_and_marks_u(tmp_path):
     assert ds.valid_fraction.values[0] >= 0.95
     assert np.sqrt(np.nanmean((v - (dv - dv[0])) ** 2)) < 0.01
     assert du.std() > 1.0                          # (the motion along the edge was large)
+
+
+def _swapped_texture_frames(n=120, seed=5):
+    """A texture moving by a known motion whose left half is replaced by another at
+    frame 40 and its right half at frame 80 (the object's look changes, its motion
+    does not): every feature of frame 0 is dead by frame 80."""
+    rng = np.random.default_rng(seed)
+    N = 128
+    A, B = _texture((N, N), seed + 1), _texture((N, N), seed + 2)
+    AB = ndimage.gaussian_filter(np.where(np.arange(N)[None, :] < N // 2, B, A), 0.7)
+    t = np.arange(n)
+    d = np.c_[1.5 * np.sin(2 * np.pi * t / 40), 1.0 * np.sin(2 * np.pi * t / 30)]
+    frames = []
+    for k in range(n):
+        img = _fourier_shift(A if k < 40 else AB if k < 80 else B, *d[k])
+        img = img + rng.normal(0.0, 1.0, img.shape)
+        frames.append(np.clip(np.rint(img), 0, 255).astype(np.uint8)[24:104, 24:104])
+    return frames, d - d[0]
+
+
+def test_features_detected_anew_where_the_texture_changes():
+    """Re-detection (tracking.redetect): the point stays measured through both changes
+    (without it, NaN after frame 80), and the joins add no step: the error stays
+    below 0.02 px (a twentieth of the forward–backward limit that bounds a kept
+    feature's error; before the first change it is 0.005 px)."""
+    from trussnb.method.tracking import track_frames
+    frames, truth = _swapped_texture_frames()
+    s = tracking_settings(None, 1920, roi_size=41, max_features=60)
+    on = track_frames(frames, [[40.0, 40.0]], ["P"], settings=s)
+    off = track_frames(frames, [[40.0, 40.0]], ["P"],
+                       settings=tracking_settings(None, 1920, roi_size=41, max_features=60,
+                                                  redetect=False))
+    assert off.valid_fraction[0] < 0.7 and np.isnan(off.displacement[85:, 0]).all()
+    assert on.valid_fraction[0] >= 0.95 and on.redetections[0] >= 2
+    assert set(np.unique(on.keyframe)) >= {0}
+    err = on.displacement[1:, 0] - truth[1:]
+    assert np.sqrt(np.mean(err ** 2, axis=0)).max() < 0.02, np.sqrt(np.mean(err ** 2, axis=0))
+    steps = [abs(err[k0:k0 + 10].mean(0) - err[k0 - 10:k0].mean(0)).max()
+             for k0 in np.unique(on.keyframe[on.keyframe > 0])]
+    assert max(steps) < 0.02, steps
+
+
+def test_a_redetection_is_joined_on_its_overlap_by_hand():
+    """filter_tracks on tracks made by hand: three features against frame 0 (one of them
+    2 px off in the frames after the new key frame, as a feature on a changed texture
+    can be while passing the forward–backward check) and four detected anew in frame
+    25, where their displacement starts at 0. Joined, the point's displacement is the
+    motion exactly."""
+    from trussnb.method.tracking import filter_tracks
+    n = 60
+    truth = np.c_[np.sin(np.arange(n) / 5.0), 0.5 * np.cos(np.arange(n) / 7.0)]
+    truth -= truth[0]
+    old = np.array([[10.0, 10.0], [14.0, 12.0], [11.0, 17.0]])
+    new = np.array([[30.0, 31.0], [33.0, 35.0], [36.0, 30.0], [31.0, 38.0]])
+    T = np.full((n, 7, 2), np.nan)
+    T[:30, :3] = old[None] + truth[:30, None]
+    T[26:30, 2] += 2.0                              # on the changed texture: off, still "valid"
+    T[25:, 3:] = new[None] + (truth[25:] - truth[25])[:, None]
+    valid = np.isfinite(T[:, :, 0])
+    s = tracking_settings(None, 1920, rmse_filter=False, svd_filter=False, static_filter=False)
+    _, _, disp = filter_tracks(T, np.zeros(7, int), valid, ["P"], s,
+                               keyframe=np.r_[0, 0, 0, 25, 25, 25, 25],
+                               last_frame=np.r_[29, 29, 29, 59, 59, 59, 59],
+                               replaced=np.r_[24, 24, 24, 59, 59, 59, 59])
+    np.testing.assert_allclose(disp[:, 0], truth, atol=1e-12)
+
+
+def test_redetection_changes_nothing_where_no_feature_is_lost():
+    """On a clean moving texture no point loses half its features: the result is the
+    same, bit for bit, with re-detection on and off (the synthetic worlds' numbers
+    stay)."""
+    from trussnb.method.tracking import track_frames
+    base = _texture((120, 140), 11)
+    t = np.arange(50) / 120
+    frames = [np.clip(np.rint(_fourier_shift(base, 0.7 * np.sin(2 * np.pi * 3 * x),
+                                             0.4 * np.cos(2 * np.pi * 5 * x))), 0, 255)
+              .astype(np.uint8) for x in t]
+    pts = [[50.0, 50.0], [90.0, 70.0]]
+    a = track_frames(frames, pts, ["A", "B"], settings=tracking_settings(None, 1920))
+    b = track_frames(frames, pts, ["A", "B"],
+                     settings=tracking_settings(None, 1920, redetect=False))
+    assert a.redetections.tolist() == [0, 0]
+    assert np.array_equal(a.displacement, b.displacement, equal_nan=True)
+    assert np.array_equal(a.track, b.track, equal_nan=True)

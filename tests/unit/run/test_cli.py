@@ -185,3 +185,48 @@ def test_a_dry_run_names_the_output_folder_and_says_a_set_run_shares_it(tmp_outp
     with pytest.raises(SystemExit):
         main(["main", "--help"])
     assert capsys.readouterr().out.startswith("usage: python -m trussnb main")
+
+
+def test_track_search_reaches_a_jump_the_default_search_does_not(tmp_path, capsys):
+    """`trussnb track --detector DIC --search PX`: jumps of 8-9 px to and fro on a fine
+    speckle are beyond the default search of a 21 px subset (5 px): matches fail;
+    with ``--search 10`` every frame is matched, on the known motion to 0.02 px. The
+    option is refused, with one line, for a KLT detector."""
+    import xarray as xr
+    from scipy import ndimage
+
+    from trussnb.io.video import VideoWriter
+
+    rng = np.random.default_rng(2)
+    F = np.fft.fft2(ndimage.gaussian_filter(rng.standard_normal((200, 260)), 1.2))
+    steps = np.array([0.0, 8.0, 0.0, 9.0, 1.0, 9.0])
+    frames = [np.real(np.fft.ifft2(ndimage.fourier_shift(F, (0.0, s))))[40:160, 20:200]
+              for s in steps]
+    lo, hi = min(f.min() for f in frames), max(f.max() for f in frames)
+    video = tmp_path / "jump.avi"
+    with VideoWriter(video, 50.0, (180, 120), codec="ffv1") as vw:
+        for f in frames:
+            vw.write(np.rint(255 * (f - lo) / (hi - lo)).astype(np.uint8))
+    pts = tmp_path / "p.csv"
+    pts.write_text("label,u,v\nA,60,60\n")
+
+    def run(*extra):
+        out = tmp_path / f"o{len(extra)}.nc"
+        rc = main(["track", str(video), str(pts), "--out", str(out), "--detector", "DIC",
+                   "--roi", "21", "--quiet", "--allow-lost", *extra])
+        return rc, out
+    rc, out = run()
+    d0 = xr.open_dataset(out).displacement_px.sel(point="A", axis="u").values if rc == 0 \
+        else None
+    assert rc != 0 or not np.allclose(d0, steps, atol=0.02)       # the default falls short
+    rc, out = run("--search", "10")
+    assert rc == 0
+    d = xr.open_dataset(out).displacement_px.sel(point="A").values
+    np.testing.assert_allclose(d[:, 0], steps, atol=0.02)
+    np.testing.assert_allclose(d[:, 1], 0.0, atol=0.02)
+    capsys.readouterr()
+    rc = main(["track", str(video), str(pts), "--out", str(tmp_path / "klt.nc"), "--search",
+               "10", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "search is the DIC tracker's" in err and err.count("\n") == 1
+    assert not (tmp_path / "klt.nc").exists()

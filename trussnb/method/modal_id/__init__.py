@@ -11,7 +11,7 @@ Beyond the bin, EFDD (Brincker, Ventura & Andersen 2001): the SDOF bell
 around the peak is taken back to the time domain by an inverse FFT and the
 SDOF correlation function gives the frequency and the damping.
 
-Two pickers and two EFDD variants are kept (``method`` of
+Two pickers and two EFDD variants are kept, and SSI beside them (``method`` of
 :func:`identify_modes`):
 
 ``"classic"``
@@ -56,6 +56,14 @@ Two pickers and two EFDD variants are kept (``method`` of
        (−0.7 % for V3, whose bell meets the Nyquist frequency and folds)
        and of the window.
 
+``"ssi"``
+    Covariance-driven stochastic subspace identification beside FDD/EFDD
+    (Peeters & De Roeck 1999; :func:`ssi_cov`, module ``_ssi``): the poles of
+    every model order, the stable physical ones clustered into modes. Without
+    bands its modes are reported (two modes one spectral line apart are two
+    clusters), each with its EFDD estimate as the cross-check; with bands each
+    band's robust pick carries the SSI estimate of the band's SSI mode.
+
 MAC (Pastor et al. 2012) and the correlation coefficient of Eq. 12.
 """
 from __future__ import annotations
@@ -68,6 +76,8 @@ from trussnb.method.modal_id._efdd import efdd, projected_spectrum, sdof_model_s
 from trussnb.method.modal_id._identify import METHODS, ModeEstimate, identify_modes
 from trussnb.method.modal_id._picking import pick_mode, pick_peak, tracked_spectrum
 from trussnb.method.modal_id._shapes import correlation_coefficient
+from trussnb.method.modal_id._ssi import (SSIMode, SSIPoles, SSIResult, cluster_modes,
+                                          ssi_cov, ssi_poles)
 from trussnb.method.modal_id._spectra import (MIN_SEGMENT, cross_spectral_matrix, fdd,
                                               segment_length, svd_spectrum, welch_csd)
 
@@ -75,4 +85,5 @@ __all__ = ["ModalIDError", "cross_spectral_matrix", "welch_csd", "fdd", "svd_spe
            "segment_length", "MIN_SEGMENT",
            "tracked_spectrum", "pick_peak", "pick_mode", "projected_spectrum",
            "sdof_model_spectrum", "efdd", "mac", "correlation_coefficient", "ModeEstimate",
-           "identify_modes", "METHODS"]
+           "identify_modes", "METHODS", "ssi_poles", "cluster_modes", "ssi_cov", "SSIPoles",
+           "SSIMode", "SSIResult"]
