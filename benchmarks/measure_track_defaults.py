@@ -32,7 +32,7 @@ from trussnb.stages.track import tracking_settings
 OLD = dict(roi_size=41, detector="ME", max_features=60, quality_level=0.01, min_distance=2.0,
            win_size=11, levels=2, fb_max_px=0.3, rmse_filter=True, rmse_two_sided=False,
            svd_filter=True, svd_min=0.95, static_filter=False, redetect=False,
-           dic_shape="affine")
+           dic_shape="affine", weighted=False)
 
 
 def main() -> None:

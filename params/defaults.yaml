@@ -107,6 +107,7 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   svd_min: 0.95
   static_filter: true   # drop features that do not move with their point (letterbox, background)
   redetect: true        # new features where a point lost most of its own, joined on the overlap
+  weighted: false       # inverse-variance weighted mean of a point's features (the plain mean: the paper's)
   dic_shape: translation   # DIC subsets translate (affine: 0.032 against 0.018 px on real textures, benchmarks/bench_textures.py)
   rotation_correction: false   # divide by Eq. 1's out-of-plane rotation factor
 

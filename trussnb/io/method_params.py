@@ -139,6 +139,7 @@ class TrackingParams(_SectionParams):
     static_filter: bool
     redetect: bool
     dic_shape: DicShape
+    weighted: bool
     rotation_correction: bool
 
 

@@ -309,6 +309,9 @@ SCHEMA: dict[str, Spec] = {
     "tracking.redetect": Spec("bool", "new features where a point has lost most of its "
                               "own (under half), in its last good frame, joined by an "
                               "offset fitted on the overlap"),
+    "tracking.weighted": Spec("bool", "a point's displacement the inverse-variance weighted "
+                              "mean of its features (their gradients and the video's noise) "
+                              "instead of the plain mean"),
     "tracking.dic_shape": Spec("str", "DIC's shape function: translation (u, v) or affine "
                                "(with the four gradients)", choices=DIC_SHAPES),
     "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "

@@ -39,7 +39,7 @@ from trussnb.io.method_params import DETECTORS, TrackingParams
 __all__ = ["TrackingSettings", "TrackingError", "FeatureTracks", "track_frames",
            "detect_features", "follow_features", "FollowedFeatures", "filter_tracks", "rmse_band_filter",
            "roi_rectangle", "roi_directions", "screen_frame", "EdgeTrack",
-           "svd_similarity", "rotation_factor"]
+           "svd_similarity", "rotation_factor", "lk_variance", "noise_level"]
 
 
 class TrackingError(ValueError):
@@ -91,6 +91,10 @@ class TrackingSettings:
         (:func:`follow_features`).
     dic_shape : {"affine", "translation"}
         With ``detector="DIC"``: the subsets' shape function (:mod:`trussnb.method.dic`).
+    weighted : bool
+        A point's displacement is the inverse-variance weighted mean of its kept
+        features (each feature's variance from its gradients and the video's noise:
+        :func:`lk_variance`, :func:`noise_level`) instead of the plain mean.
 
     Raises
     ------
@@ -114,6 +118,7 @@ class TrackingSettings:
     static_filter: bool
     redetect: bool
     dic_shape: str
+    weighted: bool
 
     def __post_init__(self):
         if self.detector not in DETECTORS:
@@ -153,7 +158,8 @@ class TrackingSettings:
                   fb_max_px=params.fb_max_px, rmse_filter=params.rmse_filter,
                   rmse_two_sided=params.rmse_two_sided, svd_filter=params.svd_filter,
                   svd_min=params.svd_min, static_filter=params.static_filter,
-                  redetect=params.redetect, dic_shape=params.dic_shape)
+                  redetect=params.redetect, dic_shape=params.dic_shape,
+                  weighted=params.weighted)
         return cls(**{**kw, **overrides})
 
 
@@ -499,6 +505,11 @@ class FeatureTracks:
         of a re-detection; :func:`follow_features`).
     redetections : ndarray of int, shape (point,)
         Times the point's features were detected anew.
+    standard_error : ndarray, shape (time, point, 2)
+        The displacement's predicted standard error [px] (from each feature's
+        gradients and ``noise_level``; :func:`filter_tracks`).
+    noise_level : float
+        The video's temporal noise σ [8-bit levels] (:func:`noise_level`).
     """
 
     track: np.ndarray
@@ -513,6 +524,8 @@ class FeatureTracks:
     reseeds: np.ndarray
     keyframe: np.ndarray
     redetections: np.ndarray
+    standard_error: np.ndarray
+    noise_level: float
 
     @property
     def kept(self) -> np.ndarray:
@@ -650,6 +663,11 @@ class FollowedFeatures:
     replaced : ndarray of int, shape (feature,)
         The last frame before its point's features were detected anew (the last
         frame: never).
+    variance : ndarray, shape (feature, 2)
+        Each feature's predicted variance of a frame's (u, v) [px²]
+        (:func:`lk_variance` with ``noise_level``).
+    noise_level : float
+        The video's temporal noise σ [8-bit levels] (:func:`noise_level`).
     """
 
     track: np.ndarray
@@ -662,6 +680,8 @@ class FollowedFeatures:
     keyframe: np.ndarray
     last_frame: np.ndarray
     replaced: np.ndarray
+    variance: np.ndarray
+    noise_level: float
 
 
 def _lk_step(ref: np.ndarray, frame: np.ndarray, p0: np.ndarray, last: np.ndarray,
@@ -771,6 +791,8 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
     until = np.full(n, _ALWAYS, int)                    # the last frame each is followed
     replaced = np.full(n, _ALWAYS, int)                 # ... and is its point's current one
     images = {0: ref}
+    gain = lk_variance(ref, base, s.win_size)           # (GᵀG)⁻¹ per feature
+    diffs = []                                          # frame differences, for the noise
     n_pts = 0 if pts is None else len(pts)
     current = np.zeros(n_pts, int)                      # key frame of each point's features
     n_start = np.bincount(own, minlength=n_pts) if n_pts else np.zeros(0, int)
@@ -780,7 +802,10 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
     history = collections.deque(maxlen=REPEAT_HISTORY)
 
     for t, frame in enumerate(frames, start=1):
+        last_good = prev
         why = screen_frame(frame, prev, history)
+        if not why and len(diffs) < NOISE_PAIRS:
+            diffs.append(_frame_difference(frame, last_good))
         if why != "repeated":                   # a hold's next frame: compared with the hold
             prev = frame
         status.append(why)
@@ -838,6 +863,7 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
                     q, qok = _lk_step(img, frame, np.ascontiguousarray(f.reshape(-1, 1, 2)),
                                       f, np.ones(len(f), bool), lk, s)
                 base = np.concatenate([base, f])
+                gain = np.concatenate([gain, lk_variance(img, f, s.win_size)])
                 last = np.concatenate([last, np.where(qok[:, None], q, f)])
                 was_valid = np.concatenate([was_valid, qok])
                 reseeds = np.concatenate([reseeds, np.zeros(len(f), int)])
@@ -865,11 +891,86 @@ def follow_features(ref: np.ndarray, frames, p0: np.ndarray, settings: TrackingS
     ok_all[keyframe, np.arange(F)] = True
     last_frame = np.minimum(until, T - 1)
     replaced = np.minimum(replaced, T - 1)
+    sigma = noise_level(diffs)
     return FollowedFeatures(
         track=track, valid=ok_all, frame_status=np.asarray(status, str), reseeds=reseeds,
         edge_shift=np.stack(shift).reshape(T, len(edges)),
         edge_valid=np.stack(shift_ok).reshape(T, len(edges)), feature_point=own,
-        keyframe=keyframe, last_frame=last_frame, replaced=replaced)
+        keyframe=keyframe, last_frame=last_frame, replaced=replaced,
+        variance=2.0 * sigma ** 2 * gain, noise_level=sigma)
+
+
+def lk_variance(image: np.ndarray, points: np.ndarray, win: int) -> np.ndarray:
+    """Each feature's (GᵀG)⁻¹ diagonal: its LK displacement's variance per unit noise.
+
+    Lucas–Kanade solves G d = b with G = Σ ∇I ∇Iᵀ over the ``win`` × ``win``
+    window (the image gradient's structure tensor); with white noise of variance
+    σ² in each frame the residual's is 2σ² and cov(d) = 2σ² G⁻¹ (the Cramér–Rao
+    bound of a translation, e.g. Robinson & Milanfar 2004). Gradients by central
+    differences on the key frame.
+
+    Parameters
+    ----------
+    image : ndarray, shape (height, width)
+        The frame the features were detected in [levels].
+    points : ndarray, shape (feature, 2)
+        Feature positions [px] (u, v).
+    win : int
+        LK window [px].
+
+    Returns
+    -------
+    ndarray, shape (feature, 2)
+        diag(G⁻¹) for (u, v) [px² per level²]; inf where G is singular or the window
+        leaves the frame.
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    out = np.full((len(pts), 2), np.inf)
+    H, W = image.shape
+    h = int(win) // 2
+    for i, (u, v) in enumerate(pts):
+        c, r = int(round(u)), int(round(v))
+        if r - h - 1 < 0 or c - h - 1 < 0 or r + h + 2 > H or c + h + 2 > W:
+            continue
+        patch = np.asarray(image[r - h - 1:r + h + 2, c - h - 1:c + h + 2], np.float64)
+        gy, gx = np.gradient(patch)
+        gx, gy = gx[1:-1, 1:-1], gy[1:-1, 1:-1]
+        G = np.array([[np.sum(gx * gx), np.sum(gx * gy)], [np.sum(gx * gy), np.sum(gy * gy)]])
+        det = G[0, 0] * G[1, 1] - G[0, 1] ** 2
+        if det > 0:
+            out[i] = G[1, 1] / det, G[0, 0] / det
+    return out
+
+
+def _frame_difference(frame: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """Every 4th pixel's difference between two frames [levels] (for :func:`noise_level`)."""
+    return (np.asarray(frame[::4, ::4], np.float32)
+            - np.asarray(previous[::4, ::4], np.float32)).ravel()
+
+
+def noise_level(differences) -> float:
+    """The video's temporal noise σ [levels] from differences of consecutive frames.
+
+    σ = 1.4826 · median |Δ − median Δ| / √2 over the pixels of the first
+    :data:`NOISE_PAIRS` frame pairs: a static pixel's difference is the noise of two
+    frames; the pixels that move are fewer than half of a scene's and the median
+    ignores them. Not below the 8-bit quantisation's 1/√12 levels.
+
+    Parameters
+    ----------
+    differences : sequence of ndarray
+        Frame differences (:func:`_frame_difference`).
+
+    Returns
+    -------
+    float
+        σ [levels].
+    """
+    q = 1.0 / np.sqrt(12.0)
+    if not len(differences):
+        return q
+    d = np.concatenate(differences)
+    return max(q, float(1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2.0)))
 
 
 def _redetect(image: np.ndarray, centre, s: TrackingSettings, label: str) -> np.ndarray:
@@ -903,8 +1004,9 @@ def _fill(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
 def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, labels,
                   settings: TrackingSettings, *, determined: np.ndarray | None = None,
                   skipped: np.ndarray | None = None, keyframe: np.ndarray | None = None,
-                  last_frame: np.ndarray | None = None, replaced: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  last_frame: np.ndarray | None = None, replaced: np.ndarray | None = None,
+                  variance: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each point's displacement: the mean of its tracks that pass Eq. 6–9's filters.
 
     A point with :data:`MIN_WHOLE_FEATURES` features valid in every tracked frame uses
@@ -950,6 +1052,10 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     replaced : ndarray of int, shape (feature,), optional
         The last frame before its point's features were detected anew (default:
         ``last_frame``): a feature's valid share counts the frames up to it.
+    variance : ndarray, shape (feature, 2), optional
+        Each feature's predicted variance of a frame's (u, v) [px²]
+        (:class:`FollowedFeatures`): with ``settings.weighted`` the point's mean is
+        inverse-variance weighted, and the standard error is returned.
 
     Returns
     -------
@@ -960,6 +1066,9 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     displacement : ndarray, shape (time, point, 2)
         Mean of the kept tracks valid in each frame, relative to frame 0 [px] (NaN
         where none, and along an undetermined axis).
+    standard_error : ndarray, shape (time, point, 2)
+        Its predicted standard error [px] from ``variance`` (the weighted or the
+        plain mean's; NaN without ``variance``; the joins' offsets not included).
 
     Warns
     -----
@@ -982,10 +1091,13 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
     dropped = np.full(n_f, "", object)
     gamma = np.full(n_f, np.nan)
     disp = np.full((len(T), len(labels), 2), np.nan)
+    sem = np.full((len(T), len(labels), 2), np.nan)
+    var = None if variance is None else np.asarray(variance, float)
     for k, lab in enumerate(labels):
         mine = np.flatnonzero(owner == k)
         axes = determined[k]
         joined = np.full((len(T), 2), np.nan)
+        joined_se = np.full((len(T), 2), np.nan)
         offset, before = np.zeros(2), None           # the last key frame's offset, features
         for key in np.unique(keyframe[mine]):       # the point's features, key frame by key frame
             g = mine[keyframe[mine] == key]
@@ -993,8 +1105,8 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
             w = use[a:b + 1].copy()
             w[0] = False                             # the key frame itself is no measurement
             w[int(replaced[g].max()) - a + 1:] = False   # the share: while they were current
-            d = _point_mean(T[a:b + 1, g], valid[a:b + 1, g], w, axes, s, lab, g,
-                            dropped, gamma)
+            d, e = _point_mean(T[a:b + 1, g], valid[a:b + 1, g], w, axes, s, lab, g,
+                               dropped, gamma, None if var is None else var[g])
             if before is not None:                   # a re-detection: join it
                 offset = _join_offset(T, valid, before, a, d)
             before = (g, dropped[g] == "", a, offset)
@@ -1004,13 +1116,16 @@ def filter_tracks(track: np.ndarray, owner: np.ndarray, valid: np.ndarray, label
             if a:
                 later[0] = False                     # after its key frame it takes over
             joined[a:b + 1][later] = d[later] + offset
+            joined_se[a:b + 1][later] = e[later]
         if np.isfinite(joined).any():
             disp[:, k] = joined
             disp[:, k, ~axes] = np.nan
+            sem[:, k] = np.where(np.isfinite(joined), joined_se, np.nan)
+            sem[:, k, ~axes] = np.nan
         elif len(mine):
             warnings.warn(f"every track of point {lab} was lost or filtered out; its "
                           f"displacement is NaN", stacklevel=3)
-    return dropped.astype(str), gamma, disp
+    return dropped.astype(str), gamma, disp, sem
 
 
 def _join_offset(T: np.ndarray, valid: np.ndarray, before, a: int, d: np.ndarray | None
@@ -1043,11 +1158,13 @@ def _join_offset(T: np.ndarray, valid: np.ndarray, before, a: int, d: np.ndarray
 
 def _point_mean(T: np.ndarray, valid: np.ndarray, use: np.ndarray, axes: np.ndarray,
                 s: TrackingSettings, lab: str, g: np.ndarray, dropped: np.ndarray,
-                gamma: np.ndarray) -> np.ndarray | None:
+                gamma: np.ndarray, var: np.ndarray | None = None):
     """The filters and the mean of one point's features tracked against one key frame
-    (T (time, feature, 2) from it, frame 0 of T the key frame): (time, 2) relative to
-    it, or None when nothing is kept. Writes the features' ``dropped`` and ``gamma``
-    (indices ``g``)."""
+    (T (time, feature, 2) from it, frame 0 of T the key frame): ((time, 2) relative to
+    it, its standard error (time, 2) [px]), or None when nothing is kept. With
+    ``settings.weighted`` and the features' variances ``var`` (feature, 2) the mean is
+    inverse-variance weighted. Writes the features' ``dropped`` and ``gamma`` (indices
+    ``g``)."""
     tracked = max(1, int(use.sum()))
     share = valid[use].sum(0) / tracked if use.any() else np.ones(T.shape[1])
     whole = share >= 1.0
@@ -1086,14 +1203,30 @@ def _point_mean(T: np.ndarray, valid: np.ndarray, use: np.ndarray, axes: np.ndar
                               f"SVD filter (Eq. 8–9) is not applied to it", stacklevel=4)
         idx, ok = idx[keep], ok[:, keep]
     if not len(idx):
-        return None
+        return None, None
     d = T[:, idx] - T[0, idx]
+    se = np.full((len(T), 2), np.nan)
+    v = None if var is None else var[idx]
+    w = None if v is None or not s.weighted else np.where(np.isfinite(v), 1.0 / v, 0.0)
+    if w is not None and (w.sum(0) > 0).all():         # inverse-variance weighted
+        W = np.where(ok[:, :, None], w[None], 0.0)
+        sw = W.sum(1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(sw > 0, np.sum(W * np.where(ok[:, :, None], d, 0.0), 1) / sw,
+                            np.nan)
+            se = np.where(sw > 0, 1.0 / np.sqrt(sw), np.nan)
+        return mean, se
+    if v is not None:                                   # the plain mean's standard error
+        n_v = np.maximum(ok.sum(1), 1)[:, None]
+        with np.errstate(invalid="ignore"):
+            se = np.sqrt(np.sum(np.where(ok[:, :, None], v[None], 0.0), 1)) / n_v
+        se[ok.sum(1) == 0] = np.nan
     if ok.all():
-        return np.mean(d, axis=1)
+        return np.mean(d, axis=1), se
     n_ok = ok.sum(1)
     tot = np.where(ok[:, :, None], d, 0.0).sum(1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n_ok[:, None] > 0, tot / n_ok[:, None], np.nan)
+        return np.where(n_ok[:, None] > 0, tot / n_ok[:, None], np.nan), se
 
 
 class EdgeTrack:
@@ -1215,6 +1348,8 @@ class EdgeTrack:
 REDETECT_SHARE = 0.5
 REJOIN_OVERLAP = 5
 _ALWAYS = np.iinfo(np.int64).max
+#: Frame pairs whose differences measure the video's noise (:func:`noise_level`).
+NOISE_PAIRS = 30
 #: Pyramid levels added for a feature LK lost in a frame (tried again from its last
 #: valid position): a jump of the structure or the camera beyond the pyramid's reach.
 DEEPER_LEVELS = 2
@@ -1274,7 +1409,7 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     >>> s = TrackingSettings(roi_size=21, detector="ME", max_features=20,
     ...     quality_level=0.01, min_distance=3, win_size=15, levels=2, fb_max_px=0.5,
     ...     rmse_filter=False, rmse_two_sided=False, svd_filter=False, svd_min=0.0,
-    ...     static_filter=False, redetect=True, dic_shape="translation")
+    ...     static_filter=False, redetect=True, dic_shape="translation", weighted=False)
     >>> t = track_frames([a, b.round().astype(np.uint8)], [[30, 30]], ["P"], settings=s)
     >>> np.round(t.displacement[1, 0], 1)
     array([ 1.5, -0.5])
@@ -1297,13 +1432,16 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     f = follow_features(ref, frames, p0, s, edges=edges, owner=owner, points_uv=pts,
                         labels=labels)
     owner = f.feature_point
-    dropped, gamma, disp = filter_tracks(f.track, owner, f.valid, labels, s,
-                                         determined=determined, skipped=f.frame_status != "",
-                                         keyframe=f.keyframe, last_frame=f.last_frame,
-                                         replaced=f.replaced)
+    dropped, gamma, disp, se = filter_tracks(
+        f.track, owner, f.valid, labels, s, determined=determined,
+        skipped=f.frame_status != "", keyframe=f.keyframe, last_frame=f.last_frame,
+        replaced=f.replaced, variance=f.variance)
     for j, (k, e) in enumerate(zip(edge_pts, edges)):
         disp[:, k] = np.nan
         disp[:, k, e.axis] = np.where(f.edge_valid[:, j], f.edge_shift[:, j], np.nan)
+        se[:, k] = np.nan                   # one-direction LK: 2σ² / Σ ∂T²
+        se[:, k, e.axis] = np.where(f.edge_valid[:, j], np.sqrt(
+            2.0 * f.noise_level ** 2 / e.H) if e.H > 0 else np.nan, np.nan)
     n = len(labels)
     per_point = np.bincount(owner, weights=f.reseeds, minlength=n).astype(int) \
         if len(owner) else np.zeros(n, int)
@@ -1313,4 +1451,5 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
                          dropped_by=dropped, similarity=gamma, displacement=disp,
                          reference_uv=pts, frame_status=f.frame_status,
                          determined=determined, reseeds=per_point, keyframe=f.keyframe,
-                         redetections=redetections)
+                         redetections=redetections, standard_error=se,
+                         noise_level=f.noise_level)

@@ -189,11 +189,12 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
         ``reference_uv`` (point, axis) [px]: the ROI centres; ``displacement_px``
         (time, point, axis) [px]: mean of the kept tracks relative to frame 0, the
         re-detected features joined on their overlap (NaN, with a warning, where a
-        point has none); ``valid_fraction``, ``reseeds``, ``redetections`` and
+        point has none); ``displacement_se`` (time, point, axis) [px], its predicted
+        standard error; ``valid_fraction``, ``reseeds``, ``redetections`` and
         ``determined`` (point[, axis]); ``frame_status`` (time). Coordinate ``time``
         [s] from the frame rate; attributes ``video``, ``fps``, ``fps_source``,
-        ``bit_depth``, ``frames_declared``, ``frames_decoded``, ``frames_skipped``
-        and ``tracking_settings``.
+        ``bit_depth``, ``frames_declared``, ``frames_decoded``, ``frames_skipped``,
+        ``noise_level`` [levels] and ``tracking_settings``.
 
     Raises
     ------
@@ -304,6 +305,9 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
          "reference_uv": (("point", "axis"), pts, cv.attrs("px", "ROI centre (frame 0)")),
          "displacement_px": (("time", "point", "axis"), t.displacement,
                              cv.attrs("px", "mean displacement of the kept tracks")),
+         "displacement_se": (("time", "point", "axis"), t.standard_error,
+                             cv.attrs("px", "predicted standard error of the displacement "
+                                      "(the features' gradients and the video's noise)")),
          "valid_fraction": ("point", share, cv.attrs("1", "share of the frames after the "
                                                      "first in which the point is measured")),
          "reseeds": ("point", t.reseeds, cv.attrs("1", "features found again after frames "
@@ -323,6 +327,7 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
                "bit_depth": int(reader.bit_depth), "frames_declared": reader.n_frames,
                "frames_decoded": decoded, "frames_skipped_blank": skipped["blank"],
                "frames_skipped_repeated": skipped["repeated"],
+               "noise_level": float(t.noise_level),
                "tracking_settings": json.dumps(asdict(s)),
                **({"klt_levels": [levels[0], levels[1]]} if levels else {}),
                **({"rois": json.dumps({k: [float(x) for x in v] for k, v in rois.items()})}

@@ -347,7 +347,7 @@ def test_a_redetection_is_joined_on_its_overlap_by_hand():
     T[25:, 3:] = new[None] + (truth[25:] - truth[25])[:, None]
     valid = np.isfinite(T[:, :, 0])
     s = tracking_settings(None, 1920, rmse_filter=False, svd_filter=False, static_filter=False)
-    _, _, disp = filter_tracks(T, np.zeros(7, int), valid, ["P"], s,
+    _, _, disp, _ = filter_tracks(T, np.zeros(7, int), valid, ["P"], s,
                                keyframe=np.r_[0, 0, 0, 25, 25, 25, 25],
                                last_frame=np.r_[29, 29, 29, 59, 59, 59, 59],
                                replaced=np.r_[24, 24, 24, 59, 59, 59, 59])
@@ -371,3 +371,54 @@ def test_redetection_changes_nothing_where_no_feature_is_lost():
     assert a.redetections.tolist() == [0, 0]
     assert np.array_equal(a.displacement, b.displacement, equal_nan=True)
     assert np.array_equal(a.track, b.track, equal_nan=True)
+
+
+def test_noise_level_and_lk_variance_against_their_analytic_values():
+    """The video's noise from frame differences: white noise of σ = 2 levels on a
+    static texture is measured as 2 (within 5 %; 8-bit rounding adds 1/12 level²).
+    A feature's variance per unit noise at the centre of a bowl a(u − u₀)² + b(v − v₀)²
+    (gradients 2a(u − u₀), 2b(v − v₀), exact by central differences; no cross term
+    over a symmetric window) is 1 / (4a² · 11 · Σk²) for u over an 11 × 11 window,
+    k = −5 … 5, and the same with b for v."""
+    from trussnb.method.tracking import _frame_difference, lk_variance, noise_level
+    rng = np.random.default_rng(4)
+    base = _texture((200, 240), 9)
+    frames = [np.clip(np.rint(base + rng.normal(0, 2.0, base.shape)), 0, 255) for _ in range(6)]
+    sigma = noise_level([_frame_difference(b, a) for a, b in zip(frames, frames[1:])])
+    assert sigma == pytest.approx(np.sqrt(4.0 + 1 / 12), rel=0.05)
+    yy, xx = np.mgrid[0:60, 0:60]
+    a, b = 0.5, 0.2
+    bowl = a * (xx - 30.0) ** 2 + b * (yy - 30.0) ** 2
+    var = lk_variance(bowl, np.array([[30.0, 30.0]]), 11)
+    k2 = 11 * np.sum(np.arange(-5, 6) ** 2)
+    np.testing.assert_allclose(var[0], [1 / (4 * a * a * k2), 1 / (4 * b * b * k2)], rtol=1e-9)
+
+
+def test_the_inverse_variance_mean_beats_the_plain_mean_where_features_differ():
+    """A ROI whose left half has ten times the contrast of its right half, noise σ 3
+    levels: weighting each feature by its predicted inverse variance (tracking.weighted)
+    lowers the point's error against the known motion (pooled over three seeds and
+    both axes, by more than 10 %), and its predicted standard error is smaller than
+    the plain mean's."""
+    from trussnb.method.tracking import track_frames
+    plain, weighted, se = [], [], {}
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        tex = ndimage.gaussian_filter(rng.normal(size=(96, 96)), 1.5)
+        tex /= tex.std()
+        contrast = np.where(np.arange(96)[None, :] < 48, 60.0, 6.0)
+        t = np.arange(80)
+        d = np.c_[0.6 * np.sin(2 * np.pi * t / 23), 0.4 * np.sin(2 * np.pi * t / 17)]
+        frames = [np.clip(np.rint(128 + contrast * _fourier_shift(tex, *d[k])
+                                  + rng.normal(0, 3.0, (96, 96))), 0, 255).astype(np.uint8)
+                  for k in range(len(t))]
+        for w, out in ((False, plain), (True, weighted)):
+            s = tracking_settings(None, 1920, roi_size=61, max_features=80, quality_level=0.001,
+                                  weighted=w, rmse_filter=False, svd_filter=False)
+            r = track_frames(frames, [[48.0, 48.0]], ["P"], settings=s)
+            out.append(r.displacement[1:, 0] - (d[1:] - d[0]))
+            se[w] = np.median(r.standard_error[1:, 0])
+            assert r.noise_level == pytest.approx(3.0, rel=0.1)
+    rms = lambda e: np.sqrt(np.mean(np.concatenate(e) ** 2))  # noqa: E731
+    assert rms(weighted) < 0.9 * rms(plain), (rms(weighted), rms(plain))
+    assert se[True] < se[False]
