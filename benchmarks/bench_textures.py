@@ -47,8 +47,9 @@ schema's pixel sizes are for, :func:`trussnb.stages.track.tracking_settings`
 of 1920: 41 px ROI and subset, 11 px LK window, 2 levels), on these small
 frames:
 
-* **DIC stage** — :func:`trussnb.stages.video_tracking.track_subsets` as the
-  stage calls it today (41 px subsets, the affine shape function);
+* **DIC affine** — :func:`trussnb.stages.video_tracking.track_subsets` with
+  ``shape="affine"`` (41 px subsets, the first-order warp: the stage's tracker
+  before ``tracking.dic_shape``, whose default is now the translation);
 * **DIC** — :func:`trussnb.method.dic.match_subsets` with
   ``shape=TRACK_SHAPE`` ("translation", recommended for the stage) on the same
   frames read the way ``track_subsets`` reads them (``VideoReader(...,
@@ -165,20 +166,21 @@ def run_role(root: Path, seeds, n: int, s, mbps: float) -> dict:
     """Track every texture of every seed: per texture, the errors of DIC and KLT."""
     out = {}
     for name in TEXTURES:
-        rec = {"DIC stage": [], "DIC": [], "KLT": [], "periodic": 0, "subsets": 0}
+        rec = {"DIC affine": [], "DIC": [], "KLT": [], "periodic": 0, "subsets": 0}
         for seed in seeds:
             path = root / f"{name}_{seed}.mp4"
             pts, truth = make_video(path, name, seed, n, mbps)
             labels = [f"{name}{seed}_{k}" for k in range(len(pts))]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                dd = track_subsets(path, pts, labels, subset=s.roi_size, progress=False)
+                dd = track_subsets(path, pts, labels, subset=s.roi_size, progress=False,
+                                   shape="affine")
                 with VideoReader(path, dtype="float32") as r:
                     dm = match_subsets(iter(r), pts, labels, subset=s.roi_size,
                                        shape=TRACK_SHAPE)
                 dk = track_video(path, pts, labels, settings=s, progress=False)
             k = min(len(truth), dd.sizes["time"], len(dm.displacement), dk.sizes["time"])
-            rec["DIC stage"].append(dd.displacement_px.values[:k] - truth[:k, None])
+            rec["DIC affine"].append(dd.displacement_px.values[:k] - truth[:k, None])
             rec["DIC"].append(dm.displacement[:k] - truth[:k, None])
             rec["KLT"].append(dk.displacement_px.values[:k] - truth[:k, None])
             rec["periodic"] += int(dm.periodic.sum())
@@ -195,14 +197,14 @@ def _stats(errs: list[np.ndarray]) -> tuple[float, float, float, int]:
             point, int(np.isnan(e).sum()))
 
 
-KINDS = ("DIC stage", "DIC", "KLT")
+KINDS = ("DIC affine", "DIC", "KLT")
 
 
 def report(role: str, seeds, res: dict) -> dict:
     """Print one role's table; return its overall numbers."""
     print(f"\n{role} seeds {', '.join(map(str, seeds))} (RMS, bias, pt [px]; DIC: "
-          f"shape={TRACK_SHAPE!r}; DIC stage: track_subsets today):")
-    print(f"  {'texture':10s} {'DIC stage':>9s} {'bias':>7s} {'pt':>7s} | {'DIC':>7s} "
+          f"shape={TRACK_SHAPE!r}; DIC affine: track_subsets, shape='affine'):")
+    print(f"  {'texture':10s} {'DIC affine':>9s} {'bias':>7s} {'pt':>7s} | {'DIC':>7s} "
           f"{'bias':>7s} {'pt':>7s} | {'KLT':>7s} {'bias':>7s} | DIC/KLT  periodic  lost")
     allv = {k: [] for k in KINDS}
     worst = {k: 0.0 for k in KINDS}
@@ -219,10 +221,10 @@ def report(role: str, seeds, res: dict) -> dict:
               f"{kr:7.4f} {kb:7.4f} | {dr / kr:7.2f}  {r['periodic']:2d} of {r['subsets']:2d}  "
               f"{dl}/{kl}{flag}")
     (sr, *_), (dr, *_), (kr, *_) = (_stats(allv[k]) for k in KINDS)
-    print(f"  {'overall':10s} {sr:9.4f} {worst['DIC stage']:7.4f} {worst_pt['DIC stage']:7.4f} | "
+    print(f"  {'overall':10s} {sr:9.4f} {worst['DIC affine']:7.4f} {worst_pt['DIC affine']:7.4f} | "
           f"{dr:7.4f} {worst['DIC']:7.4f} {worst_pt['DIC']:7.4f} | {kr:7.4f} "
           f"{worst['KLT']:7.4f} | {dr / kr:7.2f}  (bias, pt: the worst texture's)")
-    return {"stage": sr, "dic": dr, "klt": kr, "stage_bias": worst["DIC stage"],
+    return {"stage": sr, "dic": dr, "klt": kr, "stage_bias": worst["DIC affine"],
             "dic_bias": worst["DIC"], "klt_bias": worst["KLT"], "dic_pt": worst_pt["DIC"]}
 
 
@@ -257,7 +259,7 @@ def main() -> None:
               f"{t['dic_bias']:.4f} px (target <= 0.01: "
               f"{'met' if t['dic_bias'] <= 0.01 else 'missed'}; worst single point "
               f"{t['dic_pt']:.4f}); KLT {t['klt']:.4f} px RMS, worst bias {t['klt_bias']:.4f}; "
-              f"DIC / KLT {t['dic'] / t['klt']:.2f}; the stage's DIC today {t['stage']:.4f} px "
+              f"DIC / KLT {t['dic'] / t['klt']:.2f}; DIC affine {t['stage']:.4f} px "
               f"RMS, worst bias {t['stage_bias']:.4f}")
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from trussnb.io.method_params import DETECTORS
+from trussnb.io.method_params import DETECTORS, MODAL_METHODS
 from trussnb.io.params import CASES, ParamsError, load_params, parse_settings, schema_defaults
 
 __all__ = ["main", "build_parser"]
@@ -217,7 +217,7 @@ def _identify(args: argparse.Namespace) -> int:
 
     try:
         modal, files = identify_records(args.records, args.fs, args.bands, out=args.out,
-                                        nperseg=args.nperseg)
+                                        nperseg=args.nperseg, method=args.method)
     except (CaseError, ModalIDError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -234,11 +234,15 @@ def _identify(args: argparse.Namespace) -> int:
           f"{modal.attrs['fs']:g} Hz (Welch segments of {int(modal.attrs['nperseg'])}, "
           f"resolution {modal.attrs['fs'] / modal.attrs['nperseg']:.4g} Hz): "
           f"{modal.sizes['mode']} mode(s)")
-    print(f"{'mode':>4}  {'FDD [Hz]':>9}  {'EFDD [Hz]':>9}  {'damping [%]':>11}")
+    ssi = "frequency_ssi" in r
+    print(f"{'mode':>4}  {'FDD [Hz]':>9}  {'EFDD [Hz]':>9}  {'damping [%]':>11}"
+          + (f"  {'SSI [Hz]':>9}  {'SSI damping [%]':>15}" if ssi else ""))
     for m in r.mode.values:
         e = r.sel(mode=m)
         print(f"{int(m):>4}  {float(e.frequency_fdd):9.3f}  {float(e.frequency_efdd):9.3f}  "
-              f"{100 * float(e.damping_efdd):11.2f}")
+              f"{100 * float(e.damping_efdd):11.2f}"
+              + (f"  {float(e.frequency_ssi):9.3f}  {100 * float(e.damping_ssi):15.2f}"
+                 if ssi else ""))
     print("wrote " + ", ".join(str(files[k]) for k in ("csv", "uff", "nc", "png")))
     return 0
 
@@ -439,6 +443,10 @@ def build_parser(batch_name: str = "batch") -> argparse.ArgumentParser:
                    help="Welch segment length [samples] (resolution fs / nperseg; default "
                         "modal.nperseg of params/defaults.yaml; a shorter record is analysed "
                         "in one segment, with a warning)")
+    i.add_argument("--method", choices=MODAL_METHODS, default=None,
+                   help=f"estimator: FDD/EFDD (robust, classic) or SSI-cov with FDD/EFDD "
+                        f"beside it (ssi: close modes as two) (default "
+                        f"{schema_defaults('modal')['method']})")
     i.add_argument("--out", metavar="FOLDER", default=None,
                    help="folder written (default: <RECORDS>_modes beside the CSV)")
     i.set_defaults(func=_identify)

@@ -486,7 +486,8 @@ def _records_rate(rec: Records, fs: float | None) -> float:
 
 
 def identify_records(path, fs: float | None = None, bands=None, *, out=None,
-                     nperseg: int | None = None, write: bool = True):
+                     nperseg: int | None = None, write: bool = True,
+                     method: str | None = None):
     """The modes of records in a CSV: :func:`~trussnb.method.modal_id.identify_modes`,
     written as stage 05 writes a user case's.
 
@@ -514,6 +515,9 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
         (:func:`~trussnb.method.modal_id.segment_length`).
     write : bool, optional
         Write the files (False: only return the dataset).
+    method : {"robust", "classic", "ssi"}, optional
+        The estimator (default the schema's ``modal.method``): "ssi" finds the modes
+        as SSI-cov's clusters of stable poles, each with its FDD/EFDD cross-check.
 
     Returns
     -------
@@ -521,7 +525,9 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
         As stage 05's ``modal_id`` of a user case (one record, ``whole``):
         ``frequency_fdd``, ``frequency_efdd`` [Hz], ``damping_efdd``,
         ``singular_index``, ``shape`` (record, mode, point) with the channels as
-        points, and the singular values (frequency, singular).
+        points, and the singular values (frequency, singular); with ``method="ssi"``
+        also ``frequency_ssi`` [Hz], ``damping_ssi`` and ``mpc_ssi``. Attribute
+        ``method``.
     files : dict
         ``{"csv", "uff", "nc"}`` → path written (empty without ``write``).
 
@@ -548,12 +554,14 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
     n, n_ch = rec.data.shape
     if nperseg is None:
         nperseg = schema_defaults("modal")["nperseg"]
+    if method is None:
+        method = schema_defaults("modal")["method"]
     try:
         nperseg = segment_length(n, nperseg, fs=rate)
     except ModalIDError as exc:
         raise ModalIDError(f"{rec.path}: {exc}") from None
     y = rec.data
-    modes = identify_modes(y, rate, bands, nperseg=nperseg)
+    modes = identify_modes(y, rate, bands, nperseg=nperseg, method=method)
     if not modes:
         raise ModalIDError(f"{rec.path}: no mode found (the singular values have no peak of "
                            f"a coherent shape); a longer record or more channels may show one"
@@ -574,7 +582,14 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
          "shape": (("record", "mode", "point"), [[np.real(m.shape) for m in modes]],
                    cv.attrs("1", "mode shape at the channels (unit norm)")),
          "singular_values": (("frequency", "singular"), S[:, :n_sv],
-                             cv.attrs("m2/Hz", "singular values of the CSD matrix"))},
+                             cv.attrs("m2/Hz", "singular values of the CSD matrix")),
+         **({"frequency_ssi": (dims, [[m.frequency_ssi for m in modes]],
+                               cv.attrs("Hz", "SSI-cov natural frequency")),
+             "damping_ssi": (dims, [[m.damping_ssi for m in modes]],
+                             cv.attrs("1", "SSI-cov damping ratio")),
+             "mpc_ssi": (dims, [[m.mpc_ssi for m in modes]],
+                         cv.attrs("1", "modal phase collinearity of the SSI shape"))}
+            if method == "ssi" else {})},
         coords={"record": ("record", ["whole"], cv.attrs("1", "samples analysed")),
                 "n_samples": ("record", [n], cv.attrs("1", "samples in the record")),
                 "mode": ("mode", np.arange(1, len(modes) + 1),
@@ -587,7 +602,7 @@ def identify_records(path, fs: float | None = None, bands=None, *, out=None,
         attrs={"records": str(rec.path), "fs": rate, "nperseg": nperseg,
                "bands": "" if bands is None else ";".join(f"{float(a):g}:{float(b):g}"
                                                           for a, b in bands),
-               "conversion": "records", "method": "robust"})
+               "conversion": "records", "method": method})
     if not write:
         return modal, {}
     folder = Path(out) if out is not None else rec.path.with_name(f"{rec.path.stem}_modes")

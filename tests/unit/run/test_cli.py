@@ -230,3 +230,37 @@ def test_track_search_reaches_a_jump_the_default_search_does_not(tmp_path, capsy
     err = capsys.readouterr().err
     assert rc == 2 and "search is the DIC tracker's" in err and err.count("\n") == 1
     assert not (tmp_path / "klt.nc").exists()
+
+
+@pytest.mark.filterwarnings("ignore::trussnb.method.mode_detection.MergedModesWarning")
+def test_identify_method_ssi_reports_a_close_pair_as_two_modes(tmp_path, capsys):
+    """`identify --method ssi` on a deck's record with two modes 1.5 spectral lines
+    apart (2.000 and 2.146 Hz at fs 100 Hz, Welch 1024; 130 s) reports both, each
+    within 0.5 % of the truth, with SSI's columns printed and stored beside the
+    EFDD cross-check."""
+    from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+
+    fs, nperseg = 100.0, 1024
+    df = fs / nperseg
+    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
+    force = (2 * np.pi * f) ** 2
+    case = ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
+                     force / force.max(), 0.05)
+    y = modal_record(case, fs, 13_000, seed=501)
+    path = tmp_path / "deck.csv"
+    lines = [",".join(f"ch{k}" for k in range(y.shape[1]))]
+    lines += [",".join(f"{v:.6e}" for v in row) for row in y]
+    path.write_text("\n".join(lines) + "\n")
+    assert main(["identify", str(path), "--fs", "100", "--nperseg", "1024", "--method", "ssi",
+                 "--out", str(tmp_path / "ssi")]) == 0
+    text = capsys.readouterr().out
+    assert "SSI [Hz]" in text
+    from trussnb.io import conventions as cv
+    ssi = cv.open_dataset(tmp_path / "ssi" / "modes.nc")
+    assert ssi.attrs["method"] == "ssi"
+    got = ssi.frequency_ssi.values[0]
+    for truth in (2.0, 2.0 + 1.5 * df):
+        assert np.min(np.abs(got - truth)) / truth < 0.005, (truth, got)
+    efdd = ssi.frequency_efdd.values[0]
+    ok = np.isfinite(efdd)
+    assert np.all(np.abs(efdd[ok] - got[ok]) / got[ok] < 0.01)      # the cross-check agrees
