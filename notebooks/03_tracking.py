@@ -73,6 +73,26 @@ else:
     print('tracking.detector = DIC: one subset per sensor, no features to show')
 
 # %% [markdown]
+# ## Member masks
+# The tubes at each sensor's node, projected by stage 02's calibration (and its lens) from the structure (the SPEC truss, or the case's `structure.yaml`), shrunk by `tracking.mask_margin_px` and moved onto the first frame's tube edges (`tracking.mask_align_px`). With `tracking.member_mask` on, the KLT features are detected on them and the DIC subsets matched over them (ZNSSD over the mask); the yellow dots are the kept features.
+
+# %%
+from trussnb.stages.track import case_member_masks, case_structure, tracking_settings
+
+if case_structure(params) is None:
+    print('no structure with a tube section (a structure.yaml): no member masks')
+else:
+    masks = case_member_masks(params)
+    labels = [str(p) for p in ds.point.values]
+    centres = (ds.reference_uv_image if 'reference_uv_image' in ds else ds.reference_uv).values
+    kept = ({p: ds.track.values[0][(ds.feature_point.values == p) & ds.kept.values]
+             for p in labels} if 'track' in ds else None)
+    print(f"tracking.member_mask {params['tracking.member_mask']}; masks moved by "
+          f"{sum(abs(s).max() > 0 for s, _ in masks.shifts.values())} of {len(masks)} alignments")
+    plots.plot_member_masks(frame0, masks, centres, labels, features=kept,
+                            half_size=tracking_settings(params, frame0.shape[1]).roi_size // 2);
+
+# %% [markdown]
 # ## Three settings against the truth (Fig. 5c; evaluation only)
 # (1) the raw clicks with every feature, (2) the GA-refined points with every feature, (3) the refined points with the filtered features.
 

@@ -110,6 +110,9 @@ tracking:                # §2.2; sizes in px of a 1920-wide image (scaled to th
   weighted: false       # inverse-variance weighted mean of a point's features (the plain mean: the paper's)
   dic_shape: translation   # DIC subsets translate (affine: 0.032 against 0.018 px on real textures, benchmarks/bench_textures.py)
   rotation_correction: false   # divide by Eq. 1's out-of-plane rotation factor
+  member_mask: false     # features only on the tubes at each sensor's node (the calibration and the drawing)
+  mask_margin_px: 1.5    # the tubes' silhouettes shrunk by this (a pixel's half diagonal, the blur)
+  mask_align_px: 4.5     # the mask moved onto the first frame's tube edges by at most this
 
 compensation:            # measuring on a site; each switchable (the ablation)
   camera_motion: true    # with the case's fixed_points.csv (none: nothing is done)

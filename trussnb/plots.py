@@ -17,7 +17,7 @@ from trussnb.model.structure import Truss
 
 __all__ = ["plot_ablation", "plot_found_modes", "plot_truss", "plot_vertical_modes", "plot_frame_with_points",
            "plot_truth_midspan", "contact_sheet", "plot_refined_points", "plot_convergence",
-           "plot_roi_features", "plot_track_comparison", "plot_node_errors",
+           "plot_roi_features", "plot_member_masks", "plot_track_comparison", "plot_node_errors",
            "plot_psd_compare", "plot_mode_shapes", "plot_table3", "plot_correlation_heatmap",
            "plot_twin_comparison", "plot_record_convergence", "plot_realism", "plot_localisation",
            "plot_stabilisation", "SOURCE_COLOURS",
@@ -426,6 +426,77 @@ def plot_roi_features(frame: np.ndarray, tracking: xr.Dataset, point: str):
     ax.set_ylim(c[1] + 1.3 * half, c[1] - 1.3 * half)
     ax.legend(fontsize=LEGEND_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"ROI of {point}: {int((why == '').sum())} of {len(why)} features kept")
+    fig.tight_layout()
+    return fig
+
+
+def plot_member_masks(frame: np.ndarray, masks: dict, centres: np.ndarray, labels, *,
+                      half_size: int, features: dict | None = None, cols: int = 4):
+    """Each sensor's member mask over its window of the first frame (stage 03).
+
+    Parameters
+    ----------
+    frame : ndarray, shape (h, w)
+        The first frame (grey).
+    masks : dict
+        label → ndarray of bool, shape (h, w): the sensor's mask.
+    centres : ndarray, shape (point, 2)
+        The sensors [px] (u column, v row), the windows' centres.
+    labels : sequence of str
+        The sensors drawn, in order.
+    half_size : int
+        Half the window drawn around each sensor [px] (the ROI's: its square is
+        outlined).
+    features : dict, optional
+        label → ndarray (n, 2): features to mark [px] (e.g. the kept ones).
+    cols : int, optional
+        Panels per row.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per sensor: the frame, the mask's pixels tinted red and outlined,
+        the ROI in green, the features as yellow dots.
+    """
+    from matplotlib.colors import ListedColormap
+
+    n = len(labels)
+    rows = max(1, int(np.ceil(n / cols)))
+    fig, axes = plt.subplots(rows, cols, figsize=(2.4 * cols, 2.5 * rows), squeeze=False)
+    pad = int(np.ceil(0.3 * half_size)) + 1
+    tint = ListedColormap([(0, 0, 0, 0), (1.0, 0.1, 0.1, 0.45)])
+    for ax, lab, c in zip(axes.flat, labels, np.asarray(centres, float)):
+        cu, cv = int(round(c[0])), int(round(c[1]))
+        r = half_size + pad
+        u0, v0 = max(cu - r, 0), max(cv - r, 0)
+        u1, v1 = min(cu + r + 1, frame.shape[1]), min(cv + r + 1, frame.shape[0])
+        ext = (u0 - 0.5, u1 - 0.5, v1 - 0.5, v0 - 0.5)
+        ax.imshow(frame[v0:v1, u0:u1], cmap="gray", vmin=0, vmax=255, extent=ext,
+                  interpolation="nearest")
+        m = masks.get(lab)
+        if m is not None:
+            crop = np.asarray(m[v0:v1, u0:u1], bool)
+            ax.imshow(crop.astype(int), cmap=tint, vmin=0, vmax=1, extent=ext,
+                      interpolation="nearest")
+            if crop.any():
+                ax.contour(np.arange(u0, u1), np.arange(v0, v1), crop.astype(float), [0.5],
+                           colors="red", linewidths=0.8)
+            title = f"{lab}: {int(crop.sum())} px"
+        else:
+            title = f"{lab}: no mask"
+        if features is not None and lab in features and len(features[lab]):
+            xy = np.asarray(features[lab], float)
+            ax.scatter(xy[:, 0], xy[:, 1], s=9, c="yellow", edgecolors="k", linewidths=0.3)
+        ax.add_patch(plt.Rectangle((cu - half_size - 0.5, cv - half_size - 0.5),
+                                   2 * half_size + 1, 2 * half_size + 1, fill=False,
+                                   ec="lime", lw=0.9))
+        ax.set_xlim(ext[0], ext[1])
+        ax.set_ylim(ext[2], ext[3])
+        ax.set_title(title, fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
     fig.tight_layout()
     return fig
 
@@ -932,7 +1003,8 @@ def plot_found_modes(modal: xr.Dataset):
     ----------
     modal : xarray.Dataset
         A user case's ``modal_id`` (``singular_values`` (frequency, singular),
-        ``frequency_efdd`` and ``shape`` per record and mode).
+        ``frequency_efdd`` — or ``frequency_estimate``, the case's estimator's, where
+        stored — and ``shape`` per record and mode).
 
     Returns
     -------
@@ -947,7 +1019,8 @@ def plot_found_modes(modal: xr.Dataset):
     for j, c in zip(range(modal.sizes["singular"]), shades):
         a1.semilogy(f, sv[:, j], color=c, lw=1.0, label=f"s{j + 1}")
     a1.set_ylim(np.nanmin(sv[:, 0]) / 1e3, 3 * np.nanmax(sv[:, 0]))   # s1's range and below
-    for m, fe in zip(rec.mode.values, rec.frequency_efdd.values):
+    est = rec["frequency_estimate" if "frequency_estimate" in rec else "frequency_efdd"]
+    for m, fe in zip(rec.mode.values, est.values):
         a1.axvline(fe, color="k", lw=0.6, ls="--")
         a1.annotate(f"{int(m)}: {fe:.2f} Hz", (fe, a1.get_ylim()[1]), rotation=90, va="top",
                     ha="right", fontsize=8)

@@ -26,7 +26,7 @@ import numpy as np
 import xarray as xr
 
 __all__ = ["DIMS", "COMPONENTS", "attrs", "write_dataset", "open_dataset", "settings_of",
-           "ENGINE"]
+           "ENGINE", "modal_estimate"]
 
 ENGINE = "h5netcdf"
 
@@ -59,6 +59,39 @@ def attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
         ``{"units": units, "long_name": long_name, **extra}``.
     """
     return {"units": units, "long_name": long_name, **extra}
+
+
+def modal_estimate(modal: xr.Dataset, quantity: str = "frequency") -> xr.DataArray:
+    """A ``modal_id``'s estimate of each mode by the case's estimator (``modal.method``).
+
+    Stage 05 stores the FDD/EFDD estimates always (``frequency_efdd``,
+    ``damping_efdd``); with ``modal.method: ssi`` also SSI-cov's and the one the
+    case's estimator gives, ``frequency_estimate`` and ``damping_estimate``: SSI's
+    where SSI identified the mode, else EFDD's. This returns the latter where it is
+    stored, else the EFDD variable (the other methods' estimate, and a ``modal_id``
+    written before the variable existed).
+
+    Parameters
+    ----------
+    modal : xarray.Dataset
+        A ``modal_id`` (all records, or one selected).
+    quantity : {"frequency", "damping"}, optional
+        The estimate wanted.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``{quantity}_estimate`` if present, else ``{quantity}_efdd``.
+
+    Raises
+    ------
+    ValueError
+        ``quantity`` is neither "frequency" nor "damping".
+    """
+    if quantity not in ("frequency", "damping"):
+        raise ValueError(f"quantity must be 'frequency' or 'damping', got {quantity!r}")
+    key = f"{quantity}_estimate"
+    return modal[key] if key in modal.variables else modal[f"{quantity}_efdd"]
 
 
 def _jsonable(obj: Any) -> Any:

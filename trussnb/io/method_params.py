@@ -141,6 +141,9 @@ class TrackingParams(_SectionParams):
     dic_shape: DicShape
     weighted: bool
     rotation_correction: bool
+    member_mask: bool
+    mask_margin_px: float
+    mask_align_px: float
 
 
 @dataclass(frozen=True)

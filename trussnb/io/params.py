@@ -316,6 +316,16 @@ SCHEMA: dict[str, Spec] = {
                                "(with the four gradients)", choices=DIC_SHAPES),
     "tracking.rotation_correction": Spec("bool", "divide by Eq. 1's out-of-plane rotation "
                                          "factor (bottom/top sensor pairs)"),
+    "tracking.member_mask": Spec("bool", "restrict each sensor's features to its members' "
+                                 "pixels: the tubes at its node projected by the calibration "
+                                 "(the SPEC truss, or the case's structure.yaml)"),
+    "tracking.mask_margin_px": Spec("float", "the member mask's tube silhouettes shrunk by "
+                                    "this (no background pixel inside; negative: grown, "
+                                    "the edges kept)", -10.0, 20.0),
+    "tracking.mask_align_px": Spec("float", "each sensor's member mask moved onto the first "
+                                   "frame's tube edges, by at most this each way (the "
+                                   "calibration's and the as-built's error; 0: as "
+                                   "projected)", 0.0, 20.0),
     # measuring on a site (docs/site_measurement.md): each compensation switchable for the ablation
     "compensation.camera_motion": Spec("bool", "remove the camera's motion with the case's "
                                        "static scene points, when it has them"),

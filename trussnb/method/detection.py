@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from trussnb.io.conventions import modal_estimate
 from trussnb.method.modal_basics import sign_to
 
 __all__ = ["ModeSet", "ChangeTest", "detect_change", "relative_change"]
@@ -73,7 +74,10 @@ class ModeSet:
         Returns
         -------
         ModeSet
-            Its EFDD frequencies, shapes and bootstrap samples.
+            Its frequencies by the case's estimator (EFDD's, or with ``modal.method:
+            ssi`` SSI's where SSI found the mode:
+            :func:`trussnb.io.conventions.modal_estimate`, the estimate its bootstrap
+            samples are of), shapes and bootstrap samples.
 
         Raises
         ------
@@ -83,7 +87,7 @@ class ModeSet:
         r = ds.isel(record=-1) if record is None else ds.sel(record=record)
         if "frequency_boot" not in r:
             raise KeyError("this modal_id has no bootstrap samples (modal.bootstrap: 0)")
-        return cls(r.frequency_efdd.values, r.shape.values, r.frequency_boot.values,
+        return cls(modal_estimate(r).values, r.shape.values, r.frequency_boot.values,
                    r.shape_boot.values)
 
 

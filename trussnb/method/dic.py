@@ -93,6 +93,8 @@ PERIODIC_RADIUS = 2
 PERIODIC_WEIGHT = 0.1
 
 
+#: Fewest pixels a masked subset (:class:`ReferenceSubset`'s ``mask``) may hold.
+MIN_MASK_PIXELS = 25
 #: Smallest width and height [px] a subset clipped by the frame's edge may keep
 #: (:class:`ReferenceSubset`'s ``min_size``).
 MIN_CLIPPED_SUBSET = 11
@@ -163,6 +165,12 @@ class ReferenceSubset:
     shape : {"affine", "translation"}, optional
         The shape function IC-GN solves for (default "affine"; "translation":
         u and v only, the gradients held at those of the start).
+    mask : ndarray of bool, shape (H, W), optional
+        The frame's pixels the subset may use (e.g. the members',
+        :func:`trussnb.method.member_masks.sensor_masks`): ZNSSD, its mean, norm
+        and Gauss-Newton Hessian over the subset's pixels where it is True (the
+        ROI masks of DIC codes); the coarse search still takes the whole square.
+        At least :data:`MIN_MASK_PIXELS` of them.
 
     Attributes
     ----------
@@ -170,8 +178,13 @@ class ReferenceSubset:
         The subset centre (the rounded ``center``) [px].
     offset : ndarray, shape (2,)
         ``center`` (the point) minus the subset centre [px].
-    dx, dy : ndarray, shape (rows, columns)
-        The subset pixels' offsets from its centre [px].
+    dx, dy : ndarray, shape (rows, columns), or (pixels,) with a mask
+        The subset pixels' offsets from its centre [px] (with a mask: of the
+        masked pixels, in row order).
+    extent : tuple of int
+        The subset square's (lo_x, hi_x, lo_y, hi_y) offsets from its centre [px].
+    pixels : int
+        The pixels ZNSSD runs over.
     shape : (int, int)
         The subset's (rows, columns): (``size``, ``size``) unless clipped.
     clipped : bool
@@ -202,7 +215,7 @@ class ReferenceSubset:
 
     def __init__(self, image: np.ndarray, center, size: int, *,
                  min_size: int = MIN_CLIPPED_SUBSET, name: str | None = None,
-                 shape: str = "affine"):
+                 shape: str = "affine", mask: np.ndarray | None = None):
         who = "" if name is None else f"point {name}: "
         if shape not in SHAPES:
             raise DICError(f"{who}unknown shape function {shape!r}; choose one of "
@@ -242,6 +255,7 @@ class ReferenceSubset:
         self.dx, self.dy = np.meshgrid(np.arange(lo_x, hi_x + 1, dtype=float),
                                        np.arange(lo_y, hi_y + 1, dtype=float))
         self.shape = self.dx.shape
+        self.extent = (lo_x, hi_x, lo_y, hi_y)
         f = img[cv + lo_y:cv + hi_y + 1, cu + lo_x:cu + hi_x + 1]
         # the coarse search's template (ZNCC ignores the mean; OpenCV wants float32)
         self.template = np.ascontiguousarray(f, np.float32)
@@ -261,6 +275,13 @@ class ReferenceSubset:
                                                   prefilter=False)
         gx = (at(yy, xx + h) - at(yy, xx - h)) / (2 * h)
         gy = (at(yy + h, xx) - at(yy - h, xx)) / (2 * h)
+        if mask is not None:                    # ZNSSD over the mask's pixels only
+            sel = np.asarray(mask, bool)[cv + lo_y:cv + hi_y + 1, cu + lo_x:cu + hi_x + 1]
+            if sel.sum() < MIN_MASK_PIXELS:
+                raise DICError(f"{who}the subset {at_} holds {int(sel.sum())} pixels of its "
+                               f"mask, fewer than {MIN_MASK_PIXELS}")
+            f, gx, gy, self.dx, self.dy = (a[sel] for a in (f, gx, gy, self.dx, self.dy))
+        self.pixels = int(f.size)
         self.f = f - f.mean()
         self.f_norm = float(np.sqrt(np.sum(self.f ** 2)))
         if self.f_norm < 1e-6 * size:
@@ -438,8 +459,7 @@ def search_subset(ref: ReferenceSubset, frame: np.ndarray, p: np.ndarray,
     """
     radius = int(radius)
     H, W = frame.shape
-    lo_x, hi_x = int(ref.dx[0, 0]), int(ref.dx[0, -1])
-    lo_y, hi_y = int(ref.dy[0, 0]), int(ref.dy[-1, 0])
+    lo_x, hi_x, lo_y, hi_y = ref.extent
     cu, cv = int(ref.center[0]), int(ref.center[1])
     pu, pv = cu + int(round(p[0])), cv + int(round(p[3]))
     x0, x1 = max(pu + lo_x - radius, 0), min(pu + hi_x + radius + 1, W)
@@ -539,8 +559,7 @@ def subset_periodicity(ref: ReferenceSubset, image: np.ndarray, radius: int, *,
     radius = max(int(radius), 2)
     img = np.asarray(image)
     Hf, Wf = img.shape
-    lo_x, hi_x = int(ref.dx[0, 0]), int(ref.dx[0, -1])
-    lo_y, hi_y = int(ref.dy[0, 0]), int(ref.dy[-1, 0])
+    lo_x, hi_x, lo_y, hi_y = ref.extent
     cu, cv = int(ref.center[0]), int(ref.center[1])
     x0, x1 = max(cu + lo_x - radius, 0), min(cu + hi_x + radius + 1, Wf)
     y0, y1 = max(cv + lo_y - radius, 0), min(cv + hi_y + radius + 1, Hf)
@@ -698,8 +717,8 @@ def _match_in_frame(ref: ReferenceSubset, frame: np.ndarray, prev: np.ndarray, *
 
 def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
                   tol: float = 1e-5, search: int | None = None, zncc_min: float = 0.9,
-                  min_subset: int = MIN_CLIPPED_SUBSET, shape: str = "affine"
-                  ) -> SubsetTracks:
+                  min_subset: int = MIN_CLIPPED_SUBSET, shape: str = "affine",
+                  masks: dict | None = None) -> SubsetTracks:
     """Track points through grey frames by subset matching, always against frame 0.
 
     In each frame IC-GN starts from each subset's previous warp, and its match
@@ -755,6 +774,10 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         The shape function (default "affine", the first-order warp;
         "translation", :data:`TRACK_SHAPE`, is recommended for rigid motion:
         the module docstring says why).
+    masks : dict, optional
+        label → ndarray of bool, shape (height, width): a point's subset matched
+        over its mask's pixels only (:class:`ReferenceSubset`'s ``mask``); a point
+        without one takes its whole square.
 
     Returns
     -------
@@ -789,7 +812,8 @@ def match_subsets(frames, points_uv: np.ndarray, labels, *, subset: int, max_ite
         raise DICError(f"the frames must be grey, 2-D (height, width); frame 0 has shape "
                        f"{first.shape}")
     first = first.astype(float)
-    refs = [ReferenceSubset(first, c, subset, min_size=min_subset, name=label, shape=shape)
+    refs = [ReferenceSubset(first, c, subset, min_size=min_subset, name=label, shape=shape,
+                            mask=(masks or {}).get(label))
             for label, c in zip(labels, pts)]
     per = [subset_periodicity(ref, first, max(search, PERIODIC_RADIUS)) for ref in refs]
     twins = [f"{labels[k]} (a twin at ({q.twin_offset[0]:+.0f}, {q.twin_offset[1]:+.0f}) px, "

@@ -313,8 +313,10 @@ def roi_directions(ref: np.ndarray, rect) -> tuple[np.ndarray, float]:
     return np.zeros(2, bool), ratio
 
 
-def _detect(ref: np.ndarray, rect, s: TrackingSettings) -> np.ndarray:
-    """Features (n, 2) as (u, v) inside the rectangle ``rect`` = (u0, v0, u1, v1) [px]."""
+def _detect(ref: np.ndarray, rect, s: TrackingSettings, allowed: np.ndarray | None = None
+            ) -> np.ndarray:
+    """Features (n, 2) as (u, v) inside the rectangle ``rect`` = (u0, v0, u1, v1) [px]
+    (and, with ``allowed``, a boolean mask of the frame, on its True pixels only)."""
     H, W = ref.shape
     u0, v0, u1, v1 = rect
     # detect on the ROI with a 3 px border of context (the corner measure's
@@ -324,6 +326,8 @@ def _detect(ref: np.ndarray, rect, s: TrackingSettings) -> np.ndarray:
     crop = np.ascontiguousarray(ref[cv0:min(v1 + pad, H), cu0:min(u1 + pad, W)])
     mask = np.zeros_like(crop)
     mask[v0 - cv0:v1 - cv0, u0 - cu0:u1 - cu0] = 255
+    if allowed is not None:                       # a pixel mask (e.g. the members')
+        mask[~np.asarray(allowed, bool)[cv0:cv0 + mask.shape[0], cu0:cu0 + mask.shape[1]]] = 0
     pts = cv2.goodFeaturesToTrack(crop, s.max_features, s.quality_level, s.min_distance,
                                   mask=mask, blockSize=5, useHarrisDetector=s.detector == "HA",
                                   k=0.04)
@@ -332,7 +336,11 @@ def _detect(ref: np.ndarray, rect, s: TrackingSettings) -> np.ndarray:
     pts = pts.reshape(-1, 2) + np.float32([cu0, cv0])
     pts = cv2.cornerSubPix(ref, pts.reshape(-1, 1, 2).astype(np.float32), (3, 3), (-1, -1),
                            (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 0.001))
-    return pts.reshape(-1, 2)
+    pts = pts.reshape(-1, 2)
+    if allowed is not None and len(pts):          # refined off the mask: not its feature
+        r = np.clip(np.rint(pts).astype(int), 0, [W - 1, H - 1])
+        pts = pts[np.asarray(allowed, bool)[r[:, 1], r[:, 0]]]
+    return pts
 
 
 def screen_frame(frame: np.ndarray, previous: np.ndarray | None, history=None) -> str:
@@ -554,7 +562,7 @@ class FeatureTracks:
 
 
 def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: TrackingSettings,
-                    *, rois: dict | None = None
+                    *, rois: dict | None = None, masks: dict | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
     """Features in each point's ROI of the reference frame (§2.2's ME or HA detector).
 
@@ -574,6 +582,11 @@ def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: Tr
     rois : dict, optional
         label → (u0, v0, u1, v1) [px]: a point's own ROI rectangle instead of
         the ``settings.roi_size`` square.
+    masks : dict, optional
+        label → ndarray of bool, shape (height, width): a point's features only
+        where its mask is True, inside its ROI (e.g. the members' pixels,
+        :func:`trussnb.method.member_masks.sensor_masks`); a point without one
+        takes its whole ROI.
 
     Returns
     -------
@@ -603,7 +616,8 @@ def detect_features(ref: np.ndarray, points_uv: np.ndarray, labels, settings: Tr
         rect = roi_rectangle(c, settings, lab, ref.shape, (rois or {}).get(lab))
         ok, ratio = roi_directions(ref, rect)
         flat = ratio == 0.0 and not ok.any()      # no gradient at all: no feature either
-        f = _detect(ref, rect, settings) if ok.all() else np.zeros((0, 2), np.float32)
+        f = (_detect(ref, rect, settings, (masks or {}).get(lab)) if ok.all()
+             else np.zeros((0, 2), np.float32))
         if (ok.all() or flat) and len(f) == 0:
             warnings.warn(f"no feature found in the ROI of point {lab}; its displacement "
                           f"is NaN", stacklevel=3)
@@ -1360,7 +1374,7 @@ EDGE_MIN_ZNCC = 0.9
 
 
 def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSettings,
-                 rois: dict | None = None) -> FeatureTracks:
+                 rois: dict | None = None, masks: dict | None = None) -> FeatureTracks:
     """Track ROIs around ``points_uv`` through grey frames (§2.2, Eq. 6–9), on arrays.
 
     :func:`detect_features` in the first frame, :func:`follow_features` through
@@ -1381,6 +1395,9 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
         KLT and filter settings, in px of these frames.
     rois : dict, optional
         label → (u0, v0, u1, v1) [px]: a point's own ROI rectangle.
+    masks : dict, optional
+        label → ndarray of bool, shape (height, width): where a point's features may
+        be detected in its ROI (:func:`detect_features`).
 
     Returns
     -------
@@ -1426,7 +1443,8 @@ def track_frames(frames, points_uv: np.ndarray, labels, *, settings: TrackingSet
     ref = next(frames, None)
     if ref is None:
         raise TrackingError("no frame to track")
-    p0, owner, determined, rects = detect_features(ref, pts, labels, s, rois=rois)
+    p0, owner, determined, rects = detect_features(ref, pts, labels, s, rois=rois,
+                                                   masks=masks)
     edge_pts = [k for k, ok in enumerate(determined) if ok.sum() == 1]
     edges = [EdgeTrack(ref, rects[k], int(np.flatnonzero(determined[k])[0])) for k in edge_pts]
     f = follow_features(ref, frames, p0, s, edges=edges, owner=owner, points_uv=pts,

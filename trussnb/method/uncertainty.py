@@ -27,7 +27,11 @@ itself by a **parametric bootstrap**:
 3. **the same estimator on each** (the caller's ``identify``, so the bands, the
    prior, the detection criterion and the EFDD settings are those of the
    estimate itself), each mode matched to the original one it is (by band, or
-   by Eq. 13's per-mode term and MAC ≥ 0.8).
+   by Eq. 13's per-mode term and MAC ≥ 0.8). A mode's estimate is
+   :attr:`ModeEstimate.frequency` and ``damping``: SSI-cov's where SSI identified
+   it (``modal.method: ssi``), else EFDD's; a bootstrap record's estimate of it is
+   taken from the same one (a mode SSI found: the record's SSI estimate, NaN —
+   missed — where SSI did not find it there, never EFDD's in its place).
 
 The spread of the B estimates about the value they were simulated at is the
 standard error; their mean offset from it is the estimator's bias at that
@@ -97,11 +101,12 @@ class ModeUncertainty:
     Parameters
     ----------
     frequency_se, frequency_bias : float
-        Of the EFDD frequency [Hz].
+        Of the mode's frequency estimate [Hz] (:attr:`ModeEstimate.frequency`: SSI's
+        where SSI identified the mode, else EFDD's).
     frequency_ci : tuple of float
         Its interval (low, high) [Hz] at ``level``.
     damping_se, damping_bias : float
-        Of the EFDD damping ratio [1].
+        Of its damping ratio estimate [1] (the same estimator's).
     damping_ci : tuple of float
         Its interval [1].
     shape_se : ndarray, shape (ch,)
@@ -134,11 +139,12 @@ def _floor(p: np.ndarray) -> float:
 
 
 def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
-                nperseg: int | None) -> list[ModeEstimate]:
+                nperseg: int | None, ssi: dict | None = None) -> list[ModeEstimate]:
     """The modes the record shows besides ``modes`` (automatic detection,
-    :func:`trussnb.method.mode_detection.detect_modes`): a tracked mode's neighbours,
-    which leak into its estimate and so belong in the bootstrap's model. A found mode
-    within two lines of a tracked one with MAC ≥ 0.8 is that mode, not another.
+    :func:`trussnb.method.mode_detection.detect_modes`, or with ``ssi`` SSI-cov's
+    clusters): a tracked mode's neighbours, which leak into its estimate and so belong
+    in the bootstrap's model. A found mode within two lines of a tracked one with
+    MAC ≥ 0.8 is that mode, not another.
 
     Parameters
     ----------
@@ -151,6 +157,11 @@ def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     nperseg : int or None
         Welch segment length [samples] (the identification's;
         :func:`~trussnb.method.modal_id.segment_length`).
+    ssi : dict, optional
+        Find them by SSI-cov (``identify_modes(..., method="ssi", ssi=ssi)``; ``{}``
+        for its defaults), as the tracked modes were with ``modal.method: ssi``: it
+        separates neighbours the spectrum's detection takes as one (on the SPEC
+        truss, V2's at 26.5 Hz and V3's at 59.98 Hz). None: the detection.
 
     Returns
     -------
@@ -161,15 +172,16 @@ def other_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             nper = segment_length(len(y), nperseg, warn=False)
-            found = identify_modes(y, fs, nperseg=nper)
+            found = (identify_modes(y, fs, nperseg=nper) if ssi is None else
+                     identify_modes(y, fs, nperseg=nper, method="ssi", ssi=ssi or None))
     except ModalIDError:
         return []
     df = fs / nper
     out = []
     for m in found:
-        if not np.isfinite(m.frequency_efdd):
+        if not np.isfinite(m.frequency):
             continue
-        same = any(abs(m.frequency_efdd - t.frequency_efdd) <= 2 * df
+        same = any(abs(m.frequency - t.frequency) <= 2 * df
                    and mac(m.shape, t.shape) >= 0.8 for t in modes)
         if not same:
             out.append(m)
@@ -187,7 +199,8 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     fs : float
         Sampling rate [Hz].
     modes : sequence of ModeEstimate
-        Its identified modes (EFDD frequency and damping, shapes over ``ch``).
+        Its identified modes (their ``frequency`` and ``damping`` — SSI's where SSI
+        identified the mode, else EFDD's —, shapes over ``ch``).
     nperseg : int or None
         Welch segment of the spectra fitted [samples] (the identification's;
         :func:`~trussnb.method.modal_id.segment_length`).
@@ -202,7 +215,7 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
     Raises
     ------
     ModalIDError
-        No mode, a mode without EFDD frequency, or shapes of another length
+        No mode, a mode without a frequency, or shapes of another length
         than the record's channels.
     """
     y = np.asarray(y, float)
@@ -210,10 +223,10 @@ def record_model(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate], *,
         raise ModalIDError("no mode to bootstrap")
     n_ch = np.asarray(y).shape[1]
     modes = list(modes) + list(others)[:max(0, n_ch - len(modes) - 1)]
-    f = np.array([m.frequency_efdd for m in modes], float)
+    f = np.array([m.frequency for m in modes], float)
     if not np.isfinite(f).all():
-        raise ModalIDError(f"modes without an EFDD frequency: {np.round(f, 3).tolist()} Hz")
-    z = np.array([m.damping_efdd for m in modes], float)
+        raise ModalIDError(f"modes without a frequency: {np.round(f, 3).tolist()} Hz")
+    z = np.array([m.damping for m in modes], float)
     z = np.where(np.isfinite(z) & (z > 0), z, 0.01)          # an unfitted damping: 1 %
     z = np.clip(z, 1e-4, 0.3)
     phi = np.array([np.real(m.shape) for m in modes], float)
@@ -312,15 +325,24 @@ def match_modes(reference: Sequence[ModeEstimate], found: Sequence[ModeEstimate]
     if by_order:
         return [found[k] if k < len(found) else None for k in range(len(reference))]
     out, used = [], set()
-    f_found = [m.frequency_efdd for m in found]
+    f_found = [m.frequency for m in found]
     s_found = [m.shape for m in found]
     for r in reference:
-        best, _ = best_match(r.frequency_efdd, r.shape, f_found, s_found, min_mac=min_mac,
+        best, _ = best_match(r.frequency, r.shape, f_found, s_found, min_mac=min_mac,
                              max_rel=max_rel, skip=used)
         out.append(None if best is None else found[best])
         if best is not None:
             used.add(best)
     return out
+
+
+def _same_estimate(found: ModeEstimate, like: ModeEstimate) -> tuple[float, float]:
+    """``found``'s frequency and damping by the estimator that gave ``like``'s: SSI's
+    when ``like``'s are SSI's (NaN if SSI missed the mode in ``found``'s record),
+    else EFDD's."""
+    if np.isfinite(like.frequency_ssi):
+        return found.frequency_ssi, found.damping_ssi
+    return found.frequency_efdd, found.damping_efdd
 
 
 def bias_corrected_interval(samples: np.ndarray, estimate, level: float):
@@ -393,7 +415,8 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
     Returns
     -------
     list of ModeUncertainty
-        One per mode of ``modes``.
+        One per mode of ``modes``, of its ``frequency`` and ``damping`` (SSI's where
+        SSI identified it, else EFDD's: the module docstring, step 3).
     samples : dict, optional
         ``frequency`` and ``damping`` (B, K) and ``shape`` (B, K, ch), NaN where
         a mode was missed.
@@ -424,15 +447,15 @@ def bootstrap_modes(y: np.ndarray, fs: float, modes: Sequence[ModeEstimate],
         for k, m in enumerate(match_modes(modes, got, by_order=by_order)):
             if m is None:
                 continue
-            F[b, k], Z[b, k] = m.frequency_efdd, m.damping_efdd
+            F[b, k], Z[b, k] = _same_estimate(m, modes[k])
             s = np.real(m.shape) / np.linalg.norm(m.shape)
             S[b, k] = aligned(s, model.shapes[k])
     out = []
     for k, m in enumerate(modes):
         shape0 = np.real(m.shape) / np.linalg.norm(m.shape)
 
-        fse, fb, fci = bias_corrected_interval(F[:, k], m.frequency_efdd, level)
-        zse, zb, zci = bias_corrected_interval(Z[:, k], m.damping_efdd, level)
+        fse, fb, fci = bias_corrected_interval(F[:, k], m.frequency, level)
+        zse, zb, zci = bias_corrected_interval(Z[:, k], m.damping, level)
         sse, _, sci = bias_corrected_interval(S[:, k], shape0, level)
         out.append(ModeUncertainty(float(fse), float(fb), (float(fci[0]), float(fci[1])),
                                    float(zse), float(zb), (float(zci[0]), float(zci[1])),

@@ -4,10 +4,13 @@ Written beside ``modal_id.nc`` (the netCDF, readable with xarray) for a user
 case:
 
 * ``modes.csv`` — one row per mode and record: frequency (FDD, EFDD) [Hz],
-  damping [1] and the shape at every measurement point (vertical, unit norm);
+  damping [1] (with ``modal.method: ssi`` SSI-cov's frequency and damping too,
+  NaN where SSI did not find the mode) and the shape at every measurement point
+  (vertical, unit norm);
 * ``modes.uff`` — universal file (I-DEAS UFF, ASCII, written with pyuff):
   dataset 15 (the points' nominal coordinates, node numbers 1 … n), dataset
-  55 per mode (normal-mode shape, its frequency and damping, the vertical
+  55 per mode (normal-mode shape, its frequency and damping — the case's
+  estimate, :func:`trussnb.io.conventions.modal_estimate` —, the vertical
   component at each node) and dataset 58 per point (its measured vertical
   displacement against time) — readable by pyuff, MATLAB's and most modal
   tools' UFF readers.
@@ -47,13 +50,18 @@ def export_modes(modal: xr.Dataset, displacement: xr.Dataset, folder, xyz=None
     """
     folder = Path(folder)
     points = [str(p) for p in modal.point.values]
-    rows = ["record,mode,frequency_fdd_hz,frequency_efdd_hz,damping," + ",".join(points)]
+    ssi = "frequency_ssi" in modal
+    rows = ["record,mode,frequency_fdd_hz,frequency_efdd_hz,damping,"
+            + ("frequency_ssi_hz,damping_ssi," if ssi else "") + ",".join(points)]
     for r in modal.record.values:
         for m in modal.mode.values:
             sel = modal.sel(record=r, mode=m)
             shape = ",".join(f"{v:.6f}" for v in sel.shape.values)
+            more = (f"{float(sel.frequency_ssi):.6f},{float(sel.damping_ssi):.6f},"
+                    if ssi else "")
             rows.append(f"{r},{int(m)},{float(sel.frequency_fdd):.6f},"
-                        f"{float(sel.frequency_efdd):.6f},{float(sel.damping_efdd):.6f},{shape}")
+                        f"{float(sel.frequency_efdd):.6f},{float(sel.damping_efdd):.6f},"
+                        f"{more}{shape}")
     csv_path = folder / MODES_CSV
     csv_path.write_text("\n".join(rows) + "\n")
     uff_path = write_uff(modal.isel(record=-1), displacement, folder / MODES_UFF, xyz=xyz)
@@ -92,15 +100,19 @@ def write_uff(modal: xr.Dataset, displacement: xr.Dataset, path, xyz=None) -> Pa
     sets = [pyuff.prepare_15(node_nums=nodes, def_cs=zeros, disp_cs=zeros,
                              color=np.ones(len(nodes), int),
                              x=xyz0[:, 0], y=xyz0[:, 1], z=xyz0[:, 2])]
+    from trussnb.io.conventions import modal_estimate
+
+    by = "estimate" if "frequency_estimate" in modal.variables else "EFDD"
     for m in modal.mode.values:
         sel = modal.sel(mode=m)
         shape = np.nan_to_num(np.asarray(sel.shape.values, float))
+        f_m, z_m = float(modal_estimate(sel)), float(modal_estimate(sel, "damping"))
         sets.append(pyuff.prepare_55(
-            model_type=1, id1=f"mode {int(m)}", id2=f"EFDD {float(sel.frequency_efdd):.4f} Hz",
+            model_type=1, id1=f"mode {int(m)}", id2=f"{by} {f_m:.4f} Hz",
             id3="trussnb", id4="NONE", id5="NONE", analysis_type=2, data_ch=2,
             spec_data_type=8, data_type=2, n_data_per_node=3, load_case=1,
-            mode_n=int(m), freq=float(sel.frequency_efdd), modal_m=0.0,
-            modal_damp_vis=float(sel.damping_efdd), modal_damp_his=0.0,
+            mode_n=int(m), freq=f_m, modal_m=0.0,
+            modal_damp_vis=z_m, modal_damp_his=0.0,
             node_nums=nodes, r1=np.zeros(len(nodes)), r2=np.zeros(len(nodes)), r3=shape))
     t = np.asarray(d.time.values, float)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0

@@ -18,7 +18,22 @@ from trussnb.model.prior import fe_prior
 from trussnb.io.worlds import world_of
 from trussnb.stages.table import folder_of, open_input
 
-__all__ = ["identify_case", "records_of", "uncertainty_table", "Estimator"]
+__all__ = ["identify_case", "records_of", "uncertainty_table", "Estimator", "SPEC_SSI"]
+
+#: SSI-cov's settings on the SPEC truss (``modal.method: ssi``; 16 channels at 120 Hz):
+#: 40 block rows (lags to 0.67 s), not the 16 of the default Toeplitz size
+#: (:func:`trussnb.method.modal_id.block_rows_for`). The pair near the Nyquist frequency
+#: (57.44 / 59.98 Hz in the paper world, MAC 0.996 at the sensors) needs the longer lags:
+#: on tune records only (``benchmarks/bench_damage.py``'s tune seeds 500 000 + 100 k,
+#: k = 0 … 19, paper world, undamaged) V3 was found by SSI in 14 of 20 12-s records
+#: with 40 rows against 8 with 16 (60 s: 20 and 14; the pair split in 6 and 1 of 20 at
+#: 12 s, 20 and 8 at 60 s); 24 and 32 rows found it in 7 and 10, 48 in 13 (the pair
+#: split in 9) at 1.5 times 40's time. The default size stays for other structures: on
+#: the deck of ``benchmarks/bench_auto_modes.py`` (tune seeds 1–10) 40 and 48 rows
+#: split its close pair in 9 of 10 instead of 10, and 80 rows added 9 spurious modes.
+SPEC_SSI = {"block_rows": 40}
+#: What ``frequency_estimate`` and ``damping_estimate`` hold (``modal.method: ssi``).
+_CHOSEN = "the case's estimate (SSI-cov's where SSI identified the mode, else EFDD's)"
 
 
 @dataclass(frozen=True)
@@ -50,6 +65,9 @@ class Estimator:
         The FE prior's bands [Hz]; None: every mode the record shows is found.
     reference_shapes : list of ndarray or None
         The prior's shapes over the kept channels, unit norm (with ``bands``).
+    ssi : dict or None, optional
+        Keyword arguments of :func:`~trussnb.method.modal_id.ssi_cov` with
+        ``method="ssi"`` (the SPEC truss's: :data:`SPEC_SSI`); None: its defaults.
     """
 
     fs: float
@@ -59,6 +77,7 @@ class Estimator:
     keep: np.ndarray
     bands: list | None
     reference_shapes: list | None
+    ssi: dict | None = None
 
     @classmethod
     def of_record(cls, fs: float, nperseg: int, method: str, components, keep,
@@ -91,7 +110,8 @@ class Estimator:
             bands, shapes = fe_prior(fs, components=components)[1:]
             keep_ch = np.tile(keep, len(components))
             refs = [s[keep_ch] / np.linalg.norm(s[keep_ch]) for s in shapes]
-        return cls(float(fs), int(nperseg), method, components, keep, bands, refs)
+        return cls(float(fs), int(nperseg), method, components, keep, bands, refs,
+                   dict(SPEC_SSI) if spec_truss and method == "ssi" else None)
 
     @classmethod
     def of_modal(cls, modal: xr.Dataset, *, nperseg: int | None = None) -> "Estimator":
@@ -113,6 +133,13 @@ class Estimator:
                              modal.attrs.get("method", "classic"),
                              str(modal.attrs.get("components", "z")).split(","),
                              np.isfinite(modal.shape.values[0, 0]), spec_truss=True)
+
+    @property
+    def others_ssi(self) -> dict | None:
+        """How the bootstrap finds a record's other modes
+        (:func:`trussnb.method.uncertainty.other_modes`' ``ssi``): by SSI-cov with this
+        estimator's settings when its method is "ssi", else None (the detection)."""
+        return dict(self.ssi or {}) if self.method == "ssi" else None
 
     @property
     def vertical_channels(self) -> slice:
@@ -166,8 +193,12 @@ class Estimator:
         list of ModeEstimate
             One per band (with the prior), else every mode found.
         """
+        ssi = self.ssi
+        if ssi and "block_rows" in ssi:        # a short record: as many rows as it allows
+            ssi = {**ssi, "block_rows": max(2, min(int(ssi["block_rows"]), len(y) // 20))}
         return identify_modes(y, self.fs, self.bands, nperseg=self.nperseg,
-                              reference_shapes=self.reference_shapes, method=self.method)
+                              reference_shapes=self.reference_shapes, method=self.method,
+                              ssi=ssi)
 
 
 def records_of(params) -> tuple[int | None, ...]:
@@ -217,7 +248,13 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
         Per record and vertical mode: FDD and EFDD frequency [Hz], EFDD
         damping [1], MAC with the prior, and ``shape`` (record, mode,
         point), the vertical part at the 16 sensors, unit norm (NaN for a
-        sensor without a measurement).
+        sensor without a measurement). With ``modal.method: ssi`` also SSI-cov's
+        ``frequency_ssi``, ``damping_ssi``, ``mpc_ssi`` (NaN where SSI did not find
+        the mode) and the case's estimate ``frequency_estimate``,
+        ``damping_estimate`` (SSI's where SSI found the mode, else EFDD's: the one
+        the bootstrap's intervals and samples are of, and the twin and the
+        detection read, :func:`trussnb.io.conventions.modal_estimate`); a mode SSI
+        alone found (EFDD NaN) is bootstrapped and kept.
     """
     folder = folder_of(params, folder)
     m = params.typed(ModalParams)
@@ -280,7 +317,7 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
     # (trussnb.method.cross_frames)
     oth = None
     if world.spec_truss and rec[-1] and (n_samples[-1] is None or n_samples[-1] >= len(y_all)):
-        oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=nperseg)
+        oth = other_modes(y_all, fs, _finite(rec[-1]), nperseg=nperseg, ssi=est.others_ssi)
     # how sure: a parametric bootstrap of each record with the same estimator
     n_boot = m.bootstrap
     unc = [_bootstrap(y_all[:n], est, r, n_boot, m.ci_level, params.seed, vertical,
@@ -320,15 +357,24 @@ def identify_case(params, folder: str | Path | None = None, *, conversion: str |
                              cv.attrs("1", "SSI-cov damping ratio"))
         ds["mpc_ssi"] = (dims, [[e.mpc_ssi for e in r] for r in rec],
                          cv.attrs("1", "modal phase collinearity of the SSI shape"))
+        # the case's estimate, the one the bootstrap, the twin and the detection read
+        # (trussnb.io.conventions.modal_estimate); the other methods' is EFDD's
+        ds["frequency_estimate"] = (dims, [[e.frequency for e in r] for r in rec],
+                                    cv.attrs("Hz", f"natural frequency: {_CHOSEN}"))
+        ds["damping_estimate"] = (dims, [[e.damping for e in r] for r in rec],
+                                  cv.attrs("1", f"damping ratio: {_CHOSEN}"))
     if any(u is not None for u in unc):
-        ds = ds.merge(_uncertainty_dataset(unc, ds, n_boot))
+        ds = ds.merge(_uncertainty_dataset(unc, ds, n_boot,
+                                           "estimate" if method == "ssi" else "EFDD"))
         ds.attrs.update(ci_level=m.ci_level, bootstrap=n_boot,
                         uncertainty="parametric bootstrap of the record "
                                     "(trussnb.method.uncertainty)")
     if oth is not None:
-        ds["other_frequency"] = ("other", [o.frequency_efdd for o in oth],
+        ds["other_frequency"] = ("other", [o.frequency for o in oth],
                                  cv.attrs("Hz", "EFDD frequency of another mode the record "
-                                          "shows (automatic detection)"))
+                                          "shows (automatic detection)") if method != "ssi"
+                                 else cv.attrs("Hz", "frequency of another mode the record "
+                                               "shows (SSI-cov)"))
         ds["other_shape"] = (("other", "point"),
                              np.array([vertical(o.shape) for o in oth]).reshape(len(oth), n_pt),
                              cv.attrs("1", "its vertical shape at the sensors (unit norm)"))
@@ -401,7 +447,7 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
             use = on & np.isfinite(phi)
             if use.sum() < 3:
                 continue
-            f = ds.frequency_efdd.values[r, k]
+            f = cv.modal_estimate(ds).values[r, k]
             if not np.isfinite(f):
                 f = ds.frequency_fdd.values[r, k]
             j, m_j = best_match(f, phi[use], fe.frequency.values, z[:, nodes[use] - 1])
@@ -416,8 +462,9 @@ def _pair_with_structure(ds: xr.Dataset, disp: xr.Dataset, folder: Path) -> xr.D
 
 
 def _finite(modes):
-    """The modes with an EFDD frequency (those the bootstrap models)."""
-    return [e for e in modes if np.isfinite(e.frequency_efdd)]
+    """The modes with a frequency (EFDD's, or SSI's where SSI found the mode: those the
+    bootstrap models)."""
+    return [e for e in modes if np.isfinite(e.frequency)]
 
 
 def _bootstrap(y, est: Estimator, modes, n_boot, level, seed, vertical, others=True):
@@ -428,10 +475,12 @@ def _bootstrap(y, est: Estimator, modes, n_boot, level, seed, vertical, others=T
     fs, bands = est.fs, est.bands
     nper = segment_length(len(y), est.nperseg, warn=False)   # the identification has said so
     identify = est.identify
-    ok = [k for k, e in enumerate(modes) if np.isfinite(e.frequency_efdd)]
+    ok = [k for k, e in enumerate(modes) if np.isfinite(e.frequency)]
     if not ok:
         return None
     use = [modes[k] for k in ok]
+    if others is True and est.others_ssi is not None:     # the neighbours SSI separates
+        others = other_modes(y, fs, use, nperseg=nper, ssi=est.others_ssi)
     u, smp = bootstrap_modes(y, fs, use, identify, n_boot=n_boot, level=level, nperseg=nper,
                              by_order=bands is not None, seed=seed, return_samples=True,
                              others=others)
@@ -451,8 +500,10 @@ def _bootstrap(y, est: Estimator, modes, n_boot, level, seed, vertical, others=T
     return per, F, Z, S
 
 
-def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int) -> xr.Dataset:
-    """The bootstrap's results as variables of ``modal_id`` (record, mode[, point])."""
+def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int, of: str) -> xr.Dataset:
+    """The bootstrap's results as variables of ``modal_id`` (record, mode[, point]);
+    ``of`` names the estimate in their descriptions ("EFDD", or "estimate": SSI's where
+    SSI found the mode, else EFDD's)."""
     R, K, P = ds.sizes["record"], ds.sizes["mode"], ds.sizes["point"]
     nan = lambda *s: np.full(s, np.nan)  # noqa: E731
     out = {k: nan(R, K) for k in ("frequency_se", "frequency_bias", "frequency_ci_low",
@@ -481,16 +532,16 @@ def _uncertainty_dataset(unc, ds: xr.Dataset, n_boot: int) -> xr.Dataset:
         what = key[len(q) + 1:].replace("_", " ")
         data[key] = (dims, v, cv.attrs("1" if key == "n_missed" else unit[q],
                                        "bootstrap records that missed the mode" if
-                                       key == "n_missed" else f"EFDD {q}: {what} (bootstrap)"))
+                                       key == "n_missed" else f"{of} {q}: {what} (bootstrap)"))
     pdims = ("record", "mode", "point")
     data.update(
         shape_se=(pdims, shape_se, cv.attrs("1", "vertical shape: standard error (bootstrap)")),
         shape_ci_low=(pdims, shape_lo, cv.attrs("1", "vertical shape: interval low")),
         shape_ci_high=(pdims, shape_hi, cv.attrs("1", "vertical shape: interval high")),
         frequency_boot=(("record", "boot", "mode"), fb,
-                        cv.attrs("Hz", "bootstrap records' EFDD frequencies")),
+                        cv.attrs("Hz", f"bootstrap records' {of} frequencies")),
         damping_boot=(("record", "boot", "mode"), zb,
-                      cv.attrs("1", "bootstrap records' EFDD damping ratios")),
+                      cv.attrs("1", f"bootstrap records' {of} damping ratios")),
         shape_boot=(("record", "boot", "mode", "point"), sb,
                     cv.attrs("1", "bootstrap records' vertical shapes (signs aligned)")))
     return xr.Dataset(data, coords={
@@ -512,21 +563,24 @@ def uncertainty_table(modal: xr.Dataset, record: str | None = None):
     Returns
     -------
     pandas.DataFrame
-        Per mode: EFDD frequency [Hz], its SE [Hz] and relative SE [%], bias [Hz],
-        interval [Hz]; damping [%] with SE and interval [%]; the bootstrap records
-        that missed the mode.
+        Per mode: the case's frequency estimate [Hz] (EFDD's, or with
+        ``modal.method: ssi`` SSI's where SSI found the mode:
+        :func:`trussnb.io.conventions.modal_estimate`), its SE [Hz] and relative SE
+        [%], bias [Hz], interval [Hz]; damping [%] with SE and interval [%]; the
+        bootstrap records that missed the mode.
     """
     import pandas as pd
 
     r = modal.isel(record=-1) if record is None else modal.sel(record=record)
     if "frequency_se" not in r:
         raise KeyError("this modal_id has no uncertainty (modal.bootstrap: 0)")
-    f = r.frequency_efdd.values
+    f, z = cv.modal_estimate(r).values, cv.modal_estimate(r, "damping").values
+    name = "estimate" if "frequency_estimate" in r else "EFDD"
     return pd.DataFrame(
-        {"EFDD [Hz]": f, "SE [Hz]": r.frequency_se.values,
+        {f"{name} [Hz]": f, "SE [Hz]": r.frequency_se.values,
          "SE [%]": 100 * r.frequency_se.values / f, "bias [Hz]": r.frequency_bias.values,
          "CI low [Hz]": r.frequency_ci_low.values, "CI high [Hz]": r.frequency_ci_high.values,
-         "damping [%]": 100 * r.damping_efdd.values, "damping SE [%]": 100 * r.damping_se.values,
+         "damping [%]": 100 * z, "damping SE [%]": 100 * r.damping_se.values,
          "damping CI low [%]": 100 * r.damping_ci_low.values,
          "damping CI high [%]": 100 * r.damping_ci_high.values,
          "missed": r.n_missed.values.astype(int)},

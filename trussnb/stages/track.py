@@ -28,7 +28,7 @@ from trussnb.stages.calibrate import lens_of, to_ideal, to_image
 from trussnb.stages.table import folder_of, open_input, video_of
 from trussnb.stages.video_tracking import track_subsets, track_video
 
-__all__ = ["tracking_settings", "track_case", "track_variants", "track_tutorial_ha",
+__all__ = ["tracking_settings", "track_case", "case_member_masks", "case_structure", "track_variants", "track_tutorial_ha",
            "track_points_file", "remove_camera_motion", "rolling_shutter_correction",
            "with_frame_stamps", "ideal_positions", "lost_points", "apply_rotation_factor",
            "STATION_PAIRS"]
@@ -148,10 +148,12 @@ def apply_rotation_factor(ds: xr.Dataset, pairs: list[tuple[str, str]]) -> xr.Da
 def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
            allow_short: bool, stamps: bool = True, rois: dict | None = None,
            fps: float | None = None, frames=None, channel: str | None = None,
-           search: int | None = None) -> xr.Dataset:
+           search: int | None = None, masks: dict | None = None) -> xr.Dataset:
     """The tracker ``settings.detector`` names: KLT features (ME, HA; in the user's ROI
     rectangles where given) or DIC subsets (integer search ``search`` px; None: the
-    tracker's default); on the frames' own stamps
+    tracker's default; the features or subsets on ``masks``, label → frame mask, where
+    given);
+    on the frames' own stamps
     (:func:`with_frame_stamps`) unless a rate or a frame range is given (the recording's
     reader options ``fps``, ``frames``, ``channel``: :class:`~trussnb.io.video.VideoReader`)."""
     reader = reader_options(fps, frames, channel)
@@ -161,11 +163,11 @@ def _track(video, uv, labels, settings: TrackingSettings, *, progress: bool,
                                 "tracking.roi_size_px: it takes no ROI rectangles "
                                 "(the user's ROI file); use the KLT detector ME or HA")
         ds = track_subsets(video, uv, labels, subset=settings.roi_size, progress=progress,
-                           search=search, shape=settings.dic_shape, **reader)
+                           search=search, shape=settings.dic_shape, masks=masks, **reader)
         ds.attrs["tracking_settings"] = json.dumps(asdict(settings))
     else:
         ds = track_video(video, uv, labels, settings=settings, progress=progress,
-                         allow_short=allow_short, rois=rois, **reader)
+                         allow_short=allow_short, rois=rois, masks=masks, **reader)
     if not stamps or reader or isinstance(video, np.ndarray):
         ds.attrs["frame_clock"] = "nominal (k / fps)"
         return ds
@@ -421,9 +423,123 @@ def remove_camera_motion(ds: xr.Dataset, video: str | Path, fixed_csv: str | Pat
     return out
 
 
+def case_structure(params, folder: str | Path | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The structure a case's member masks are drawn from: the case folder's
+    ``structure.yaml`` (a tube section), else the SPEC truss where the world has it.
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters (its world).
+    folder : path, optional
+        The case folder (default: that of ``params``).
+
+    Returns
+    -------
+    tuple or None
+        ``xyz`` (node, 3) [m], ``connectivity`` (member, 2) node numbers and the
+        tubes' outer diameter [m]; None without a structure, or with a section that
+        is not a tube (no diameter).
+    """
+    from trussnb.io.case import USER_FILES
+    from trussnb.io.worlds import world_of
+
+    path = folder_of(params, folder) / USER_FILES["structure"]
+    if path.exists():
+        from trussnb.model.structure_file import read_structure
+
+        st = read_structure(path)
+        D = getattr(st.section, "outer_diameter", None)
+        return None if D is None else (st.xyz, st.connectivity, float(D))
+    if world_of(params).spec_truss:
+        from trussnb.model.structure import build_truss
+
+        t = build_truss()
+        return t.xyz, t.connectivity, float(t.section.outer_diameter)
+    return None
+
+
+def case_member_masks(params, folder: str | Path | None = None, *, points: str = "refined",
+                      half_size: int | None = None) -> dict[str, np.ndarray] | None:
+    """Each sensor's member mask in the case's video: the tubes at its node, projected by
+    stage 02's calibration and its lens (:func:`trussnb.method.member_masks.sensor_masks`).
+
+    The margin is ``tracking.mask_margin_px`` (px of a 1920-wide image, scaled to the
+    video). With ``tracking.mask_align_px``, each sensor's silhouettes are first moved
+    onto the first frame's tube edges (:func:`trussnb.method.member_masks.align_sensors`;
+    the shifts are the returned masks' ``shifts``). A sensor whose node is not a node
+    of the structure, or where no member meets, gets no mask (named in a warning).
+
+    Parameters
+    ----------
+    params : Params
+        The case's parameters.
+    folder : path, optional
+        The case folder (default: that of ``params``).
+    points : {"refined", "picked"}
+        The sensor points the windows are centred on (as :func:`track_case`'s).
+    half_size : int, optional
+        The window's half-size around each sensor [px] (default half the ROI,
+        ``tracking.roi_size_px`` scaled).
+
+    Returns
+    -------
+    dict or None
+        label → ndarray of bool (height, width); None without a structure
+        (:func:`case_structure`, with a warning). Its attribute ``shifts``: label →
+        ((du, dv) [px], the edges' correlation [1]) where the masks were aligned.
+    """
+    from trussnb.method.member_masks import align_sensors, sensor_masks
+
+    folder = folder_of(params, folder)
+    structure = case_structure(params, folder)
+    if structure is None:
+        warnings.warn(f"{params.case}: tracking.member_mask is on but there is no structure "
+                      f"with a tube section (a structure.yaml in the case folder): the "
+                      f"features are detected in the whole ROI", stacklevel=2)
+        return None
+    xyz, conn, D = structure
+    ref = open_input(folder, "ga_refinement")
+    sensor = ref.role.values == "sensor"
+    lens = lens_of(ref)
+    uv = to_image(ref[f"{points}_uv"].values[sensor], lens)
+    labels = [str(x) for x in ref.point.values[sensor]]
+    nodes = np.asarray(ref.node.values[sensor], int)
+    W, H = int(ref.attrs["image_width"]), int(ref.attrs["image_height"])
+    if half_size is None:
+        half_size = tracking_settings(params, W).roi_size // 2
+    ok = np.array([1 <= n <= len(xyz) and bool((np.asarray(conn) == n).any()) for n in nodes])
+    if not ok.all():
+        warnings.warn(f"{params.case}: sensor(s) {', '.join(np.array(labels)[~ok])} are on "
+                      f"no member of the structure: no member mask (their whole ROI)",
+                      stacklevel=2)
+    P = ref.refined_projection_matrix.values
+    keep = list(np.array(labels)[ok])
+    shifts = {}
+    reach = params["tracking.mask_align_px"] * W / 1920.0
+    if reach > 0:
+        with VideoReader(video_of(params, folder)) as v:
+            first = next(iter(v))
+        shifts = align_sensors(first, P, xyz, conn, D, uv[ok], keep, half_size=int(half_size),
+                               reach_px=reach, lens=lens)
+    masks = _Masks(sensor_masks(P, xyz, conn, D, nodes[ok], uv[ok], keep, (H, W),
+                                half_size=int(half_size),
+                                margin_px=params["tracking.mask_margin_px"] * W / 1920.0,
+                                lens=lens, shifts={k: s for k, (s, _) in shifts.items()}))
+    masks.shifts = shifts
+    return masks
+
+
+class _Masks(dict):
+    """label → mask, with the alignment's ``shifts`` (label → (shift, score))."""
+
+    shifts: dict
+
+
 def track_case(params, folder: str | Path | None = None, *, progress: bool = True,
                points: str = "refined", key: str = "tracking", write: bool = True,
-               **overrides) -> xr.Dataset:
+               mask: bool | None = None, **overrides) -> xr.Dataset:
     """Stage 03: track the sensors' ROIs through the case's video (§2.2).
 
     Parameters
@@ -440,6 +556,10 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
         The dataset written (a key of :data:`trussnb.io.case.FILES`).
     write : bool
         Write it (False: only return it, e.g. for a benchmark).
+    mask : bool, optional
+        Detect each sensor's features (KLT), or match its subset (DIC, ZNSSD over
+        the mask), on its member mask only (:func:`case_member_masks`); default
+        ``tracking.member_mask``.
     overrides
         TrackingSettings fields that differ from ``params`` on purpose (the
         comparison and tutorial trackings of :func:`track_variants` and
@@ -453,7 +573,9 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
         ``compensation.readout_s``, at the frames' stamps
         (:func:`rolling_shutter_correction`); with a ``fixed_points`` CSV in
         the case folder and ``compensation.camera_motion``, relative to the
-        static scene (:func:`remove_camera_motion`, ``compensation.camera_model``).
+        static scene (:func:`remove_camera_motion`, ``compensation.camera_model``);
+        with a member mask, the features or subsets on it (``mask_pixels``; attribute
+        ``member_mask_shifts``, the alignments of :func:`case_member_masks`).
     """
     folder = folder_of(params, folder)
     ref = open_input(folder, "ga_refinement")
@@ -468,9 +590,20 @@ def track_case(params, folder: str | Path | None = None, *, progress: bool = Tru
     rois = point_rois(rois_file, labels, uv) if rois_file.exists() else None
     # a sensor with no valid frame stays NaN here (track_video warns): stage 05 identifies
     # the modes on the sensors measured throughout, and says so when fewer than 3 are
+    masks = None
+    if params["tracking.member_mask"] if mask is None else mask:
+        half = settings.roi_size // 2              # the windows: the ROIs (a user's too)
+        for c, lab in zip(uv, labels):
+            if (r := (rois or {}).get(lab)) is not None:
+                half = max(half, int(np.ceil(np.abs(np.subtract(r, [*c, *c])).max())))
+        masks = case_member_masks(params, folder, points=points, half_size=half)
     ds = _track(video, uv, labels, settings, progress=progress,
                 allow_short=params["video.allow_short"], stamps=comp["frame_stamps"],
-                rois=rois)
+                rois=rois, masks=masks)
+    if masks is not None:      # where each mask was moved to meet the image's edges
+        ds.attrs["member_mask_shifts"] = json.dumps(
+            {k: {"du": round(float(s[0]), 3), "dv": round(float(s[1]), 3),
+                 "score": round(float(c), 3)} for k, (s, c) in masks.shifts.items()})
     readout = float(comp["readout_s"])
     if readout > 0:  # every sample onto its frame's stamp (the camera's rolling shutter)
         with VideoReader(video) as v:
@@ -537,7 +670,7 @@ def track_tutorial_ha(params, folder: str | Path | None = None) -> xr.Dataset:
     """
     return track_case(params, folder, points="picked", detector="HA", rmse_filter=False,
                       svd_filter=False, static_filter=False, key="tracking_ha_picked",
-                      progress=False)
+                      progress=False, mask=False)
 
 
 def track_points_file(video: str | Path, points_csv: str | Path, out: str | Path | None = None,

@@ -23,7 +23,9 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
     """Stage 06 on the reference case: the 251³ search of Eq. 13 (Table 5).
 
     The twin is the nominal FE model; the 'experiment' is the camera's
-    identified frequencies (EFDD) and sensor shapes of ``record``.
+    identified frequencies (the case's estimate:
+    :func:`trussnb.io.conventions.modal_estimate`, EFDD's or with ``modal.method:
+    ssi`` SSI's where SSI found the mode) and sensor shapes of ``record``.
 
     Parameters
     ----------
@@ -46,7 +48,7 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
         raise ValueError("the twin is tuned on the undamaged reference case")
     folder = folder_of(params, folder)
     m = open_input(folder, "modal_id").sel(record=record)
-    f_exp, phi = m.frequency_efdd.values, m.shape.values
+    f_exp, phi = cv.modal_estimate(m).values, m.shape.values
     # a sensor the tracking lost has no shape entry: Eq. 13's MAC term uses the others
     measured = np.isfinite(phi).all(axis=0)
     if measured.sum() < 8 or not np.isfinite(f_exp).all():
@@ -64,7 +66,7 @@ def tune_twin(params, folder: str | Path | None = None, *, record: str = "whole"
                        open_input(folder, "modal_id"), measured)
     return _write_twin(params, folder, res, sweep, f_exp, phi_all, measured, [1, 2, 3],
                        m.point.values, YOUNGS_MODULUS, SHEAR_MODULUS, DENSITY, record=record,
-                       attrs={"cross_frame_factor": cf.factor,
+                       estimate=_estimate_name(m), attrs={"cross_frame_factor": cf.factor,
                               "cross_frame_neighbour_hz": cf.measured_hz,
                               "cross_frame_initial_hz": cf.initial_hz,
                               "cross_frame_mac": cf.mac, "cross_frame_note": cf.note})
@@ -99,8 +101,8 @@ def paired_modes(m: xr.Dataset, min_mac: float) -> np.ndarray:
     Parameters
     ----------
     m : xarray.Dataset
-        One record of stage 05's ``modal_id`` (``fe_mode``, ``mac_prior``,
-        ``frequency_efdd``).
+        One record of stage 05's ``modal_id`` (``fe_mode``, ``mac_prior``, its
+        frequencies: :func:`trussnb.io.conventions.modal_estimate`).
     min_mac : float
         The least MAC of a pair [1].
 
@@ -114,7 +116,7 @@ def paired_modes(m: xr.Dataset, min_mac: float) -> np.ndarray:
     fe, mp = m.fe_mode.values, m.mac_prior.values
     keep = {}
     for k in np.flatnonzero((fe > 0) & np.isfinite(mp) & (mp >= min_mac)
-                            & np.isfinite(m.frequency_efdd.values)):
+                            & np.isfinite(cv.modal_estimate(m).values)):
         if fe[k] not in keep or mp[k] > mp[keep[fe[k]]]:
             keep[fe[k]] = k
     return np.array(sorted(keep.values()), int)
@@ -203,17 +205,23 @@ def tune_user_twin(params, folder: str | Path | None = None, *, record: str = "w
     start = start / np.linalg.norm(start, axis=1, keepdims=True)
     sweep = sweep_shear_ratio(model, nodes[on], E=st.E, G=st.G, density=st.density,
                               start_shapes=start, n_modes=n_fe)
-    f_exp, phi = m.frequency_efdd.values[use], phi_all[:, on]
+    f_exp, phi = cv.modal_estimate(m).values[use], phi_all[:, on]
     res = exhaustive_search(sweep, f_exp, phi)
     return _write_twin(params, folder, res, sweep, f_exp, phi_all, on,
                        m.mode.values[use], m.point.values, st.E, st.G, st.density,
-                       record=record, extra={"fe_mode": ("mode", fe_mode, cv.attrs(
+                       record=record, estimate=_estimate_name(m),
+                       extra={"fe_mode": ("mode", fe_mode, cv.attrs(
                            "1", "the structure FE mode each found mode is paired with"))},
                        attrs={"structure": str(path.name), "tuned_on": params.case})
 
 
+def _estimate_name(m: xr.Dataset) -> str:
+    """How a ``modal_id``'s frequencies were estimated, in the twin's descriptions."""
+    return ("SSI where found, else EFDD" if "frequency_estimate" in m.variables else "EFDD")
+
+
 def _write_twin(params, folder, res, sweep, f_exp, phi_all, measured, modes, points, E, G,
-                rho, *, record, extra=None, attrs=None) -> xr.Dataset:
+                rho, *, record, estimate, extra=None, attrs=None) -> xr.Dataset:
     tolerance = params.typed(TwinParams).tolerance
     phi = phi_all[:, measured]
     f0, s0 = sweep.frequencies(1.0), sweep.mode_shapes(1.0)
@@ -221,7 +229,8 @@ def _write_twin(params, folder, res, sweep, f_exp, phi_all, measured, modes, poi
     a, b, c = res.ties[0]
     k = len(f_exp)
     ds = xr.Dataset(
-        {"experiment_frequency": ("mode", f_exp, cv.attrs("Hz", "identified (camera, EFDD)")),
+        {"experiment_frequency": ("mode", f_exp, cv.attrs("Hz", f"identified (camera, "
+                                                            f"{estimate})")),
          "initial_frequency": ("mode", f0, cv.attrs("Hz", "untuned twin")),
          "tuned_frequency": ("mode", res.frequencies, cv.attrs("Hz", "tuned twin")),
          "initial_mac": ("mode", [mac(s0[j], phi[j]) for j in range(k)],
@@ -272,12 +281,13 @@ def _visit_against_baseline(params, folder: Path, base: Path, record: str, min_m
                 if (ok & np.isfinite(s)).sum() >= 3 else 0.0 for s in m.shape.values]
         if cand and max(cand) >= min_mac:
             match[j], macs[j] = int(np.argmax(cand)), max(cand)
-    f_now = np.where(match >= 0, m.frequency_efdd.values[np.maximum(match, 0)], np.nan)
+    f_now = np.where(match >= 0, cv.modal_estimate(m).values[np.maximum(match, 0)], np.nan)
     f_base = twin.experiment_frequency.values
     ds = twin.assign(
         baseline_frequency=("mode", f_base, cv.attrs("Hz", "the baseline visit's (EFDD)")),
         experiment_frequency=("mode", f_now, cv.attrs("Hz", "this visit's matched found mode "
-                                                      "(EFDD; NaN: none matched)")),
+                                                      f"({_estimate_name(m)}; NaN: none "
+                                                      "matched)")),
         frequency_change=("mode", 100.0 * (f_now / f_base - 1.0),
                           cv.attrs("%", "this visit against the baseline")),
         mac_baseline=("mode", macs, cv.attrs("1", "MAC of this visit's mode with the "

@@ -24,8 +24,10 @@ __all__ = ["found_modes_table", "user_cases_with_results", "user_summary", "user
 
 def found_modes_table(modal: xr.Dataset) -> pd.DataFrame:
     """A user case's found modes (the whole record): FDD and EFDD frequency [Hz], EFDD
-    damping [%], the singular value each was picked on and, with a structure file, the
-    FE mode each is paired with, its frequency [Hz] and their MAC.
+    damping [%], the singular value each was picked on, with ``modal.method: ssi``
+    SSI-cov's frequency [Hz], damping [%] and MPC (NaN where EFDD or SSI has no
+    estimate) and, with a structure file, the FE mode each is paired with, its
+    frequency [Hz] and their MAC.
 
     Parameters
     ----------
@@ -41,6 +43,10 @@ def found_modes_table(modal: xr.Dataset) -> pd.DataFrame:
     cols = {"FDD [Hz]": r.frequency_fdd.values, "EFDD [Hz]": r.frequency_efdd.values,
             "damping [%]": 100 * r.damping_efdd.values,
             "singular value": r.singular_index.values + 1}
+    if "frequency_ssi" in r:          # modal.method: ssi
+        cols.update({"SSI [Hz]": r.frequency_ssi.values,
+                     "SSI damping [%]": 100 * r.damping_ssi.values,
+                     "MPC": r.mpc_ssi.values})
     if "fe_mode" in r:
         cols.update({"FE mode": r.fe_mode.values, "FE [Hz]": r.fe_frequency.values,
                      "MAC with FE": r.mac_prior.values})

@@ -126,7 +126,7 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
                 settings: TrackingSettings, progress: bool = True,
                 max_frames: int | None = None, allow_short: bool = False,
                 rois: dict | None = None, fps: float | None = None, frames=None,
-                channel: str | None = None) -> xr.Dataset:
+                channel: str | None = None, masks: dict | None = None) -> xr.Dataset:
     """Track ROIs around ``points_uv`` through a recording (§2.2, Eq. 6–9).
 
     Frames are streamed (one in memory besides the reference) through
@@ -177,6 +177,11 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
         The frames tracked, e.g. ``"100:600"`` (:class:`~trussnb.io.video.VideoReader`).
     channel : {"grey", "r", "g", "b"}, optional
         A colour recording's luminance (default) or one channel.
+    masks : dict, optional
+        label → ndarray of bool, shape (height, width): a point's features are
+        detected only where its mask is True (e.g. its members' pixels,
+        :func:`trussnb.method.member_masks.sensor_masks`); the dataset then has
+        ``mask_pixels`` (point), each mask's pixel count (−1: none given).
 
     Returns
     -------
@@ -265,7 +270,7 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
                        unit="frame", progress=progress)
     with _Prefetch(frames_in) as ahead:
         t = track_frames(_counted(ref, ahead, bar, max_frames), pts, labels, settings=s,
-                         rois=rois)
+                         rois=rois, masks=masks)
     bar.close()
     reader.close()
     decoded = len(t.track)
@@ -290,6 +295,11 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
     if skipped["blank"] or skipped["repeated"]:
         extra["frame_status"] = ("time", t.frame_status,
                                  cv.attrs("1", "why a frame was skipped ('': tracked)"))
+    if masks:
+        extra["mask_pixels"] = ("point", np.array([np.count_nonzero(masks[lab]) if lab in masks
+                                                   else -1 for lab in labels], int),
+                                cv.attrs("1", "pixels of the point's mask its features were "
+                                              "detected on (-1: no mask, the whole ROI)"))
     return xr.Dataset(
         {"track": (("time", "feature", "axis"), t.track.astype(np.float32),
                    cv.attrs("px", "feature position (u column, v row)")),
@@ -334,11 +344,22 @@ def track_video(video, points_uv: np.ndarray, labels: list[str], *,
                   if rois else {})})
 
 
+def _square_counts(masks: dict, labels, pts: np.ndarray, size: int) -> np.ndarray:
+    """Each point's mask pixels in the ``size`` square centred on it (−1: no mask)."""
+    half = size // 2
+    out = []
+    for lab, (u, v) in zip(labels, np.rint(pts).astype(int)):
+        m = masks.get(lab)
+        out.append(-1 if m is None else int(np.count_nonzero(
+            m[max(v - half, 0):v + half + 1, max(u - half, 0):u + half + 1])))
+    return np.array(out, int)
+
+
 def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter: int = 40,
                   tol: float = 1e-5, progress: bool = True, search: int | None = None,
                   zncc_min: float = 0.9, min_subset: int = 11, fps: float | None = None,
-                  frames=None, channel: str | None = None, shape: str | None = None
-                  ) -> xr.Dataset:
+                  frames=None, channel: str | None = None, shape: str | None = None,
+                  masks: dict | None = None) -> xr.Dataset:
     """Track points through a video by subset matching (DIC), always against frame 0.
 
     The frames are read at their full bit depth (``VideoReader(...,
@@ -381,6 +402,10 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
         A colour recording's luminance (default) or one channel.
     shape : {"affine", "translation"}, optional
         The subsets' shape function (default the schema's ``tracking.dic_shape``).
+    masks : dict, optional
+        label → ndarray of bool, shape (height, width): a subset matched over its
+        mask's pixels only (ZNSSD over the mask, :class:`~trussnb.method.dic.ReferenceSubset`);
+        the dataset then has ``mask_pixels`` (point), the pixels each subset used.
 
     Returns
     -------
@@ -430,7 +455,7 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
                            unit="frame", progress=progress, initial=1)
         m = match_subsets(_counted(first, stream, bar, None), pts, labels, subset=subset,
                           max_iter=max_iter, tol=tol, search=search, zncc_min=zncc_min,
-                          min_subset=min_subset, shape=shape)
+                          min_subset=min_subset, shape=shape, masks=masks)
         bar.close()
         fps = reader.fps
     time = np.arange(len(m.displacement)) / fps
@@ -447,7 +472,10 @@ def track_subsets(video, points_uv: np.ndarray, labels, *, subset: int, max_iter
                                                    "search's reach")),
          "twin_zncc": ("point", m.twin_zncc, cv.attrs("1", "ZNCC of the autocorrelation's "
                                                      "highest secondary peak")),
-         "weight": ("point", m.weight, cv.attrs("1/px^2", "inverse-variance weight"))},
+         "weight": ("point", m.weight, cv.attrs("1/px^2", "inverse-variance weight")),
+         **({"mask_pixels": ("point", _square_counts(masks, labels, pts, subset),
+                             cv.attrs("1", "pixels of the subset's mask ZNSSD ran over "
+                                           "(-1: the whole square)"))} if masks else {})},
         coords={"time": ("time", time, cv.attrs("s", "time from the video's frame rate")),
                 "point": ("point", labels, cv.attrs("1", "tracked point")),
                 "axis": ("axis", ["u", "v"], cv.attrs("1", "pixel axis (u column, v row)"))},

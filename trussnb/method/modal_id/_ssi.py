@@ -16,9 +16,19 @@ record y (N samples, l channels) at the rate fs:
    scheme of Döhler & Mevel 2012): Aₙ = Sₙ^−½ Rₙ⁻¹ (QᵀU↓)ₙ Sₙ^½, and since the
    similarity does not change eigenvalues, the poles are those of
    Xₙ = Rₙ⁻¹ (QᵀU↓)ₙ (an n × n triangular solve) and the shapes Uₙ[:l] ψ.
-4. *Poles*: μ an eigenvalue of Xₙ with Im μ > 0 (one of each conjugate pair; real
-   eigenvalues, drift and over-damped noise, are dropped), λ = fs ln μ,
-   f = |λ| / 2π, ζ = −Re λ / |λ| (their Eq. 14); shape φ = C ψ.
+4. *Poles*: μ an eigenvalue of Xₙ with Im μ > 0 (one of each conjugate pair),
+   λ = fs ln μ, f = |λ| / 2π, ζ = −Re λ / |λ| (their Eq. 14); shape φ = C ψ.
+   A positive real eigenvalue (drift, over-damped noise) is dropped. A *negative*
+   real one, μ = −ρ, is a mode at the Nyquist frequency: a sampled mode whose damped
+   frequency lies at or within a bandwidth of fs / 2 has its conjugate pair
+   r e^(±iθ), θ → π, estimated as one or two real eigenvalues near −r; it is the
+   pole λ = fs (ln ρ + iπ), f = fs √(1 + (ln ρ / π)²) / 2, ζ = −ln ρ / √(ln² ρ + π²),
+   its shape real, and it goes through the same stabilisation and physical filter
+   as any pole (an over-damped one, ρ ≲ 0.5, fails ζ < 0.2). On the SPEC truss's
+   120-Hz records the 59.98-Hz mode beside V3 is such poles at 97–100 % of its
+   cluster's orders (``docs/modal_identification.md``). The upper end of
+   ``f_range``, where it is fs / 2 or beyond, is no limit (a damped pole there has
+   f just above fs / 2).
 5. *Stabilisation* (the stabilisation diagram): a pole of order n is stable when
    a pole of order n − step lies within :data:`STABILITY` — 1 % in frequency, 5 %
    in damping, MAC ≥ 0.98 (the usual criteria: Peeters & De Roeck 2001;
@@ -279,7 +289,9 @@ def ssi_poles(y: np.ndarray, fs: float, *, block_rows: int | None = None,
     order_step : int, optional
         Step between the orders (2: one complex pair at a time).
     f_range : tuple of float, optional
-        (lo, hi) [Hz] of the poles that may be physical; default (0, fs/2).
+        (lo, hi) [Hz] of the poles that may be physical; default (0, fs/2). A ``hi``
+        of fs / 2 or more is no upper limit (a pole at the Nyquist frequency has f
+        above fs / 2: step 4 of the module docstring).
     stability : dict, optional
         Overrides of :data:`STABILITY`.
     physical : dict, optional
@@ -338,11 +350,14 @@ def _poles(y, fs, i, n_max, order_step, lo, hi, st, ph) -> SSIPoles:
     for k in orders:
         X = sla.solve_triangular(Rq[:k, :k], M[:k, :k])
         mu, psi = np.linalg.eig(X)
-        keep = mu.imag > 1e-12 * np.abs(mu)
+        mu, psi = mu.astype(complex), psi.astype(complex)    # eig is real if every μ is
+        near_real = np.abs(mu.imag) <= 1e-12 * np.abs(mu)
+        nyquist = near_real & (mu.real < 0)           # a mode at fs / 2 (step 4)
+        keep = (mu.imag > 0) & ~near_real | nyquist
         if not keep.any():
             continue
-        mu, psi = mu[keep], psi[:, keep]
-        lam = np.log(mu) * fs
+        mu, psi, nyquist = mu[keep], psi[:, keep], nyquist[keep]
+        lam = np.where(nyquist, np.log(np.abs(mu)) + 1j * np.pi, np.log(mu)) * fs
         order = np.argsort(np.abs(lam))
         lam, psi = lam[order], psi[:, order]
         rows.append((np.full(len(lam), k), lam, (C[:, :k] @ psi).T))
@@ -368,7 +383,11 @@ def _poles(y, fs, i, n_max, order_step, lo, hi, st, ph) -> SSIPoles:
               & (m >= st["mac"]))
         stable[cur] = ok.any(1)
     zlo, zhi = ph["damping"]
-    physical_ = ((zeta > zlo) & (zeta < zhi) & (mpc >= ph["mpc"]) & (freq > lo) & (freq < hi))
+    # every discrete pole's damped frequency is at most fs / 2, but f = |λ| / 2π of a
+    # damped one there (a Nyquist pole above all) lies above it: an upper limit at
+    # fs / 2 or beyond is no limit
+    below = (freq < hi) | (hi >= fs / 2)
+    physical_ = (zeta > zlo) & (zeta < zhi) & (mpc >= ph["mpc"]) & (freq > lo) & below
     return SSIPoles(order, freq, zeta, phi, mpc, stable, physical_, orders, s, i, float(fs))
 
 
