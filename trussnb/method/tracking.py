@@ -1363,7 +1363,7 @@ REDETECT_SHARE = 0.5
 REJOIN_OVERLAP = 5
 _ALWAYS = np.iinfo(np.int64).max
 #: Frame pairs whose differences measure the video's noise (:func:`noise_level`).
-NOISE_PAIRS = 30
+NOISE_PAIRS = 8
 #: Pyramid levels added for a feature LK lost in a frame (tried again from its last
 #: valid position): a jump of the structure or the camera beyond the pyramid's reach.
 DEEPER_LEVELS = 2
