@@ -5,7 +5,7 @@
 
 One record: 8 channels × 13,000 samples at 100 Hz (130 s) of a deck with six
 modes, a close pair 1.5 lines apart among them
-(:func:`trussnb.synth.oma_records.deck_shapes`), Welch 1024 with 50 % overlap
+(:func:`trussnb.synth.oma_records.close_pair_deck`), Welch 1024 with 50 % overlap
 for all.
 
 - trussnb: ``identify_modes(y, fs, nperseg=1024)`` — no bands, no prior: CSD,
@@ -46,17 +46,13 @@ import warnings
 import numpy as np
 
 from trussnb.method.modal_id import identify_modes, mac
-from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+from trussnb.synth.oma_records import close_pair_deck, modal_record
 
 FS, NPERSEG, N = 100.0, 1024, 13_000
 
 
 def _case():
-    df = FS / NPERSEG
-    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
-    force = (2 * np.pi * f) ** 2
-    return ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
-                     force / force.max(), 0.05)
+    return close_pair_deck(FS, NPERSEG)
 
 
 def _median_time(fn, repeat):

@@ -31,17 +31,13 @@ import warnings
 import numpy as np
 
 from trussnb.method.modal_id import ssi_cov
-from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+from trussnb.synth.oma_records import close_pair_deck, modal_record
 
 FS, NPERSEG, N, BR, ORDMAX = 100.0, 1024, 13_000, 32, 80
 
 
 def _case():
-    df = FS / NPERSEG
-    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
-    force = (2 * np.pi * f) ** 2
-    return ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
-                     force / force.max(), 0.05)
+    return close_pair_deck(FS, NPERSEG)
 
 
 def _median_time(fn, repeat):

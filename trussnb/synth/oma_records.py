@@ -26,7 +26,7 @@ import numpy as np
 
 from trussnb.synth.response import integrate_modal
 
-__all__ = ["ModalCase", "modal_record", "deck_shapes", "random_modal_case",
+__all__ = ["ModalCase", "modal_record", "deck_shapes", "close_pair_deck", "random_modal_case",
            "multi_setup_records"]
 
 
@@ -118,6 +118,32 @@ def deck_shapes(orders_bending, orders_torsion, n_stations: int = 4) -> np.ndarr
         s = np.sin(n * np.pi * x)
         rows.append(np.ravel(np.column_stack([s, -s])))
     return np.array(rows)
+
+
+def close_pair_deck(fs: float, nperseg: int) -> ModalCase:
+    """A deck of six modes with a close pair 1.5 spectral lines apart (the benchmarks'
+    and tests' case for close modes).
+
+    Modes at 2.0, 2.0 + 1.5 fs / nperseg, 6.3, 8.5, 13 and 17 Hz, 1 % damping, the
+    shapes of :func:`deck_shapes` (bending and torsion orders 1-3), forces that give
+    each mode a comparable displacement (∝ ω²), 5 % noise.
+
+    Parameters
+    ----------
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int
+        The Welch segment whose line spacing fs / nperseg sets the pair's gap.
+
+    Returns
+    -------
+    ModalCase
+    """
+    df = fs / nperseg
+    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
+    force = (2 * np.pi * f) ** 2
+    return ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
+                     force / force.max(), 0.05)
 
 
 def random_modal_case(rng: np.random.Generator, *, n_ch: int = 8, n_modes: int = 6,

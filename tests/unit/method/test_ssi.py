@@ -13,7 +13,7 @@ from scipy.signal import lfilter
 from trussnb.method.modal_id import (ModalIDError, identify_modes, mac, ssi_cov, ssi_poles,
                                      svd_spectrum)
 from trussnb.method.modal_id._ssi import _correlations, _mpc, _toeplitz
-from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+from trussnb.synth.oma_records import close_pair_deck, modal_record
 
 FS = 50.0
 
@@ -132,11 +132,6 @@ def test_no_mode_from_drift_or_below_two_spectral_lines():
         assert method != "ssi" or len(got) == 3
 
 
-def _deck(df):
-    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
-    force = (2 * np.pi * f) ** 2
-    return ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
-                     force / force.max(), 0.05)
 
 
 def test_identify_ssi_finds_the_close_pair_and_carries_both_estimates():
@@ -144,7 +139,7 @@ def test_identify_ssi_finds_the_close_pair_and_carries_both_estimates():
     within 0.6 % (about 2.5 standard errors of the 2 Hz pair), each with its EFDD
     estimate where EFDD has a bell; the separated modes' two estimates agree within 1 %."""
     fs, nperseg = 100.0, 1024
-    case = _deck(fs / nperseg)
+    case = close_pair_deck(fs, nperseg)
     y = modal_record(case, fs, 13_000, seed=11)
     modes = identify_modes(y, fs, nperseg=nperseg, method="ssi")
     truth = np.sort(case.frequencies)
@@ -166,7 +161,7 @@ def test_identify_ssi_drops_the_ghosts_of_a_frame_hold_pattern():
     at |±f_r + m fs/5| appear (3.0 Hz from 17 Hz, 7.0 Hz from 13 Hz …); the modes
     reported are the six true ones."""
     fs = 100.0
-    case = _deck(fs / 1024)
+    case = close_pair_deck(fs, 1024)
     y = modal_record(case, fs, 13_000, seed=3)
     n = np.arange(len(y))
     y = y[np.minimum((n // 5) * 5 + np.array([0, 0, 2, 3, 4])[n % 5], len(y) - 1)]

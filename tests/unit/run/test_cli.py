@@ -238,15 +238,11 @@ def test_identify_method_ssi_reports_a_close_pair_as_two_modes(tmp_path, capsys)
     apart (2.000 and 2.146 Hz at fs 100 Hz, Welch 1024; 130 s) reports both, each
     within 0.5 % of the truth, with SSI's columns printed and stored beside the
     EFDD cross-check."""
-    from trussnb.synth.oma_records import ModalCase, deck_shapes, modal_record
+    from trussnb.synth.oma_records import close_pair_deck, modal_record
 
     fs, nperseg = 100.0, 1024
     df = fs / nperseg
-    f = np.array([2.0, 6.3, 13.0, 2.0 + 1.5 * df, 8.5, 17.0])
-    force = (2 * np.pi * f) ** 2
-    case = ModalCase(f, np.full(6, 0.01), deck_shapes([1, 2, 3], [1, 2, 3]),
-                     force / force.max(), 0.05)
-    y = modal_record(case, fs, 13_000, seed=501)
+    y = modal_record(close_pair_deck(fs, nperseg), fs, 13_000, seed=501)
     path = tmp_path / "deck.csv"
     lines = [",".join(f"ch{k}" for k in range(y.shape[1]))]
     lines += [",".join(f"{v:.6e}" for v in row) for row in y]

@@ -74,13 +74,7 @@ from scipy.spatial.distance import squareform
 from trussnb.method.modal_basics import ModalIDError
 from trussnb.method.modal_id._shapes import _real_shape
 
-try:          # installed with pyoma-2's scikit-learn; without it BLAS keeps its threads
-    from threadpoolctl import threadpool_limits as _limits
-except ImportError:                                      # pragma: no cover
-    import contextlib
-
-    def _limits(*args, **kwargs):
-        return contextlib.nullcontext()
+from threadpoolctl import threadpool_limits as _limits
 
 __all__ = ["STABILITY", "PHYSICAL", "CLUSTERING", "SSIPoles", "SSIMode", "SSIResult",
            "ssi_poles", "cluster_modes", "ssi_cov", "block_rows_for"]
